@@ -19,7 +19,7 @@ Example:
     'd_theta_rad[2]'
     >>> x = offsets.to_vector(); x.shape
     (24,)
-    >>> DHOffsets.from_vector(np.arange(24.0)).d_d_m[5]
+    >>> float(DHOffsets.from_vector(np.arange(24.0)).d_d_m[5])
     23.0
 """
 

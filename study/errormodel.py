@@ -93,32 +93,57 @@ class SymbolicModel:
         return out.reshape(3, q.shape[0], -1).transpose(1, 0, 2)
 
 
-def first_order_check(robot, offsets: DHOffsets, q: np.ndarray) -> dict:
-    """Check ΔP ≈ N·Δp against the perturbed Pinocchio model, at Δp and at Δp / 2.
+def measured_points_by_pinocchio(model, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Shape (N, 3): the points a parameterization predicts, computed by Pinocchio (not CasADi)."""
+    robot = model.robot
+    points = robot.tool_position(q, model=model.pinocchio_model(x))
+    frame = model.measurement_frame_pose(x)
+    return points @ frame[:3, :3].T + frame[:3, 3]
+
+
+def linearisation_check(model, x: np.ndarray, q: np.ndarray) -> dict:
+    """Check ΔP ≈ N·Δx for a parameterization, against Pinocchio, at Δx and Δx / 2.
 
     Args:
-        robot: a :class:`study.robot.Robot`.
-        offsets: the offsets Δp (e.g. the identified ones).
+        model: a :class:`study.parameterization.Parameterization`.
+        x: shape (n,), the parameter change Δx (e.g. the identified one).
         q: shape (N, 6), the poses used, rad.
 
     Returns:
         A dict: ``max_displacement_mm`` (largest |ΔP|), ``max_remainder_mm`` (largest
-        |ΔP − N·Δp|), the same at half the offsets, and ``remainder_ratio`` (≈ 4 when the
-        remainder is quadratic, as a first-order model should leave it).
+        |ΔP − N·Δx|), the same at half of Δx, and ``remainder_ratio`` (≈ 4 when the
+        remainder is quadratic, as it is for a correct first-order model).
     """
-    model = SymbolicModel.for_robot(robot)
     q = np.atleast_2d(q)
-    nominal_positions = robot.tool_position(q)
-    jacobians = model.jacobians(q, np.zeros(4 * N_JOINTS))
+    zero = np.zeros(model.n)
+    start = measured_points_by_pinocchio(model, zero, q)
+    jacobians = model.jacobians(q, zero)
     out = {"poses": int(q.shape[0])}
     remainders = []
     for scale, label in ((1.0, ""), (0.5, "_half")):
-        dp = offsets.to_vector() * scale
-        true_dp = robot.tool_position(q, DHOffsets.from_vector(dp)) - nominal_positions
-        linear_dp = jacobians @ dp
-        remainder = float(np.max(np.linalg.norm(true_dp - linear_dp, axis=1)))
+        dx = np.asarray(x, dtype=float) * scale
+        true_dp = measured_points_by_pinocchio(model, dx, q) - start
+        remainder = float(np.max(np.linalg.norm(true_dp - jacobians @ dx, axis=1)))
         remainders.append(remainder)
         out[f"max_displacement_mm{label}"] = float(np.max(np.linalg.norm(true_dp, axis=1))) * 1e3
         out[f"max_remainder_mm{label}"] = remainder * 1e3
     out["remainder_ratio"] = remainders[0] / remainders[1] if remainders[1] > 0 else float("nan")
     return out
+
+
+def first_order_check(robot, offsets: DHOffsets, q: np.ndarray) -> dict:
+    """Check the paper's ΔP = N·Δp (eq. 4-5) for D-H offsets: see :func:`linearisation_check`.
+
+    Example:
+        >>> import numpy as np
+        >>> from study import load_robot, DHOffsets
+        >>> robot = load_robot("ur5")
+        >>> q = robot.sample_configurations(20, np.random.default_rng(0))
+        >>> offsets = DHOffsets.from_vector(np.full(24, 1e-4))
+        >>> check = first_order_check(robot, offsets, q)
+        >>> 3.9 < check["remainder_ratio"] < 4.1
+        True
+    """
+    from .parameterization import Parameterization
+
+    return linearisation_check(Parameterization(robot, "dh"), offsets.to_vector(), q)

@@ -25,7 +25,7 @@ Example:
     >>> from study import load_robot
     >>> robot = load_robot("ur5")
     >>> robot.tool_position(np.zeros(6)).round(5)
-    array([ 0.81725,  0.19145, -0.00549])
+    array([-0.81725, -0.19145, -0.00549])
 """
 
 from __future__ import annotations

@@ -1,0 +1,98 @@
+"""Outputs that appear whole or not at all, and bytes that depend only on the seed.
+
+Everything is written into a temporary folder next to the target and renamed into
+place at the end; a failure or Ctrl-C removes the temporary folder. An existing
+target is not replaced without ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OutputError
+
+
+def _temporary_sibling(target: Path) -> Path:
+    return target.parent / f".{target.name}.partial-{os.getpid()}"
+
+
+def _refuse_existing(target: Path, force: bool) -> None:
+    if target.exists() and not force:
+        raise OutputError(f"{target}: exists already; pass --force to replace it")
+
+
+@contextmanager
+def output_folder(target: Path | str, force: bool = False):
+    """Yield a temporary folder; on success it replaces ``target`` in one rename."""
+    target = Path(target)
+    _refuse_existing(target, force)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = _temporary_sibling(target)
+    shutil.rmtree(temporary, ignore_errors=True)
+    temporary.mkdir()
+    try:
+        yield temporary
+        if target.exists():
+            old = target.parent / f".{target.name}.old-{os.getpid()}"
+            os.replace(target, old)
+            os.replace(temporary, target)
+            shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
+        else:
+            os.replace(temporary, target)
+    except BaseException:
+        shutil.rmtree(temporary, ignore_errors=True)
+        raise
+
+
+@contextmanager
+def output_file(target: Path | str, force: bool = False):
+    """Yield a temporary file path; on success it replaces ``target``."""
+    target = Path(target)
+    _refuse_existing(target, force)
+    if target.is_dir():
+        raise OutputError(f"{target}: is a folder; expected a file path")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = _temporary_sibling(target)
+    try:
+        yield temporary
+        os.replace(temporary, target)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def clean(value):
+    """A JSON-ready copy: NumPy to Python, NaN/inf to None, tuples to lists."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return clean(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_json(path: Path, data) -> None:
+    """Deterministic JSON (key order as given, floats as repr)."""
+    path.write_text(json.dumps(clean(data), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+
+
+def save_figure(figure, path: Path) -> None:
+    """A PNG without metadata that would change from run to run."""
+    figure.savefig(path, dpi=100, metadata={"Software": None})

@@ -1,0 +1,86 @@
+"""The figures of a study (matplotlib, Agg, PNG without run-dependent metadata)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .outputs import save_figure
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def trials_plot(report: dict, path: Path) -> None:
+    """Per-trial deviations at each target, calibrated against conventional."""
+    plt = _pyplot()
+    rows = report["table1"]
+    labels = [f"{r['point']}{r['trial']}" for r in rows]
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    ax.bar(x - 0.2, [r["conventional_mm"] for r in rows], 0.4, label="conventional (nominal model)", color="#d08030")
+    ax.bar(x + 0.2, [r["calibrated_mm"] for r in rows], 0.4, label="calibrated", color="#3070e0")
+    ax.axhline(report["paper"]["calibrated"]["mean_mm"], color="grey", ls="--", lw=1, label="paper, calibrated mean")
+    ax.set_xticks(x, labels)
+    ax.set(ylabel="position deviation, mm", title="Table 1: deviation per trial")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def workspace_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Path) -> None:
+    """Distribution of the position error over random configurations, before and after."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
+    axes[0].hist(before_mm, bins=40, color="#d08030")
+    axes[0].set(title="nominal model", xlabel="position error, mm", ylabel="configurations")
+    axes[1].hist(after_mm * 1e3, bins=40, color="#3070e0")
+    axes[1].set(title="calibrated model", xlabel="position error, µm")
+    fig.suptitle(f"Error over {len(before_mm)} random configurations (noise free)")
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def offsets_plot(result, x_reference: np.ndarray, path: Path) -> None:
+    """Recovered parameters against those of a noise-free many-pose fit, identifiable subspace."""
+    plt = _pyplot()
+    index = np.flatnonzero(result.identified)
+    scale = np.where(result.model.is_angle, 1e3, 1e3)  # mrad and mm
+    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    truth, found = x_reference[index] * scale[index], result.x[index] * scale[index]
+    ax.errorbar(truth, found, yerr=np.nan_to_num(result.std[index]) * scale[index], fmt="o", ms=4, capsize=2)
+    limit = max(np.max(np.abs(truth)), np.max(np.abs(found)), 1e-6) * 1.1
+    ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
+    ax.set(xlabel="true (noise-free fit), mm or mrad", ylabel="recovered, mm or mrad",
+           title=f"{len(index)} identifiable parameters ({result.model.kind})")
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def vision_plot(vision: dict, path: Path) -> None:
+    """Pick errors over the conveyor plane, conventional and calibrated, as arrows."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.8), sharey=True)
+    for ax, key in zip(axes, ("conventional", "calibrated"), strict=True):
+        picks = vision["_picks"][key]
+        objects, reached = np.asarray(picks["objects_m"]), np.asarray(picks["reached_m"])
+        error = np.linalg.norm(reached - objects, axis=1) * 1e3
+        d = (reached - objects)[:, :2]
+        art = ax.quiver(objects[:, 0], objects[:, 1], d[:, 0], d[:, 1], error, angles="xy", scale_units="xy", scale=1 / 50, cmap="viridis")
+        ax.set(title=f"{key}: mean {error.mean():.3f} mm", xlabel="x, m", aspect="equal")
+        fig.colorbar(art, ax=ax, label="pick error, mm")
+    axes[0].set_ylabel("y, m")
+    fig.suptitle("Pick loop errors on the conveyor plane (arrows x50)")
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
