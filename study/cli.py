@@ -198,7 +198,7 @@ def cmd_predict(args) -> int:
     with output_file(args.out, args.force) as temporary:
         lines = ["line,x,y,z,error_mm"]
         for row, p, e in zip(measurements.rows, predicted, error_mm, strict=True):
-            lines.append(f"{row},{p[0]!r},{p[1]!r},{p[2]!r},{e!r}")
+            lines.append(",".join([str(int(row)), *(repr(float(v)) for v in p), repr(float(e))]))
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, max {error_mm.max():.4f} mm")
     return 0
@@ -227,6 +227,28 @@ def cmd_view(args) -> int:
     return 0
 
 
+def _check_study_inputs(config, grid) -> None:
+    """Refuse, before anything is written, a robot that does not load or a target the nominal robot cannot reach.
+
+    The messages name the config file and the key.
+    """
+    from .compensate import solve_ik, tool_down_pose
+    from .robot import load_robot
+
+    seen = set()
+    for point in grid:
+        try:
+            robot = load_robot(point.robot)
+        except StudyError as error:
+            raise type(error)(f"{config.source}: key 'robot': {error}") from None
+        for name, xyz_mm in point.experiment.targets_mm.items():
+            if (point.robot, name, tuple(xyz_mm)) in seen:
+                continue
+            seen.add((point.robot, name, tuple(xyz_mm)))
+            label = f"{config.source} [experiment]: key 'targets_mm.{name}': target {name}"
+            solve_ik(robot, robot.model, tool_down_pose(np.array(xyz_mm) * 1e-3), label=label)
+
+
 def cmd_run(args) -> int:
     from .config import expand_grid, load_config
     from .sweep import run_one, run_sweep
@@ -238,6 +260,7 @@ def cmd_run(args) -> int:
         config = dataclasses.replace(config, seed=args.seed)
     out = Path(args.out) if args.out else Path("runs") / config.name
     grid = expand_grid(config)
+    _check_study_inputs(config, grid)
     if len(grid) > 1:
         return run_sweep(config, grid, out, args.force, args.workers, not args.quiet)
     return run_one(config, out, args.force, not args.quiet)
@@ -347,6 +370,9 @@ def main(argv: list[str] | None = None) -> int:
     except StudyError as error:
         print(f"study {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
+    except BrokenPipeError:  # e.g. `study check | head`
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - nothing more can be printed
+        return 0
     except KeyboardInterrupt:
         print(f"study {args.command}: interrupted; nothing was written", file=sys.stderr)
         return 130

@@ -1,9 +1,28 @@
-"""The paper's genetic algorithm, with DEAP: tournament selection, SBX crossover,
-Gaussian mutation, a hall of fame, and a whole population evaluated as one batch.
+"""The paper's genetic algorithm, with DEAP: tournament selection, crossover (blend or
+SBX), Gaussian mutation, a hall of fame, and a whole population evaluated as one batch.
 
 The search runs in normalised coordinates ``z = x / sigma`` inside the box
 ``[-bound, bound]``, so that metres and radians mutate alike. DEAP's ``creator``
 classes are made on first use, never at import.
+
+How a generation runs (DEAP's operators do the selecting, crossing and mutating):
+
+* The population is one NumPy array (P, n); its individuals are ``creator`` instances that
+  are row views of it, each with its DEAP fitness. ``tools.selTournament`` picks P of
+  them; the offspring are one fancy-indexed copy of the chosen rows (no deep copies).
+* DEAP's crossover and mutation act gene by gene, each gene independently of the others
+  (``cxBlend``, ``cxSimulatedBinaryBounded``: gene i of a pair from gene i of its parents;
+  ``mutGaussian``: each gene with probability ``indpb``). Applied to the concatenated genes
+  of all the mating pairs (or of all the mutants) in one call, as flat Python lists, they
+  draw from exactly the distribution that one call per pair (per mutant) draws from,
+  without the per-call and NumPy-scalar overhead.
+* Which pairs mate and which offspring mutate are drawn with NumPy; only the offspring
+  that changed are evaluated, all in one batch call.
+* The ``elite`` best of the hall of fame replace the worst offspring.
+
+Per generation of 200 individuals this costs about 1 ms besides the fitness with the
+blend crossover, about 2.5 ms with SBX (DEAP's SBX does some 30 Python float operations
+per gene): see ``benchmarks/bench_identify.py``.
 
 Example:
     >>> import numpy as np
@@ -16,7 +35,6 @@ Example:
 
 from __future__ import annotations
 
-import copy
 import random
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 INVALID_FITNESS = 1e30
+CROSSOVERS = ("blend", "sbx")
 
 
 @dataclass(frozen=True)
@@ -36,7 +55,7 @@ class GASettings:
         threshold: stop when the best fitness is at or below this (the paper's step 8).
         crossover_probability, mutation_probability: per pair / per individual.
         tournament: tournament size.
-        eta: SBX crowding degree.
+        eta: SBX crowding degree (``crossover="sbx"``).
         mutation_sigma: start and end of the Gaussian mutation sigma (normalised units),
             decaying geometrically over the generations.
         bound: the box half-width in prior sigmas.
@@ -44,6 +63,9 @@ class GASettings:
         stall: stop after this many generations without a 0.1 % improvement of the best
             (0: never).
         seed: feeds ``random`` and NumPy.
+        crossover: ``"blend"`` (DEAP's ``cxBlend``, children clipped to the box) or
+            ``"sbx"`` (DEAP's ``cxSimulatedBinaryBounded``).
+        blend_alpha: the blend crossover's extent on each side of the parents.
     """
 
     population: int = 200
@@ -58,6 +80,12 @@ class GASettings:
     elite: int = 2
     stall: int = 0
     seed: int = 0
+    crossover: str = "blend"
+    blend_alpha: float = 0.5
+
+    def __post_init__(self):
+        if self.crossover not in CROSSOVERS:
+            raise ValueError(f"crossover {self.crossover!r}: expected one of {', '.join(CROSSOVERS)}")
 
 
 @dataclass
@@ -71,6 +99,8 @@ class GAResult:
         evaluations: fitness evaluations made.
         logbook: DEAP's Logbook (gen, nevals, min, median, max).
         stopped_by: ``"threshold"``, ``"generations"`` or ``"stall"``.
+        fitness_s: seconds spent in ``fitness_batch`` (the rest of the run is the GA's own).
+        elapsed_s: seconds the whole run took.
     """
 
     best: np.ndarray
@@ -79,6 +109,8 @@ class GAResult:
     evaluations: int
     logbook: object
     stopped_by: str
+    fitness_s: float = 0.0
+    elapsed_s: float = 0.0
 
     def logbook_csv(self) -> str:
         """The logbook as CSV text (gen, nevals, min, median, max)."""
@@ -97,14 +129,53 @@ def _creator():
     return creator
 
 
-def _assign(individuals, fitness_batch):
-    if not individuals:
-        return 0
-    values = np.asarray(fitness_batch(np.array(individuals)), dtype=float)
-    values = np.where(np.isfinite(values), values, INVALID_FITNESS)
-    for individual, value in zip(individuals, values, strict=True):
-        individual.fitness.values = (float(value),)
-    return len(individuals)
+class _Population:
+    """P individuals backed by one (P, n) array: ``individuals[i]`` is a view of row i."""
+
+    def __init__(self, creator, genes: np.ndarray):
+        self.genes = np.ascontiguousarray(genes, dtype=float)
+        self.values = np.full(len(self.genes), INVALID_FITNESS)
+        self.individuals = []
+        for slot in range(len(self.genes)):
+            individual = self.genes[slot].view(creator.StudyIndividual)
+            individual.fitness = creator.StudyFitness()
+            individual.slot = slot
+            self.individuals.append(individual)
+
+    def set(self, genes: np.ndarray, values: np.ndarray) -> None:
+        """Overwrite every row and fitness (the views see the new rows)."""
+        self.genes[...] = genes
+        self.values[...] = values
+        for individual, value in zip(self.individuals, self.values.tolist(), strict=True):
+            individual.fitness.values = (value,)
+
+
+class _Evaluator:
+    """Calls ``fitness_batch`` on a (k, n) block; non-finite values become INVALID_FITNESS."""
+
+    def __init__(self, fitness_batch):
+        import time
+
+        self.fitness_batch, self.clock = fitness_batch, time.perf_counter
+        self.evaluations, self.seconds = 0, 0.0
+
+    def __call__(self, genes: np.ndarray) -> np.ndarray:
+        if len(genes) == 0:
+            return np.zeros(0)
+        start = self.clock()
+        values = np.asarray(self.fitness_batch(genes), dtype=float).reshape(-1)
+        self.seconds += self.clock() - start
+        if values.shape[0] != genes.shape[0]:
+            raise ValueError(f"fitness_batch returned {values.shape[0]} values for {genes.shape[0]} individuals")
+        self.evaluations += len(genes)
+        return np.where(np.isfinite(values), values, INVALID_FITNESS)
+
+
+def _apply_flat(operator, rows: np.ndarray, *others: np.ndarray, **kwargs) -> list[np.ndarray]:
+    """Apply a gene-wise DEAP operator once to the concatenated genes of ``rows`` (and ``others``)."""
+    flats = [block.ravel().tolist() for block in (rows, *others)]
+    operator(*flats, **kwargs)
+    return [np.array(flat).reshape(rows.shape) for flat in flats]
 
 
 def run_ga(
@@ -127,33 +198,44 @@ def run_ga(
     Returns:
         A :class:`GAResult`.
     """
+    import time
+
     from deap import base, tools
     from tqdm import tqdm
 
+    started = time.perf_counter()
     creator = _creator()
     random.seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     b = settings.bound
+    size = settings.population
+    elite = min(settings.elite, size)
     toolbox = base.Toolbox()
     toolbox.register("select", tools.selTournament, tournsize=settings.tournament)
-    toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
+    if settings.crossover == "sbx":
+        toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
+    else:
+        toolbox.register("mate", tools.cxBlend, alpha=settings.blend_alpha)
+    toolbox.register("mutate", tools.mutGaussian, mu=0.0, indpb=min(1.0, 2.0 / n_genes))
+    evaluate = _Evaluator(fitness_batch)
 
-    start = np.clip(rng.normal(0.0, 1.0, (settings.population, n_genes)), -b, b)
+    start = np.clip(rng.normal(0.0, 1.0, (size, n_genes)), -b, b)
     if initial is not None:
         start[0] = np.clip(initial, -b, b)
-    population = [creator.StudyIndividual(row) for row in start]
-    evaluations = _assign(population, fitness_batch)
+    population = _Population(creator, start)
+    population.set(start, evaluate(start))
     hall = tools.HallOfFame(max(settings.elite, 1), similar=np.array_equal)
-    hall.update(population)
+    hall.update(population.individuals)
     logbook = tools.Logbook()
     logbook.header = ["gen", "nevals", "min", "median", "max"]
 
     def record(gen, nevals):
-        values = np.array([ind.fitness.values[0] for ind in population])
+        values = population.values
         logbook.record(gen=gen, nevals=nevals, min=float(values.min()), median=float(np.median(values)), max=float(values.max()))
 
-    record(0, evaluations)
+    record(0, evaluate.evaluations)
     sigma_start, sigma_end = settings.mutation_sigma
+    pairs = np.arange(size // 2)
     stopped_by = "generations"
     generation = 0
     bar = tqdm(total=settings.generations, desc="GA", unit="gen", disable=not progress, leave=False)
@@ -171,25 +253,41 @@ def run_ga(
         generation += 1
         fraction = generation / max(settings.generations, 1)
         sigma = sigma_start * (sigma_end / sigma_start) ** fraction
-        offspring = [copy.deepcopy(ind) for ind in toolbox.select(population, len(population))]
-        for first, second in zip(offspring[::2], offspring[1::2], strict=False):
-            if random.random() < settings.crossover_probability:
-                toolbox.mate(first, second)
-                del first.fitness.values, second.fitness.values
-        for individual in offspring:
-            if random.random() < settings.mutation_probability:
-                tools.mutGaussian(individual, mu=0.0, sigma=sigma, indpb=min(1.0, 2.0 / n_genes))
-                np.clip(individual, -b, b, out=individual)
-                del individual.fitness.values
-        invalid = [ind for ind in offspring if not ind.fitness.valid]
-        nevals = _assign(invalid, fitness_batch)
-        evaluations += nevals
-        offspring.sort(key=lambda ind: ind.fitness.values[0])
-        offspring[len(offspring) - settings.elite :] = [copy.deepcopy(ind) for ind in hall[: settings.elite]]
-        population[:] = offspring
-        hall.update(population)
+
+        chosen = toolbox.select(population.individuals, size)
+        index = np.fromiter((individual.slot for individual in chosen), dtype=np.intp, count=size)
+        genes, values = population.genes[index], population.values[index]
+        changed = np.zeros(size, bool)
+        mates = pairs[rng.random(pairs.size) < settings.crossover_probability]
+        if mates.size:
+            first, second = 2 * mates, 2 * mates + 1
+            genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
+            changed[first] = changed[second] = True
+        mutants = np.flatnonzero(rng.random(size) < settings.mutation_probability)
+        if mutants.size:
+            (genes[mutants],) = _apply_flat(toolbox.mutate, genes[mutants], sigma=sigma)
+            changed[mutants] = True
+        np.clip(genes, -b, b, out=genes)
+        nevals = int(changed.sum())
+        values[changed] = evaluate(genes[changed])
+
+        if elite:
+            worst = np.argsort(values, kind="stable")[size - elite :]
+            genes[worst] = np.array(hall[:elite])
+            values[worst] = [member.fitness.values[0] for member in hall[:elite]]
+        population.set(genes, values)
+        # Only individuals better than the worst of a full hall can enter it.
+        if len(hall) < hall.maxsize:
+            hall.update(population.individuals)
+        else:
+            better = np.flatnonzero(values < hall[-1].fitness.values[0])
+            hall.update([population.individuals[i] for i in better])
         record(generation, nevals)
         bar.update(1)
-        bar.set_postfix(best=f"{hall[0].fitness.values[0]:.4g}")
+        if progress:
+            bar.set_postfix(best=f"{hall[0].fitness.values[0]:.4g}", refresh=False)
     bar.close()
-    return GAResult(np.array(hall[0]), float(hall[0].fitness.values[0]), generation, evaluations, logbook, stopped_by)
+    return GAResult(
+        np.array(hall[0]), float(hall[0].fitness.values[0]), generation, evaluate.evaluations, logbook, stopped_by,
+        fitness_s=evaluate.seconds, elapsed_s=time.perf_counter() - started,
+    )

@@ -28,16 +28,46 @@ def _refuse_existing(target: Path, force: bool) -> None:
         raise OutputError(f"{target}: exists already; pass --force to replace it")
 
 
+def _attempt(action, target: Path, what: str):
+    """Run ``action()``; an OS refusal becomes a one-line :class:`OutputError` about ``target``."""
+    try:
+        return action()
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        where = f" ({error.filename})" if error.filename and str(error.filename) != str(target) else ""
+        raise OutputError(f"{target}: {what}: {reason}{where}; expected a writable output path") from None
+
+
+def _make_parents(target: Path) -> list[Path]:
+    """Make the folders above ``target`` that are missing; return them, deepest first."""
+    missing = [p for p in target.parents if not p.exists()]
+    above = target.parents[len(missing)] if len(missing) < len(target.parents) else Path(".")
+    if not above.is_dir():
+        raise OutputError(f"{target}: {above} is not a folder; expected an output path inside a folder")
+    for folder in reversed(missing):
+        _attempt(lambda f=folder: f.mkdir(exist_ok=True), target, "cannot make its folder")
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove folders this run made (deepest first), if they are still empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
 @contextmanager
 def output_folder(target: Path | str, force: bool = False):
     """Yield a temporary folder; on success it replaces ``target`` in one rename."""
     target = Path(target)
     _refuse_existing(target, force)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    created = _make_parents(target)
     temporary = _temporary_sibling(target)
-    shutil.rmtree(temporary, ignore_errors=True)
-    temporary.mkdir()
     try:
+        shutil.rmtree(temporary, ignore_errors=True)
+        _attempt(temporary.mkdir, target, "cannot make a temporary folder next to it")
         yield temporary
         if target.exists():
             old = target.parent / f".{target.name}.old-{os.getpid()}"
@@ -48,6 +78,7 @@ def output_folder(target: Path | str, force: bool = False):
             os.replace(temporary, target)
     except BaseException:
         shutil.rmtree(temporary, ignore_errors=True)
+        _remove_empty(created)
         raise
 
 
@@ -58,13 +89,14 @@ def output_file(target: Path | str, force: bool = False):
     _refuse_existing(target, force)
     if target.is_dir():
         raise OutputError(f"{target}: is a folder; expected a file path")
-    target.parent.mkdir(parents=True, exist_ok=True)
+    created = _make_parents(target)
     temporary = _temporary_sibling(target)
     try:
         yield temporary
         os.replace(temporary, target)
     except BaseException:
         temporary.unlink(missing_ok=True)
+        _remove_empty(created)
         raise
 
 

@@ -40,14 +40,20 @@ def resolve_mesh(filename: str, urdf_path: Path, package_dirs: tuple[Path, ...])
     """The file a URDF mesh reference points at, refused unless it is a mesh inside the package folders."""
     if not filename.lower().endswith(MESH_EXTENSIONS):
         raise RobotError(f"{urdf_path}: mesh {filename!r} refused: expected one of {', '.join(MESH_EXTENSIONS)}")
+    roots = [Path(d).resolve() for d in package_dirs] + [urdf_path.parent.resolve()]
     if filename.startswith("package://"):
         relative = filename[len("package://"):]
-        candidates = [Path(d) / relative for d in package_dirs]
+        package = relative.split("/", 1)[0]
+        if package in ("", ".", ".."):  # "package:///etc/x.stl" would make "/" a package root
+            raise RobotError(f"{urdf_path}: mesh {filename!r} refused: expected package://PACKAGE/path, a package name first")
+        # ROS convention: the package is a folder of that name above the URDF
+        homes = [a.parent for a in urdf_path.resolve().parents if a.name == package]
+        roots += [home / package for home in homes]
+        candidates = [Path(d) / relative for d in list(package_dirs) + homes]
     elif filename.startswith("file://") or os.path.isabs(filename):
         candidates = [Path(filename.removeprefix("file://"))]
     else:
         candidates = [urdf_path.parent / filename]
-    roots = [Path(d).resolve() for d in package_dirs] + [urdf_path.parent.resolve()]
     for candidate in candidates:
         resolved = candidate.resolve()
         inside = any(resolved.is_relative_to(root) for root in roots)

@@ -12,16 +12,20 @@ What the page shows, as meshcat tree nodes (the tree is in the "Open Controls" p
   all zero, hence black in meshcat): the triangles Pinocchio loaded are re-sent with
   normals computed here, smooth up to a crease angle of 35 degrees.
 * ``frames/<label>``: a tool frame as an RGB triad (x red, y green, z blue) with a
-  small sphere of the frame's colour at its origin; spheres shrink from the first
-  frame to the last, so frames that nearly coincide stay visible.
+  sphere of the frame's colour at its origin; where several frames nearly coincide
+  (within 3 cm), the first one's sphere is small and opaque and the next ones' larger
+  and translucent: concentric halos.
 * ``targets``: a sphere at each target; ``errors``: a tube from each target to
   ``target + magnify * (reached - target)`` ending in a small ball, the factor stated
   in the legend ("errors x100").
+  Frames, targets and errors are drawn over the robot (no depth test): they sit in
+  or under the tool flange.
 * ``points``: an optional point cloud.
 
 Positions are given in the robot's base frame (``robot.base_frame``, m) and drawn in
 the Pinocchio world frame of the URDF: ``p_world = robot.base_in_world @ p_base``.
-The camera looks at the centre of the scene from the side of the targets, from far
+The camera looks at the centre of the scene (meshes, frames, targets, error tips,
+points) from 50 degrees beside the targets' direction and 20 degrees above, from far
 enough to see all of it; drag to orbit, right-drag to pan, wheel to zoom.
 
 Meshes are taken only from files that :func:`study.urdf.check_urdf` approved (mesh
@@ -87,6 +91,7 @@ __all__ = [
     "CHROMIUM_FLAGS",
     "SceneFrame",
     "SceneRobot",
+    "crease_normals",
     "demo_scene",
     "external_urls",
     "find_chromium",
@@ -101,6 +106,7 @@ TARGET_COLOR = 0xFFC107
 ERROR_COLOR = 0xFF1493
 POINT_COLOR = (0.9, 0.9, 0.9)
 CREASE_DEG = 35.0
+HALO_M = 0.03  # frames whose origins are closer than this are drawn as concentric halos
 GRID_CELL_M = 0.1  # meshcat's grid (20 m, 40 cells) is scaled to cells of this size
 CAMERA_FOV_DEG = 75.0  # meshcat's default perspective camera
 CAMERA_ELEVATION_DEG = 20.0
@@ -266,13 +272,16 @@ def crease_normals(vertices: np.ndarray, faces: np.ndarray, crease_deg: float = 
 
     Example:
         >>> cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-        >>> quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+        >>> quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6)]
+        >>> quads += [(0, 2, 6, 4), (1, 5, 7, 3)]
         >>> tris = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
         >>> positions, normals, _ = crease_normals(cube, tris)
         >>> positions.shape  # 8 corners x 3 faces: every edge of a cube is sharp
         (24, 3)
-        >>> sorted({tuple(n) for n in normals.round(6) + 0.0})[:2]
-        [(-1.0, 0.0, 0.0), (0.0, -1.0, 0.0)]
+        >>> len({tuple(n) for n in normals.round(6).tolist()})  # one per face, pointing out
+        6
+        >>> bool(np.all(np.einsum("ij,ij->i", normals, positions - 0.5) > 0))
+        True
     """
     vertices = np.asarray(vertices, dtype=float)
     faces = np.asarray(faces, dtype=np.int64)
@@ -289,7 +298,10 @@ def crease_normals(vertices: np.ndarray, faces: np.ndarray, crease_deg: float = 
     corner_face = np.repeat(np.arange(len(faces)), 3)
     cosine = np.einsum("ij,ij->i", vertex_normals[corner_vertex], face_normals[corner_face])
     smooth = cosine >= np.cos(np.radians(crease_deg))
-    key = np.stack([corner_vertex, np.where(smooth, -1, corner_face)], axis=1)
+    # Corners at one vertex share a normal if smooth, or if their faces are coplanar.
+    flat_key = np.round(face_normals[corner_face] * 1e4).astype(np.int64)
+    flat_key[smooth] = 2 * 10**4  # outside [-1e4, 1e4]: one key for the smooth corners
+    key = np.column_stack([corner_vertex, flat_key])
     unique_keys, inverse = np.unique(key, axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     first = np.zeros(len(unique_keys), dtype=np.int64)
@@ -305,7 +317,9 @@ def _sphere(radius: float, rings: int = 8, segments: int = 14):
     theta = np.linspace(0.0, np.pi, rings + 1)
     phi = np.linspace(0.0, 2.0 * np.pi, segments + 1)
     t, p = np.meshgrid(theta, phi, indexing="ij")
-    normals = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
+    normals = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(
+        -1, 3
+    )
     idx = np.arange((rings + 1) * (segments + 1)).reshape(rings + 1, segments + 1)
     a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
     c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
@@ -331,7 +345,11 @@ def _spheres(centers: np.ndarray, radius: float):
 def _tube(start: np.ndarray, end: np.ndarray, radius: float, segments: int = 10):
     """An open cylinder from ``start`` to ``end``: ``(positions, normals, faces)``."""
     axis = end - start
-    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 * np.linalg.norm(axis) else np.array([0.0, 1.0, 0.0])
+    helper = (
+        np.array([1.0, 0.0, 0.0])
+        if abs(axis[0]) < 0.9 * np.linalg.norm(axis)
+        else np.array([0.0, 1.0, 0.0])
+    )
     u = _unit(np.cross(axis, helper))
     w = _unit(np.cross(axis, u))
     angle = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
@@ -340,7 +358,9 @@ def _tube(start: np.ndarray, end: np.ndarray, radius: float, segments: int = 10)
     normals = np.concatenate([ring, ring])
     i = np.arange(segments)
     j = (i + 1) % segments
-    faces = np.concatenate([np.stack([i, j, j + segments], 1), np.stack([i, j + segments, i + segments], 1)])
+    faces = np.concatenate(
+        [np.stack([i, j, j + segments], 1), np.stack([i, j + segments, i + segments], 1)]
+    )
     return positions, normals, faces
 
 
@@ -380,7 +400,9 @@ class _RobotDrawing(MeshcatVisualizer):
     def loadMeshFromFile(self, geometry_object):  # noqa: N802 (Pinocchio's name)
         path = Path(geometry_object.meshPath).resolve()
         if path not in self.approved:
-            self.failures.append(f"mesh {geometry_object.meshPath!r} was not approved by check_urdf")
+            self.failures.append(
+                f"mesh {geometry_object.meshPath!r} was not approved by check_urdf"
+            )
             return None
         mesh = geometry_object.geometry
         if not isinstance(mesh, coal.BVHModelBase) or mesh.num_tris == 0:
@@ -398,28 +420,40 @@ def _geometry_model(robot) -> tuple[pin.GeometryModel, set[Path]]:
     approved = {path.resolve() for path in check_urdf(urdf_path, package_dirs)}
     try:
         geometry = pin.buildGeomFromUrdf(
-            robot.model, str(urdf_path), pin.GeometryType.COLLISION, package_dirs=[str(d) for d in package_dirs]
+            robot.model,
+            str(urdf_path),
+            pin.GeometryType.COLLISION,
+            package_dirs=[str(d) for d in package_dirs],
         )
     except (RuntimeError, ValueError) as error:
-        raise RobotError(f"{urdf_path}: Pinocchio cannot load the collision meshes: {error}") from None
+        raise RobotError(
+            f"{urdf_path}: Pinocchio cannot load the collision meshes: {error}"
+        ) from None
     for obj in geometry.geometryObjects:
         if isinstance(obj.geometry, coal.ShapeBase):  # a box, cylinder...: no file
             continue
         if Path(obj.meshPath).resolve() not in approved:
-            raise RobotError(f"{urdf_path}: mesh {obj.meshPath!r} refused: check_urdf did not approve it")
+            raise RobotError(
+                f"{urdf_path}: mesh {obj.meshPath!r} refused: check_urdf did not approve it"
+            )
     return geometry, approved
 
 
-def _draw_robot(vis, robot, geometry, approved, posture: SceneRobot, node: str, color: int, opacity: float):
+def _draw_robot(
+    vis, robot, geometry, approved, posture: SceneRobot, node: str, color: int, opacity: float
+):
     drawing = _RobotDrawing(robot.model, geometry, approved)
     drawing.initViewer(viewer=vis)
     rgba = [((color >> s) & 0xFF) / 255.0 for s in (16, 8, 0)] + [opacity]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         drawing.loadViewerModel(rootNodeName=node, visual_color=rgba)
-    skipped = [str(w.message).splitlines()[0] for w in caught if issubclass(w.category, UserWarning)]
+    skipped = [
+        str(w.message).splitlines()[0] for w in caught if issubclass(w.category, UserWarning)
+    ]
     if drawing.failures or skipped:
-        raise RobotError(f"{robot.spec.urdf_path}: cannot draw the robot: {'; '.join(drawing.failures + skipped)}")
+        problems = "; ".join(drawing.failures + skipped)
+        raise RobotError(f"{robot.spec.urdf_path}: cannot draw the robot: {problems}")
     drawing.display(np.asarray(posture.q, dtype=float))
     extent = [m.translation for m in drawing.data.oMi]
     for k, obj in enumerate(geometry.geometryObjects):
@@ -462,52 +496,55 @@ def _css(color: int) -> str:
     return f"#{int(color) & 0xFFFFFF:06x}"
 
 
-def _legend(title, postures, posture_colors, frames, n_targets, errors_m, magnify, n_points) -> str:
+_LEGEND_STYLE = (
+    "#study-legend{position:absolute;left:10px;top:10px;z-index:10;max-width:40vw;"
+    "background:rgba(255,255,255,0.86);color:#222;border-radius:6px;padding:8px 11px;"
+    "font:13px/1.45 sans-serif;box-shadow:0 1px 4px rgba(0,0,0,0.35);pointer-events:none}"
+    "#study-legend .t{font-weight:bold;font-size:14px;margin-bottom:3px}"
+    "#study-legend .h{color:#555;margin-top:4px}"
+    "#study-legend .f{color:#666;font-size:11px;margin-top:5px}"
+    "#study-legend .sw{display:inline-block;width:22px;height:11px;margin-right:6px;"
+    "border:1px solid #777;vertical-align:-1px}"
+    "#study-legend .dot{display:inline-block;width:10px;height:10px;border-radius:50%;"
+    "margin:0 8px 0 6px;border:1px solid #555;vertical-align:-1px}"
+    "#study-legend .dot.small{width:6px;height:6px;background:#ddd}"
+    "#study-legend .bar{display:inline-block;width:22px;height:4px;margin-right:6px;"
+    "vertical-align:3px}"
+    "#study-legend b{font-weight:bold}"
+)
+
+
+def _swatch(kind: str, color: int, text: str, opacity: float = 1.0) -> str:
+    style = f"background:{_css(color)}" + (f";opacity:{opacity:g}" if opacity != 1.0 else "")
+    return f'<div><span class="{kind}" style="{style}"></span>{text}</div>'
+
+
+def _legend(title, postures, posture_colors, frames, n_targets, errors_m, magnify, n_points):
+    """The legend: a ``<style>`` and a ``<div id="study-legend">``, labels HTML-escaped."""
     e = html_lib.escape
-    rows = []
-    if title:
-        rows.append(f'<div class="t">{e(title)}</div>')
+    rows = [f'<div class="t">{e(title)}</div>'] if title else []
     if postures:
         rows.append('<div class="h">robot postures</div>')
         for posture, (color, opacity) in zip(postures, posture_colors, strict=True):
-            rows.append(
-                f'<div><span class="sw" style="background:{_css(color)};opacity:{opacity:g}"></span>'
-                f"{e(posture.label)}</div>"
-            )
+            rows.append(_swatch("sw", color, e(posture.label), opacity))
     if frames:
-        rows.append('<div class="h">tool frames <span class="x">x</span> <span class="y">y</span> '
-                    '<span class="z">z</span></div>')
-        for frame in frames:
-            rows.append(f'<div><span class="dot" style="background:{_css(frame.color)}"></span>{e(frame.label)}</div>')
+        axes = " ".join(
+            f'<b style="color:{_css(c)}">{a}</b>' for a, c in zip("xyz", AXIS_COLORS, strict=True)
+        )
+        rows.append(f'<div class="h">tool frames {axes}</div>')
+        rows += [_swatch("dot", frame.color, e(frame.label)) for frame in frames]
     if n_targets:
-        rows.append(f'<div><span class="dot" style="background:{_css(TARGET_COLOR)}"></span>targets ({n_targets})</div>')
+        rows.append('<div class="h">targets</div>')
+        rows.append(_swatch("dot", TARGET_COLOR, f"{n_targets} targets"))
     if errors_m is not None and len(errors_m):
         mm = errors_m * 1e3
-        rows.append(
-            f'<div><span class="bar" style="background:{_css(ERROR_COLOR)}"></span>'
-            f"errors &times;{magnify:g}: max {mm.max():.2f} mm, mean {mm.mean():.2f} mm</div>"
-        )
+        text = f"errors &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"
+        rows.append(_swatch("bar", ERROR_COLOR, text))
     if n_points:
-        rows.append(f'<div><span class="dot small"></span>points ({n_points})</div>')
-    rows.append(f'<div class="f">grid {GRID_CELL_M:g} m &middot; drag: orbit &middot; right-drag: pan &middot; wheel: zoom</div>')
-    style = (
-        "#study-legend{position:absolute;left:10px;top:10px;z-index:10;max-width:40vw;"
-        "background:rgba(255,255,255,0.86);color:#222;border-radius:6px;padding:8px 11px;"
-        "font:13px/1.45 sans-serif;box-shadow:0 1px 4px rgba(0,0,0,0.35);pointer-events:none}"
-        "#study-legend .t{font-weight:bold;font-size:14px;margin-bottom:3px}"
-        "#study-legend .h{color:#555;margin-top:4px}"
-        "#study-legend .f{color:#666;font-size:11px;margin-top:5px}"
-        "#study-legend .sw{display:inline-block;width:22px;height:11px;margin-right:6px;"
-        "border:1px solid #777;vertical-align:-1px}"
-        "#study-legend .dot{display:inline-block;width:10px;height:10px;border-radius:50%;"
-        "margin:0 8px 0 6px;border:1px solid #555;vertical-align:-1px}"
-        "#study-legend .dot.small{width:6px;height:6px;background:#ddd}"
-        "#study-legend .bar{display:inline-block;width:22px;height:4px;margin-right:6px;vertical-align:3px}"
-        f"#study-legend .x{{color:{_css(AXIS_COLORS[0])}}}#study-legend .y{{color:{_css(AXIS_COLORS[1])}}}"
-        f"#study-legend .z{{color:{_css(AXIS_COLORS[2])}}}"
-        "#study-legend .x,#study-legend .y,#study-legend .z{font-weight:bold}"
-    )
-    return f'<style>{style}</style>\n<div id="study-legend">{"".join(rows)}</div>\n'
+        rows.append(f'<div><span class="dot small"></span>{n_points} points</div>')
+    hints = "drag: orbit &middot; right-drag: pan &middot; wheel: zoom"
+    rows.append(f'<div class="f">grid {GRID_CELL_M:g} m &middot; {hints}</div>')
+    return f'<style>{_LEGEND_STYLE}</style>\n<div id="study-legend">{"".join(rows)}</div>\n'
 
 
 def external_urls(page: str) -> list[str]:
@@ -543,14 +580,15 @@ def _camera(vis, center_world: np.ndarray, offset_world: np.ndarray) -> str:
     target = ",".join(f"{v:.6f}" for v in to_three @ center_world)
     return (
         "<script>\n(function(){if(typeof viewer==='undefined'){return;}"
-        f"viewer.controls.target.set({target});viewer.controls.update();viewer.set_dirty();}})();\n</script>\n"
+        f"viewer.controls.target.set({target});"
+        "viewer.controls.update();viewer.set_dirty();})();\n</script>\n"
     )
 
 
 def _frame_camera(points_world: np.ndarray, toward_world: np.ndarray, base_in_world: np.ndarray):
     low, high = points_world.min(axis=0), points_world.max(axis=0)
     center = 0.5 * (low + high)
-    radius = float(np.max(np.linalg.norm(points_world - center, axis=1))) + 0.02
+    radius = max(float(np.max(np.linalg.norm(points_world - center, axis=1))) + 0.02, 0.3)
     up = base_in_world[:3, 2]
     horizontal = toward_world - up * (toward_world @ up)
     if np.linalg.norm(horizontal) < 1e-6:
@@ -559,11 +597,12 @@ def _frame_camera(points_world: np.ndarray, toward_world: np.ndarray, base_in_wo
     side = np.cross(up, horizontal)
     az, el = np.radians(CAMERA_AZIMUTH_DEG), np.radians(CAMERA_ELEVATION_DEG)
     direction = np.cos(el) * (np.cos(az) * horizontal + np.sin(az) * side) + np.sin(el) * up
-    distance = radius / np.sin(np.radians(CAMERA_FOV_DEG) / 2.0)
+    distance = 0.9 * radius / np.sin(np.radians(CAMERA_FOV_DEG) / 2.0)
     return center, distance * direction
 
 
 def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to a temporary file next to ``path``, then rename it."""
     folder = path.parent
     if not folder.is_dir():
         raise OutputError(f"{path}: cannot write the scene: folder {folder} does not exist")
@@ -571,12 +610,12 @@ def _write_atomic(path: Path, text: str) -> None:
         raise OutputError(f"{path}: cannot write the scene: it is a folder")
     mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
     try:
-        handle = tempfile.NamedTemporaryFile("wb", dir=folder, prefix=f".{path.name}.", suffix=".tmp", delete=False)
+        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as error:
         raise OutputError(f"{path}: cannot write the scene: {error.strerror}") from None
-    temporary = Path(handle.name)
+    temporary = Path(name)
     try:
-        with handle:
+        with os.fdopen(fd, "wb") as handle:
             handle.write(text.encode("utf-8"))
             handle.flush()
             os.fsync(handle.fileno())
@@ -634,7 +673,9 @@ def write_scene(
     for posture in postures:
         q = np.asarray(posture.q, dtype=float)
         if q.shape != (robot.model.nq,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"posture {posture.label!r}: q must be {robot.model.nq} finite angles, found {q!r}")
+            raise ValueError(
+                f"posture {posture.label!r}: q must be {robot.model.nq} finite angles, found {q!r}"
+            )
     for frame in frames:
         pose = np.asarray(frame.pose_in_base, dtype=float)
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
@@ -661,6 +702,7 @@ def write_scene(
     grid[:3, :3] = base_in_world[:3, :3] @ grid[:3, :3]
     grid[:3, 3] = base_in_world[:3, 3]
     vis["/Grid"].set_transform(grid)
+    vis["/Axes"].set_property("visible", False)  # the world's axes: the base frame is turned
     extent: list[np.ndarray] = [base_in_world[:3, 3]]
 
     posture_colors = [
@@ -670,7 +712,9 @@ def write_scene(
     for posture, name, (color, opacity) in zip(
         postures, _node_names([p.label for p in postures]), posture_colors, strict=True
     ):
-        extent += _draw_robot(vis, robot, geometry, approved, posture, f"robots/{name}", color, opacity)
+        extent += _draw_robot(
+            vis, robot, geometry, approved, posture, f"robots/{name}", color, opacity
+        )
 
     axis_m, axis_radius_m = 0.1, 0.004
     cylinder_to_axis = [  # meshcat cylinders lie along y: turn them onto x, y, z
@@ -679,7 +723,7 @@ def write_scene(
         np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
     ]
     frame_origins: list[np.ndarray] = []
-    for i, (frame, name) in enumerate(zip(frames, _node_names([f.label for f in frames]), strict=True)):
+    for frame, name in zip(frames, _node_names([f.label for f in frames]), strict=True):
         node = vis[f"frames/{name}"]
         frame_in_world = base_in_world @ np.asarray(frame.pose_in_base, dtype=float)
         node.set_transform(frame_in_world)
@@ -690,19 +734,25 @@ def write_scene(
             placement[:3, 3] = np.eye(3)[k] * axis_m / 2.0
             node[axis].set_object(mg.Cylinder(axis_m, axis_radius_m), _overlay(AXIS_COLORS[k]))
             node[axis].set_transform(placement)
-        radius = max(0.016 - 0.004 * i, 0.006)
-        node["origin"].set_object(mg.Sphere(radius), _overlay(frame.color, 0.55 if i < len(frames) - 1 else 1.0))
+        # rank: how many earlier frames share this origin (within HALO_M): halo number
+        rank = sum(np.linalg.norm(o - frame_in_world[:3, 3]) < HALO_M for o in frame_origins[:-1])
+        radius, opacity = 0.008 + 0.005 * rank, (1.0 if rank == 0 else max(0.5 - 0.1 * rank, 0.2))
+        node["origin"].set_object(mg.Sphere(radius), _overlay(frame.color, opacity))
 
     extent += frame_origins
     errors_m = None
     if targets is not None:
         targets_world = _to_world(base_in_world, targets)
-        vis["targets"].set_object(_ShadedMesh(*_spheres(targets_world, 0.009)), _overlay(TARGET_COLOR))
+        vis["targets"].set_object(
+            _ShadedMesh(*_spheres(targets_world, 0.009)), _overlay(TARGET_COLOR)
+        )
         extent += list(targets_world)
         if reached is not None:
             errors_m = np.linalg.norm(reached - targets, axis=1)
             tips_world = _to_world(base_in_world, targets + magnify * (reached - targets))
-            vis["errors"].set_object(_ShadedMesh(*_arrows(targets_world, tips_world, 0.0035)), _overlay(ERROR_COLOR))
+            vis["errors"].set_object(
+                _ShadedMesh(*_arrows(targets_world, tips_world, 0.0035)), _overlay(ERROR_COLOR)
+            )
             extent += list(tips_world)
     if points is not None and len(points):
         points_world = _to_world(base_in_world, points)
@@ -722,10 +772,18 @@ def write_scene(
 
     page = vis.static_html()
     legend = _legend(
-        title, postures, posture_colors, frames, 0 if targets is None else len(targets),
-        errors_m, magnify, 0 if points is None else len(points),
+        title,
+        postures,
+        posture_colors,
+        frames,
+        0 if targets is None else len(targets),
+        errors_m,
+        magnify,
+        0 if points is None else len(points),
     )
-    page = page.replace("<title>MeshCat</title>", f"<title>{html_lib.escape(title or 'robot scene')}</title>", 1)
+    page = page.replace(
+        "<title>MeshCat</title>", f"<title>{html_lib.escape(title or 'robot scene')}</title>", 1
+    )
     page = page.replace("</body>", legend + camera_script + "</body>", 1)
     _write_atomic(path, page)
     return path
@@ -769,7 +827,9 @@ def screenshot(
     """
     browser = chromium or find_chromium()
     if browser is None:
-        raise OutputError("chromium not found: install Debian's chromium (apt-get install chromium)")
+        raise OutputError(
+            "chromium not found: install Debian's chromium (apt-get install chromium)"
+        )
     page, png = Path(page).resolve(), Path(png).resolve()
     with tempfile.TemporaryDirectory(prefix="study-chromium-") as profile:
         command = [
@@ -785,12 +845,18 @@ def screenshot(
         command.append(page.as_uri())
         png.unlink(missing_ok=True)
         try:
-            result = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s, check=False)
+            result = subprocess.run(
+                command, capture_output=True, text=True, timeout=timeout_s, check=False
+            )
         except subprocess.TimeoutExpired:
             raise OutputError(f"{png}: chromium did not finish within {timeout_s:g} s") from None
+        except OSError as error:
+            raise OutputError(f"{png}: cannot run {browser}: {error.strerror}") from None
     if not png.is_file():
         tail = " ".join(result.stderr.strip().splitlines()[-3:])
-        raise OutputError(f"{png}: chromium wrote no screenshot (exit status {result.returncode}): {tail}")
+        raise OutputError(
+            f"{png}: chromium wrote no screenshot (exit status {result.returncode}): {tail}"
+        )
     return png
 
 
@@ -805,7 +871,7 @@ def demo_scene(robot) -> dict:
 
     Two postures with the tool pointing down at the two targets (0.5155, 0, 0.1325) and
     (0.4323, 0.2567, 0.1325) m (base frame), three tool frames at posture A (a made-up
-    true tool 2.5 mm and 0.6 degrees off the nominal one, and a calibration 0.1 mm off
+    true tool 2.5 mm and 0.8 degrees off the nominal one, and a calibration 0.1 mm off
     the true one), errors of 0.1 mm and 3 mm.
 
     Args:
@@ -820,7 +886,7 @@ def demo_scene(robot) -> dict:
     true[:3, 3] += [0.0015, -0.0015, 0.0013]
     calibrated = true.copy()
     calibrated[:3, 3] += [0.0001, 0.0, 0.0]
-    directions = np.array([[1.0, 0.0, 0.0], [0.6, -0.6, 0.52915]])
+    directions = np.array([[1.0, 0.0, 0.0], [-0.2, 0.8, 0.6]])
     errors = np.array([0.0001, 0.003])[:, None] * _unit(directions)
     return {
         "postures": [SceneRobot("A (compensated)", DEMO_Q_A), SceneRobot("B", DEMO_Q_B)],

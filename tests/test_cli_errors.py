@@ -1,0 +1,475 @@
+"""The command line's error policy, one bad input per row of a table.
+
+Every bad input must give exit status 2, one line on stderr that names the file and the
+row, column or key, no traceback, and no output (neither the ``--out`` target nor a
+``.partial`` sibling). A bug gives exit status 1 and a log file holding the traceback.
+The messages are listed in ``docs/errors.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+import study.cli
+from study import load_robot
+
+REPO = Path(__file__).resolve().parent.parent
+POSES = 30
+TIMEOUT_S = 300
+
+
+def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """``python -m study ARGS`` in ``cwd``, the environment (STUDY_CACHE_DIR too) unchanged."""
+    return subprocess.run(
+        [sys.executable, "-m", "study", *args],
+        cwd=cwd,
+        env=dict(os.environ),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
+
+
+def small_config_text() -> str:
+    """configs/paper.toml cut down to run in seconds: 30 poses, 40 generations, no camera."""
+    text = (REPO / "configs" / "paper.toml").read_text(encoding="utf-8")
+    text = text[: text.index("[camera]")]
+    replacements = {
+        r"(?m)^poses = \d+": f"poses = {POSES}",
+        r"(?m)^generations = \d+": "generations = 40",
+        r"(?m)^workspace_poses = \d+": "workspace_poses = 50",
+        r"(?m)^compare_models = .*$": "compare_models = []",
+        r"(?m)^scene = .*$": "scene = false",
+    }
+    for pattern, new in replacements.items():
+        text, count = re.subn(pattern, new, text)
+        assert count == 1, pattern
+    return text
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """Good inputs, made once per module."""
+
+    folder: Path
+    good: str  # measurement CSV text, 30 poses
+    good_q: str  # the same with quaternion columns
+    calibration: Path  # a folder written by 'study calibrate'
+    config: str  # a small study config (TOML text)
+    urdf: str  # the UR5 URDF text
+    robot_toml: str  # robots/ur5.toml text
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> Inputs:
+    folder = tmp_path_factory.mktemp("good")
+    simulate = ["simulate", "--robot", "ur5", "--truth", "factory:tungkw", "--poses", str(POSES)]
+    simulate += ["--noise-mm", "0.02", "--seed", "1"]
+    for args in (
+        [*simulate, "--out", "good.csv"],
+        [*simulate, "--orientation-noise-deg", "0.01", "--out", "good_q.csv"],
+        ["calibrate", "--measurements", "good.csv", "--out", "cal", "--method", "lm", "--quiet"],
+    ):
+        done = run_cli(args, folder)
+        assert done.returncode == 0, done.stderr
+    return Inputs(
+        folder=folder,
+        good=(folder / "good.csv").read_text(encoding="utf-8"),
+        good_q=(folder / "good_q.csv").read_text(encoding="utf-8"),
+        calibration=folder / "cal",
+        config=small_config_text(),
+        urdf=load_robot("ur5").spec.urdf_path.read_text(encoding="utf-8"),
+        robot_toml=(REPO / "robots" / "ur5.toml").read_text(encoding="utf-8"),
+    )
+
+
+# --- making bad inputs --------------------------------------------------------------
+def rows(text: str) -> list[list[str]]:
+    return [line.split(",") for line in text.splitlines()]
+
+
+def joined(table: list[list[str]], newline: str = "\n") -> str:
+    return newline.join(",".join(r) for r in table) + newline
+
+
+def set_cell(text: str, line: int, column: str, value: str) -> str:
+    """Line numbers as an editor shows them (header = line 1)."""
+    table = rows(text)
+    table[line - 1][table[0].index(column)] = value
+    return joined(table)
+
+
+def millimetres(text: str) -> str:
+    table = rows(text)
+    for row in table[1:]:
+        for i in (6, 7, 8):
+            row[i] = repr(float(row[i]) * 1000)
+    return joined(table)
+
+
+def one_configuration(text: str) -> str:
+    table = rows(text)
+    return joined([table[0]] + [table[1]] * POSES)
+
+
+def non_unit_quaternion(text: str) -> str:
+    table = rows(text)
+    table[2][9:13] = ["0.9", "0.0", "0.0", "0.0"]
+    return joined(table)
+
+
+BILLION_LAUGHS = """<?xml version="1.0"?>
+<!DOCTYPE lolz [
+  <!ENTITY lol "lol">
+  <!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+  <!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">
+]>
+<robot name="lolz"><link name="&lol3;"/></robot>
+"""
+
+
+def first_mesh_is(urdf: str, filename: str) -> str:
+    new, count = re.subn(r'<mesh filename="[^"]*"', f'<mesh filename="{filename}"', urdf, count=1)
+    assert count == 1
+    return new
+
+
+def robot_toml(base: str, **keys: str) -> str:
+    for key, value in keys.items():
+        base, count = re.subn(rf'(?m)^{key} = ".*"$', f'{key} = "{value}"', base)
+        assert count == 1, key
+    return base
+
+
+# --- the table ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Case:
+    """A command line built from files written into the test's folder.
+
+    ``files(inputs)`` gives {relative path: text or bytes}; ``args`` may use ``{cal}`` for
+    the calibration folder, and text files ``{here}`` for the test's folder. ``expect``
+    are substrings of the one stderr line (regexes when ``regex``); ``status`` 0 cases run
+    ``check(folder)`` afterwards. ``out`` is the output path (None: the command writes none).
+    """
+
+    args: list[str]
+    files: Callable[[Inputs], dict[str, str | bytes]] = lambda i: {}
+    expect: tuple[str, ...] = ()
+    status: int = 2
+    out: str | None = "OUT"
+    regex: bool = False
+    check: Callable[[Path], None] | None = None
+
+
+CALIBRATE = ["calibrate", "--robot", "ur5", "--measurements", "BAD.csv", "--out", "OUT"]
+CALIBRATE += ["--method", "lm", "--quiet"]
+RUN = ["run", "study.toml", "--out", "OUT", "--quiet"]
+CHECK = ["check", "--robot", "robot/bad.toml", "--poses", "5"]
+
+
+def bad_csv(make: Callable[[Inputs], str | bytes]):
+    return lambda i: {"BAD.csv": make(i)}
+
+
+def bad_config(make: Callable[[str], str]):
+    return lambda i: {"study.toml": make(i.config)}
+
+
+def bad_robot(urdf_text: Callable[[Inputs], str] | None = None, **keys: str):
+    """robot/bad.toml: robots/ur5.toml with ``keys`` replaced, and robot/some.urdf."""
+
+    def files(i: Inputs) -> dict[str, str]:
+        out = {"robot/bad.toml": robot_toml(i.robot_toml, **keys)}
+        if urdf_text is not None:
+            out["robot/some.urdf"] = urdf_text(i)
+        return out
+
+    return files
+
+
+def check_duplicates(folder: Path) -> None:
+    report = json.loads((folder / "OUT" / "report.json").read_text(encoding="utf-8"))
+    assert report["measurements"]["duplicate_rows"] == [[2, POSES + 2]]
+
+
+def check_calibrated(folder: Path) -> None:
+    assert (folder / "OUT" / "report.json").is_file()
+    assert not (folder / "OUT" / "mine.txt").exists()
+
+
+CASES = {
+    # measurement files
+    "csv-empty": Case(CALIBRATE, bad_csv(lambda i: ""), ("BAD.csv: line 1: the file is empty",)),
+    "csv-no-header": Case(
+        CALIBRATE,
+        bad_csv(lambda i: i.good.split("\n", 1)[1]),
+        ("BAD.csv: line 1: found numbers", "where the header row should be"),
+    ),
+    "csv-missing-column": Case(
+        CALIBRATE,
+        bad_csv(lambda i: joined([r[:-1] for r in rows(i.good)])),
+        ("BAD.csv: line 1: missing column 'z'",),
+    ),
+    "csv-duplicate-column": Case(
+        CALIBRATE,
+        bad_csv(
+            lambda i: joined(
+                [r + (["x"] if n == 0 else ["0.1"]) for n, r in enumerate(rows(i.good))]
+            )
+        ),
+        ("BAD.csv: line 1: column 'x' appears twice",),
+    ),
+    "csv-non-numeric": Case(
+        CALIBRATE,
+        bad_csv(lambda i: set_cell(i.good, 4, "q3", "abc")),
+        ("BAD.csv: line 4, column 'q3': found 'abc'",),
+    ),
+    "csv-nan": Case(
+        CALIBRATE,
+        bad_csv(lambda i: set_cell(i.good, 2, "q3", "nan")),
+        ("BAD.csv: line 2, column 'q3': found 'nan'", "finite"),
+    ),
+    "csv-inf": Case(
+        CALIBRATE,
+        bad_csv(lambda i: set_cell(i.good, 5, "x", "-inf")),
+        ("BAD.csv: line 5, column 'x': found '-inf'", "finite"),
+    ),
+    "csv-wrong-field-count": Case(
+        CALIBRATE,
+        bad_csv(lambda i: joined([r[:-1] if n == 3 else r for n, r in enumerate(rows(i.good))])),
+        ("BAD.csv: line 4: found 8 fields; expected 9",),
+    ),
+    "csv-millimetres": Case(
+        CALIBRATE,
+        bad_csv(lambda i: millimetres(i.good)),
+        ("BAD.csv: line 2:", "looks like millimetres?"),
+    ),
+    "csv-joint-limit": Case(
+        CALIBRATE,
+        bad_csv(lambda i: set_cell(i.good, 3, "q3", "4.0")),
+        ("BAD.csv: line 3, column 'q3': found 4", "limits"),
+    ),
+    "csv-non-unit-quaternion": Case(
+        CALIBRATE,
+        bad_csv(lambda i: non_unit_quaternion(i.good_q)),
+        ("BAD.csv: line 3, columns qw, qx, qy, qz", "norm 0.9"),
+    ),
+    "csv-too-few-rows": Case(
+        CALIBRATE,
+        bad_csv(lambda i: joined(rows(i.good)[:4])),
+        (r"BAD\.csv.*: 3 training rows; .* need at least \d+ rows",),
+        regex=True,
+    ),
+    "csv-one-configuration": Case(  # fails inside the output folder: its parents go too
+        [*CALIBRATE[:5], "--out", "new/deeper/OUT", *CALIBRATE[7:]],
+        bad_csv(lambda i: one_configuration(i.good)),
+        (r"BAD\.csv.*rank-deficient.*cannot see d_\w+\[\d\]",),
+        out="new/deeper/OUT",
+        regex=True,
+    ),
+    "csv-bom-crlf-accepted": Case(
+        CALIBRATE,
+        bad_csv(lambda i: b"\xef\xbb\xbf" + joined(rows(i.good), "\r\n").encode()),
+        status=0,
+        check=lambda folder: (folder / "OUT" / "report.json").is_file() or pytest.fail("no report"),
+    ),
+    "csv-duplicate-row-accepted": Case(
+        CALIBRATE,
+        bad_csv(lambda i: i.good + i.good.splitlines()[1] + "\n"),
+        status=0,
+        check=check_duplicates,
+    ),
+    # configs
+    "config-unknown-key": Case(
+        RUN,
+        bad_config(lambda c: c.replace("noise_mm =", "nosie_mm =")),
+        ("study.toml [device]: unknown key 'nosie_mm'; did you mean 'noise_mm'?",),
+    ),
+    "config-wrong-type": Case(
+        RUN,
+        bad_config(lambda c: c.replace("trials = 5", 'trials = "five"')),
+        ("study.toml [experiment]: key 'trials': expected int, found str 'five'",),
+    ),
+    "config-negative-sigma": Case(
+        RUN,
+        bad_config(lambda c: c.replace("prior_length_mm = 1.0", "prior_length_mm = -1")),
+        ("study.toml [calibration]: key 'prior_length_mm': expected a value > 0, found -1",),
+    ),
+    "config-population-1": Case(
+        RUN,
+        bad_config(lambda c: c.replace("population = 200", "population = 1")),
+        ("study.toml [ga]: key 'population': expected at least 2, found 1",),
+    ),
+    "config-generations-0": Case(
+        RUN,
+        bad_config(lambda c: c.replace("generations = 40", "generations = 0")),
+        ("study.toml [ga]: key 'generations': expected a value > 0, found 0",),
+    ),
+    "config-missing-file": Case(
+        ["run", "nope.toml", "--out", "OUT", "--quiet"],
+        expect=("nope.toml: config file not found",),
+    ),
+    "config-malformed-toml": Case(
+        RUN,
+        bad_config(lambda c: c.replace("[device]", "[device")),
+        ("study.toml: not valid TOML", "line "),
+    ),
+    "config-unknown-robot": Case(
+        RUN,
+        bad_config(lambda c: c.replace('robot = "ur5"', 'robot = "ur55"')),
+        ("study.toml: key 'robot':", "'ur55' not found", "available robots are", "ur5"),
+    ),
+    "config-target-outside-workspace": Case(
+        RUN,
+        bad_config(
+            lambda c: re.sub(r"(?m)^targets_mm = .*$", "targets_mm = {A = [3000.0, 0.0, 100.0]}", c)
+        ),
+        ("study.toml [experiment]: key 'targets_mm.A'", "(3000.0, 0.0, 100.0) mm: unreachable"),
+    ),
+    # robot descriptions
+    "robot-urdf-missing": Case(
+        CHECK, bad_robot(urdf="missing.urdf"), ("missing.urdf: URDF file not found",), out=None
+    ),
+    "robot-urdf-not-xml": Case(
+        CHECK,
+        bad_robot(lambda i: "this is not <xml", urdf="some.urdf"),
+        ("some.urdf: malformed XML",),
+        out=None,
+    ),
+    "robot-urdf-xml-entities": Case(
+        CHECK,
+        bad_robot(lambda i: BILLION_LAUGHS, urdf="some.urdf"),
+        ("some.urdf: refused: the URDF uses XML entities or DTDs",),
+        out=None,
+    ),
+    "robot-mesh-etc-passwd": Case(
+        CHECK,
+        bad_robot(lambda i: first_mesh_is(i.urdf, "/etc/passwd"), urdf="some.urdf"),
+        ("some.urdf: mesh '/etc/passwd' refused",),
+        out=None,
+    ),
+    "robot-mesh-outside-package": Case(
+        CHECK,
+        bad_robot(lambda i: first_mesh_is(i.urdf, "../../x.stl"), urdf="some.urdf"),
+        ("some.urdf: mesh '../../x.stl' refused: it points outside",),
+        out=None,
+    ),
+    "robot-mesh-package-root": Case(
+        CHECK,
+        lambda i: {
+            "evil.stl": "solid evil\nendsolid evil\n",
+            **bad_robot(
+                lambda i: first_mesh_is(i.urdf, "package://{here}/evil.stl"), urdf="some.urdf"
+            )(i),
+        },
+        ("some.urdf: mesh 'package:///", "evil.stl' refused"),
+        out=None,
+    ),
+    "robot-unknown-tool-frame": Case(
+        CHECK,
+        bad_robot(tool_frame="tool9"),
+        ("bad.toml: key 'tool_frame': frame 'tool9' is not in", "frames are", "tool0"),
+        out=None,
+    ),
+    # outputs
+    "out-exists": Case(
+        [*CALIBRATE[:4], "good.csv", *CALIBRATE[5:]],
+        lambda i: {"good.csv": i.good, "OUT/mine.txt": "keep me"},
+        ("OUT: exists already; pass --force",),
+    ),
+    "out-exists-force": Case(
+        [*CALIBRATE[:4], "good.csv", *CALIBRATE[5:], "--force"],
+        lambda i: {"good.csv": i.good, "OUT/mine.txt": "keep me"},
+        status=0,
+        check=check_calibrated,
+    ),
+    "out-inside-a-file": Case(
+        [*CALIBRATE[:4], "good.csv", "--out", "good.csv/OUT", *CALIBRATE[7:]],
+        lambda i: {"good.csv": i.good},
+        ("good.csv/OUT: good.csv is not a folder",),
+        out=None,
+    ),
+    # usage
+    "usage-missing-measurements": Case(
+        ["calibrate", "--out", "OUT"],
+        expect=("study calibrate: error: the following arguments are required: --measurements",),
+    ),
+    # compensation
+    "compensate-unreachable": Case(
+        ["compensate", "--calibration", "{cal}", "--target", "3,0,0"],
+        expect=("target 3,0,0 m at (3000.0, 0.0, 0.0) mm: unreachable",),
+        out=None,
+    ),
+}
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(folder)): p.read_bytes() if p.is_file() else b"<dir>"
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+@pytest.mark.parametrize("case", list(CASES.values()), ids=list(CASES))
+def test_bad_input(case: Case, inputs: Inputs, tmp_path: Path):
+    for name, content in case.files(inputs).items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            content = content.replace("{here}", str(tmp_path))
+            path.write_text(content, encoding="utf-8", newline="")
+    before = snapshot(tmp_path)
+    args = [a.format(cal=inputs.calibration) for a in case.args]
+    done = run_cli(args, tmp_path)
+    message = done.stderr.strip()
+
+    assert "Traceback" not in done.stdout + done.stderr
+    assert done.returncode == case.status, done.stderr
+    if case.out is not None:
+        out = tmp_path / case.out
+        assert not list(out.parent.glob(f".{out.name}.partial*")), "a temporary folder remains"
+    if case.status == 0:
+        assert case.check is not None
+        case.check(tmp_path)
+        return
+    assert message and "\n" not in message, f"expected one line, found {done.stderr!r}"
+    for expected in case.expect:
+        if case.regex:
+            assert re.search(expected, message), (expected, message)
+        else:
+            assert expected in message, (expected, message)
+    # nothing written: the folder is exactly as before (an existing --out untouched)
+    assert snapshot(tmp_path) == before
+    if case.out is not None and case.out.split("/")[0] not in before:
+        assert not (tmp_path / case.out).exists()
+
+
+def test_bug_gives_status_1_and_a_log(monkeypatch, capsys, tmp_path):
+    """A bug (not a StudyError) exits 1 and prints the path of a log holding the traceback."""
+
+    def broken(args):
+        raise RuntimeError("deliberate bug for the test")
+
+    monkeypatch.setattr(study.cli, "cmd_check", broken)
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    status = study.cli.main(["check", "--poses", "5"])
+    err = capsys.readouterr().err.strip()
+    assert status == 1
+    assert "\n" not in err and "RuntimeError: deliberate bug for the test" in err
+    match = re.search(r"traceback in (\S+)$", err)
+    assert match, err
+    log = Path(match.group(1))
+    assert log.is_file() and log.parent == tmp_path
+    text = log.read_text(encoding="utf-8")
+    assert "Traceback" in text and "deliberate bug for the test" in text

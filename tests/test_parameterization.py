@@ -1,0 +1,89 @@
+"""The dh and complete parameterizations: CasADi, NumPy batch and Pinocchio agree."""
+
+import numpy as np
+import pytest
+
+from study.errors import ConfigError
+from study.errormodel import SymbolicModel, linearisation_check, measured_points_by_pinocchio
+from study.parameterization import Parameterization, kabsch
+
+POSITION_TOL_M = 1e-9
+JACOBIAN_TOL = 1e-6
+FD_STEP = 1e-6
+SIGMA = 1e-3
+
+CASES = [
+    ("dh", "known", "known"),
+    ("dh", "unknown", "unknown"),
+    ("complete", "known", "known"),
+    ("complete", "unknown", "unknown"),
+]
+
+
+def make(robot, rng, kind, frame, tool):
+    base_in_measurement = None
+    if frame == "unknown":
+        base_in_measurement = np.eye(4)
+        base_in_measurement[:3, 3] = [1.5, -0.4, 0.3]
+        base_in_measurement[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0] * np.array([1, 1, 1])
+        if np.linalg.det(base_in_measurement[:3, :3]) < 0:
+            base_in_measurement[:3, 0] *= -1
+    return Parameterization(robot, kind, base_in_measurement, frame, tool, tool_point_m=[0.01, 0.02, 0.05] if tool == "unknown" else None)
+
+
+@pytest.mark.parametrize(("kind", "frame", "tool"), CASES)
+def test_casadi_batch_and_pinocchio_agree(robot, rng, kind, frame, tool):
+    model = make(robot, rng, kind, frame, tool)
+    q = robot.sample_configurations(50, rng)
+    x = rng.normal(0, SIGMA, model.n)
+    casadi = model.positions(q, x)
+    batch = model.batch(q)(np.stack([x, 0 * x]))
+    pinocchio = measured_points_by_pinocchio(model, x, q)
+    assert np.max(np.abs(casadi - pinocchio)) < POSITION_TOL_M
+    assert np.max(np.abs(batch[0] - pinocchio)) < POSITION_TOL_M
+    assert np.max(np.abs(batch[1] - measured_points_by_pinocchio(model, 0 * x, q))) < POSITION_TOL_M
+
+
+@pytest.mark.parametrize(("kind", "frame", "tool"), CASES)
+def test_jacobian_matches_central_differences(robot, rng, kind, frame, tool):
+    model = make(robot, rng, kind, frame, tool)
+    q = robot.sample_configurations(5, rng)
+    x = rng.normal(0, SIGMA, model.n)
+    jacobians = model.jacobians(q, x)
+    for k in range(model.n):
+        step = np.zeros(model.n)
+        step[k] = FD_STEP
+        fd = (measured_points_by_pinocchio(model, x + step, q) - measured_points_by_pinocchio(model, x - step, q)) / (2 * FD_STEP)
+        np.testing.assert_allclose(jacobians[:, :, k], fd, atol=JACOBIAN_TOL, err_msg=model.names[k])
+
+
+def test_dh_parameterization_equals_symbolic_model(robot, rng):
+    q = robot.sample_configurations(20, rng)
+    x = rng.normal(0, SIGMA, 24)
+    model = Parameterization(robot, "dh")
+    np.testing.assert_allclose(model.positions(q, x), SymbolicModel.for_robot(robot).positions(q, x), atol=1e-12)
+    np.testing.assert_allclose(model.jacobians(q, x), SymbolicModel.for_robot(robot).jacobians(q, x), atol=1e-12)
+
+
+def test_complete_model_linearisation_is_quadratic(robot, rng):
+    model = Parameterization(robot, "complete")
+    check = linearisation_check(model, rng.normal(0, SIGMA, model.n), robot.sample_configurations(50, rng))
+    assert 3.5 < check["remainder_ratio"] < 4.5
+
+
+def test_kabsch_recovers_a_rigid_transform(rng):
+    points = rng.normal(size=(20, 3))
+    truth = np.eye(4)
+    truth[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    if np.linalg.det(truth[:3, :3]) < 0:
+        truth[:3, 0] *= -1
+    truth[:3, 3] = [1.0, 2.0, 3.0]
+    moved = points @ truth[:3, :3].T + truth[:3, 3]
+    np.testing.assert_allclose(kabsch(points, moved), truth, atol=1e-12)
+
+
+def test_bad_choices_are_refused(robot):
+    with pytest.raises(ConfigError, match="model 'hayati'"):
+        Parameterization(robot, "hayati")
+    with pytest.raises(ConfigError, match="tool_point"):
+        Parameterization(robot, "dh", tool_point="maybe")

@@ -1,0 +1,84 @@
+"""The UR5 description, D-H offsets on the Pinocchio model, and the D-H chain."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from study import DHOffsets, RobotError, load_robot
+from study.dh import batched_tool_positions, frame_poses, parameter_names
+from study.errors import ConfigError
+
+POSITION_TOL_M = 1e-9
+ANGLE_TOL_RAD = 1e-9
+SIGMA_LENGTH_M = 1e-3
+SIGMA_ANGLE_RAD = np.deg2rad(0.1)
+
+
+def random_offsets(rng):
+    angle = np.array([n.endswith("_rad", 0, n.index("[")) for n in parameter_names()])
+    return DHOffsets.from_vector(rng.normal(0, 1, 24) * np.where(angle, SIGMA_ANGLE_RAD, SIGMA_LENGTH_M))
+
+
+def rotation_angle(a, b):
+    return np.linalg.norm(pin.log3(a.T @ b))
+
+
+def test_zero_offsets_dh_chain_equals_urdf_tool0(robot, rng):
+    q = robot.sample_configurations(1000, rng)
+    from_urdf = robot.tool_pose(q)
+    for qi, pose in zip(q, from_urdf, strict=True):
+        chain = frame_poses(robot.dh, qi)[-1] @ robot.tool_in_flange
+        assert np.linalg.norm(chain[:3, 3] - pose[:3, 3]) < POSITION_TOL_M
+        assert rotation_angle(chain[:3, :3], pose[:3, :3]) < ANGLE_TOL_RAD
+
+
+def test_base_frame_is_base_link_rotated_by_pi(robot):
+    base_link = robot.model.frames[robot.model.getFrameId("base_link")].placement.homogeneous
+    expected = base_link @ np.diag([-1.0, -1.0, 1.0, 1.0])
+    np.testing.assert_allclose(robot.base_in_world, expected, atol=1e-12)
+
+
+def test_offsets_model_equals_perturbed_dh_chain(robot, rng):
+    for _ in range(5):
+        offsets = random_offsets(rng)
+        q = robot.sample_configurations(100, rng)
+        poses = robot.tool_pose(q, offsets)
+        table = robot.dh.perturbed(offsets)
+        for qi, pose in zip(q, poses, strict=True):
+            chain = frame_poses(table, qi)[-1] @ robot.tool_in_flange
+            assert np.linalg.norm(chain[:3, 3] - pose[:3, 3]) < POSITION_TOL_M
+            assert rotation_angle(chain[:3, :3], pose[:3, :3]) < ANGLE_TOL_RAD
+        batched = batched_tool_positions(robot.dh, q, offsets.to_vector()[None])[0]
+        assert np.max(np.linalg.norm(batched - poses[:, :3, 3], axis=1)) < POSITION_TOL_M
+
+
+def test_offsets_round_trip_and_names():
+    x = np.arange(24.0)
+    offsets = DHOffsets.from_vector(x)
+    np.testing.assert_array_equal(offsets.to_vector(), x)
+    assert offsets.names[5] == "d_alpha_rad[5]" and offsets.names[23] == "d_d_m[5]"
+    assert offsets.as_dict()["d_theta_rad[5]"] == 17.0
+    with pytest.raises(ConfigError):
+        DHOffsets.from_vector(np.zeros(23))
+
+
+def test_tool_position_shapes_and_units(robot):
+    single = robot.tool_position(np.zeros(6))
+    assert single.shape == (3,)
+    # the stretched UR5 reaches a2 + a3 = 0.81725 m along -x of its base frame
+    assert single[0] == pytest.approx(-0.81725, abs=1e-12)
+    assert robot.tool_position(np.zeros((4, 6))).shape == (4, 3)
+
+
+def test_unknown_robot_lists_available():
+    with pytest.raises(ConfigError, match="available robots are .*ur5"):
+        load_robot("ur55")
+
+
+def test_wrong_dh_table_is_refused(tmp_path, robot):
+    text = robot.spec.source.read_text().replace("0.10915", "0.2")
+    text = text.replace('urdf = "example-robot-data:ur5"', f'urdf = "{robot.spec.urdf_path}"')
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(RobotError, match="does not reproduce"):
+        load_robot(path)
