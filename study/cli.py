@@ -217,8 +217,8 @@ def cmd_view(args) -> int:
         pose = tool_down_pose(np.array(xyz_mm) * 1e-3)
         q = compensate(robot, model, x, pose, "ik", f"target {name}")
         postures.append(SceneRobot(f"{name} (compensated)", q))
-        frames += [SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xE0A030),
-                   SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated), 0x3070E0)]
+        frames += [SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
+                   SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated), 0x30C0E0)]
         targets.append(pose[:3, 3])
     out = Path(args.out) if args.out else Path(args.calibration) / "scene.html"
     with output_file(out, args.force or args.out is None) as temporary:

@@ -304,9 +304,9 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         q = c["calibrated"]
         postures.append(SceneRobot(f"{name} (compensated)", q))
         frames += [
-            SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xE0A030),
-            SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated_model), 0x3070E0),
-            SceneFrame(f"{name} true", truth.tool_pose(q), 0x30B050),
+            SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
+            SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated_model), 0x30C0E0),
+            SceneFrame(f"{name} true", truth.tool_pose(q), 0xE05020),
         ]
         targets.append(c["pose"][:3, 3])
         reached.append(truth.tool_position(c["conventional"]))
