@@ -10,8 +10,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -365,8 +367,18 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:
         return int(exit_.code or 0)
+    from . import outputs
+
+    outputs.reset_interrupt()
+    previous = signal.getsignal(signal.SIGINT)
+    catch = previous is signal.default_int_handler and threading.current_thread() is threading.main_thread()
+    if catch:  # remember a Ctrl-C even where a library swallows the KeyboardInterrupt
+        signal.signal(signal.SIGINT, outputs.note_interrupt)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        if outputs.interrupt_requested():
+            raise KeyboardInterrupt
+        return status
     except StudyError as error:
         print(f"study {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
@@ -380,6 +392,9 @@ def main(argv: list[str] | None = None) -> int:
         log = _bug_log(error)
         print(f"study {args.command}: internal error ({type(error).__name__}: {error}); traceback in {log}", file=sys.stderr)
         return 1
+    finally:
+        if catch:
+            signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

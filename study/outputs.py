@@ -18,6 +18,31 @@ import numpy as np
 
 from .errors import OutputError
 
+_interrupt = {"requested": False}
+
+
+def note_interrupt(signum=None, frame=None) -> None:
+    """A SIGINT handler: remember the Ctrl-C, then raise KeyboardInterrupt.
+
+    A library may swallow the KeyboardInterrupt (CasADi's Python callbacks do); the
+    remembered request still stops every output from being renamed into place.
+    """
+    _interrupt["requested"] = True
+    raise KeyboardInterrupt
+
+
+def interrupt_requested() -> bool:
+    return _interrupt["requested"]
+
+
+def reset_interrupt() -> None:
+    _interrupt["requested"] = False
+
+
+def _commit_point() -> None:
+    if _interrupt["requested"]:
+        raise KeyboardInterrupt
+
 
 def _temporary_sibling(target: Path) -> Path:
     return target.parent / f".{target.name}.partial-{os.getpid()}"
@@ -69,6 +94,7 @@ def output_folder(target: Path | str, force: bool = False):
         shutil.rmtree(temporary, ignore_errors=True)
         _attempt(temporary.mkdir, target, "cannot make a temporary folder next to it")
         yield temporary
+        _commit_point()
         if target.exists():
             old = target.parent / f".{target.name}.old-{os.getpid()}"
             os.replace(target, old)
@@ -93,6 +119,7 @@ def output_file(target: Path | str, force: bool = False):
     temporary = _temporary_sibling(target)
     try:
         yield temporary
+        _commit_point()
         os.replace(temporary, target)
     except BaseException:
         temporary.unlink(missing_ok=True)
