@@ -35,6 +35,10 @@ LOSSES = ("linear", "soft_l1", "huber")
 REFERENCE_POSES = 100
 MAD_TO_SIGMA = 1.4826
 PAPER_MIN_COORDINATE_M = 1e-9
+#: A re-analysis at the fit may add parameters only while the problem stays this well
+#: conditioned: near-parallel joints otherwise "see" D-H d offsets that walk to hundreds
+#: of metres (as UR controllers store them).
+CONDITION_LIMIT = 1e4
 #: With ga+lm, the GA hands over after this many generations without progress.
 GA_LM_STALL = 30
 
@@ -312,6 +316,13 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
     if "lm" in settings.method:
         clock = time.perf_counter()
         x, std, outliers, noise, lm_record = _lm_stage(model, q, measured, x, index, sigma, settings, measurements.rows[train])
+        # What the data see can depend on where the fit lands (a marker found off axis 6
+        # makes its rotation visible): analyse again there, and refit if more is seen.
+        refined = analyse(stacked_jacobian(model, q, x), model.names)
+        if refined.rank > report.rank and refined.condition_number <= CONDITION_LIMIT:
+            report, index = refined, refined.identifiable
+            x, std, outliers, noise, lm_record = _lm_stage(model, q, measured, x, index, sigma, settings, measurements.rows[train])
+            lm_record["reanalysed_at_fit"] = True
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measured).ravel()

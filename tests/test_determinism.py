@@ -130,3 +130,25 @@ def test_interrupted_run_leaves_nothing(tmp_path, delay_s):
     assert not (tmp_path / "OUT").exists()
     assert not list(tmp_path.glob(".OUT.*")), "a temporary folder remains"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
+
+
+def test_swallowed_interrupt_still_writes_nothing(monkeypatch, capsys, tmp_path):
+    """A Ctrl-C that a library swallows (CasADi's callbacks do) still stops the output."""
+    import study.cli
+    from study.outputs import output_folder
+
+    def swallowing(args):
+        with output_folder(tmp_path / "OUT") as folder:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1)  # the handler runs here
+            except KeyboardInterrupt:
+                pass  # what the library does
+            (folder / "report.json").write_text("{}\n", encoding="utf-8")
+        return 0
+
+    monkeypatch.setattr(study.cli, "cmd_check", swallowing)
+    assert study.cli.main(["check"]) == 130
+    assert capsys.readouterr().err.strip() == "study check: interrupted; nothing was written"
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
