@@ -393,6 +393,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"study {args.command}: internal error ({type(error).__name__}: {error}); traceback in {log}", file=sys.stderr)
         return 1
     finally:
+        outputs.reset_interrupt()
         if catch:
             signal.signal(signal.SIGINT, previous)
 

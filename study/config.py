@@ -23,7 +23,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ConfigError
+from .errors import ConfigError, StudyError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -120,6 +120,10 @@ _CHOICES = {
     "strategy": ("ik", "first-order"),
 }
 _MINIMUM = {"population": 2}
+#: Beyond these the simulation and the fit overflow or stop meaning anything (1 m of noise, a 180° prior).
+_MAXIMUM = {"noise_mm": 1000.0, "outlier_mm": 1000.0, "repeatability_mm": 1000.0, "prior_length_mm": 1000.0, "prior_angle_deg": 180.0}
+#: Top-level keys that may be given as a list (a sweep); see :func:`sweep_keys`.
+_TOP_LEVEL_SWEEPS = ("seed", "robot", "name")
 
 
 def _type_ok(value, kind) -> bool:
@@ -141,12 +145,27 @@ def _check_value(key: str, value, kind, where: str) -> None:
         raise ConfigError(f"{where}: key {key!r}: expected a value > 0, found {value!r}")
     if key in _MINIMUM and value < _MINIMUM[key]:
         raise ConfigError(f"{where}: key {key!r}: expected at least {_MINIMUM[key]}, found {value!r}")
+    if key in _MAXIMUM and value > _MAXIMUM[key]:
+        raise ConfigError(f"{where}: key {key!r}: expected at most {_MAXIMUM[key]:g}, found {value!r}")
     if key in _NON_NEGATIVE and value < 0:
         raise ConfigError(f"{where}: key {key!r}: expected a value >= 0, found {value!r}")
     if key in _FRACTIONS and not 0 <= value <= 1:
         raise ConfigError(f"{where}: key {key!r}: expected a fraction in [0, 1], found {value!r}")
     if key in _CHOICES and value not in _CHOICES[key]:
         raise ConfigError(f"{where}: key {key!r}: expected one of {', '.join(_CHOICES[key])}, found {value!r}")
+
+
+def _check_sweep(key: str, values: list, kind, where: str) -> None:
+    """A key given as a list: at least one value, each valid, no two the same (one folder each)."""
+    if not values:
+        raise ConfigError(f"{where}: key {key!r}: an empty list sweeps nothing")
+    seen = set()
+    for item in values:
+        _check_value(key, item, kind, where)
+        label = str(float(item) if kind is float else item)
+        if label in seen:
+            raise ConfigError(f"{where}: key {key!r}: {item!r} is listed twice; expected distinct values")
+        seen.add(label)
 
 
 def _unknown(key: str, allowed, where: str) -> ConfigError:
@@ -166,10 +185,7 @@ def _section(cls, table: dict, where: str):
         kind = hints[key]
         scalar = kind in (int, float, str, bool)
         if scalar and isinstance(value, list):  # a sweep
-            if not value:
-                raise ConfigError(f"{where}: key {key!r}: an empty list sweeps nothing")
-            for item in value:
-                _check_value(key, item, kind, where)
+            _check_sweep(key, value, kind, where)
             values[key] = list(value)
         else:
             _check_value(key, value, kind, where)
@@ -203,13 +219,15 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
                 raise ConfigError(f"{source}: [camera] must be a table")
             from .camera import CameraSettings
 
-            CameraSettings.from_dict(value)  # validates, one clear line on error
+            try:
+                CameraSettings.from_dict(value)  # validates, one clear line on error
+            except StudyError as error:  # its messages start "[camera] ...": add the file
+                raise ConfigError(f"{source} {error}") from None
             values[key] = value
         else:
-            scalar = kind in (int, str)
+            scalar = kind in (int, str) and key in _TOP_LEVEL_SWEEPS
             if scalar and isinstance(value, list):
-                for item in value:
-                    _check_value(key, item, kind, source)
+                _check_sweep(key, value, kind, source)
             else:
                 _check_value(key, value, kind, source)
             values[key] = value
@@ -242,6 +260,8 @@ def load_config(path: str | Path | None = None) -> StudyConfig:
         raise ConfigError(f"{path}: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
     return parse_config(raw, str(path))
 
 

@@ -280,7 +280,30 @@ def _select(table: list[dict], rule: str) -> dict:
     return min(within, key=lambda row: (row["n_fitted"], row["cv_rms_mm"]))
 
 
-def choose_model(robot, measurements, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, seed: int = 0, rule: str = "one_se") -> dict:
+def repeated_kfold(robot, measurements, settings: CalibrationSettings = FAST_SETTINGS, model_factory=_dh_frame_tool, k: int = 5, seed: int = 0, repeats: int = 1) -> dict:
+    """:func:`kfold_residuals` over ``repeats`` fold assignments (seeds ``seed .. seed + repeats - 1``).
+
+    Each row's squared held-out error is averaged over the repeats, then pooled: repeating
+    lowers the part of the CV figure's spread that comes from how the rows fell into folds.
+
+    Returns:
+        A dict: ``rms_mm``, ``rms_se_mm``, ``max_mm``, ``repeats``, ``runs`` (each
+        :func:`kfold_residuals` result) and ``failed`` (the first failure, or None).
+    """
+    if repeats < 1:
+        raise IdentificationError(f"CV repeats {repeats}: expected at least 1")
+    runs = [kfold_residuals(robot, measurements, settings, model_factory, k, seed + i) for i in range(repeats)]
+    failed = next((run["failed"] for run in runs if run["failed"]), None)
+    out = {"repeats": repeats, "runs": runs, "failed": failed, "k": k, "seed": seed, "rows": len(measurements)}
+    if failed:
+        return out | {"rms_mm": math.inf, "rms_se_mm": math.inf, "max_mm": math.inf}
+    squared = np.mean([np.square(run["errors_mm"]) for run in runs], axis=0)
+    rms = float(np.sqrt(np.mean(squared)))
+    se = float(np.std(squared, ddof=1) / math.sqrt(len(squared)) / (2 * rms)) if rms > 0 else 0.0
+    return out | {"rms_mm": rms, "rms_se_mm": se, "max_mm": float(max(run["max_mm"] for run in runs))}
+
+
+def choose_model(robot, measurements, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, seed: int = 0, rule: str = "one_se", repeats: int = 1) -> dict:
     """Compare candidate parameterizations by k-fold CV on ``measurements`` and pick one.
 
     Give it the training rows only: the rows of a final check must stay unseen.
@@ -294,12 +317,13 @@ def choose_model(robot, measurements, candidates=None, settings: CalibrationSett
         k: folds (``len(measurements)``: leave-one-out); seed: the fold assignment.
         rule: ``"one_se"`` (default): the candidate with the fewest fitted parameters
             whose CV RMS is within one standard error of the lowest; ``"min"``: the lowest.
+        repeats: fold assignments averaged (:func:`repeated_kfold`).
 
     Returns:
         A dict: ``chosen`` (name), ``factory`` (its model factory), ``model`` and ``x``
         (the chosen model calibrated on all of ``measurements``), ``train_rms_mm``,
         ``noise_mm_per_axis`` (dof-corrected, from the chosen fit's residuals), ``rule``,
-        ``k``, ``seed``, and ``table``: one dict per candidate with ``name``,
+        ``k``, ``seed``, ``repeats``, and ``table``: one dict per candidate with ``name``,
         ``n_parameters`` (in the model), ``n_fitted`` (identifiable, fitted, median over
         folds), ``cv_rms_mm``, ``cv_rms_se_mm``, ``cv_max_mm``, ``train_rms_mm`` (mean
         over folds) and ``failed``.
@@ -315,15 +339,17 @@ def choose_model(robot, measurements, candidates=None, settings: CalibrationSett
         candidates = {name: CANDIDATES[name] for name in candidates}
     table = []
     for name, factory in candidates.items():
-        cv = kfold_residuals(robot, measurements, settings, factory, k, seed)
+        cv = repeated_kfold(robot, measurements, settings, factory, k, seed, repeats)
+        fitted = [n for run in cv["runs"] for n in run["n_fitted"]]
+        train = [t for run in cv["runs"] for t in run["fold_train_rms_mm"]]
         table.append({
             "name": name,
-            "n_parameters": cv["n_parameters"],
-            "n_fitted": int(np.median(cv["n_fitted"])) if cv["n_fitted"] else 0,
+            "n_parameters": cv["runs"][0]["n_parameters"],
+            "n_fitted": int(np.median(fitted)) if fitted else 0,
             "cv_rms_mm": cv["rms_mm"],
             "cv_rms_se_mm": cv["rms_se_mm"],
             "cv_max_mm": cv["max_mm"],
-            "train_rms_mm": float(np.mean(cv["fold_train_rms_mm"])) if cv["fold_train_rms_mm"] else math.inf,
+            "train_rms_mm": float(np.mean(train)) if train and not cv["failed"] else math.inf,
             "failed": cv["failed"],
         })
     chosen = _select(table, rule)["name"]
@@ -332,7 +358,7 @@ def choose_model(robot, measurements, candidates=None, settings: CalibrationSett
     x, fitted, train_rms = fit(robot, measurements, settings, model)
     return {"chosen": chosen, "factory": factory, "model": model, "x": x, "n_fitted": fitted,
             "train_rms_mm": train_rms, "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, fitted),
-            "rule": rule, "k": k, "seed": seed, "table": table}
+            "rule": rule, "k": k, "seed": seed, "repeats": repeats, "table": table}
 
 
 def noise_per_axis_mm(model, x: np.ndarray, measurements, n_fitted: int) -> float:
@@ -341,7 +367,7 @@ def noise_per_axis_mm(model, x: np.ndarray, measurements, n_fitted: int) -> floa
     return math.sqrt(float(residual @ residual) / max(residual.size - n_fitted, 1)) * 1e3
 
 
-def holdout_check(robot, measurements, seed: int, holdout: float = 7 / 23, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, rule: str = "one_se") -> dict:
+def holdout_check(robot, measurements, seed: int, holdout: float = 7 / 23, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, rule: str = "one_se", repeats: int = 1) -> dict:
     """Choose a model by CV on a seeded training split, then judge it on the held-out rows.
 
     The split is :func:`study.identify.split_rows(len(measurements), holdout, seed)`; the
@@ -356,7 +382,7 @@ def holdout_check(robot, measurements, seed: int, holdout: float = 7 / 23, candi
     """
     train, held = split_rows(len(measurements), holdout, seed)
     training = measurements.subset(train)
-    choice = choose_model(robot, training, candidates, settings, k, seed, rule)
+    choice = choose_model(robot, training, candidates, settings, k, seed, rule, repeats)
     per = {}
     for row in choice["table"]:
         name = row["name"]

@@ -28,7 +28,8 @@ Example:
     >>> import numpy as np
     >>> def sphere(z):                         # (P, n) -> (P,)
     ...     return np.sum((z - 0.5) ** 2, axis=1)
-    >>> result = run_ga(sphere, 3, GASettings(population=60, generations=80, seed=1), progress=False)
+    >>> settings = GASettings(population=60, generations=80, seed=1)
+    >>> result = run_ga(sphere, 3, settings, progress=False)
     >>> bool(result.best_fitness < 1e-3)
     True
 """
@@ -85,7 +86,9 @@ class GASettings:
 
     def __post_init__(self):
         if self.crossover not in CROSSOVERS:
-            raise ValueError(f"crossover {self.crossover!r}: expected one of {', '.join(CROSSOVERS)}")
+            raise ValueError(
+                f"crossover {self.crossover!r}: expected one of {', '.join(CROSSOVERS)}"
+            )
 
 
 @dataclass
@@ -116,7 +119,12 @@ class GAResult:
         """The logbook as CSV text (gen, nevals, min, median, max)."""
         lines = ["gen,nevals,min,median,max"]
         for record in self.logbook:
-            lines.append(",".join(repr(record[k]) if isinstance(record[k], float) else str(record[k]) for k in ("gen", "nevals", "min", "median", "max")))
+            lines.append(
+                ",".join(
+                    repr(record[k]) if isinstance(record[k], float) else str(record[k])
+                    for k in ("gen", "nevals", "min", "median", "max")
+                )
+            )
         return "\n".join(lines) + "\n"
 
 
@@ -166,13 +174,15 @@ class _Evaluator:
         values = np.asarray(self.fitness_batch(genes), dtype=float).reshape(-1)
         self.seconds += self.clock() - start
         if values.shape[0] != genes.shape[0]:
-            raise ValueError(f"fitness_batch returned {values.shape[0]} values for {genes.shape[0]} individuals")
+            raise ValueError(
+                f"fitness_batch returned {values.shape[0]} values for {genes.shape[0]} individuals"
+            )
         self.evaluations += len(genes)
         return np.where(np.isfinite(values), values, INVALID_FITNESS)
 
 
 def _apply_flat(operator, rows: np.ndarray, *others: np.ndarray, **kwargs) -> list[np.ndarray]:
-    """Apply a gene-wise DEAP operator once to the concatenated genes of ``rows`` (and ``others``)."""
+    """Apply a gene-wise DEAP operator once to the concatenated genes of ``rows``, ``others``."""
     flats = [block.ravel().tolist() for block in (rows, *others)]
     operator(*flats, **kwargs)
     return [np.array(flat).reshape(rows.shape) for flat in flats]
@@ -209,7 +219,7 @@ def run_ga(
     rng = np.random.default_rng(settings.seed)
     b = settings.bound
     size = settings.population
-    elite = min(settings.elite, size)
+    elite = min(max(settings.elite, 0), size)
     toolbox = base.Toolbox()
     toolbox.register("select", tools.selTournament, tournsize=settings.tournament)
     if settings.crossover == "sbx":
@@ -231,7 +241,13 @@ def run_ga(
 
     def record(gen, nevals):
         values = population.values
-        logbook.record(gen=gen, nevals=nevals, min=float(values.min()), median=float(np.median(values)), max=float(values.max()))
+        logbook.record(
+            gen=gen,
+            nevals=nevals,
+            min=float(values.min()),
+            median=float(np.median(values)),
+            max=float(values.max()),
+        )
 
     record(0, evaluate.evaluations)
     sigma_start, sigma_end = settings.mutation_sigma
@@ -271,10 +287,11 @@ def run_ga(
         nevals = int(changed.sum())
         values[changed] = evaluate(genes[changed])
 
-        if elite:
-            worst = np.argsort(values, kind="stable")[size - elite :]
-            genes[worst] = np.array(hall[:elite])
-            values[worst] = [member.fitness.values[0] for member in hall[:elite]]
+        members = hall[:elite]
+        if members:  # the elite replace the worst offspring
+            worst = np.argsort(values, kind="stable")[size - len(members) :]
+            genes[worst] = np.array(members)
+            values[worst] = [member.fitness.values[0] for member in members]
         population.set(genes, values)
         # Only individuals better than the worst of a full hall can enter it.
         if len(hall) < hall.maxsize:
@@ -288,6 +305,12 @@ def run_ga(
             bar.set_postfix(best=f"{hall[0].fitness.values[0]:.4g}", refresh=False)
     bar.close()
     return GAResult(
-        np.array(hall[0]), float(hall[0].fitness.values[0]), generation, evaluate.evaluations, logbook, stopped_by,
-        fitness_s=evaluate.seconds, elapsed_s=time.perf_counter() - started,
+        np.array(hall[0]),
+        float(hall[0].fitness.values[0]),
+        generation,
+        evaluate.evaluations,
+        logbook,
+        stopped_by,
+        fitness_s=evaluate.seconds,
+        elapsed_s=time.perf_counter() - started,
     )

@@ -318,11 +318,15 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
         x, std, outliers, noise, lm_record = _lm_stage(model, q, measured, x, index, sigma, settings, measurements.rows[train])
         # What the data see can depend on where the fit lands (a marker found off axis 6
         # makes its rotation visible): analyse again there, and refit if more is seen.
+        # Parameters are added only if the data then pin them down better than the prior.
         refined = analyse(stacked_jacobian(model, q, x), model.names)
         if refined.rank > report.rank and refined.condition_number <= CONDITION_LIMIT:
-            report, index = refined, refined.identifiable
-            x, std, outliers, noise, lm_record = _lm_stage(model, q, measured, x, index, sigma, settings, measurements.rows[train])
-            lm_record["reanalysed_at_fit"] = True
+            added = np.setdiff1d(refined.identifiable, index)
+            again = _lm_stage(model, q, measured, x, refined.identifiable, sigma, settings, measurements.rows[train])
+            if np.all(again[1][added] < sigma[added]):
+                report, index = refined, refined.identifiable
+                x, std, outliers, noise, lm_record = again
+                lm_record["added_at_fit"] = [model.names[i] for i in added]
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measured).ravel()
