@@ -187,6 +187,30 @@ def check_identifiable(model, q: np.ndarray, where: str) -> IdentifiabilityRepor
     return report
 
 
+def effective_sigma(jacobian: np.ndarray, index: np.ndarray, prior: np.ndarray) -> np.ndarray:
+    """The prior sigma of each fitted parameter once the unfitted ones are folded into it.
+
+    Holding a parameter at zero moves what the data see onto the fitted ones: the fitted
+    values that reproduce a robot are x_I + A·x_F, with A = −J_I⁺·J_F. Their prior
+    covariance is Σ_I + A·Σ_F·Aᵀ. The GA searches, and least squares scales, in these
+    sigmas (e.g. θ5 takes up a6 / 0.0823 m on a UR5, several times its own prior).
+
+    Args:
+        jacobian: shape (M, n), the stacked identification Jacobian.
+        index: the fitted parameters.
+        prior: shape (n,), the prior sigmas.
+
+    Returns:
+        Shape (n,): the prior with the fitted entries replaced.
+    """
+    fixed = np.setdiff1d(np.arange(jacobian.shape[1]), index)
+    out = prior.copy()
+    if fixed.size:
+        a = -np.linalg.lstsq(jacobian[:, index], jacobian[:, fixed], rcond=None)[0]
+        out[index] = np.sqrt(prior[index] ** 2 + (a**2) @ prior[fixed] ** 2)
+    return out
+
+
 def _fitness_function(model, q, measured, settings, sigma, index):
     """The batched GA fitness of normalised individuals z (P, r) -> (P,)."""
     positions_of = model.batch(q)
@@ -291,7 +315,8 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
     clock = time.perf_counter()
     report = check_identifiable(model, q, where)
     index = report.identifiable
-    sigma = model.prior_sigma(settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg))
+    prior = model.prior_sigma(settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg))
+    sigma = effective_sigma(stacked_jacobian(model, q, np.zeros(model.n)), index, prior)
     timing["identifiability_s"] = time.perf_counter() - clock
 
     x = np.zeros(model.n)

@@ -124,7 +124,10 @@ def test_interrupted_run_leaves_nothing(tmp_path, delay_s):
         if process.poll() is None:
             process.kill()
             process.communicate()
-    assert process.returncode == 130, stderr
+    # 130, or killed by SIGINT (a shell shows 130 too): CPython exits by SIGINT when the
+    # interrupt landed inside an extension's PyRun_* call (e.g. while importing), even
+    # though the command line caught it and returned 130.
+    assert process.returncode in (130, -signal.SIGINT), stderr
     assert "Traceback" not in stdout + stderr
     assert stderr.strip() == "study run: interrupted; nothing was written"
     assert not (tmp_path / "OUT").exists()
