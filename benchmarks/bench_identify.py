@@ -201,7 +201,9 @@ def reference_least_squares(robot, q, measured):
         return out @ world_in_base[:3, :3].T + world_in_base[:3, 3]
 
     start = time.perf_counter()
-    result = scipy.optimize.least_squares(lambda x: (positions(x) - measured).ravel(), np.zeros(24))
+    result = scipy.optimize.least_squares(
+        lambda x: (positions(x) - measured).ravel(), np.zeros(24), x_scale="jac"
+    )
     print(f"    (reference: {len(q)} poses, {result.nfev} evaluations, {result.njev} Jacobians)")
     return time.perf_counter() - start, rms_mm(positions(result.x), measured)
 

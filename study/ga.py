@@ -36,14 +36,20 @@ Example:
 
 from __future__ import annotations
 
+import importlib
 import random
+import threading
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 INVALID_FITNESS = 1e30
 CROSSOVERS = ("blend", "sbx")
+#: DEAP's operator modules, which draw from the module ``random`` (see :func:`_deap_random`).
+DEAP_RANDOM_MODULES = ("deap.tools.selection", "deap.tools.crossover", "deap.tools.mutation")
+_DEAP_RANDOM_LOCK = threading.RLock()
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,8 @@ class GASettings:
         elite: hall-of-fame members copied into each new generation.
         stall: stop after this many generations without a 0.1 % improvement of the best
             (0: never).
-        seed: feeds ``random`` and NumPy.
+        seed: feeds DEAP's ``random.Random`` stream (its own, see :func:`_deap_random`)
+            and NumPy's generator.
         crossover: ``"blend"`` (DEAP's ``cxBlend``, children clipped to the box) or
             ``"sbx"`` (DEAP's ``cxSimulatedBinaryBounded``).
         blend_alpha: the blend crossover's extent on each side of the parents.
@@ -137,6 +144,27 @@ def _creator():
     return creator
 
 
+@contextmanager
+def _deap_random(seed: int):
+    """Give DEAP's operators a ``random.Random(seed)`` stream of their own while the GA runs.
+
+    They call the module ``random`` directly; a stream shared with the rest of the process
+    breaks the seeded determinism as soon as another thread draws from it (a Dask worker's
+    event loop does, between our calls). GA runs in one process take turns here.
+    """
+    modules = [importlib.import_module(name) for name in DEAP_RANDOM_MODULES]
+    with _DEAP_RANDOM_LOCK:
+        saved = [module.random for module in modules]
+        stream = random.Random(seed)
+        for module in modules:
+            module.random = stream
+        try:
+            yield stream
+        finally:
+            for module, original in zip(modules, saved, strict=True):
+                module.random = original
+
+
 class _Population:
     """P individuals backed by one (P, n) array: ``individuals[i]`` is a view of row i."""
 
@@ -208,6 +236,11 @@ def run_ga(
     Returns:
         A :class:`GAResult`.
     """
+    with _deap_random(settings.seed):
+        return _run(fitness_batch, n_genes, settings, initial, progress)
+
+
+def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
     import time
 
     from deap import base, tools
@@ -215,7 +248,6 @@ def run_ga(
 
     started = time.perf_counter()
     creator = _creator()
-    random.seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     b = settings.bound
     size = settings.population

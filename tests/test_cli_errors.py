@@ -280,7 +280,7 @@ CASES = {
         CALIBRATE,
         bad_csv(lambda i: b"\xef\xbb\xbf" + joined(rows(i.good), "\r\n").encode()),
         status=0,
-        check=lambda folder: (folder / "OUT" / "report.json").is_file() or pytest.fail("no report"),
+        check=check_calibrated,
     ),
     "csv-duplicate-row-accepted": Case(
         CALIBRATE,
@@ -398,12 +398,25 @@ CASES = {
         ("good.csv/OUT: good.csv is not a folder",),
         out=None,
     ),
+    "out-cannot-make-folder": pytest.param(
+        Case(
+            ["simulate", "--poses", "5", "--out", "/proc/study-test/x.csv"],
+            expect=("/proc/study-test/x.csv: cannot make its folder",),
+            out=None,
+        ),
+        marks=pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc"),
+    ),
     # usage
     "usage-missing-measurements": Case(
         ["calibrate", "--out", "OUT"],
         expect=("study calibrate: error: the following arguments are required: --measurements",),
     ),
     # compensation
+    "compensate-no-calibration": Case(
+        ["compensate", "--calibration", "nope", "--target", "0.5,0,0.1"],
+        expect=("nope/parameters.json: not found; expected a folder written by 'study calibrate'",),
+        out=None,
+    ),
     "compensate-unreachable": Case(
         ["compensate", "--calibration", "{cal}", "--target", "3,0,0"],
         expect=("target 3,0,0 m at (3000.0, 0.0, 0.0) mm: unreachable",),

@@ -79,3 +79,16 @@ def test_sweep_expands_runs_in_parallel_and_resumes(tmp_path):
     assert (out / "runs" / "noise_mm=0.01" / "report.json").stat().st_mtime_ns == stamp
     assert (out / "runs" / "noise_mm=0.05" / "report.json").is_file()
     assert (out / "summary.csv").read_text().splitlines() == summary
+
+
+def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
+    base = small_config(scene=False)
+    base = dataclasses.replace(base, seed=[3, 4])
+    grid = expand_grid(base)
+    for workers in (1, 2):
+        run_sweep(base, grid, tmp_path / f"w{workers}", force=False, workers=workers, progress=False)
+    for point in ("seed=3", "seed=4"):
+        one = (tmp_path / "w1" / "runs" / point / "report.json").read_bytes()
+        two = (tmp_path / "w2" / "runs" / point / "report.json").read_bytes()
+        assert one == two
+    assert (tmp_path / "w1" / "summary.csv").read_bytes() == (tmp_path / "w2" / "summary.csv").read_bytes()

@@ -7,6 +7,8 @@ the sphere and Rosenbrock functions. Nothing here depends on time.
 from __future__ import annotations
 
 import dataclasses
+import random
+import threading
 
 import numpy as np
 import pytest
@@ -197,3 +199,28 @@ def test_small_populations_and_elites(population, elite):
     settings = GASettings(population=population, generations=5, elite=elite, seed=0)
     result = run_ga(sphere, 2, settings, progress=False)
     assert result.generations == 5 and np.isfinite(result.best_fitness)
+
+
+def test_other_threads_drawing_from_random_do_not_change_the_result():
+    quiet = run_ga(sphere, 5, SMALL, progress=False)
+    stop = threading.Event()
+
+    def draw():
+        while not stop.is_set():
+            random.random()
+
+    noisy = threading.Thread(target=draw)
+    noisy.start()
+    try:
+        busy = run_ga(sphere, 5, SMALL, progress=False)
+    finally:
+        stop.set()
+        noisy.join()
+    assert busy.logbook_csv() == quiet.logbook_csv()
+
+
+def test_the_global_random_state_is_left_alone():
+    random.seed(123)
+    expected = random.Random(123).random()
+    run_ga(sphere, 3, SMALL, progress=False)
+    assert random.random() == expected

@@ -162,3 +162,17 @@ def test_too_few_rows_and_rank_deficient_poses(robot):
     same = Measurements.from_arrays(np.repeat(measurements.q[:1], 20, axis=0), np.repeat(measurements.positions_m[:1], 20, axis=0))
     with pytest.raises(IdentificationError, match="rank-deficient.*cannot see"):
         calibrate(robot, same, lm(), progress=False)
+
+
+def test_singular_configurations_do_not_produce_nan(robot):
+    measurements, truth, _ = simulate(robot, poses=40, noise_m=NOISE_M, seed=13)
+    q = measurements.q.copy()
+    q[:10, 4] = 0.0  # wrist singularity
+    q[10:20, 2] = 0.0  # stretched elbow
+    q[20:25, 1:4] = 0.0  # stretched arm
+    positions = truth.tool_position(q) + np.random.default_rng(1).normal(0, NOISE_M, (len(q), 3))
+    data = Measurements.from_arrays(q, positions)
+    for method in ("lm", "ga+lm"):
+        result = calibrate(robot, data, CalibrationSettings(method=method), progress=False)
+        assert np.all(np.isfinite(result.x))
+        assert fresh_rms_mm(robot, truth, result) < 0.05

@@ -1,0 +1,256 @@
+"""Wall times of whole ``study`` commands (imports included), each beside its baseline.
+
+Each command runs in its own process (``python -m study ...``), ``--repeats`` times,
+interleaved with its baseline; the table gives the best and the median wall time.
+
+* ``study calibrate --method ga+lm`` on 50 poses (target <= 1.5 s), with the accuracy it
+  reaches (RMS of |truth - calibrated| over 500 fresh noise-free configurations).
+* ``study calibrate --method lm`` on 5 000 poses (target: at least 5x faster than the
+  reference), and where its time goes (``timing.json``: identifiability, least squares;
+  the rest is imports, reading the file and writing the outputs).
+* The reference, a straightforward script (``REFERENCE`` below, run as its own process):
+  the 24 offsets applied to the joint placements (``robot.model_with_offsets``),
+  Pinocchio FK in a Python loop, a finite-difference Jacobian,
+  ``scipy.optimize.least_squares`` over all 24 offsets; on 50 and 5 000 poses.
+* ``study run configs/paper.toml`` (target <= 30 s).
+
+The measurements are ``study simulate --truth offsets --noise-mm 0.02 --seed SEED``.
+
+Usage:
+    python benchmarks/bench_cli.py [--seed 0] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+TARGET_GA_LM_S = 1.5
+TARGET_SPEEDUP = 5.0
+TARGET_RUN_S = 30.0
+TARGET_GA_LM_MM = 0.03
+
+REFERENCE = '''\
+"""Reference calibration: Pinocchio FK in a Python loop, finite differences, 24 offsets."""
+import sys
+
+import numpy as np
+import pinocchio as pin
+import scipy.optimize
+
+from study import DHOffsets, load_robot
+
+robot = load_robot("ur5")
+data = np.loadtxt(sys.argv[1], delimiter=",", skiprows=1)
+q, measured = data[:, :6], data[:, 6:9]
+world_in_base = np.linalg.inv(robot.base_in_world)
+frame = robot.tool_frame_id
+
+
+def positions(x):
+    model = robot.model_with_offsets(DHOffsets.from_vector(x))
+    model_data = model.createData()
+    out = np.empty((len(q), 3))
+    for n, qn in enumerate(q):
+        pin.forwardKinematics(model, model_data, qn)
+        out[n] = pin.updateFramePlacement(model, model_data, frame).translation
+    return out @ world_in_base[:3, :3].T + world_in_base[:3, 3]
+
+
+result = scipy.optimize.least_squares(
+    lambda x: (positions(x) - measured).ravel(), np.zeros(24), x_scale="jac"
+)
+rms = np.sqrt(np.mean(np.sum((positions(result.x) - measured) ** 2, axis=1))) * 1e3
+print(f"reference: {len(q)} poses, {result.nfev} evaluations, training RMS {rms:.4f} mm")
+'''
+
+
+def run(command: list[str], cwd: Path) -> tuple[float, str]:
+    """Wall time of one process, and its output; a failure stops the benchmark."""
+    start = time.perf_counter()
+    done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed ({done.returncode}):\n{done.stderr}")
+    return seconds, done.stdout
+
+
+def study(*args: str) -> list[str]:
+    return [sys.executable, "-m", "study", *args]
+
+
+def held_out_rms_mm(folder: Path, seed: int) -> float:
+    """|truth - calibrated| RMS over 500 fresh configurations, truth as study simulate's."""
+    from study import load_robot
+    from study.cell import make_truth
+    from study.report import load_calibration
+
+    robot = load_robot("ur5")
+    truth = make_truth(
+        robot, "offsets", np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[0])
+    )
+    q = robot.sample_configurations(500, np.random.default_rng(np.random.SeedSequence([seed, 7])))
+    _, model, x = load_calibration(folder)
+    calibrated = robot.tool_position(q, model=model.pinocchio_model(x))
+    return float(np.sqrt(np.mean(np.sum((calibrated - truth.tool_position(q)) ** 2, axis=1)))) * 1e3
+
+
+def summary(times: list[float]) -> str:
+    return f"best {min(times):.2f} s, median {statistics.median(times):.2f} s"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--skip-run", action="store_true", help="leave out study run")
+    args = parser.parse_args(argv)
+
+    blas = {k: v for k, v in os.environ.items() if k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    print(
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start; "
+        f"BLAS variables {blas or 'unset'}; PYTHONPATH {os.environ.get('PYTHONPATH', 'unset')}"
+    )
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as tmp:
+        tmp = Path(tmp)
+        (tmp / "reference.py").write_text(REFERENCE, encoding="utf-8")
+        files = {}
+        for poses in (50, 5000):
+            files[poses] = tmp / f"m{poses}.csv"
+            run(
+                study(
+                    "simulate",
+                    "--truth",
+                    "offsets",
+                    "--poses",
+                    str(poses),
+                    "--noise-mm",
+                    "0.02",
+                    "--seed",
+                    str(args.seed),
+                    "--out",
+                    str(files[poses]),
+                ),
+                ROOT,
+            )
+        times: dict[str, list[float]] = {}
+        notes: dict[str, str] = {}
+        breakdown: list[dict] = []
+        cases = {
+            "ga+lm, 50 poses": study(
+                "calibrate",
+                "--measurements",
+                str(files[50]),
+                "--method",
+                "ga+lm",
+                "--out",
+                str(tmp / "ga_lm_50"),
+                "--force",
+                "--quiet",
+            ),
+            "reference, 50 poses": [sys.executable, str(tmp / "reference.py"), str(files[50])],
+            "lm, 5000 poses": study(
+                "calibrate",
+                "--measurements",
+                str(files[5000]),
+                "--method",
+                "lm",
+                "--out",
+                str(tmp / "lm_5000"),
+                "--force",
+                "--quiet",
+            ),
+            "reference, 5000 poses": [sys.executable, str(tmp / "reference.py"), str(files[5000])],
+        }
+        for _ in range(args.repeats):
+            for name, command in cases.items():
+                seconds, out = run(command, ROOT)
+                times.setdefault(name, []).append(seconds)
+                notes[name] = out.strip().splitlines()[0]
+                if name == "lm, 5000 poses":
+                    timing = json.loads((tmp / "lm_5000" / "timing.json").read_text())
+                    breakdown.append({**timing, "wall_s": seconds})
+        accuracy = held_out_rms_mm(tmp / "ga_lm_50", args.seed)
+        if not args.skip_run:
+            seconds, out = run(
+                study(
+                    "run",
+                    str(ROOT / "configs" / "paper.toml"),
+                    "--out",
+                    str(tmp / "paper"),
+                    "--force",
+                    "--quiet",
+                ),
+                ROOT,
+            )
+            times["study run configs/paper.toml"] = [seconds]
+            notes["study run configs/paper.toml"] = out.strip().splitlines()[0]
+        seconds, _ = run(
+            [
+                sys.executable,
+                "-c",
+                "import study.cli, study.identify, study.measurements, "
+                "study.report, study.ga, deap.tools, tqdm",
+            ],
+            ROOT,
+        )
+        times["imports alone (study.cli, identify, ...)"] = [seconds]
+
+    print(f"\n{'command':<40} {'wall time':<34} first line of output")
+    for name, values in times.items():
+        print(f"{name:<40} {summary(values):<34} {notes.get(name, '')[:90]}")
+    fastest = min(breakdown, key=lambda t: t["wall_s"])
+    rest = fastest["wall_s"] - fastest["total_s"]
+    other = fastest["total_s"] - fastest["identifiability_s"] - fastest["lm_s"]
+    print(
+        f"\nlm on 5000 poses, fastest run: wall {fastest['wall_s']:.2f} s = identifiability "
+        f"{fastest['identifiability_s']:.2f} s + least squares {fastest['lm_s']:.2f} s + other "
+        f"calibrate work {other:.2f} s"
+        f" + imports, reading, writing {rest:.2f} s"
+    )
+
+    ga_lm = min(times["ga+lm, 50 poses"])
+    speedup = min(times["reference, 5000 poses"]) / min(times["lm, 5000 poses"])
+    rows = [
+        (
+            "study calibrate --method ga+lm, 50 poses",
+            f"{ga_lm:.2f} s, held-out {accuracy:.4f} mm",
+            f"<= {TARGET_GA_LM_S} s, <= {TARGET_GA_LM_MM} mm",
+            ga_lm <= TARGET_GA_LM_S and accuracy <= TARGET_GA_LM_MM,
+        ),
+        (
+            "study calibrate --method lm, 5000 poses",
+            f"{min(times['lm, 5000 poses']):.2f} s, "
+            f"{speedup:.1f}x the reference ({min(times['reference, 5000 poses']):.2f} s)",
+            f">= {TARGET_SPEEDUP:g}x",
+            speedup >= TARGET_SPEEDUP,
+        ),
+    ]
+    if "study run configs/paper.toml" in times:
+        run_s = times["study run configs/paper.toml"][0]
+        rows.append(
+            (
+                "study run configs/paper.toml",
+                f"{run_s:.2f} s",
+                f"<= {TARGET_RUN_S:g} s",
+                run_s <= TARGET_RUN_S,
+            )
+        )
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
+    print(f"\n{'figure':<42} {'measured':<46} {'target':<22} met")
+    for name, value, target, met in rows:
+        print(f"{name:<42} {value:<46} {target:<22} {'yes' if met else 'NO'}")
+
+
+if __name__ == "__main__":
+    main()
