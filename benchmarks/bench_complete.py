@@ -57,17 +57,21 @@ def main() -> None:
             positions, _, _ = MeasuringDevice(noise_m=NOISE_M).measure(poses, rng)
             clean = Measurements.from_arrays(q, positions)
 
-            def fresh_rms(result, expected):
+            def fresh_rms(result, expected, fresh=fresh):
                 error = result.model.positions(fresh, result.x) - expected
                 return math.sqrt(np.mean(np.sum(error**2, axis=1))) * 1e3
 
             expected = truth.tool_position(fresh)
             settings = CalibrationSettings(method="lm", seed=seed)
             for kind in ("dh", "complete"):
-                result = calibrate(robot, clean, settings, model=build_model(robot, clean, kind), progress=False)
+                result = calibrate(
+                    robot, clean, settings, model=build_model(robot, clean, kind), progress=False
+                )
                 rows[kind].append(fresh_rms(result, expected))
                 if kind == "complete":
-                    floors.append(NOISE_M * 1e3 * math.sqrt(result.identifiability.rank / args.poses))
+                    floors.append(
+                        NOISE_M * 1e3 * math.sqrt(result.identifiability.rank / args.poses)
+                    )
             # tracker frame and marker unknown
             frame, marker = device_pose(rng), rng.uniform(-0.05, 0.05, 3) + [0, 0, 0.05]
             seen = (poses[:, :3, :3] @ marker + poses[:, :3, 3]) @ frame[:3, :3].T + frame[:3, 3]
@@ -75,20 +79,32 @@ def main() -> None:
             device = Measurements.from_arrays(q, seen)
             model = build_model(robot, device, "complete", "unknown", "unknown")
             result = calibrate(robot, device, settings, model=model, progress=False)
-            truth_seen = (truth.tool_pose(fresh)[:, :3, :3] @ marker + expected) @ frame[:3, :3].T + frame[:3, 3]
+            truth_seen = (truth.tool_pose(fresh)[:, :3, :3] @ marker + expected) @ frame[
+                :3, :3
+            ].T + frame[:3, 3]
             rows["frame+marker"].append(fresh_rms(result, truth_seen))
             p_frame.append(result.identifiability.rank)
             # gross outliers
-            noisy, _, outliers = MeasuringDevice(noise_m=NOISE_M, outlier_fraction=0.05, outlier_m=5e-3).measure(poses, np.random.default_rng(seed + 77))
+            noisy, _, outliers = MeasuringDevice(
+                noise_m=NOISE_M, outlier_fraction=0.05, outlier_m=5e-3
+            ).measure(poses, np.random.default_rng(seed + 77))
             bad = Measurements.from_arrays(q, noisy)
             model = build_model(robot, bad, "complete")
             robust = calibrate(robot, bad, settings, model=model, progress=False)
-            plain = calibrate(robot, bad, CalibrationSettings(method="lm", loss="linear"), model=model, progress=False)
+            plain = calibrate(
+                robot,
+                bad,
+                CalibrationSettings(method="lm", loss="linear"),
+                model=model,
+                progress=False,
+            )
             rows["outliers robust"].append(fresh_rms(robust, expected))
             rows["outliers plain"].append(fresh_rms(plain, expected))
             flagged.append(sorted(robust.outlier_rows) == sorted((outliers + 2).tolist()))
     floor = float(np.mean(floors))
-    print(f"{len(TRUTHS)} true robots × {args.seeds} seeds, {args.poses} poses, noise {NOISE_M * 1e3} mm per axis")
+    print(
+        f"{len(TRUTHS)} true robots × {args.seeds} seeds, {args.poses} poses, noise {NOISE_M * 1e3} mm per axis"
+    )
     print(f"noise floor σ·√(p/n) = {floor:.4f} mm (p = 25 identified of 42)\n")
     print(f"{'case':<34}{'mean RMS mm':>12}{'max RMS mm':>12}{'× floor':>9}")
     labels = {
@@ -100,9 +116,13 @@ def main() -> None:
     }
     for key, values in rows.items():
         values = np.array(values)
-        print(f"{labels[key]:<34}{values.mean():>12.4f}{values.max():>12.4f}{values.mean() / floor:>9.2f}")
+        print(
+            f"{labels[key]:<34}{values.mean():>12.4f}{values.max():>12.4f}{values.mean() / floor:>9.2f}"
+        )
     ratio = np.array(rows["outliers robust"]) / np.array(rows["complete"])
-    print(f"\nrobust fit with outliers / clean fit: mean {ratio.mean():.2f}, max {ratio.max():.2f} (target ≤ 1.5)")
+    print(
+        f"\nrobust fit with outliers / clean fit: mean {ratio.mean():.2f}, max {ratio.max():.2f} (target ≤ 1.5)"
+    )
     print(f"outlier rows flagged exactly: {sum(flagged)} of {len(flagged)} runs")
 
 

@@ -30,26 +30,39 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     args = parser.parse_args()
     base = load_config()
-    print(f"{'truth':<20}{'seed':>5} {'cal mean':>9}{'cal max':>8} {'conv mean':>10}{'conv max':>9}"
-          f" {'static A/B (complete)':>22} {'static A/B (dh)':>16} {'pick cal/conv':>14}")
+    print(
+        f"{'truth':<20}{'seed':>5} {'cal mean':>9}{'cal max':>8} {'conv mean':>10}{'conv max':>9}"
+        f" {'static A/B (complete)':>22} {'static A/B (dh)':>16} {'pick cal/conv':>14}"
+    )
     for truth in TRUTHS:
         for seed in args.seeds:
             config = dataclasses.replace(
-                base, seed=seed, truth=dataclasses.replace(base.truth, spec=truth),
+                base,
+                seed=seed,
+                truth=dataclasses.replace(base.truth, spec=truth),
                 experiment=dataclasses.replace(base.experiment, scene=False),
             )
             report, _ = Study(config, progress=False).run()
             s, budget = report["summary"], report["error_budget"]["static_error_mm"]
             dh = report["model_comparison"]["dh"]["static_error_mm"]
             vision = report["vision"]["summary"]
-            print(f"{truth:<20}{seed:>5} {s['calibrated']['mean_mm']:>9.3f}{s['calibrated']['max_mm']:>8.3f}"
-                  f" {s['conventional']['mean_mm']:>10.3f}{s['conventional']['max_mm']:>9.3f}"
-                  f" {budget['A']:>10.4f} / {budget['B']:<9.4f} {dh['A']:>7.3f} / {dh['B']:<6.3f}"
-                  f" {vision['calibrated']['targets_mean_mm']:>6.3f} / {vision['conventional']['targets_mean_mm']:.3f}", flush=True)
+            print(
+                f"{truth:<20}{seed:>5} {s['calibrated']['mean_mm']:>9.3f}{s['calibrated']['max_mm']:>8.3f}"
+                f" {s['conventional']['mean_mm']:>10.3f}{s['conventional']['max_mm']:>9.3f}"
+                f" {budget['A']:>10.4f} / {budget['B']:<9.4f} {dh['A']:>7.3f} / {dh['B']:<6.3f}"
+                f" {vision['calibrated']['targets_mean_mm']:>6.3f} / {vision['conventional']['targets_mean_mm']:.3f}",
+                flush=True,
+            )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "study", "run", "--out", str(Path(folder) / "run"), "--quiet"], check=True, capture_output=True)
-        print(f"\n`study run` (configs/paper.toml, imports included): {time.perf_counter() - start:.2f} s (target: 30 s)")
+        subprocess.run(
+            [sys.executable, "-m", "study", "run", "--out", str(Path(folder) / "run"), "--quiet"],
+            check=True,
+            capture_output=True,
+        )
+        print(
+            f"\n`study run` (configs/paper.toml, imports included): {time.perf_counter() - start:.2f} s (target: 30 s)"
+        )
 
 
 if __name__ == "__main__":

@@ -39,8 +39,16 @@ def main() -> None:
     q_ref = study.robot.sample_configurations(400, np.random.default_rng(5))
     from study.identify import fit_subspace
 
-    x_true = fit_subspace(result.model, q_ref, study.truth.tool_position(q_ref), result.identified, np.full(result.model.n, 1e-3))
-    print(f"{'sigma px':>9}{'grid':>6}  {'conv mean':>10}{'cal mean':>10}{'known mean':>11}{'cal max':>9}  {'H back-proj conv / cal mm':>26}")
+    x_true = fit_subspace(
+        result.model,
+        q_ref,
+        study.truth.tool_position(q_ref),
+        result.identified,
+        np.full(result.model.n, 1e-3),
+    )
+    print(
+        f"{'sigma px':>9}{'grid':>6}  {'conv mean':>10}{'cal mean':>10}{'known mean':>11}{'cal max':>9}  {'H back-proj conv / cal mm':>26}"
+    )
     for sigma in (0.0, 0.05, 0.1, 0.2, 0.5):
         for grid in (3, 5, 9):
             camera = dict(base.camera, sigma_px=sigma, grid=grid)
@@ -51,9 +59,12 @@ def main() -> None:
                 row[label] = vision_section(study, calibration)
             cal, known = row["cal"]["summary"], row["known"]["summary"]
             h = row["cal"]["homography"]
-            print(f"{sigma:>9.2f}{grid:>6}  {cal['conventional']['mean_mm']:>10.3f}{cal['calibrated']['mean_mm']:>10.3f}"
-                  f"{known['calibrated']['mean_mm']:>11.3f}{cal['calibrated']['max_mm']:>9.3f}"
-                  f"  {h['conventional']['back_projection_rms_mm']:>12.3f} / {h['calibrated']['back_projection_rms_mm']:.3f}", flush=True)
+            print(
+                f"{sigma:>9.2f}{grid:>6}  {cal['conventional']['mean_mm']:>10.3f}{cal['calibrated']['mean_mm']:>10.3f}"
+                f"{known['calibrated']['mean_mm']:>11.3f}{cal['calibrated']['max_mm']:>9.3f}"
+                f"  {h['conventional']['back_projection_rms_mm']:>12.3f} / {h['calibrated']['back_projection_rms_mm']:.3f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -32,7 +32,9 @@ import pinocchio as pin
 from .dh import N_JOINTS, DHOffsets, parameter_is_angle
 from .errors import ConfigError
 
-SHARED_DATA = Path(os.environ.get("STUDY_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED_DATA = Path(
+    os.environ.get("STUDY_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 FACTORY_FILES = {
     "tungkw": "ur_real_calibration_ur5_tungkw.yaml",
     "foodbanana": "ur_real_calibration_ur5_foodbanana.yaml",
@@ -111,7 +113,9 @@ def ur_yaml_chain(kinematics: dict) -> JointChain:
 def standard_dh_chain(a, d, alpha, theta) -> JointChain:
     """The chain of a standard D-H table: F_i = F_{i-1} Rz(θ_i + q_i) Tz(d_i) Tx(a_i) Rx(α_i)."""
     after = [
-        _homogeneous(np.eye(3), [0, 0, d[i]]) @ _homogeneous(np.eye(3), [a[i], 0, 0]) @ _homogeneous(_rot("x", alpha[i]), [0, 0, 0])
+        _homogeneous(np.eye(3), [0, 0, d[i]])
+        @ _homogeneous(np.eye(3), [a[i], 0, 0])
+        @ _homogeneous(_rot("x", alpha[i]), [0, 0, 0])
         for i in range(N_JOINTS)
     ]
     before = [_homogeneous(_rot("z", theta[i]), [0, 0, 0]) for i in range(N_JOINTS)]
@@ -119,7 +123,9 @@ def standard_dh_chain(a, d, alpha, theta) -> JointChain:
     return JointChain(tuple(links), after[-1])
 
 
-def chain_in_dh_frames(robot, chain: JointChain, nominal: JointChain) -> tuple[list[np.ndarray], np.ndarray]:
+def chain_in_dh_frames(
+    robot, chain: JointChain, nominal: JointChain
+) -> tuple[list[np.ndarray], np.ndarray]:
     """Express a chain in the robot's D-H frames, through the nominal version of the same chain.
 
     The nominal chain fixes the constant transform M_i between D-H frame i and joint frame i
@@ -130,7 +136,9 @@ def chain_in_dh_frames(robot, chain: JointChain, nominal: JointChain) -> tuple[l
     for link in robot.link_transforms():
         pose = pose @ link
         dh_frames.append(pose)
-    joint_to_dh = [np.linalg.inv(dh) @ joint for dh, joint in zip(dh_frames, nominal.frames(), strict=True)]
+    joint_to_dh = [
+        np.linalg.inv(dh) @ joint for dh, joint in zip(dh_frames, nominal.frames(), strict=True)
+    ]
     previous = np.eye(4)
     links = []
     for i in range(N_JOINTS):
@@ -150,7 +158,9 @@ def _read_yaml(path: Path) -> dict:
         indent = len(line) - len(line.lstrip())
         key, sep, value = line.strip().partition(":")
         if not sep:
-            raise ConfigError(f"{path}: line {number}: expected 'key: value', found {raw.strip()!r}")
+            raise ConfigError(
+                f"{path}: line {number}: expected 'key: value', found {raw.strip()!r}"
+            )
         while stack[-1][0] >= indent:
             stack.pop()
         parent = stack[-1][1]
@@ -200,9 +210,15 @@ def draw_offsets(length_mm: float, angle_deg: float, rng: np.random.Generator) -
 
 def factory_truth(robot, name_or_path: str) -> TrueRobot:
     """A real UR5 factory calibration as the true robot."""
-    path = Path(name_or_path) if name_or_path.endswith((".yaml", ".yml")) else SHARED_DATA / FACTORY_FILES.get(name_or_path, "")
+    path = (
+        Path(name_or_path)
+        if name_or_path.endswith((".yaml", ".yml"))
+        else SHARED_DATA / FACTORY_FILES.get(name_or_path, "")
+    )
     if name_or_path not in FACTORY_FILES and not name_or_path.endswith((".yaml", ".yml")):
-        raise ConfigError(f"truth 'factory:{name_or_path}': unknown calibration; available: {', '.join(FACTORY_FILES)} or a .yaml path")
+        raise ConfigError(
+            f"truth 'factory:{name_or_path}': unknown calibration; available: {', '.join(FACTORY_FILES)} or a .yaml path"
+        )
     if not path.is_file():
         raise ConfigError(f"truth 'factory:{name_or_path}': file {path} not found")
     data = _read_yaml(path)
@@ -210,7 +226,10 @@ def factory_truth(robot, name_or_path: str) -> TrueRobot:
         chain, nominal = ur_yaml_chain(data["kinematics"]), ur_yaml_chain(UR5_DEFAULT_KINEMATICS)
     elif "mounting" in data:
         deltas = data["mounting"]
-        values = {k: np.add(UR5_STANDARD_DH[k], deltas[f"delta_{k}"]) for k in ("a", "d", "alpha", "theta")}
+        values = {
+            k: np.add(UR5_STANDARD_DH[k], deltas[f"delta_{k}"])
+            for k in ("a", "d", "alpha", "theta")
+        }
         chain, nominal = standard_dh_chain(**values), standard_dh_chain(**UR5_STANDARD_DH)
     else:
         raise ConfigError(f"{path}: expected a 'kinematics' or a 'mounting' section")
@@ -228,16 +247,24 @@ def make_truth(robot, spec: str, rng: np.random.Generator) -> TrueRobot:
         for item in filter(None, rest.split(",")):
             key, _, value = item.partition("=")
             if key not in settings:
-                raise ConfigError(f"truth {spec!r}: unknown setting {key!r}; expected length_mm or angle_deg")
+                raise ConfigError(
+                    f"truth {spec!r}: unknown setting {key!r}; expected length_mm or angle_deg"
+                )
             try:
                 settings[key] = float(value)
             except ValueError:
-                raise ConfigError(f"truth {spec!r}: {key} must be a number, found {value!r}") from None
+                raise ConfigError(
+                    f"truth {spec!r}: {key} must be a number, found {value!r}"
+                ) from None
             if settings[key] < 0:
                 raise ConfigError(f"truth {spec!r}: {key} must be >= 0, found {value}")
         offsets = draw_offsets(settings["length_mm"], settings["angle_deg"], rng)
-        return TrueRobot(robot, robot.model_with_offsets(offsets), f"D-H offsets, sigma {settings}", offsets)
-    raise ConfigError(f"truth {spec!r}: expected 'offsets[:length_mm=..,angle_deg=..]' or 'factory:NAME'")
+        return TrueRobot(
+            robot, robot.model_with_offsets(offsets), f"D-H offsets, sigma {settings}", offsets
+        )
+    raise ConfigError(
+        f"truth {spec!r}: expected 'offsets[:length_mm=..,angle_deg=..]' or 'factory:NAME'"
+    )
 
 
 @dataclass(frozen=True)
@@ -256,7 +283,9 @@ class MeasuringDevice:
     outlier_fraction: float = 0.0
     outlier_m: float = 5e-3
 
-    def measure(self, tool_in_base: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def measure(
+        self, tool_in_base: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measure poses (N, 4, 4).
 
         Returns:
@@ -272,5 +301,7 @@ class MeasuringDevice:
         rotations = tool_in_base[:, :3, :3].copy()
         if self.orientation_noise_rad > 0:
             for k in range(n):
-                rotations[k] = rotations[k] @ pin.exp3(rng.normal(0.0, self.orientation_noise_rad, 3))
+                rotations[k] = rotations[k] @ pin.exp3(
+                    rng.normal(0.0, self.orientation_noise_rad, 3)
+                )
         return positions, rotations, outliers

@@ -46,11 +46,19 @@ def tool_down_pose(position_m, yaw_rad: float = 0.0) -> np.ndarray:
 
 def _seed_towards(position_m: np.ndarray) -> np.ndarray:
     seed = DEFAULT_SEED_Q.copy()
-    seed[0] = np.arctan2(position_m[1], position_m[0]) + np.pi  # the UR base frame faces -x at q = 0
+    seed[0] = (
+        np.arctan2(position_m[1], position_m[0]) + np.pi
+    )  # the UR base frame faces -x at q = 0
     return seed
 
 
-def solve_ik(robot, model: pin.Model, tool_in_base: np.ndarray, q_seed: np.ndarray | None = None, label: str = "target") -> np.ndarray:
+def solve_ik(
+    robot,
+    model: pin.Model,
+    tool_in_base: np.ndarray,
+    q_seed: np.ndarray | None = None,
+    label: str = "target",
+) -> np.ndarray:
     """Joint angles (6,) at which ``model`` puts the tool frame at ``tool_in_base`` (4, 4).
 
     Raises:
@@ -89,7 +97,14 @@ def solve_ik(robot, model: pin.Model, tool_in_base: np.ndarray, q_seed: np.ndarr
     return q
 
 
-def compensate(robot, parameterization, x: np.ndarray, tool_in_base: np.ndarray, strategy: str = "ik", label: str = "target") -> np.ndarray:
+def compensate(
+    robot,
+    parameterization,
+    x: np.ndarray,
+    tool_in_base: np.ndarray,
+    strategy: str = "ik",
+    label: str = "target",
+) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
     Args:
@@ -122,6 +137,10 @@ def _kinematic_twin(parameterization):
     """The same arm model without a measurement frame: positions in the base frame."""
     from .parameterization import Parameterization
 
-    if parameterization.measurement_frame == "known" and np.allclose(parameterization.base_in_measurement, np.eye(4)):
+    if parameterization.measurement_frame == "known" and np.allclose(
+        parameterization.base_in_measurement, np.eye(4)
+    ):
         return parameterization
-    return Parameterization(parameterization.robot, parameterization.kind, None, "known", parameterization.tool_point)
+    return Parameterization(
+        parameterization.robot, parameterization.kind, None, "known", parameterization.tool_point
+    )

@@ -185,16 +185,16 @@ def batched_tool_positions(
     ca, sa = np.cos(alpha), np.sin(alpha)
     cos_phi = [ct[:, i, None] * cq[None, :, i] - st[:, i, None] * sq[None, :, i] for i in range(6)]
     sin_phi = [st[:, i, None] * cq[None, :, i] + ct[:, i, None] * sq[None, :, i] for i in range(6)]
-    col = [
-        [x[:, i, None] for i in range(N_JOINTS)] for x in (ca, sa, a, d)
-    ]
+    col = [[x[:, i, None] for i in range(N_JOINTS)] for x in (ca, sa, a, d)]
     r0, r1, r2, t = chain(*col, cos_phi, sin_phi)
     shape = (offsets.shape[0], q.shape[0])
     out = np.empty(shape + (3,))
     for k in range(3):
         value = t[k]
         if tool_point_m is not None:
-            value = value + tool_point_m[0] * r0[k] + tool_point_m[1] * r1[k] + tool_point_m[2] * r2[k]
+            value = (
+                value + tool_point_m[0] * r0[k] + tool_point_m[1] * r1[k] + tool_point_m[2] * r2[k]
+            )
         out[..., k] = value
     return out
 

@@ -33,12 +33,18 @@ _MODELS: dict[bytes, SymbolicModel] = {}
 def _symbolic_chain(nominal: np.ndarray, tool_in_flange: np.ndarray):
     q = ca.SX.sym("q", N_JOINTS)
     p = ca.SX.sym("p", 4 * N_JOINTS)
-    values = [nominal[k * N_JOINTS + i] + p[k * N_JOINTS + i] for k in range(4) for i in range(N_JOINTS)]
+    values = [
+        nominal[k * N_JOINTS + i] + p[k * N_JOINTS + i] for k in range(4) for i in range(N_JOINTS)
+    ]
     alpha, a, theta, d = (values[k * N_JOINTS : (k + 1) * N_JOINTS] for k in range(4))
     phi = [theta[i] + q[i] for i in range(N_JOINTS)]
     r0, r1, r2, t = chain(
-        [ca.cos(x) for x in alpha], [ca.sin(x) for x in alpha], a, d,
-        [ca.cos(x) for x in phi], [ca.sin(x) for x in phi],
+        [ca.cos(x) for x in alpha],
+        [ca.sin(x) for x in alpha],
+        a,
+        d,
+        [ca.cos(x) for x in phi],
+        [ca.sin(x) for x in phi],
     )
     rotation_6 = ca.horzcat(ca.vertcat(*r0), ca.vertcat(*r1), ca.vertcat(*r2))
     origin_6 = ca.vertcat(*t)

@@ -21,10 +21,13 @@ from .config import StudyConfig
 from .ga import GASettings
 from .identify import CalibrationSettings, build_model, calibrate, fit_subspace
 from .measurements import Measurements
-from .outputs import save_figure, write_json
+from .outputs import write_json
 from .report import calibration_report, write_calibration
 
-PAPER_TABLE1 = {"calibrated": {"mean_mm": 0.8, "max_mm": 1.2}, "conventional": {"mean_mm": 3.2, "max_mm": 5.0}}
+PAPER_TABLE1 = {
+    "calibrated": {"mean_mm": 0.8, "max_mm": 1.2},
+    "conventional": {"mean_mm": 3.2, "max_mm": 5.0},
+}
 #: RP = l̄ + 3 S_l of an isotropic Gaussian of per-axis sigma s is this many s.
 RP_PER_SIGMA = 2 * math.sqrt(2 / math.pi) + 3 * math.sqrt(3 - 8 / math.pi)
 REFERENCE_FIT_POSES = 500
@@ -56,13 +59,26 @@ def iso9283(attained_m: np.ndarray, commanded_m: np.ndarray) -> dict:
 def calibration_settings(config: StudyConfig, model: str | None = None) -> CalibrationSettings:
     c, g = config.calibration, config.ga
     ga = GASettings(
-        population=g.population, generations=g.generations, threshold=g.threshold,
-        crossover_probability=g.crossover_probability, mutation_probability=g.mutation_probability,
-        tournament=g.tournament, eta=g.eta, bound=g.bound, elite=g.elite, seed=config.seed,
+        population=g.population,
+        generations=g.generations,
+        threshold=g.threshold,
+        crossover_probability=g.crossover_probability,
+        mutation_probability=g.mutation_probability,
+        tournament=g.tournament,
+        eta=g.eta,
+        bound=g.bound,
+        elite=g.elite,
+        seed=config.seed,
     )
     return CalibrationSettings(
-        method=c.method, fitness=c.fitness, prior_length_mm=c.prior_length_mm, prior_angle_deg=c.prior_angle_deg,
-        ga=ga, ga_poses=c.ga_poses, loss=c.loss, seed=config.seed,
+        method=c.method,
+        fitness=c.fitness,
+        prior_length_mm=c.prior_length_mm,
+        prior_angle_deg=c.prior_angle_deg,
+        ga=ga,
+        ga_poses=c.ga_poses,
+        loss=c.loss,
+        seed=config.seed,
     )
 
 
@@ -84,11 +100,21 @@ class Study:
 
         self.config, self.progress = config, progress
         streams = np.random.SeedSequence(config.seed).spawn(6)
-        self.rng = dict(zip(("truth", "poses", "noise", "trials", "workspace", "vision"), map(np.random.default_rng, streams), strict=True))
+        self.rng = dict(
+            zip(
+                ("truth", "poses", "noise", "trials", "workspace", "vision"),
+                map(np.random.default_rng, streams),
+                strict=True,
+            )
+        )
         self.robot = load_robot(config.robot)
         self.truth = make_truth(self.robot, config.truth.spec, self.rng["truth"])
         d = config.device
-        self.device = MeasuringDevice(noise_m=d.noise_mm * 1e-3, outlier_fraction=d.outlier_fraction, outlier_m=d.outlier_mm * 1e-3)
+        self.device = MeasuringDevice(
+            noise_m=d.noise_mm * 1e-3,
+            outlier_fraction=d.outlier_fraction,
+            outlier_m=d.outlier_mm * 1e-3,
+        )
         self.timing: dict[str, float] = {}
 
     def _clock(self, label, start):
@@ -104,7 +130,9 @@ class Study:
 
     def calibrate(self, measurements, model_kind):
         model = build_model(self.robot, measurements, model_kind)
-        return calibrate(self.robot, measurements, calibration_settings(self.config), model=model, progress=False)
+        return calibrate(
+            self.robot, measurements, calibration_settings(self.config), model=model, progress=False
+        )
 
     def compensated(self, result, strategy):
         """Joint angles per target: conventional (nominal IK) and calibrated."""
@@ -140,13 +168,18 @@ class Study:
             for name, per in attained.items()
         }
         static = {
-            name: {k: float(np.linalg.norm(self.truth.tool_position(c[k]) - c["pose"][:3, 3])) * 1e3 for k in ("calibrated", "conventional")}
+            name: {
+                k: float(np.linalg.norm(self.truth.tool_position(c[k]) - c["pose"][:3, 3])) * 1e3
+                for k in ("calibrated", "conventional")
+            }
             for name, c in commands.items()
         }
         return rows, iso, static
 
     def workspace(self, result):
-        q = self.robot.sample_configurations(self.config.experiment.workspace_poses, self.rng["workspace"])
+        q = self.robot.sample_configurations(
+            self.config.experiment.workspace_poses, self.rng["workspace"]
+        )
         true_positions = self.truth.tool_position(q)
         kinematic = self.robot.tool_position(q, model=result.model.pinocchio_model(result.x))
         before = np.linalg.norm(self.robot.tool_position(q) - true_positions, axis=1) * 1e3
@@ -174,7 +207,13 @@ class Study:
         other = [s for s in STRATEGIES if s != config.experiment.strategy][0]
         other_commands = self.compensated(result, other)
         strategy_gap = {
-            name: float(np.linalg.norm(self.truth.tool_position(commands[name]["calibrated"]) - self.truth.tool_position(other_commands[name]["calibrated"]))) * 1e3
+            name: float(
+                np.linalg.norm(
+                    self.truth.tool_position(commands[name]["calibrated"])
+                    - self.truth.tool_position(other_commands[name]["calibrated"])
+                )
+            )
+            * 1e3
             for name in commands
         }
         rows, iso, static = self.trials(commands)
@@ -184,12 +223,31 @@ class Study:
         start = time.perf_counter()
         q_ws, before, after = self.workspace(result)
         # Error budget: the same fit on noise-free data, and a fit on many noise-free poses.
-        exact_result = calibrate(self.robot, exact, dataclasses.replace(calibration_settings(config), method="lm", loss="linear"), model=build_model(self.robot, exact, config.calibration.model), progress=False)
+        exact_result = calibrate(
+            self.robot,
+            exact,
+            dataclasses.replace(calibration_settings(config), method="lm", loss="linear"),
+            model=build_model(self.robot, exact, config.calibration.model),
+            progress=False,
+        )
         exact_commands = self.compensated(exact_result, config.experiment.strategy)
-        exact_static = {name: float(np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])) * 1e3 for name, c in exact_commands.items()}
-        q_ref = self.robot.sample_configurations(REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919))
-        sigma = result.model.prior_sigma(config.calibration.prior_length_mm * 1e-3, math.radians(config.calibration.prior_angle_deg))
-        x_reference = fit_subspace(result.model, q_ref, self.truth.tool_position(q_ref), result.identified, sigma)
+        exact_static = {
+            name: float(
+                np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
+            )
+            * 1e3
+            for name, c in exact_commands.items()
+        }
+        q_ref = self.robot.sample_configurations(
+            REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919)
+        )
+        sigma = result.model.prior_sigma(
+            config.calibration.prior_length_mm * 1e-3,
+            math.radians(config.calibration.prior_angle_deg),
+        )
+        x_reference = fit_subspace(
+            result.model, q_ref, self.truth.tool_position(q_ref), result.identified, sigma
+        )
         self._clock("analysis_s", start)
         steps.update(1)
 
@@ -202,7 +260,13 @@ class Study:
             other_cmd = self.compensated(other_result, config.experiment.strategy)
             _, _, other_after = self.workspace(other_result)
             comparison[kind] = {
-                "static_error_mm": {n: float(np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])) * 1e3 for n, c in other_cmd.items()},
+                "static_error_mm": {
+                    n: float(
+                        np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
+                    )
+                    * 1e3
+                    for n, c in other_cmd.items()
+                },
                 "workspace_rms_mm": float(np.sqrt(np.mean(other_after**2))),
                 "training_rms_mm": other_result.residuals["train"]["after"]["rms_mm"],
                 "identifiable": other_result.identifiability.rank,
@@ -227,7 +291,11 @@ class Study:
             "paper": PAPER_TABLE1,
             "iso9283": iso,
             "static_error_mm": static,
-            "strategies": {"used": config.experiment.strategy, "other": other, "gap_mm": strategy_gap},
+            "strategies": {
+                "used": config.experiment.strategy,
+                "other": other,
+                "gap_mm": strategy_gap,
+            },
             "error_budget": {
                 "note": "static_error_mm: calibrated model, no repeatability noise; noise_free_fit: the same poses measured "
                 "without noise (what the model structure leaves); repeatability_sigma_mm: per-axis sigma of the trials.",
@@ -237,8 +305,16 @@ class Study:
             },
             "workspace": {
                 "poses": int(len(before)),
-                "before": {"rms_mm": float(np.sqrt(np.mean(before**2))), "mean_mm": float(before.mean()), "max_mm": float(before.max())},
-                "after": {"rms_mm": float(np.sqrt(np.mean(after**2))), "mean_mm": float(after.mean()), "max_mm": float(after.max())},
+                "before": {
+                    "rms_mm": float(np.sqrt(np.mean(before**2))),
+                    "mean_mm": float(before.mean()),
+                    "max_mm": float(before.max()),
+                },
+                "after": {
+                    "rms_mm": float(np.sqrt(np.mean(after**2))),
+                    "mean_mm": float(after.mean()),
+                    "max_mm": float(after.max()),
+                },
             },
             "model_comparison": comparison,
             "simulated_outlier_rows": [int(measured.rows[i]) for i in outliers],
@@ -249,8 +325,13 @@ class Study:
         }
         report["first_order_check"] = report["identification"]["first_order_check"]
         artefacts = {
-            "result": result, "measured": measured, "commands": commands, "before": before, "after": after,
-            "x_reference": x_reference, "vision": vision,
+            "result": result,
+            "measured": measured,
+            "commands": commands,
+            "before": before,
+            "after": after,
+            "x_reference": x_reference,
+            "vision": vision,
         }
         return report, artefacts
 
@@ -269,7 +350,17 @@ def write_study(folder: Path, report: dict, artefacts: dict, study: Study) -> No
     write_json(folder / "timing.json", study.timing)
     lines = ["trial,point,target_x_mm,target_y_mm,target_z_mm,calibrated_mm,conventional_mm"]
     for r in report["table1"]:
-        lines.append(",".join([str(r["trial"]), r["point"], *map(repr, r["target_mm"]), repr(r["calibrated_mm"]), repr(r["conventional_mm"])]))
+        lines.append(
+            ",".join(
+                [
+                    str(r["trial"]),
+                    r["point"],
+                    *map(repr, r["target_mm"]),
+                    repr(r["calibrated_mm"]),
+                    repr(r["conventional_mm"]),
+                ]
+            )
+        )
     (folder / "table1.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
     calibration = folder / "calibration"
     calibration.mkdir()
@@ -311,6 +402,12 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         targets.append(c["pose"][:3, 3])
         reached.append(truth.tool_position(c["conventional"]))
     write_scene(
-        path, robot, postures, frames, np.array(targets), np.array(reached), magnify=100.0,
+        path,
+        robot,
+        postures,
+        frames,
+        np.array(targets),
+        np.array(reached),
+        magnify=100.0,
         title=f"study {study.config.name}: conventional (nominal-model) errors x100",
     )

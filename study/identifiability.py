@@ -104,7 +104,9 @@ def _null_basis_rref(null: np.ndarray) -> np.ndarray:
     return basis[:row]
 
 
-def analyse(jacobian: np.ndarray, names: list[str] | tuple[str, ...], rtol: float = RANK_RTOL) -> IdentifiabilityReport:
+def analyse(
+    jacobian: np.ndarray, names: list[str] | tuple[str, ...], rtol: float = RANK_RTOL
+) -> IdentifiabilityReport:
     """Analyse a stacked identification Jacobian.
 
     Args:
@@ -132,6 +134,13 @@ def analyse(jacobian: np.ndarray, names: list[str] | tuple[str, ...], rtol: floa
     combos = []
     for row in _null_basis_rref(null) if len(null) else []:
         row = row / np.max(np.abs(row))
-        combos.append({names[i]: float(np.round(row[i], 6)) for i in np.flatnonzero(np.abs(row) > COEFFICIENT_TOL)})
+        combos.append(
+            {
+                names[i]: float(np.round(row[i], 6))
+                for i in np.flatnonzero(np.abs(row) > COEFFICIENT_TOL)
+            }
+        )
     condition = float(singular[0] / singular[rank - 1]) if rank else float("inf")
-    return IdentifiabilityReport(tuple(names), rank, singular, condition, identifiable, fixed, tuple(combos))
+    return IdentifiabilityReport(
+        tuple(names), rank, singular, condition, identifiable, fixed, tuple(combos)
+    )

@@ -79,13 +79,22 @@ class CalibrationSettings:
 
     def __post_init__(self):
         checks = [
-            (self.method in METHODS, f"method {self.method!r}: expected one of {', '.join(METHODS)}"),
-            (self.fitness in FITNESSES, f"fitness {self.fitness!r}: expected one of {', '.join(FITNESSES)}"),
+            (
+                self.method in METHODS,
+                f"method {self.method!r}: expected one of {', '.join(METHODS)}",
+            ),
+            (
+                self.fitness in FITNESSES,
+                f"fitness {self.fitness!r}: expected one of {', '.join(FITNESSES)}",
+            ),
             (self.loss in LOSSES, f"loss {self.loss!r}: expected one of {', '.join(LOSSES)}"),
             (self.prior_length_mm > 0 and self.prior_angle_deg > 0, "prior sigmas must be > 0"),
             (0 <= self.holdout < 1, f"holdout {self.holdout}: expected a fraction in [0, 1)"),
             (self.ga.population >= 2, f"GA population {self.ga.population}: expected at least 2"),
-            (self.ga.generations >= 1, f"GA generations {self.ga.generations}: expected at least 1"),
+            (
+                self.ga.generations >= 1,
+                f"GA generations {self.ga.generations}: expected at least 1",
+            ),
             (self.ga_poses >= 1, f"ga_poses {self.ga_poses}: expected at least 1"),
             (self.outlier_sigma > 0, f"outlier_sigma {self.outlier_sigma}: expected > 0"),
         ]
@@ -247,8 +256,17 @@ def _least_squares(model, q, measured, x0, index, sigma, loss, f_scale):
         return model.jacobians(q, x_full)[:, :, index].reshape(-1, len(index))
 
     result = scipy.optimize.least_squares(
-        residual, x0[index], jac=jacobian, method="trf", loss=loss, f_scale=f_scale,
-        x_scale=sigma[index], xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200,
+        residual,
+        x0[index],
+        jac=jacobian,
+        method="trf",
+        loss=loss,
+        f_scale=f_scale,
+        x_scale=sigma[index],
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-12,
+        max_nfev=200,
     )
     x = x0.copy()
     x[index] = result.x
@@ -274,7 +292,9 @@ def _lm_stage(model, q, measured, x0, index, sigma, settings, rows):
         if keep.sum() * 3 < len(index) + 1:
             keep[:] = True
         if not keep.all():
-            x, result = _least_squares(model, q[keep], measured[keep], x, index, sigma, "linear", 1.0)
+            x, result = _least_squares(
+                model, q[keep], measured[keep], x, index, sigma, "linear", 1.0
+            )
     residual = (model.positions(q[keep], x) - measured[keep]).ravel()
     dof = max(residual.size - len(index), 1)
     noise = math.sqrt(float(residual @ residual) / dof)
@@ -290,7 +310,13 @@ def _lm_stage(model, q, measured, x0, index, sigma, settings, rows):
     return x, std, outliers, noise, record
 
 
-def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSettings(), model=None, progress: bool = True) -> CalibrationResult:
+def calibrate(
+    robot,
+    measurements,
+    settings: CalibrationSettings = CalibrationSettings(),
+    model=None,
+    progress: bool = True,
+) -> CalibrationResult:
     """Identify the robot's kinematics from measured tool positions.
 
     Args:
@@ -315,7 +341,9 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
     clock = time.perf_counter()
     report = check_identifiable(model, q, where)
     index = report.identifiable
-    prior = model.prior_sigma(settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg))
+    prior = model.prior_sigma(
+        settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg)
+    )
     sigma = effective_sigma(stacked_jacobian(model, q, np.zeros(model.n)), index, prior)
     timing["identifiability_s"] = time.perf_counter() - clock
 
@@ -326,7 +354,11 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
         rng = np.random.default_rng(settings.seed)
         subset = np.sort(rng.choice(len(q), size=min(settings.ga_poses, len(q)), replace=False))
         ga_settings = replace(settings.ga, seed=settings.seed)
-        if settings.method == "ga+lm" and ga_settings.threshold == 0 and settings.fitness == "absolute":
+        if (
+            settings.method == "ga+lm"
+            and ga_settings.threshold == 0
+            and settings.fitness == "absolute"
+        ):
             ga_settings = replace(ga_settings, threshold=settings.basin_mm)
         if settings.method == "ga+lm" and ga_settings.stall == 0:
             ga_settings = replace(ga_settings, stall=GA_LM_STALL)
@@ -340,14 +372,25 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
     lm_record = None
     if "lm" in settings.method:
         clock = time.perf_counter()
-        x, std, outliers, noise, lm_record = _lm_stage(model, q, measured, x, index, sigma, settings, measurements.rows[train])
+        x, std, outliers, noise, lm_record = _lm_stage(
+            model, q, measured, x, index, sigma, settings, measurements.rows[train]
+        )
         # What the data see can depend on where the fit lands (a marker found off axis 6
         # makes its rotation visible): analyse again there, and refit if more is seen.
         # Parameters are added only if the data then pin them down better than the prior.
         refined = analyse(stacked_jacobian(model, q, x), model.names)
         if refined.rank > report.rank and refined.condition_number <= CONDITION_LIMIT:
             added = np.setdiff1d(refined.identifiable, index)
-            again = _lm_stage(model, q, measured, x, refined.identifiable, sigma, settings, measurements.rows[train])
+            again = _lm_stage(
+                model,
+                q,
+                measured,
+                x,
+                refined.identifiable,
+                sigma,
+                settings,
+                measurements.rows[train],
+            )
             if np.all(again[1][added] < sigma[added]):
                 report, index = refined, refined.identifiable
                 x, std, outliers, noise, lm_record = again
@@ -362,14 +405,30 @@ def calibrate(robot, measurements, settings: CalibrationSettings = CalibrationSe
     for label, rows in (("train", train), ("holdout", holdout)):
         qs, ms = q_all[rows], measured_all[rows]
         residuals[label] = {
-            "before": residual_stats_mm(model.positions(qs, nominal) - ms if len(rows) else np.zeros((0, 3))),
-            "after": residual_stats_mm(model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))),
+            "before": residual_stats_mm(
+                model.positions(qs, nominal) - ms if len(rows) else np.zeros((0, 3))
+            ),
+            "after": residual_stats_mm(
+                model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))
+            ),
         }
     identified = np.zeros(model.n, bool)
     identified[index] = True
     return CalibrationResult(
-        model, x, std, identified, report, residuals, noise * 1e3, outliers, ga_result, lm_record,
-        train, holdout, settings, timing,
+        model,
+        x,
+        std,
+        identified,
+        report,
+        residuals,
+        noise * 1e3,
+        outliers,
+        ga_result,
+        lm_record,
+        train,
+        holdout,
+        settings,
+        timing,
     )
 
 
@@ -388,7 +447,9 @@ def build_model(robot, measurements, kind="dh", measurement_frame="known", tool_
     return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
 
 
-def fit_subspace(model, q: np.ndarray, measured: np.ndarray, identified: np.ndarray, prior_sigma: np.ndarray) -> np.ndarray:
+def fit_subspace(
+    model, q: np.ndarray, measured: np.ndarray, identified: np.ndarray, prior_sigma: np.ndarray
+) -> np.ndarray:
     """Plain least squares of the parameters marked ``identified`` (n,) bool, from zero.
 
     Used to find what a perfect calibration would give (noise-free data, many poses).

@@ -109,7 +109,15 @@ class Parameterization:
         tool_point_m: (3,) initial measured point in the tool frame, m.
     """
 
-    def __init__(self, robot, kind="dh", base_in_measurement=None, measurement_frame="known", tool_point="known", tool_point_m=None):
+    def __init__(
+        self,
+        robot,
+        kind="dh",
+        base_in_measurement=None,
+        measurement_frame="known",
+        tool_point="known",
+        tool_point_m=None,
+    ):
         if kind not in KINDS_OF_MODEL:
             raise ConfigError(f"model {kind!r}: expected one of {', '.join(KINDS_OF_MODEL)}")
         for key, value in (("measurement_frame", measurement_frame), ("tool_point", tool_point)):
@@ -117,7 +125,9 @@ class Parameterization:
                 raise ConfigError(f"{key} {value!r}: expected 'known' or 'unknown'")
         self.robot, self.kind = robot, kind
         self.measurement_frame, self.tool_point = measurement_frame, tool_point
-        self.base_in_measurement = np.eye(4) if base_in_measurement is None else np.asarray(base_in_measurement, float)
+        self.base_in_measurement = (
+            np.eye(4) if base_in_measurement is None else np.asarray(base_in_measurement, float)
+        )
         tool = np.eye(4)
         if tool_point_m is not None:
             tool[:3, 3] = tool_point_m
@@ -125,7 +135,9 @@ class Parameterization:
         names, units = [], []
         if kind == "dh":
             names += parameter_names()
-            units += ["rad" if k in ("alpha", "theta") else "m" for k in KINDS for _ in range(N_JOINTS)]
+            units += [
+                "rad" if k in ("alpha", "theta") else "m" for k in KINDS for _ in range(N_JOINTS)
+            ]
             if tool_point == "unknown":
                 names += ["tool_x_m", "tool_y_m", "tool_z_m"]
                 units += ["m"] * 3
@@ -152,7 +164,9 @@ class Parameterization:
             pose = _mul(pose, error_transform(frame_error, cos, sin))
         for j in range(N_JOINTS):
             if self.kind == "dh":
-                alpha, a, theta, d = (table[i * N_JOINTS + j] + x[i * N_JOINTS + j] for i in range(4))
+                alpha, a, theta, d = (
+                    table[i * N_JOINTS + j] + x[i * N_JOINTS + j] for i in range(4)
+                )
                 pose = _mul(pose, dh_link(alpha, a, theta, d, cos, sin))
             else:
                 alpha, a, theta, d = (float(table[i * N_JOINTS + j]) for i in range(4))
@@ -170,7 +184,13 @@ class Parameterization:
     def _casadi(self):
         if self._functions is None:
             q, x = ca.SX.sym("q", N_JOINTS), ca.SX.sym("x", self.n)
-            pose = self._pose_entries(x, [ca.cos(q[j]) for j in range(6)], [ca.sin(q[j]) for j in range(6)], ca.cos, ca.sin)
+            pose = self._pose_entries(
+                x,
+                [ca.cos(q[j]) for j in range(6)],
+                [ca.sin(q[j]) for j in range(6)],
+                ca.cos,
+                ca.sin,
+            )
             position = ca.vertcat(*[pose[i][3] for i in range(3)])
             self._functions = (
                 ca.Function("measured_point", [q, x], [position]),
@@ -196,7 +216,12 @@ class Parameterization:
         The joint trigonometry is computed once here and shared by every call.
         """
         q = np.atleast_2d(q)
-        if self.kind == "dh" and self.tool_point == "known" and self.measurement_frame == "known" and np.allclose(self.base_in_measurement, np.eye(4)):
+        if (
+            self.kind == "dh"
+            and self.tool_point == "known"
+            and self.measurement_frame == "known"
+            and np.allclose(self.base_in_measurement, np.eye(4))
+        ):
             return _dh_batch(self.robot.dh, q, self.tool_in_flange[:3, 3])
         cq = [np.cos(q[None, :, j]) for j in range(N_JOINTS)]
         sq = [np.sin(q[None, :, j]) for j in range(N_JOINTS)]
@@ -231,10 +256,15 @@ class Parameterization:
         for j in range(N_JOINTS):
             alpha, a, theta, d = (table[i * N_JOINTS + j] for i in range(4))
             if self.kind == "dh":
-                alpha, a, theta, d = (table[i * N_JOINTS + j] + x[i * N_JOINTS + j] for i in range(4))
+                alpha, a, theta, d = (
+                    table[i * N_JOINTS + j] + x[i * N_JOINTS + j] for i in range(4)
+                )
                 links.append(_numeric_dh(alpha, a, theta, d))
             else:
-                links.append(_numeric_dh(alpha, a, theta, d) @ _numeric(error_transform(x[6 * j : 6 * j + 6], np.cos, np.sin)))
+                links.append(
+                    _numeric_dh(alpha, a, theta, d)
+                    @ _numeric(error_transform(x[6 * j : 6 * j + 6], np.cos, np.sin))
+                )
         tool = self.tool_in_flange.copy()
         if self.kind == "complete":
             tool = tool @ _numeric(error_transform(x[36:42], np.cos, np.sin))
@@ -258,7 +288,12 @@ class Parameterization:
         return DHOffsets.from_vector(np.asarray(x)[:24]) if self.kind == "dh" else None
 
     def describe(self) -> dict:
-        return {"kind": self.kind, "measurement_frame": self.measurement_frame, "tool_point": self.tool_point, "n_parameters": self.n}
+        return {
+            "kind": self.kind,
+            "measurement_frame": self.measurement_frame,
+            "tool_point": self.tool_point,
+            "n_parameters": self.n,
+        }
 
 
 def _dh_batch(table, q, tool_point_m):

@@ -25,9 +25,21 @@ def trials_plot(report: dict, path: Path) -> None:
     labels = [f"{r['point']}{r['trial']}" for r in rows]
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.bar(x - 0.2, [r["conventional_mm"] for r in rows], 0.4, label="conventional (nominal model)", color="#d08030")
+    ax.bar(
+        x - 0.2,
+        [r["conventional_mm"] for r in rows],
+        0.4,
+        label="conventional (nominal model)",
+        color="#d08030",
+    )
     ax.bar(x + 0.2, [r["calibrated_mm"] for r in rows], 0.4, label="calibrated", color="#3070e0")
-    ax.axhline(report["paper"]["calibrated"]["mean_mm"], color="grey", ls="--", lw=1, label="paper, calibrated mean")
+    ax.axhline(
+        report["paper"]["calibrated"]["mean_mm"],
+        color="grey",
+        ls="--",
+        lw=1,
+        label="paper, calibrated mean",
+    )
     ax.set_xticks(x, labels)
     ax.set(ylabel="position deviation, mm", title="Table 1: deviation per trial")
     ax.legend(fontsize=8)
@@ -57,11 +69,16 @@ def offsets_plot(result, x_reference: np.ndarray, path: Path) -> None:
     scale = np.where(result.model.is_angle, 1e3, 1e3)  # mrad and mm
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
     truth, found = x_reference[index] * scale[index], result.x[index] * scale[index]
-    ax.errorbar(truth, found, yerr=np.nan_to_num(result.std[index]) * scale[index], fmt="o", ms=4, capsize=2)
+    ax.errorbar(
+        truth, found, yerr=np.nan_to_num(result.std[index]) * scale[index], fmt="o", ms=4, capsize=2
+    )
     limit = max(np.max(np.abs(truth)), np.max(np.abs(found)), 1e-6) * 1.1
     ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
-    ax.set(xlabel="true (noise-free fit), mm or mrad", ylabel="recovered, mm or mrad",
-           title=f"{len(index)} identifiable parameters ({result.model.kind})")
+    ax.set(
+        xlabel="true (noise-free fit), mm or mrad",
+        ylabel="recovered, mm or mrad",
+        title=f"{len(index)} identifiable parameters ({result.model.kind})",
+    )
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
@@ -76,7 +93,17 @@ def vision_plot(vision: dict, path: Path) -> None:
         objects, reached = np.asarray(picks["objects_m"]), np.asarray(picks["reached_m"])
         error = np.linalg.norm(reached - objects, axis=1) * 1e3
         d = (reached - objects)[:, :2]
-        art = ax.quiver(objects[:, 0], objects[:, 1], d[:, 0], d[:, 1], error, angles="xy", scale_units="xy", scale=1 / 50, cmap="viridis")
+        art = ax.quiver(
+            objects[:, 0],
+            objects[:, 1],
+            d[:, 0],
+            d[:, 1],
+            error,
+            angles="xy",
+            scale_units="xy",
+            scale=1 / 50,
+            cmap="viridis",
+        )
         ax.set(title=f"{key}: mean {error.mean():.3f} mm", xlabel="x, m", aspect="equal")
         fig.colorbar(art, ax=ax, label="pick error, mm")
     axes[0].set_ylabel("y, m")

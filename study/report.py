@@ -37,7 +37,9 @@ def verdict(result) -> list[str]:
     rows = train["rows"] or 0
     n_fit = int(np.sum(result.identified))
     if rows and 3 * rows < 3 * n_fit:
-        notes.append(f"only {3 * rows} coordinates for {n_fit} parameters: the fit is not over-determined enough to trust.")
+        notes.append(
+            f"only {3 * rows} coordinates for {n_fit} parameters: the fit is not over-determined enough to trust."
+        )
     floor = result.noise_mm * math.sqrt(3)
     notes.append(
         f"estimated device noise {result.noise_mm:.4g} mm per axis (|error| floor about {floor:.4g} mm); "
@@ -52,7 +54,9 @@ def verdict(result) -> list[str]:
                 f"this model; use fewer parameters (e.g. --model dh) or more poses."
             )
     if result.outlier_rows:
-        notes.append(f"{len(result.outlier_rows)} rows flagged as outliers and left out of the final fit: lines {result.outlier_rows}.")
+        notes.append(
+            f"{len(result.outlier_rows)} rows flagged as outliers and left out of the final fit: lines {result.outlier_rows}."
+        )
     return notes
 
 
@@ -78,7 +82,9 @@ def calibration_report(robot, measurements, result) -> dict:
             "residuals": result.residuals,
             "noise_mm_per_axis_estimated": result.noise_mm,
             "identifiability": result.identifiability.summary(),
-            "ga": None if ga is None else {
+            "ga": None
+            if ga is None
+            else {
                 "generations": ga.generations,
                 "evaluations": ga.evaluations,
                 "best_fitness": ga.best_fitness,
@@ -99,7 +105,15 @@ def parameters_csv(result) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["name", "unit", "value", "std", "identified"])
     for p in result.parameters():
-        writer.writerow([p["name"], p["unit"], repr(p["value"]), "" if p["std"] is None else repr(p["std"]), str(p["identified"]).lower()])
+        writer.writerow(
+            [
+                p["name"],
+                p["unit"],
+                repr(p["value"]),
+                "" if p["std"] is None else repr(p["std"]),
+                str(p["identified"]).lower(),
+            ]
+        )
     return out.getvalue()
 
 
@@ -124,8 +138,10 @@ def convergence_plot(result, path: Path) -> None:
 
 def markdown(report: dict, has_plot: bool) -> str:
     res = report["residuals"]
+
     def cell(v):
         return "–" if v is None else f"{v:.4f}"
+
     lines = [
         f"# Calibration of {report['robot']}",
         "",
@@ -141,12 +157,17 @@ def markdown(report: dict, has_plot: bool) -> str:
     for label in ("train", "holdout"):
         b, a = res[label]["before"], res[label]["after"]
         if a["rows"]:
-            lines.append(f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | {cell(a['mean_mm'])} | {cell(a['max_mm'])} |")
+            lines.append(
+                f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | {cell(a['mean_mm'])} | {cell(a['max_mm'])} |"
+            )
     lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     check = report["first_order_check"]
-    lines += ["", f"First-order model check: largest |ΔP − N·Δx| {check['max_remainder_mm']:.3g} mm over "
-              f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
-              f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic)."]
+    lines += [
+        "",
+        f"First-order model check: largest |ΔP − N·Δx| {check['max_remainder_mm']:.3g} mm over "
+        f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
+        f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic).",
+    ]
     if has_plot:
         lines += ["", "![GA convergence](convergence.png)"]
     return "\n".join(lines) + "\n"
@@ -157,19 +178,25 @@ def write_calibration(folder: Path, robot, measurements, result) -> dict:
     model = result.model
     report = calibration_report(robot, measurements, result)
     write_json(folder / "report.json", report)
-    write_json(folder / "parameters.json", {
-        "robot": robot.name,
-        "robot_file": str(robot.spec.source.resolve()),
-        "model": model.describe(),
-        "base_in_measurement_start": model.base_in_measurement,
-        "parameters": result.parameters(),
-    })
+    write_json(
+        folder / "parameters.json",
+        {
+            "robot": robot.name,
+            "robot_file": str(robot.spec.source.resolve()),
+            "model": model.describe(),
+            "base_in_measurement_start": model.base_in_measurement,
+            "parameters": result.parameters(),
+        },
+    )
     (folder / "parameters.csv").write_text(parameters_csv(result), encoding="utf-8")
     write_json(folder / "timing.json", {k: round(v, 6) for k, v in result.timing_s.items()})
-    write_json(folder / "measurement_frame.json", {
-        "base_in_measurement": model.measurement_frame_pose(result.x),
-        "identified": model.measurement_frame == "unknown",
-    })
+    write_json(
+        folder / "measurement_frame.json",
+        {
+            "base_in_measurement": model.measurement_frame_pose(result.x),
+            "identified": model.measurement_frame == "unknown",
+        },
+    )
     pin_model = model.pinocchio_model(result.x)
     _, tool = model.links(result.x)
     tool_in_joint6 = None
@@ -178,7 +205,9 @@ def write_calibration(folder: Path, robot, measurements, result) -> dict:
         nominal_tool = robot.tool_in_flange
         point = (np.linalg.inv(nominal_tool) @ tool)[:3, 3]
         tool_in_joint6 = robot.model.frames[robot.tool_frame_id].placement.homogeneous
-    (folder / "calibrated.urdf").write_text(calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8")
+    (folder / "calibrated.urdf").write_text(
+        calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8"
+    )
     if result.ga is not None:
         (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
         convergence_plot(result, folder / "convergence.png")
@@ -200,15 +229,20 @@ def load_calibration(folder: Path | str):
 
     path = Path(folder) / "parameters.json"
     if not path.is_file():
-        raise ConfigError(f"{path}: not found; expected a folder written by 'study calibrate' or 'study run'")
+        raise ConfigError(
+            f"{path}: not found; expected a folder written by 'study calibrate' or 'study run'"
+        )
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         robot_file = Path(data["robot_file"])
         robot = load_robot(robot_file if robot_file.is_file() else data["robot"])
         described = data["model"]
         model = Parameterization(
-            robot, described["kind"], np.array(data["base_in_measurement_start"], dtype=float),
-            described["measurement_frame"], described["tool_point"],
+            robot,
+            described["kind"],
+            np.array(data["base_in_measurement_start"], dtype=float),
+            described["measurement_frame"],
+            described["tool_point"],
         )
         names = [p["name"] for p in data["parameters"]]
         x = np.array([p["value"] for p in data["parameters"]], dtype=float)
@@ -220,7 +254,16 @@ def load_calibration(folder: Path | str):
 
 
 def _row(label, stats, paper=None):
-    cells = [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", f"{stats['trimmed_mean_mm']:.3f}"] if "trimmed_mean_mm" in stats else [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", "–"]
+    cells = (
+        [
+            label,
+            f"{stats['mean_mm']:.3f}",
+            f"{stats['max_mm']:.3f}",
+            f"{stats['trimmed_mean_mm']:.3f}",
+        ]
+        if "trimmed_mean_mm" in stats
+        else [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", "–"]
+    )
     if paper:
         cells += [f"{paper['mean_mm']:.1f}", f"{paper['max_mm']:.1f}"]
     return "| " + " | ".join(cells) + " |"
@@ -242,7 +285,9 @@ def study_markdown(report: dict) -> str:
     ]
     for r in report["table1"]:
         t = ", ".join(f"{v:.1f}" for v in r["target_mm"])
-        lines.append(f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |")
+        lines.append(
+            f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+        )
     lines += [
         "",
         "| | mean | max | trimmed mean | paper mean | paper max |",
@@ -264,9 +309,9 @@ def study_markdown(report: dict) -> str:
         "",
         "## Where the remaining error comes from",
         "",
-        f"- static error of the calibrated model at the targets (no repeatability): "
+        "- static error of the calibrated model at the targets (no repeatability): "
         + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["static_error_mm"].items()),
-        f"- the same fit on noise-free measurements (what the model structure leaves): "
+        "- the same fit on noise-free measurements (what the model structure leaves): "
         + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["noise_free_fit_static_error_mm"].items()),
         f"- robot repeatability per trial: sigma {budget['repeatability_sigma_mm']:.4f} mm per axis",
         f"- over {ws['poses']} random configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
@@ -279,19 +324,41 @@ def study_markdown(report: dict) -> str:
             + f", workspace RMS {c['workspace_rms_mm']:.3f} mm"
         )
     gap = report["strategies"]
-    lines.append(f"- strategies `{gap['used']}` and `{gap['other']}` end up " + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items()) + " apart")
+    lines.append(
+        f"- strategies `{gap['used']}` and `{gap['other']}` end up "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items())
+        + " apart"
+    )
     vision = report.get("vision")
     if vision:
-        lines += ["", "## Vision chain: pick loop through the hand-eye homography, mm", "",
-                  "| trial | point | calibrated | conventional |", "|---|---|---|---|"]
+        lines += [
+            "",
+            "## Vision chain: pick loop through the hand-eye homography, mm",
+            "",
+            "| trial | point | calibrated | conventional |",
+            "|---|---|---|---|",
+        ]
         for r in vision["table"]:
-            lines.append(f"| {r['trial']} | {r['point']} | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |")
-        lines += ["", "| | mean (all picks) | max (all picks) | mean at targets | H reprojection RMS px | H back-projection RMS mm |", "|---|---|---|---|---|---|"]
+            lines.append(
+                f"| {r['trial']} | {r['point']} | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+            )
+        lines += [
+            "",
+            "| | mean (all picks) | max (all picks) | mean at targets | H reprojection RMS px | H back-projection RMS mm |",
+            "|---|---|---|---|---|---|",
+        ]
         for key in ("calibrated", "conventional"):
             v, h = vision["summary"][key], vision["homography"][key]
-            lines.append(f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |")
+            lines.append(
+                f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |"
+            )
         lines.append(f"\nPixel-noise floor of a pick: {vision['noise_floor_mm']:.3f} mm mean.")
-    lines += ["", "![trials](trials.png) ![workspace](workspace.png)", "", "![offsets](offsets.png)"]
+    lines += [
+        "",
+        "![trials](trials.png) ![workspace](workspace.png)",
+        "",
+        "![offsets](offsets.png)",
+    ]
     if report["identification"]["ga"]:
         lines.append("![GA convergence](convergence.png)")
     if vision:

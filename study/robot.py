@@ -139,11 +139,20 @@ def read_spec(name_or_path: str | Path) -> RobotSpec:
     upper = _floats(limits, "upper_rad", f"{path} [limits]")
     if np.any(lower >= upper):
         raise ConfigError(f"{path} [limits]: lower_rad must be below upper_rad for every joint")
-    table = DHTable(*(_floats(dh, k, f"{path} [dh]") for k in ("alpha_rad", "a_m", "theta_rad", "d_m")))
+    table = DHTable(
+        *(_floats(dh, k, f"{path} [dh]") for k in ("alpha_rad", "a_m", "theta_rad", "d_m"))
+    )
     urdf_path, package_dirs = _urdf_location(raw["urdf"], path)
     return RobotSpec(
-        raw["name"], urdf_path, package_dirs, raw["base_frame"], raw["tool_frame"],
-        lower, upper, table, path,
+        raw["name"],
+        urdf_path,
+        package_dirs,
+        raw["base_frame"],
+        raw["tool_frame"],
+        lower,
+        upper,
+        table,
+        path,
     )
 
 
@@ -167,13 +176,19 @@ class Robot:
         try:
             self.model = pin.buildModelFromUrdf(str(spec.urdf_path))
         except (RuntimeError, ValueError) as error:
-            raise RobotError(f"{spec.urdf_path}: Pinocchio cannot read this URDF: {error}") from None
+            raise RobotError(
+                f"{spec.urdf_path}: Pinocchio cannot read this URDF: {error}"
+            ) from None
         model = self.model
         if model.nq != N_JOINTS or model.njoints != N_JOINTS + 1:
-            raise RobotError(f"{spec.urdf_path}: expected a 6-joint serial arm, found nq = {model.nq}")
+            raise RobotError(
+                f"{spec.urdf_path}: expected a 6-joint serial arm, found nq = {model.nq}"
+            )
         for i in range(1, N_JOINTS + 1):
             if model.parents[i] != i - 1 or "R" not in model.joints[i].shortname():
-                raise RobotError(f"{spec.urdf_path}: joint {model.names[i]!r} is not a revolute joint of a serial chain")
+                raise RobotError(
+                    f"{spec.urdf_path}: joint {model.names[i]!r} is not a revolute joint of a serial chain"
+                )
         frame_names = [f.name for f in model.frames]
         for key in ("base_frame", "tool_frame"):
             name = getattr(spec, key)
@@ -185,7 +200,9 @@ class Robot:
         self.base_frame, self.tool_frame = spec.base_frame, spec.tool_frame
         self.tool_frame_id = model.getFrameId(spec.tool_frame)
         if model.frames[self.tool_frame_id].parentJoint != N_JOINTS:
-            raise RobotError(f"{spec.source}: tool frame {spec.tool_frame!r} is not on the last joint")
+            raise RobotError(
+                f"{spec.source}: tool frame {spec.tool_frame!r} is not on the last joint"
+            )
         self.joint_names = list(model.names[1:])
         self.data = model.createData()
         q0 = np.zeros(N_JOINTS)
@@ -198,14 +215,18 @@ class Robot:
             np.linalg.inv(poses[i]) @ world_in_base @ self.data.oMi[i + 1].homogeneous
             for i in range(N_JOINTS)
         ]
-        self.tool_in_flange = self.dh_to_joint[-1] @ model.frames[self.tool_frame_id].placement.homogeneous
+        self.tool_in_flange = (
+            self.dh_to_joint[-1] @ model.frames[self.tool_frame_id].placement.homogeneous
+        )
         self._check_chain()
 
     def _check_chain(self) -> None:
         rng = np.random.default_rng(0)
         q = rng.uniform(self.lower_rad, self.upper_rad, size=(5, N_JOINTS))
         from_urdf = self.tool_position(q)
-        from_dh = np.array([frame_poses(self.dh, qi)[-1] @ self.tool_in_flange for qi in q])[:, :3, 3]
+        from_dh = np.array([frame_poses(self.dh, qi)[-1] @ self.tool_in_flange for qi in q])[
+            :, :3, 3
+        ]
         gap = np.max(np.linalg.norm(from_urdf - from_dh, axis=1))
         if not gap < CHAIN_TOL_M:
             raise RobotError(
@@ -216,7 +237,11 @@ class Robot:
     @cached_property
     def reach_m(self) -> float:
         """An upper bound of the distance from the base origin to the tool, m."""
-        return float(np.sum(np.abs(self.dh.a_m)) + np.sum(np.abs(self.dh.d_m)) + np.linalg.norm(self.tool_in_flange[:3, 3]))
+        return float(
+            np.sum(np.abs(self.dh.a_m))
+            + np.sum(np.abs(self.dh.d_m))
+            + np.linalg.norm(self.tool_in_flange[:3, 3])
+        )
 
     # --- building models -------------------------------------------------------------
     def link_transforms(self, offsets: DHOffsets | None = None) -> list[np.ndarray]:
@@ -227,7 +252,9 @@ class Robot:
             for i in range(N_JOINTS)
         ]
 
-    def model_with_links(self, links: list[np.ndarray], tool_in_flange: np.ndarray | None = None) -> pin.Model:
+    def model_with_links(
+        self, links: list[np.ndarray], tool_in_flange: np.ndarray | None = None
+    ) -> pin.Model:
         """A copy of the Pinocchio model whose joints realise the given chain exactly.
 
         Args:
@@ -252,7 +279,9 @@ class Robot:
         return self.model_with_links(self.link_transforms(offsets))
 
     # --- kinematics ------------------------------------------------------------------
-    def tool_pose(self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None) -> np.ndarray:
+    def tool_pose(
+        self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None
+    ) -> np.ndarray:
         """Pose of the tool frame in the base frame, by Pinocchio.
 
         Args:
@@ -272,11 +301,16 @@ class Robot:
         out = []
         for qi in np.atleast_2d(q):
             pin.forwardKinematics(model, data, qi)
-            out.append(world_in_base @ pin.updateFramePlacement(model, data, self.tool_frame_id).homogeneous)
+            out.append(
+                world_in_base
+                @ pin.updateFramePlacement(model, data, self.tool_frame_id).homogeneous
+            )
         out = np.array(out)
         return out[0] if single else out
 
-    def tool_position(self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None) -> np.ndarray:
+    def tool_position(
+        self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None
+    ) -> np.ndarray:
         """Tool position in the base frame, m: shape (3,) for q of shape (6,), (N, 3) for (N, 6)."""
         return self.tool_pose(q, offsets, model)[..., :3, 3]
 

@@ -16,7 +16,14 @@ from pathlib import Path
 from .config import StudyConfig, grid_label, sweep_keys
 from .outputs import output_folder, save_figure, write_json
 
-SUMMARY_FIELDS = ("label", "calibrated_mean_mm", "calibrated_max_mm", "conventional_mean_mm", "conventional_max_mm", "workspace_after_rms_mm")
+SUMMARY_FIELDS = (
+    "label",
+    "calibrated_mean_mm",
+    "calibrated_max_mm",
+    "conventional_mean_mm",
+    "conventional_max_mm",
+    "workspace_after_rms_mm",
+)
 
 
 def run_study(config: StudyConfig, out: Path, force: bool, progress: bool) -> dict:
@@ -38,10 +45,14 @@ def _print_summary(report: dict, out: Path) -> None:
     print("              mean mm   max mm   trimmed mm   (paper: mean / max)")
     for key in ("calibrated", "conventional"):
         p = report["paper"][key]
-        print(f"  {key:<12}{s[key]['mean_mm']:>8.3f}{s[key]['max_mm']:>9.3f}{s[key]['trimmed_mean_mm']:>13.3f}   ({p['mean_mm']} / {p['max_mm']})")
+        print(
+            f"  {key:<12}{s[key]['mean_mm']:>8.3f}{s[key]['max_mm']:>9.3f}{s[key]['trimmed_mean_mm']:>13.3f}   ({p['mean_mm']} / {p['max_mm']})"
+        )
     if report.get("vision"):
         v = report["vision"]["summary"]
-        print(f"  pick loop   calibrated {v['calibrated']['mean_mm']:.3f} mm mean, conventional {v['conventional']['mean_mm']:.3f} mm mean")
+        print(
+            f"  pick loop   calibrated {v['calibrated']['mean_mm']:.3f} mm mean, conventional {v['conventional']['mean_mm']:.3f} mm mean"
+        )
 
 
 def run_one(config: StudyConfig, out: Path, force: bool, progress: bool) -> int:
@@ -71,7 +82,14 @@ def _grid_job(args):
     return run_study(config, path, force=True, progress=False), False
 
 
-def run_sweep(base: StudyConfig, grid: list[StudyConfig], out: Path, force: bool, workers: int | None, progress: bool) -> int:
+def run_sweep(
+    base: StudyConfig,
+    grid: list[StudyConfig],
+    out: Path,
+    force: bool,
+    workers: int | None,
+    progress: bool,
+) -> int:
     """Run every grid point (resuming finished ones) and write a summary CSV and plot."""
     from tqdm import tqdm
 
@@ -85,7 +103,9 @@ def run_sweep(base: StudyConfig, grid: list[StudyConfig], out: Path, force: bool
     workers = workers or base.workers
     reports, resumed = [], 0
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for report, was_done in tqdm(pool.map(_grid_job, jobs), total=len(jobs), desc="sweep", disable=not progress):
+        for report, was_done in tqdm(
+            pool.map(_grid_job, jobs), total=len(jobs), desc="sweep", disable=not progress
+        ):
             reports.append(report)
             resumed += was_done
     keys = sweep_keys(base)
@@ -99,9 +119,14 @@ def run_sweep(base: StudyConfig, grid: list[StudyConfig], out: Path, force: bool
             row[key] = getattr(getattr(config, section), key) if section else getattr(config, key)
         writer.writerow(row)
     (out / "summary.csv").write_text(text.getvalue(), encoding="utf-8")
-    write_json(out / "sweep.json", {"points": len(jobs), "swept": [f"{s}.{k}" if s else k for s, k, _ in keys]})
+    write_json(
+        out / "sweep.json",
+        {"points": len(jobs), "swept": [f"{s}.{k}" if s else k for s, k, _ in keys]},
+    )
     _sweep_plot(jobs, reports, out / "sweep.png")
-    print(f"sweep of {len(jobs)} runs ({resumed} resumed) with {workers} workers: wrote {out / 'summary.csv'}")
+    print(
+        f"sweep of {len(jobs)} runs ({resumed} resumed) with {workers} workers: wrote {out / 'summary.csv'}"
+    )
     return 0
 
 
@@ -113,17 +138,24 @@ def _sweep_plot(jobs, reports, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
-    for ax, (section, key, label) in zip(axes, (("device", "poses", "poses"), ("device", "noise_mm", "noise, mm")), strict=True):
+    for ax, (key, label) in zip(axes, (("poses", "poses"), ("noise_mm", "noise, mm")), strict=True):
         by_method: dict[str, list] = {}
         for (config, _), report in zip(jobs, reports, strict=True):
             method = f"{config.calibration.model}/{config.calibration.method}"
-            by_method.setdefault(method, []).append((getattr(config.device, key), report["summary"]["calibrated"]["mean_mm"]))
+            by_method.setdefault(method, []).append(
+                (getattr(config.device, key), report["summary"]["calibrated"]["mean_mm"])
+            )
         for method, points in sorted(by_method.items()):
             points.sort()
             xs = sorted({p[0] for p in points})
-            ys = [sum(v for x2, v in points if x2 == x) / sum(1 for x2, _ in points if x2 == x) for x in xs]
+            ys = [
+                sum(v for x2, v in points if x2 == x) / sum(1 for x2, _ in points if x2 == x)
+                for x in xs
+            ]
             ax.plot(xs, ys, "o-", label=method)
-        ax.set(xlabel=label, ylabel="calibrated mean deviation, mm", title=f"accuracy against {label}")
+        ax.set(
+            xlabel=label, ylabel="calibrated mean deviation, mm", title=f"accuracy against {label}"
+        )
         ax.legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, path)

@@ -27,7 +27,9 @@ def _mover(study, result, jitter_sigma_m: float, rng):
             if result is None:
                 q = solve_ik(robot, robot.model, pose, label=label)
             else:
-                q = compensate(robot, result.model, result.x, pose, study.config.experiment.strategy, label)
+                q = compensate(
+                    robot, result.model, result.x, pose, study.config.experiment.strategy, label
+                )
             reached.append(truth.tool_position(q) + rng.normal(0.0, jitter_sigma_m, 3))
         return np.array(reached)
 
@@ -52,7 +54,13 @@ def vision_section(study, result) -> dict:
     objects = [p for p in named.values() for _ in range(config.experiment.trials)]
     objects += [np.array([x, y, z]) for x, y in random_xy]
     objects = np.array(objects)
-    out = {"settings": {k: v for k, v in vars(settings).items()}, "homography": {}, "table": [], "summary": {}, "_picks": {}}
+    out = {
+        "settings": {k: v for k, v in vars(settings).items()},
+        "homography": {},
+        "table": [],
+        "summary": {},
+        "_picks": {},
+    }
     picks = {}
     for key, model in (("conventional", None), ("calibrated", result)):
         move = _mover(study, model, jitter, rng)
@@ -60,19 +68,28 @@ def vision_section(study, result) -> dict:
         out["homography"][key] = homography_report(homography, camera, grid, z)
         picks[key] = pick_loop(camera, homography, objects, move, rng, settings.sigma_px)
         out["summary"][key] = {"mean_mm": picks[key].mean_mm, "max_mm": picks[key].max_mm}
-        out["_picks"][key] = {"objects_m": picks[key].objects_in_base.tolist(), "reached_m": picks[key].reached.tolist()}
+        out["_picks"][key] = {
+            "objects_m": picks[key].objects_in_base.tolist(),
+            "reached_m": picks[key].reached.tolist(),
+        }
     k = 0
     for name in named:
         for trial in range(1, config.experiment.trials + 1):
-            out["table"].append({
-                "trial": trial, "point": name, "target_mm": (objects[k] * 1e3).tolist(),
-                "calibrated_mm": float(picks["calibrated"].error_mm[k]),
-                "conventional_mm": float(picks["conventional"].error_mm[k]),
-            })
+            out["table"].append(
+                {
+                    "trial": trial,
+                    "point": name,
+                    "target_mm": (objects[k] * 1e3).tolist(),
+                    "calibrated_mm": float(picks["calibrated"].error_mm[k]),
+                    "conventional_mm": float(picks["conventional"].error_mm[k]),
+                }
+            )
             k += 1
     for key in picks:
         at_targets = picks[key].error_mm[:k]
         out["summary"][key]["targets_mean_mm"] = float(at_targets.mean())
         out["summary"][key]["targets_max_mm"] = float(at_targets.max())
-    out["noise_floor_mm"] = float(settings.sigma_px * camera.ground_sample_m(z) * np.sqrt(np.pi / 2) * 1e3)
+    out["noise_floor_mm"] = float(
+        settings.sigma_px * camera.ground_sample_m(z) * np.sqrt(np.pi / 2) * 1e3
+    )
     return out

@@ -17,12 +17,16 @@ from study.errors import ConfigError
 POSITION_TOL_M = 1e-9
 
 
-@pytest.mark.parametrize("nominal", [ur_yaml_chain(UR5_DEFAULT_KINEMATICS), standard_dh_chain(**UR5_STANDARD_DH)])
+@pytest.mark.parametrize(
+    "nominal", [ur_yaml_chain(UR5_DEFAULT_KINEMATICS), standard_dh_chain(**UR5_STANDARD_DH)]
+)
 def test_nominal_chains_equal_the_nominal_robot(robot, rng, nominal):
     links, tool = chain_in_dh_frames(robot, nominal, nominal)
     model = robot.model_with_links(links, tool)
     q = robot.sample_configurations(100, rng)
-    np.testing.assert_allclose(robot.tool_pose(q, model=model), robot.tool_pose(q), atol=POSITION_TOL_M)
+    np.testing.assert_allclose(
+        robot.tool_pose(q, model=model), robot.tool_pose(q), atol=POSITION_TOL_M
+    )
 
 
 @pytest.mark.parametrize("name", ["tungkw", "foodbanana", "calibconf"])
@@ -39,7 +43,9 @@ def test_offsets_truth_is_seeded(robot):
     np.testing.assert_array_equal(a.offsets.to_vector(), b.offsets.to_vector())
 
 
-@pytest.mark.parametrize("spec", ["factory:nope", "offsets:sigma=1", "offsets:length_mm=-1", "random"])
+@pytest.mark.parametrize(
+    "spec", ["factory:nope", "offsets:sigma=1", "offsets:length_mm=-1", "random"]
+)
 def test_bad_truth_specs(robot, spec):
     with pytest.raises(ConfigError):
         make_truth(robot, spec, np.random.default_rng(0))
@@ -48,7 +54,9 @@ def test_bad_truth_specs(robot, spec):
 def test_device_noise_and_outliers(robot, rng):
     q = robot.sample_configurations(400, rng)
     poses = robot.tool_pose(q)
-    positions, _, outliers = MeasuringDevice(noise_m=1e-4, outlier_fraction=0.05, outlier_m=5e-3).measure(poses, rng)
+    positions, _, outliers = MeasuringDevice(
+        noise_m=1e-4, outlier_fraction=0.05, outlier_m=5e-3
+    ).measure(poses, rng)
     error = positions - poses[:, :3, 3]
     clean = np.delete(error, outliers, axis=0)
     assert len(outliers) == 20

@@ -45,10 +45,19 @@ def test_complete_model_compensation_on_a_factory_truth(robot):
     truth = factory_truth(robot, "foodbanana")
     model = Parameterization(robot, "complete")
     q = robot.sample_configurations(200, np.random.default_rng(0))
-    x = fit_subspace(model, q, truth.tool_position(q), np.ones(model.n, bool) & _identifiable(model, q), np.full(model.n, 1e-3))
+    x = fit_subspace(
+        model,
+        q,
+        truth.tool_position(q),
+        np.ones(model.n, bool) & _identifiable(model, q),
+        np.full(model.n, 1e-3),
+    )
     for point in TARGETS_M.values():
         pose = tool_down_pose(point)
-        assert np.linalg.norm(truth.tool_position(compensate(robot, model, x, pose)) - pose[:3, 3]) < 1e-7
+        assert (
+            np.linalg.norm(truth.tool_position(compensate(robot, model, x, pose)) - pose[:3, 3])
+            < 1e-7
+        )
 
 
 def _identifiable(model, q):

@@ -1,10 +1,10 @@
 """The CasADi model P(q, p), N = dP/dp, and the first-order error model, against Pinocchio."""
 
 import numpy as np
+from test_robot import random_offsets
 
 from study import DHOffsets
 from study.errormodel import SymbolicModel, first_order_check
-from test_robot import random_offsets
 
 POSITION_TOL_M = 1e-9
 JACOBIAN_TOL = 1e-6  # central differences of step 1e-6 on a metre-scale arm
@@ -16,7 +16,9 @@ def test_casadi_positions_match_pinocchio(robot, rng):
     for _ in range(5):
         offsets = random_offsets(rng)
         q = robot.sample_configurations(200, rng)
-        gap = np.linalg.norm(model.positions(q, offsets.to_vector()) - robot.tool_position(q, offsets), axis=1)
+        gap = np.linalg.norm(
+            model.positions(q, offsets.to_vector()) - robot.tool_position(q, offsets), axis=1
+        )
         assert gap.max() < POSITION_TOL_M
         rotations = model.rotations(q, offsets.to_vector())
         np.testing.assert_allclose(rotations, robot.tool_pose(q, offsets)[:, :3, :3], atol=1e-9)
@@ -32,7 +34,9 @@ def test_jacobian_matches_central_differences_of_pinocchio(robot, rng):
         step[k] = FD_STEP
         plus = robot.tool_position(q, DHOffsets.from_vector(x0 + step))
         minus = robot.tool_position(q, DHOffsets.from_vector(x0 - step))
-        np.testing.assert_allclose(jacobians[:, :, k], (plus - minus) / (2 * FD_STEP), atol=JACOBIAN_TOL)
+        np.testing.assert_allclose(
+            jacobians[:, :, k], (plus - minus) / (2 * FD_STEP), atol=JACOBIAN_TOL
+        )
 
 
 def test_first_order_remainder_shrinks_quadratically(robot, rng):

@@ -30,7 +30,9 @@ def test_trimmed_mean_drops_largest_and_smallest():
 
 def test_iso9283_accuracy_and_repeatability():
     commanded = np.zeros(3)
-    attained = np.array([[1.0, 0, 0], [1.0, 0.1, 0], [1.0, -0.1, 0], [1.0, 0, 0.1], [1.0, 0, -0.1]]) * 1e-3
+    attained = (
+        np.array([[1.0, 0, 0], [1.0, 0.1, 0], [1.0, -0.1, 0], [1.0, 0, 0.1], [1.0, 0, -0.1]]) * 1e-3
+    )
     iso = iso9283(attained, commanded)
     assert iso["AP_mm"] == pytest.approx(1.0)
     l = np.array([0.0, 0.1, 0.1, 0.1, 0.1])
@@ -46,8 +48,19 @@ def test_rp_per_sigma_matches_sampling():
 def test_study_run_writes_every_file_and_reproduces_table1(tmp_path):
     report = run_study(small_config(scene=False), tmp_path / "run", force=False, progress=False)
     folder = tmp_path / "run"
-    for name in ("report.json", "report.md", "table1.csv", "config.json", "timing.json", "convergence.png",
-                 "trials.png", "workspace.png", "offsets.png", "calibration/calibrated.urdf", "calibration/parameters.json"):
+    for name in (
+        "report.json",
+        "report.md",
+        "table1.csv",
+        "config.json",
+        "timing.json",
+        "convergence.png",
+        "trials.png",
+        "workspace.png",
+        "offsets.png",
+        "calibration/calibrated.urdf",
+        "calibration/parameters.json",
+    ):
         assert (folder / name).is_file(), name
     assert len(report["table1"]) == 10
     assert {r["point"] for r in report["table1"]} == {"A", "B"}
@@ -86,9 +99,13 @@ def test_results_do_not_depend_on_the_number_of_workers(tmp_path):
     base = dataclasses.replace(base, seed=[3, 4])
     grid = expand_grid(base)
     for workers in (1, 2):
-        run_sweep(base, grid, tmp_path / f"w{workers}", force=False, workers=workers, progress=False)
+        run_sweep(
+            base, grid, tmp_path / f"w{workers}", force=False, workers=workers, progress=False
+        )
     for point in ("seed=3", "seed=4"):
         one = (tmp_path / "w1" / "runs" / point / "report.json").read_bytes()
         two = (tmp_path / "w2" / "runs" / point / "report.json").read_bytes()
         assert one == two
-    assert (tmp_path / "w1" / "summary.csv").read_bytes() == (tmp_path / "w2" / "summary.csv").read_bytes()
+    assert (tmp_path / "w1" / "summary.csv").read_bytes() == (
+        tmp_path / "w2" / "summary.csv"
+    ).read_bytes()

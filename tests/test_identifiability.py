@@ -20,7 +20,9 @@ def test_ur5_position_data_identify_19_of_24(robot, rng):
     combos = report.describe_null()
     assert "d_theta_rad[5]" in combos
     # joints 2-4 are parallel: only d2 + d3 + d4 is seen, two differences are not
-    d_combos = [c for c in report.null_combinations if set(c) <= {"d_d_m[1]", "d_d_m[2]", "d_d_m[3]"}]
+    d_combos = [
+        c for c in report.null_combinations if set(c) <= {"d_d_m[1]", "d_d_m[2]", "d_d_m[3]"}
+    ]
     assert len(d_combos) == 2
     for combo in d_combos:
         assert abs(sum(combo.values())) < 1e-6

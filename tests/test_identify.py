@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import fresh_rms_mm, simulate
+
 from study.errors import IdentificationError
 from study.ga import GASettings
 from study.identify import CalibrationSettings, _fitness_function, build_model, calibrate
@@ -40,7 +40,9 @@ def test_lm_recovers_offsets_in_the_identifiable_subspace(robot):
 @pytest.mark.parametrize("method", ["ga+lm", "lm"])
 def test_noisy_fit_reaches_the_noise_floor(robot, method):
     measurements, truth, _ = simulate(robot, poses=50, noise_m=NOISE_M, seed=3)
-    result = calibrate(robot, measurements, CalibrationSettings(method=method, holdout=0.2), progress=False)
+    result = calibrate(
+        robot, measurements, CalibrationSettings(method=method, holdout=0.2), progress=False
+    )
     assert fresh_rms_mm(robot, truth, result) < 0.03
     assert result.residuals["train"]["before"]["rms_mm"] > 1.0
     assert result.noise_mm == pytest.approx(NOISE_M * 1e3, rel=0.35)
@@ -54,9 +56,17 @@ def test_ga_alone_gets_below_a_tenth_of_a_millimetre(robot):
 
 
 def test_complete_model_reaches_noise_floor_on_a_real_ur5(robot):
-    measurements, truth, _ = simulate(robot, "factory:foodbanana", poses=50, noise_m=NOISE_M, seed=5)
+    measurements, truth, _ = simulate(
+        robot, "factory:foodbanana", poses=50, noise_m=NOISE_M, seed=5
+    )
     dh = calibrate(robot, measurements, lm(), progress=False)
-    complete = calibrate(robot, measurements, lm(), model=build_model(robot, measurements, "complete"), progress=False)
+    complete = calibrate(
+        robot,
+        measurements,
+        lm(),
+        model=build_model(robot, measurements, "complete"),
+        progress=False,
+    )
     assert complete.identifiability.rank == 25
     assert fresh_rms_mm(robot, truth, complete) < 0.03
     assert fresh_rms_mm(robot, truth, dh) > 0.2  # joints 2-4 tilt: no small D-H offsets express it
@@ -70,21 +80,29 @@ def test_unknown_measurement_frame_and_marker(robot):
     marker = np.array([0.03, -0.02, 0.08])
     q = measurements.q
     true_points = truth.tool_pose(q)[:, :3, :3] @ marker + truth.tool_position(q)
-    seen = true_points @ frame[:3, :3].T + frame[:3, 3] + np.random.default_rng(0).normal(0, NOISE_M, true_points.shape)
+    seen = (
+        true_points @ frame[:3, :3].T
+        + frame[:3, 3]
+        + np.random.default_rng(0).normal(0, NOISE_M, true_points.shape)
+    )
     device = Measurements.from_arrays(q, seen, source="<device>")
     model = build_model(robot, device, "complete", "unknown", "unknown")
     result = calibrate(robot, device, lm(), model=model, progress=False)
     assert result.residuals["train"]["after"]["rms_mm"] < 0.05
     # the frame alone is not identifiable (joint 1's error moves the same way), the points are
     fresh = robot.sample_configurations(200, np.random.default_rng(1))
-    expected = (truth.tool_pose(fresh)[:, :3, :3] @ marker + truth.tool_position(fresh)) @ frame[:3, :3].T + frame[:3, 3]
+    expected = (truth.tool_pose(fresh)[:, :3, :3] @ marker + truth.tool_position(fresh)) @ frame[
+        :3, :3
+    ].T + frame[:3, 3]
     error_mm = np.linalg.norm(model.positions(fresh, result.x) - expected, axis=1) * 1e3
     assert np.sqrt(np.mean(error_mm**2)) < 0.03
     assert any(name.startswith("frame_") for name in result.identifiability.unidentifiable)
 
 
 def test_robust_loss_lists_the_outliers(robot):
-    measurements, truth, outliers = simulate(robot, "factory:tungkw", poses=60, noise_m=NOISE_M, seed=7, outlier_fraction=0.05)
+    measurements, truth, outliers = simulate(
+        robot, "factory:tungkw", poses=60, noise_m=NOISE_M, seed=7, outlier_fraction=0.05
+    )
     model = build_model(robot, measurements, "complete")
     robust = calibrate(robot, measurements, lm(), model=model, progress=False)
     plain = calibrate(robot, measurements, lm(loss="linear"), model=model, progress=False)
@@ -97,18 +115,49 @@ def test_paper_fitness_is_relative_and_refuses_zero_coordinates(robot):
     model = Parameterization(robot, "dh")
     sigma = np.ones(24) * 1e-3
     index = np.arange(24)
-    paper = _fitness_function(model, measurements.q, measurements.positions_m, CalibrationSettings(fitness="paper"), sigma, index)
-    absolute = _fitness_function(model, measurements.q, measurements.positions_m, CalibrationSettings(), sigma, index)
+    paper = _fitness_function(
+        model,
+        measurements.q,
+        measurements.positions_m,
+        CalibrationSettings(fitness="paper"),
+        sigma,
+        index,
+    )
+    absolute = _fitness_function(
+        model, measurements.q, measurements.positions_m, CalibrationSettings(), sigma, index
+    )
     z = np.zeros((1, 24))
     assert paper(z)[0] > 0 and absolute(z)[0] > 0
-    expected = np.sum(np.sqrt(np.sum(((robot.tool_position(measurements.q) - measurements.positions_m) / measurements.positions_m) ** 2, axis=1)))
+    expected = np.sum(
+        np.sqrt(
+            np.sum(
+                (
+                    (robot.tool_position(measurements.q) - measurements.positions_m)
+                    / measurements.positions_m
+                )
+                ** 2,
+                axis=1,
+            )
+        )
+    )
     assert paper(z)[0] == pytest.approx(expected, rel=1e-9)
-    rms = np.sqrt(np.mean(np.sum((robot.tool_position(measurements.q) - measurements.positions_m) ** 2, axis=1))) * 1e3
+    rms = (
+        np.sqrt(
+            np.mean(
+                np.sum(
+                    (robot.tool_position(measurements.q) - measurements.positions_m) ** 2, axis=1
+                )
+            )
+        )
+        * 1e3
+    )
     assert absolute(z)[0] == pytest.approx(rms, rel=1e-9)
     zero_y = measurements.positions_m.copy()
     zero_y[3, 1] = 0.0
     with pytest.raises(IdentificationError, match="divides by measured coordinates"):
-        _fitness_function(model, measurements.q, zero_y, CalibrationSettings(fitness="paper"), sigma, index)
+        _fitness_function(
+            model, measurements.q, zero_y, CalibrationSettings(fitness="paper"), sigma, index
+        )
 
 
 def test_ga_with_paper_fitness_runs(robot):
@@ -122,10 +171,17 @@ def test_same_seed_same_parameters_json(robot, tmp_path):
     measurements, _, _ = simulate(robot, poses=40, noise_m=NOISE_M, seed=10)
     texts = []
     for k in range(2):
-        result = calibrate(robot, measurements, CalibrationSettings(seed=5, holdout=0.25), progress=False)
+        result = calibrate(
+            robot, measurements, CalibrationSettings(seed=5, holdout=0.25), progress=False
+        )
         with output_folder(tmp_path / f"out{k}") as folder:
             write_calibration(folder, robot, measurements, result)
-        texts.append([(tmp_path / f"out{k}" / name).read_bytes() for name in ("parameters.json", "report.json", "parameters.csv")])
+        texts.append(
+            [
+                (tmp_path / f"out{k}" / name).read_bytes()
+                for name in ("parameters.json", "report.json", "parameters.csv")
+            ]
+        )
     assert texts[0] == texts[1]
     report = json.loads(texts[0][1])
     assert report["identifiability"]["rank"] == 19 and report["measurements"]["holdout_rows"] == 10
@@ -134,7 +190,9 @@ def test_same_seed_same_parameters_json(robot, tmp_path):
 @pytest.mark.parametrize("kind", ["dh", "complete"])
 def test_written_urdf_loads_and_reproduces_the_model(robot, tmp_path, kind):
     measurements, _, _ = simulate(robot, "factory:tungkw", poses=40, noise_m=NOISE_M, seed=11)
-    result = calibrate(robot, measurements, lm(), model=build_model(robot, measurements, kind), progress=False)
+    result = calibrate(
+        robot, measurements, lm(), model=build_model(robot, measurements, kind), progress=False
+    )
     with output_folder(tmp_path / "cal") as folder:
         write_calibration(folder, robot, measurements, result)
     urdf = tmp_path / "cal" / "calibrated.urdf"
@@ -152,14 +210,19 @@ def test_written_urdf_loads_and_reproduces_the_model(robot, tmp_path, kind):
     assert geometry.ngeoms > 0
     back_robot, back_model, back_x = load_calibration(tmp_path / "cal")
     np.testing.assert_array_equal(back_x, result.x)
-    np.testing.assert_allclose(back_model.positions(q, back_x), result.model.positions(q, result.x), atol=1e-12)
+    np.testing.assert_allclose(
+        back_model.positions(q, back_x), result.model.positions(q, result.x), atol=1e-12
+    )
 
 
 def test_too_few_rows_and_rank_deficient_poses(robot):
     measurements, _, _ = simulate(robot, poses=4, noise_m=NOISE_M, seed=12)
     with pytest.raises(IdentificationError, match="need at least 7 rows"):
         calibrate(robot, measurements, lm(), progress=False)
-    same = Measurements.from_arrays(np.repeat(measurements.q[:1], 20, axis=0), np.repeat(measurements.positions_m[:1], 20, axis=0))
+    same = Measurements.from_arrays(
+        np.repeat(measurements.q[:1], 20, axis=0),
+        np.repeat(measurements.positions_m[:1], 20, axis=0),
+    )
     with pytest.raises(IdentificationError, match="rank-deficient.*cannot see"):
         calibrate(robot, same, lm(), progress=False)
 

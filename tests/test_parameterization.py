@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from study.errors import ConfigError
 from study.errormodel import SymbolicModel, linearisation_check, measured_points_by_pinocchio
+from study.errors import ConfigError
 from study.parameterization import Parameterization, kabsch
 
 POSITION_TOL_M = 1e-9
@@ -28,7 +28,14 @@ def make(robot, rng, kind, frame, tool):
         base_in_measurement[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0] * np.array([1, 1, 1])
         if np.linalg.det(base_in_measurement[:3, :3]) < 0:
             base_in_measurement[:3, 0] *= -1
-    return Parameterization(robot, kind, base_in_measurement, frame, tool, tool_point_m=[0.01, 0.02, 0.05] if tool == "unknown" else None)
+    return Parameterization(
+        robot,
+        kind,
+        base_in_measurement,
+        frame,
+        tool,
+        tool_point_m=[0.01, 0.02, 0.05] if tool == "unknown" else None,
+    )
 
 
 @pytest.mark.parametrize(("kind", "frame", "tool"), CASES)
@@ -53,21 +60,32 @@ def test_jacobian_matches_central_differences(robot, rng, kind, frame, tool):
     for k in range(model.n):
         step = np.zeros(model.n)
         step[k] = FD_STEP
-        fd = (measured_points_by_pinocchio(model, x + step, q) - measured_points_by_pinocchio(model, x - step, q)) / (2 * FD_STEP)
-        np.testing.assert_allclose(jacobians[:, :, k], fd, atol=JACOBIAN_TOL, err_msg=model.names[k])
+        fd = (
+            measured_points_by_pinocchio(model, x + step, q)
+            - measured_points_by_pinocchio(model, x - step, q)
+        ) / (2 * FD_STEP)
+        np.testing.assert_allclose(
+            jacobians[:, :, k], fd, atol=JACOBIAN_TOL, err_msg=model.names[k]
+        )
 
 
 def test_dh_parameterization_equals_symbolic_model(robot, rng):
     q = robot.sample_configurations(20, rng)
     x = rng.normal(0, SIGMA, 24)
     model = Parameterization(robot, "dh")
-    np.testing.assert_allclose(model.positions(q, x), SymbolicModel.for_robot(robot).positions(q, x), atol=1e-12)
-    np.testing.assert_allclose(model.jacobians(q, x), SymbolicModel.for_robot(robot).jacobians(q, x), atol=1e-12)
+    np.testing.assert_allclose(
+        model.positions(q, x), SymbolicModel.for_robot(robot).positions(q, x), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        model.jacobians(q, x), SymbolicModel.for_robot(robot).jacobians(q, x), atol=1e-12
+    )
 
 
 def test_complete_model_linearisation_is_quadratic(robot, rng):
     model = Parameterization(robot, "complete")
-    check = linearisation_check(model, rng.normal(0, SIGMA, model.n), robot.sample_configurations(50, rng))
+    check = linearisation_check(
+        model, rng.normal(0, SIGMA, model.n), robot.sample_configurations(50, rng)
+    )
     assert 3.5 < check["remainder_ratio"] < 4.5
 
 

@@ -16,7 +16,9 @@ SIGMA_ANGLE_RAD = np.deg2rad(0.1)
 
 def random_offsets(rng):
     angle = np.array([n.endswith("_rad", 0, n.index("[")) for n in parameter_names()])
-    return DHOffsets.from_vector(rng.normal(0, 1, 24) * np.where(angle, SIGMA_ANGLE_RAD, SIGMA_LENGTH_M))
+    return DHOffsets.from_vector(
+        rng.normal(0, 1, 24) * np.where(angle, SIGMA_ANGLE_RAD, SIGMA_LENGTH_M)
+    )
 
 
 def rotation_angle(a, b):
