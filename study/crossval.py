@@ -78,12 +78,16 @@ class SubsetParameterization:
         for item in free:
             if isinstance(item, str):
                 if item not in names:
-                    raise IdentificationError(f"parameter {item!r} is not in the {base.kind} model; names are {', '.join(names)}")
+                    raise IdentificationError(
+                        f"parameter {item!r} is not in the {base.kind} model; names are {', '.join(names)}"
+                    )
                 index.append(names.index(item))
             else:
                 index.append(int(item))
         if len(set(index)) != len(index) or not all(0 <= i < base.n for i in index):
-            raise IdentificationError(f"free parameters {list(free)!r}: expected distinct parameters of the {base.kind} model")
+            raise IdentificationError(
+                f"free parameters {list(free)!r}: expected distinct parameters of the {base.kind} model"
+            )
         self.base = base
         self.label = label
         self.index = np.array(sorted(index), dtype=int)
@@ -137,16 +141,26 @@ class SubsetParameterization:
 
     def describe(self) -> dict:
         out = dict(self.base.describe())
-        out.update(n_parameters=self.n, subset=self.label, free_parameters=list(self.names),
-                   base_n_parameters=self.base.n)
+        out.update(
+            n_parameters=self.n,
+            subset=self.label,
+            free_parameters=list(self.names),
+            base_n_parameters=self.base.n,
+        )
         return out
 
 
 def frame_and_tool_only(base) -> SubsetParameterization:
     """Only the measurement frame (if unknown) and the measured point (if unknown) free."""
-    free = [name for name in base.names if name.startswith("frame_") or (name.startswith("tool_") and name.endswith("_m"))]
+    free = [
+        name
+        for name in base.names
+        if name.startswith("frame_") or (name.startswith("tool_") and name.endswith("_m"))
+    ]
     if not free:
-        raise IdentificationError("frame+tool: the model has neither an unknown measurement frame nor an unknown tool point")
+        raise IdentificationError(
+            "frame+tool: the model has neither an unknown measurement frame nor an unknown tool point"
+        )
     return SubsetParameterization(base, free, "frame+tool")
 
 
@@ -155,7 +169,9 @@ def _dh_frame_tool(robot, measurements, kind="dh"):
 
 
 def _nominal(robot, measurements):
-    return SubsetParameterization(build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal")
+    return SubsetParameterization(
+        build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal"
+    )
 
 
 def _frame_tool(robot, measurements):
@@ -182,6 +198,28 @@ CANDIDATES: dict[str, Callable] = {
 }
 
 
+def model_from_description(robot, described: dict, base_in_measurement=None):
+    """The parameterization a ``describe()`` dict names (as ``parameters.json`` stores it).
+
+    A plain :class:`~study.parameterization.Parameterization`, or a
+    :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
+    """
+    from .parameterization import Parameterization
+
+    base = Parameterization(
+        robot,
+        described["kind"],
+        base_in_measurement,
+        described["measurement_frame"],
+        described["tool_point"],
+    )
+    if "free_parameters" not in described:
+        return base
+    return SubsetParameterization(
+        base, described["free_parameters"], described.get("subset", "subset")
+    )
+
+
 # --- fitting and predicting ------------------------------------------------------------
 def fit(robot, measurements, settings: CalibrationSettings, model) -> tuple[np.ndarray, int, float]:
     """Calibrate ``model`` on all of ``measurements``: ``(x, parameters fitted, training RMS mm)``.
@@ -206,12 +244,21 @@ def _whole(settings: CalibrationSettings) -> CalibrationSettings:
 def fold_indices(n: int, k: int, seed: int) -> list[np.ndarray]:
     """k seeded folds of ``range(n)`` (sizes differ by at most one), each sorted."""
     if not 2 <= k <= n:
-        raise IdentificationError(f"k-fold cross-validation: k = {k} with {n} rows; expected 2 <= k <= {n}")
+        raise IdentificationError(
+            f"k-fold cross-validation: k = {k} with {n} rows; expected 2 <= k <= {n}"
+        )
     order = np.random.default_rng(seed).permutation(n)
     return [np.sort(fold) for fold in np.array_split(order, k)]
 
 
-def kfold_residuals(robot, measurements, settings: CalibrationSettings = FAST_SETTINGS, model_factory=_dh_frame_tool, k: int = 5, seed: int = 0) -> dict:
+def kfold_residuals(
+    robot,
+    measurements,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    model_factory=_dh_frame_tool,
+    k: int = 5,
+    seed: int = 0,
+) -> dict:
     """K-fold cross-validation of one parameterization.
 
     For each fold: build the model on the other folds' rows (``model_factory(robot,
@@ -238,8 +285,18 @@ def kfold_residuals(robot, measurements, settings: CalibrationSettings = FAST_SE
     n = len(measurements)
     folds = fold_indices(n, k, seed)
     errors = np.full(n, np.nan)
-    out = {"k": k, "seed": seed, "rows": n, "folds": len(folds), "fold_rows": [], "fold_rms_mm": [],
-           "fold_train_rms_mm": [], "n_fitted": [], "n_parameters": None, "failed": None}
+    out = {
+        "k": k,
+        "seed": seed,
+        "rows": n,
+        "folds": len(folds),
+        "fold_rows": [],
+        "fold_rms_mm": [],
+        "fold_train_rms_mm": [],
+        "n_fitted": [],
+        "n_parameters": None,
+        "failed": None,
+    }
     for fold in folds:
         train = np.setdiff1d(np.arange(n), fold)
         training = measurements.subset(train)
@@ -250,28 +307,42 @@ def kfold_residuals(robot, measurements, settings: CalibrationSettings = FAST_SE
         except IdentificationError as error:
             out["failed"] = f"fold of rows {fold.tolist()}: {error}"
             break
-        e = np.linalg.norm(model.positions(measurements.q[fold], x) - measurements.positions_m[fold], axis=1) * 1e3
+        e = (
+            np.linalg.norm(
+                model.positions(measurements.q[fold], x) - measurements.positions_m[fold], axis=1
+            )
+            * 1e3
+        )
         errors[fold] = e
         out["fold_rows"].append(fold.tolist())
         out["fold_rms_mm"].append(float(np.sqrt(np.mean(e**2))))
         out["fold_train_rms_mm"].append(train_rms)
         out["n_fitted"].append(fitted)
     if out["failed"]:
-        out.update(rms_mm=math.inf, mean_mm=math.inf, max_mm=math.inf, rms_se_mm=math.inf, errors_mm=None)
+        out.update(
+            rms_mm=math.inf, mean_mm=math.inf, max_mm=math.inf, rms_se_mm=math.inf, errors_mm=None
+        )
         return out
     squared = errors**2
     rms = float(np.sqrt(np.mean(squared)))
     # delta method: se(sqrt(m)) = se(m) / (2 sqrt(m)), se(m) = std(e^2) / sqrt(n)
     se = float(np.std(squared, ddof=1) / math.sqrt(n) / (2 * rms)) if rms > 0 else 0.0
-    out.update(rms_mm=rms, mean_mm=float(np.mean(errors)), max_mm=float(np.max(errors)), rms_se_mm=se,
-               errors_mm=errors.tolist())
+    out.update(
+        rms_mm=rms,
+        mean_mm=float(np.mean(errors)),
+        max_mm=float(np.max(errors)),
+        rms_se_mm=se,
+        errors_mm=errors.tolist(),
+    )
     return out
 
 
 def _select(table: list[dict], rule: str) -> dict:
     feasible = [row for row in table if math.isfinite(row["cv_rms_mm"])]
     if not feasible:
-        raise IdentificationError("model choice: no candidate could be fitted on every fold; measure more poses")
+        raise IdentificationError(
+            "model choice: no candidate could be fitted on every fold; measure more poses"
+        )
     best = min(feasible, key=lambda row: row["cv_rms_mm"])
     if rule == "min":
         return best
@@ -280,7 +351,15 @@ def _select(table: list[dict], rule: str) -> dict:
     return min(within, key=lambda row: (row["n_fitted"], row["cv_rms_mm"]))
 
 
-def repeated_kfold(robot, measurements, settings: CalibrationSettings = FAST_SETTINGS, model_factory=_dh_frame_tool, k: int = 5, seed: int = 0, repeats: int = 1) -> dict:
+def repeated_kfold(
+    robot,
+    measurements,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    model_factory=_dh_frame_tool,
+    k: int = 5,
+    seed: int = 0,
+    repeats: int = 1,
+) -> dict:
     """:func:`kfold_residuals` over ``repeats`` fold assignments (seeds ``seed .. seed + repeats - 1``).
 
     Each row's squared held-out error is averaged over the repeats, then pooled: repeating
@@ -292,18 +371,41 @@ def repeated_kfold(robot, measurements, settings: CalibrationSettings = FAST_SET
     """
     if repeats < 1:
         raise IdentificationError(f"CV repeats {repeats}: expected at least 1")
-    runs = [kfold_residuals(robot, measurements, settings, model_factory, k, seed + i) for i in range(repeats)]
+    runs = [
+        kfold_residuals(robot, measurements, settings, model_factory, k, seed + i)
+        for i in range(repeats)
+    ]
     failed = next((run["failed"] for run in runs if run["failed"]), None)
-    out = {"repeats": repeats, "runs": runs, "failed": failed, "k": k, "seed": seed, "rows": len(measurements)}
+    out = {
+        "repeats": repeats,
+        "runs": runs,
+        "failed": failed,
+        "k": k,
+        "seed": seed,
+        "rows": len(measurements),
+    }
     if failed:
         return out | {"rms_mm": math.inf, "rms_se_mm": math.inf, "max_mm": math.inf}
     squared = np.mean([np.square(run["errors_mm"]) for run in runs], axis=0)
     rms = float(np.sqrt(np.mean(squared)))
     se = float(np.std(squared, ddof=1) / math.sqrt(len(squared)) / (2 * rms)) if rms > 0 else 0.0
-    return out | {"rms_mm": rms, "rms_se_mm": se, "max_mm": float(max(run["max_mm"] for run in runs))}
+    return out | {
+        "rms_mm": rms,
+        "rms_se_mm": se,
+        "max_mm": float(max(run["max_mm"] for run in runs)),
+    }
 
 
-def choose_model(robot, measurements, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, seed: int = 0, rule: str = "one_se", repeats: int = 1) -> dict:
+def choose_model(
+    robot,
+    measurements,
+    candidates=None,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    k: int = 5,
+    seed: int = 0,
+    rule: str = "one_se",
+    repeats: int = 1,
+) -> dict:
     """Compare candidate parameterizations by k-fold CV on ``measurements`` and pick one.
 
     Give it the training rows only: the rows of a final check must stay unseen.
@@ -335,30 +437,54 @@ def choose_model(robot, measurements, candidates=None, settings: CalibrationSett
     elif not isinstance(candidates, dict):
         unknown = [name for name in candidates if name not in CANDIDATES]
         if unknown:
-            raise IdentificationError(f"model candidates {unknown}: expected names among {', '.join(CANDIDATES)}")
+            raise IdentificationError(
+                f"model candidates {unknown}: expected names among {', '.join(CANDIDATES)}"
+            )
         candidates = {name: CANDIDATES[name] for name in candidates}
     table = []
     for name, factory in candidates.items():
         cv = repeated_kfold(robot, measurements, settings, factory, k, seed, repeats)
         fitted = [n for run in cv["runs"] for n in run["n_fitted"]]
         train = [t for run in cv["runs"] for t in run["fold_train_rms_mm"]]
-        table.append({
-            "name": name,
-            "n_parameters": cv["runs"][0]["n_parameters"],
-            "n_fitted": int(np.median(fitted)) if fitted else 0,
-            "cv_rms_mm": cv["rms_mm"],
-            "cv_rms_se_mm": cv["rms_se_mm"],
-            "cv_max_mm": cv["max_mm"],
-            "train_rms_mm": float(np.mean(train)) if train and not cv["failed"] else math.inf,
-            "failed": cv["failed"],
-        })
+        table.append(
+            {
+                "name": name,
+                "n_parameters": cv["runs"][0]["n_parameters"],
+                "n_fitted": int(np.median(fitted)) if fitted else 0,
+                "cv_rms_mm": cv["rms_mm"],
+                "cv_rms_se_mm": cv["rms_se_mm"],
+                "cv_max_mm": cv["max_mm"],
+                "train_rms_mm": float(np.mean(train)) if train and not cv["failed"] else math.inf,
+                "failed": cv["failed"],
+            }
+        )
     chosen = _select(table, rule)["name"]
     factory = candidates[chosen]
     model = factory(robot, measurements)
     x, fitted, train_rms = fit(robot, measurements, settings, model)
-    return {"chosen": chosen, "factory": factory, "model": model, "x": x, "n_fitted": fitted,
-            "train_rms_mm": train_rms, "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, fitted),
-            "rule": rule, "k": k, "seed": seed, "repeats": repeats, "table": table}
+    return {
+        "chosen": chosen,
+        "factory": factory,
+        "model": model,
+        "x": x,
+        "n_fitted": fitted,
+        "train_rms_mm": train_rms,
+        "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, fitted),
+        "rule": rule,
+        "k": k,
+        "seed": seed,
+        "repeats": repeats,
+        "table": table,
+    }
+
+
+def choice_summary(choice: dict) -> dict:
+    """The JSON-ready part of a :func:`choose_model` result (no model objects), for ``report.json``."""
+    out = {key: value for key, value in choice.items() if key not in ("factory", "model", "x")}
+    out["parameters"] = dict(
+        zip(choice["model"].names, (float(v) for v in choice["x"]), strict=True)
+    )
+    return out
 
 
 def noise_per_axis_mm(model, x: np.ndarray, measurements, n_fitted: int) -> float:
@@ -367,7 +493,17 @@ def noise_per_axis_mm(model, x: np.ndarray, measurements, n_fitted: int) -> floa
     return math.sqrt(float(residual @ residual) / max(residual.size - n_fitted, 1)) * 1e3
 
 
-def holdout_check(robot, measurements, seed: int, holdout: float = 7 / 23, candidates=None, settings: CalibrationSettings = FAST_SETTINGS, k: int = 5, rule: str = "one_se", repeats: int = 1) -> dict:
+def holdout_check(
+    robot,
+    measurements,
+    seed: int,
+    holdout: float = 7 / 23,
+    candidates=None,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    k: int = 5,
+    rule: str = "one_se",
+    repeats: int = 1,
+) -> dict:
     """Choose a model by CV on a seeded training split, then judge it on the held-out rows.
 
     The split is :func:`study.identify.split_rows(len(measurements), holdout, seed)`; the
@@ -393,10 +529,19 @@ def holdout_check(robot, measurements, seed: int, holdout: float = 7 / 23, candi
         except IdentificationError as error:
             per[name] = {"failed": str(error)}
             continue
-        held_rms = residual_stats_mm(model.positions(measurements.q[held], x) - measurements.positions_m[held])["rms_mm"]
+        held_rms = residual_stats_mm(
+            model.positions(measurements.q[held], x) - measurements.positions_m[held]
+        )["rms_mm"]
         per[name] = {"train_rms_mm": train_rms, "holdout_rms_mm": held_rms, "n_fitted": fitted}
     chosen = choice["chosen"]
-    summary = {key: value for key, value in choice.items() if key not in ("factory", "model", "x")}
-    return {"seed": seed, "train_rows": train.tolist(), "holdout_rows": held.tolist(), "chosen": chosen,
-            "holdout_rms_mm": per[chosen]["holdout_rms_mm"], "train_rms_mm": per[chosen]["train_rms_mm"],
-            "choice": summary, "candidates": per}
+    summary = choice_summary(choice)
+    return {
+        "seed": seed,
+        "train_rows": train.tolist(),
+        "holdout_rows": held.tolist(),
+        "chosen": chosen,
+        "holdout_rms_mm": per[chosen]["holdout_rms_mm"],
+        "train_rms_mm": per[chosen]["train_rms_mm"],
+        "choice": summary,
+        "candidates": per,
+    }

@@ -96,7 +96,9 @@ def _pose(entry) -> np.ndarray:
 
 
 def _entry(pose: np.ndarray, reference=None) -> dict:
-    reference = (0.0, 0.0, 0.0) if reference is None else tuple(float(v) for v in list(reference)[3:])
+    reference = (
+        (0.0, 0.0, 0.0) if reference is None else tuple(float(v) for v in list(reference)[3:])
+    )
     values = [float(v) for v in pose[:3, 3]] + list(rpy_near(pose[:3, :3], reference))
     return {axis: (0.0 if abs(v) < ZERO_SNAP else v) for axis, v in zip(AXES, values, strict=True)}
 
@@ -109,7 +111,10 @@ def default_kinematics(robot) -> dict:
     """
     if robot.name in DEFAULT_KINEMATICS:
         return DEFAULT_KINEMATICS[robot.name]
-    return {name: tuple(_entry(link).values()) for name, link in zip(UR_JOINTS, robot.link_transforms(), strict=True)}
+    return {
+        name: tuple(_entry(link).values())
+        for name, link in zip(UR_JOINTS, robot.link_transforms(), strict=True)
+    }
 
 
 def _joint_to_dh(robot, nominal) -> list[np.ndarray]:
@@ -118,7 +123,9 @@ def _joint_to_dh(robot, nominal) -> list[np.ndarray]:
     for link in robot.link_transforms():
         pose = pose @ link
         dh_frames.append(pose)
-    return [np.linalg.inv(dh) @ joint for dh, joint in zip(dh_frames, nominal.frames(), strict=True)]
+    return [
+        np.linalg.inv(dh) @ joint for dh, joint in zip(dh_frames, nominal.frames(), strict=True)
+    ]
 
 
 def _format(value: float) -> str:
@@ -136,12 +143,19 @@ def _block(name: str, entry: dict, indent: str) -> list[str]:
 
 def calibration_hash(kinematics: dict) -> str:
     """``calib_<digits>``: a 64-bit number from the SHA-256 of the formatted joint values."""
-    text = "\n".join(f"{name} " + " ".join(_format(kinematics[name][a]) for a in AXES) for name in UR_JOINTS)
-    digest = int.from_bytes(hashlib.sha256(text.encode("ascii")).digest()[:8], "big") % HASH_DIGITS_MODULUS
+    text = "\n".join(
+        f"{name} " + " ".join(_format(kinematics[name][a]) for a in AXES) for name in UR_JOINTS
+    )
+    digest = (
+        int.from_bytes(hashlib.sha256(text.encode("ascii")).digest()[:8], "big")
+        % HASH_DIGITS_MODULUS
+    )
     return f"calib_{digest}"
 
 
-def kinematics_from_links(robot, links: list[np.ndarray], tool: np.ndarray) -> tuple[dict, np.ndarray]:
+def kinematics_from_links(
+    robot, links: list[np.ndarray], tool: np.ndarray
+) -> tuple[dict, np.ndarray]:
     """Joint origins of a chain in the robot's D-H frames (as :meth:`study.robot.Robot.model_with_links` takes it).
 
     Args:
@@ -171,7 +185,9 @@ def ur_kinematics(robot, parameterization, x: np.ndarray) -> tuple[dict, np.ndar
     return kinematics_from_links(robot, links, tool)
 
 
-def calibration_yaml_text(robot, kinematics: dict, tcp_in_tool0: np.ndarray, base_in_measurement: np.ndarray | None = None) -> str:
+def calibration_yaml_text(
+    robot, kinematics: dict, tcp_in_tool0: np.ndarray, base_in_measurement: np.ndarray | None = None
+) -> str:
     """The ``calibration.yaml`` text of joint origins, a TCP and (optionally) a measurement frame."""
     lines = [
         f"# Kinematic calibration of {robot.name}, written by study.urexport: ur_description format",
@@ -240,10 +256,18 @@ def read_ur_calibration(robot, text: str) -> URCalibration:
     for name in UR_JOINTS:
         entry = kinematics.get(name)
         if not isinstance(entry, dict) or any(not isinstance(entry.get(a), float) for a in AXES):
-            raise ConfigError(f"calibration.yaml: kinematics.{name}: expected numbers {', '.join(AXES)}")
-    links, tool = chain_in_dh_frames(robot, ur_yaml_chain(kinematics), ur_yaml_chain(default_kinematics(robot)))
+            raise ConfigError(
+                f"calibration.yaml: kinematics.{name}: expected numbers {', '.join(AXES)}"
+            )
+    links, tool = chain_in_dh_frames(
+        robot, ur_yaml_chain(kinematics), ur_yaml_chain(default_kinematics(robot))
+    )
     tcp = _pose(data["tcp_in_tool0"]) if isinstance(data.get("tcp_in_tool0"), dict) else np.eye(4)
-    base = _pose(data["base_in_measurement"]) if isinstance(data.get("base_in_measurement"), dict) else None
+    base = (
+        _pose(data["base_in_measurement"])
+        if isinstance(data.get("base_in_measurement"), dict)
+        else None
+    )
     return URCalibration(robot.model_with_links(links, tool @ tcp), kinematics, tcp, base)
 
 

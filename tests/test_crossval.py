@@ -30,7 +30,14 @@ JACOBIAN_TOL = 1e-6  # m per unit parameter: CasADi against central differences
 FD_STEP = 1e-6
 EXACT_TOL_MM = 1e-6  # a noise-free fit of the right model
 NOISE_RATIO = (0.6, 1.6)  # estimated / true noise, on 60 poses
-DEVICE_POSE = (0.8, -0.3, 0.5, 0.3, -0.2, 1.0)  # x, y, z (m), roll, pitch, yaw (rad): base in device
+DEVICE_POSE = (
+    0.8,
+    -0.3,
+    0.5,
+    0.3,
+    -0.2,
+    1.0,
+)  # x, y, z (m), roll, pitch, yaw (rad): base in device
 MARKER_M = (0.03, -0.12, 0.01)  # measured point in tool0, m (like the UR10e file's marker)
 # The real UR10e file (notes/methods.md): trained on 16 rows, the frame+tool model holds out at
 # about 4 mm; the figure to reach with a model chosen by CV on the training rows only.
@@ -41,7 +48,8 @@ NOMINAL_FLOOR_MM = 50.0  # the unknown marker alone puts the nominal model this 
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(), reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)"
+    not FIGAROH_FILE.is_file(),
+    reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)",
 )
 
 
@@ -60,7 +68,9 @@ def tracker_measurements(robot, truth_model, poses, noise_m, seed):
     q = robot.sample_configurations(poses, rng)
     marker = np.append(MARKER_M, 1.0)
     points = (device_pose() @ (robot.tool_pose(q, model=truth_model) @ marker).T).T[:, :3]
-    return Measurements.from_arrays(q, points + rng.normal(0.0, noise_m, points.shape), source="<tracker>")
+    return Measurements.from_arrays(
+        q, points + rng.normal(0.0, noise_m, points.shape), source="<tracker>"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -73,19 +83,35 @@ def test_subset_matches_its_base(ur5):
     base = Parameterization(ur5, "complete", device_pose(), "unknown", "unknown")
     model = SubsetParameterization(base, ["joint2_rx_rad", "tool_dy_m", "frame_dz_m"], "some")
     assert model.n == 3 and model.names == ("joint2_rx_rad", "tool_dy_m", "frame_dz_m")
-    assert (model.kind, model.measurement_frame, model.tool_point, model.robot) == ("complete", "unknown", "unknown", ur5)
+    assert (model.kind, model.measurement_frame, model.tool_point, model.robot) == (
+        "complete",
+        "unknown",
+        "unknown",
+        ur5,
+    )
     q = ur5.sample_configurations(7, rng)
     x = rng.normal(0.0, 1e-3, 3)
     full = model.full(x)
     np.testing.assert_array_equal(full[model.index], x)
     assert np.count_nonzero(full) == 3
     np.testing.assert_allclose(model.positions(q, x), base.positions(q, full), atol=1e-15)
-    np.testing.assert_allclose(model.jacobians(q, x), base.jacobians(q, full)[:, :, model.index], atol=1e-15)
+    np.testing.assert_allclose(
+        model.jacobians(q, x), base.jacobians(q, full)[:, :, model.index], atol=1e-15
+    )
     np.testing.assert_allclose(model.batch(q)(x[None])[0], model.positions(q, x), atol=1e-12)
-    np.testing.assert_allclose(model.prior_sigma(1e-3, 1e-3), base.prior_sigma(1e-3, 1e-3)[model.index])
+    np.testing.assert_allclose(
+        model.prior_sigma(1e-3, 1e-3), base.prior_sigma(1e-3, 1e-3)[model.index]
+    )
     np.testing.assert_allclose(model.measurement_frame_pose(x), base.measurement_frame_pose(full))
     assert model.describe()["free_parameters"] == list(model.names)
-    numeric = np.stack([(model.positions(q, x + FD_STEP * e) - model.positions(q, x - FD_STEP * e)) / (2 * FD_STEP) for e in np.eye(3)], axis=2)
+    numeric = np.stack(
+        [
+            (model.positions(q, x + FD_STEP * e) - model.positions(q, x - FD_STEP * e))
+            / (2 * FD_STEP)
+            for e in np.eye(3)
+        ],
+        axis=2,
+    )
     np.testing.assert_allclose(model.jacobians(q, x), numeric, atol=JACOBIAN_TOL)
     with pytest.raises(IdentificationError, match="not in the complete model"):
         SubsetParameterization(base, ["d_a_m[0]"])
@@ -94,7 +120,9 @@ def test_subset_matches_its_base(ur5):
 def test_frame_and_tool_only_recovers_frame_and_marker(ur5):
     data = tracker_measurements(ur5, ur5.model, 30, 0.0, SEED)
     model = CANDIDATES["frame+tool"](ur5, data)
-    assert model.names == ("tool_x_m", "tool_y_m", "tool_z_m") + tuple(f"frame_{a}" for a in ("dx_m", "dy_m", "dz_m", "rx_rad", "ry_rad", "rz_rad"))
+    assert model.names == ("tool_x_m", "tool_y_m", "tool_z_m") + tuple(
+        f"frame_{a}" for a in ("dx_m", "dy_m", "dz_m", "rx_rad", "ry_rad", "rz_rad")
+    )
     result = calibrate(ur5, data, FAST_SETTINGS, model=model, progress=False)
     assert result.identified.all()
     assert result.residuals["train"]["after"]["rms_mm"] < EXACT_TOL_MM
@@ -123,7 +151,9 @@ def test_kfold_pools_the_held_out_rows(ur5):
     errors = np.array(cv["errors_mm"])
     assert math.isclose(cv["rms_mm"], float(np.sqrt(np.mean(errors**2))))
     fold_sizes = [len(f) for f in cv["fold_rows"]]
-    pooled = math.sqrt(sum(n * r**2 for n, r in zip(fold_sizes, cv["fold_rms_mm"], strict=True)) / 60)
+    pooled = math.sqrt(
+        sum(n * r**2 for n, r in zip(fold_sizes, cv["fold_rms_mm"], strict=True)) / 60
+    )
     assert math.isclose(cv["rms_mm"], pooled)
     floor = math.sqrt(3) * noise_m * 1e3
     assert NOISE_RATIO[0] * floor < cv["rms_mm"] < NOISE_RATIO[1] * floor
@@ -148,8 +178,11 @@ def test_a_failed_fold_makes_the_candidate_infeasible(ur5):
 
 
 def test_choice_is_small_when_noise_dominates(ur5):
-    data = tracker_measurements(ur5, make_truth(ur5, "factory:tungkw", None).model, 16, 2e-3, SEED + 4)
-    choice = choose_model(ur5, data, ["frame+tool", "dh+frame+tool", "complete+frame+tool"], k=5, seed=SEED)
+    truth = make_truth(ur5, "offsets", np.random.default_rng(SEED + 4)).model  # 0.5 mm, 0.05 deg
+    data = tracker_measurements(ur5, truth, 16, 2e-3, SEED + 4)
+    choice = choose_model(
+        ur5, data, ["frame+tool", "dh+frame+tool", "complete+frame+tool"], k=5, seed=SEED
+    )
     assert choice["chosen"] == "frame+tool"
     names = [row["name"] for row in choice["table"]]
     assert names == ["frame+tool", "dh+frame+tool", "complete+frame+tool"]
@@ -157,15 +190,21 @@ def test_choice_is_small_when_noise_dominates(ur5):
 
 
 def test_choice_is_the_kinematics_when_the_data_carry_it(ur5):
-    truth = make_truth(ur5, "factory:tungkw", None).model
     rng = np.random.default_rng(SEED + 5)
+    truth = make_truth(ur5, "offsets:length_mm=1,angle_deg=0.1", rng).model
     q = ur5.sample_configurations(40, rng)
-    positions, _, _ = MeasuringDevice(noise_m=2e-5).measure(device_pose() @ ur5.tool_pose(q, model=truth), rng)
+    positions, _, _ = MeasuringDevice(noise_m=2e-5).measure(
+        device_pose() @ ur5.tool_pose(q, model=truth), rng
+    )
     data = Measurements.from_arrays(q, positions)
-    choice = choose_model(ur5, data, ["frame+tool", "dh+frame+tool", "complete+frame+tool"], k=5, seed=SEED)
-    assert choice["chosen"] == "complete+frame+tool"
+    choice = choose_model(
+        ur5, data, ["frame+tool", "dh+frame+tool", "complete+frame+tool"], k=5, seed=SEED
+    )
+    # D-H offsets: both kinematic models reach the noise; the smaller one is chosen
+    assert choice["chosen"] == "dh+frame+tool"
     table = {row["name"]: row for row in choice["table"]}
-    assert table["complete+frame+tool"]["cv_rms_mm"] < 0.1 < table["frame+tool"]["cv_rms_mm"]
+    assert table["dh+frame+tool"]["cv_rms_mm"] < 0.1 < table["frame+tool"]["cv_rms_mm"]
+    assert table["complete+frame+tool"]["cv_rms_mm"] < 0.1
     assert choice["noise_mm_per_axis"] < 0.05
 
 
@@ -181,13 +220,18 @@ def test_unknown_rule_and_candidates_are_refused(ur5):
 @pytest.fixture(scope="module")
 def figaroh():
     robot = load_robot("ur10e")
-    return robot, read_measurements(FIGAROH_FILE, mapping="figaroh_ur10e", robot=robot, frame="device")
+    return robot, read_measurements(
+        FIGAROH_FILE, mapping="figaroh_ur10e", robot=robot, frame="device"
+    )
 
 
 @needs_figaroh
 def test_real_file_kfold_prefers_frame_and_tool(figaroh):
     robot, data = figaroh
-    cv = {name: kfold_residuals(robot, data, FAST_SETTINGS, CANDIDATES[name], k=5, seed=0)["rms_mm"] for name in CANDIDATES}
+    cv = {
+        name: kfold_residuals(robot, data, FAST_SETTINGS, CANDIDATES[name], k=5, seed=0)["rms_mm"]
+        for name in CANDIDATES
+    }
     assert cv["nominal"] > NOMINAL_FLOOR_MM
     assert cv["frame+tool"] < cv["dh+frame+tool"] < cv["complete+frame+tool"]
     assert cv["frame+tool"] < 1.05 * REAL_HOLDOUT_TARGET_MM
@@ -203,7 +247,9 @@ def test_real_file_holdout_with_the_model_chosen_by_cv(figaroh):
     assert check["train_rms_mm"] < check["holdout_rms_mm"]
     assert REAL_NOISE_RANGE_MM[0] < check["choice"]["noise_mm_per_axis"] < REAL_NOISE_RANGE_MM[1]
     dh = check["candidates"]["dh+frame+tool"]
-    assert dh["train_rms_mm"] < check["train_rms_mm"]  # more parameters always fit the training rows better
+    assert (
+        dh["train_rms_mm"] < check["train_rms_mm"]
+    )  # more parameters always fit the training rows better
 
 
 @needs_figaroh
@@ -212,4 +258,40 @@ def test_real_file_noise_estimate(figaroh):
     model = CANDIDATES["frame+tool"](robot, data)
     x, fitted, _ = fit(robot, data, FAST_SETTINGS, model)
     assert fitted == 9
-    assert REAL_NOISE_RANGE_MM[0] < noise_per_axis_mm(model, x, data, fitted) < REAL_NOISE_RANGE_MM[1]
+    assert (
+        REAL_NOISE_RANGE_MM[0] < noise_per_axis_mm(model, x, data, fitted) < REAL_NOISE_RANGE_MM[1]
+    )
+
+
+def test_model_from_description_round_trip(ur5):
+    from study.crossval import model_from_description
+
+    data = tracker_measurements(ur5, ur5.model, 12, 0.0, SEED + 6)
+    rng = np.random.default_rng(SEED + 6)
+    for name in ("frame+tool", "theta+frame+tool", "complete+frame+tool"):
+        model = CANDIDATES[name](ur5, data)
+        again = model_from_description(ur5, model.describe(), model.base_in_measurement)
+        assert again.names == model.names and type(again) is type(model)
+        x = rng.normal(0.0, 1e-3, model.n)
+        np.testing.assert_allclose(
+            again.positions(data.q, x), model.positions(data.q, x), atol=1e-15
+        )
+
+
+def test_repeated_kfold_averages_fold_assignments(ur5):
+    import json
+
+    from study.crossval import choice_summary, repeated_kfold
+
+    data = tracker_measurements(ur5, ur5.model, 15, 1e-3, SEED + 7)
+    runs = [
+        kfold_residuals(ur5, data, FAST_SETTINGS, CANDIDATES["frame+tool"], 5, s) for s in (3, 4)
+    ]
+    both = repeated_kfold(ur5, data, FAST_SETTINGS, CANDIDATES["frame+tool"], 5, 3, repeats=2)
+    squared = (np.square(runs[0]["errors_mm"]) + np.square(runs[1]["errors_mm"])) / 2
+    assert math.isclose(both["rms_mm"], float(np.sqrt(np.mean(squared))))
+    choice = choose_model(ur5, data, ["nominal", "frame+tool"], k=5, seed=3, repeats=2)
+    assert choice["chosen"] == "frame+tool" and choice["repeats"] == 2
+    summary = choice_summary(choice)
+    assert set(summary["parameters"]) == set(choice["model"].names)
+    json.dumps(summary)

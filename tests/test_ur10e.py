@@ -30,7 +30,8 @@ MASS_TOL_KG = 1.0
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(), reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)"
+    not FIGAROH_FILE.is_file(),
+    reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)",
 )
 
 
@@ -63,7 +64,9 @@ def test_loads_with_the_ur5_structure(ur10e):
 
 def test_base_frame_is_base_link_rotated_by_pi(ur10e):
     base_link = ur10e.model.frames[ur10e.model.getFrameId("base_link")].placement.homogeneous
-    np.testing.assert_allclose(ur10e.base_in_world, base_link @ np.diag([-1.0, -1.0, 1.0, 1.0]), atol=1e-12)
+    np.testing.assert_allclose(
+        ur10e.base_in_world, base_link @ np.diag([-1.0, -1.0, 1.0, 1.0]), atol=1e-12
+    )
 
 
 def test_dh_chain_equals_urdf_tool0(ur10e):

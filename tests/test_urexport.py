@@ -43,11 +43,15 @@ needs_factory = pytest.mark.skipif(
 
 def assert_same_positions(robot, model_a, model_b, rng):
     q = robot.sample_configurations(CONFIGURATIONS, rng)
-    gap = np.linalg.norm(robot.tool_position(q, model=model_a) - robot.tool_position(q, model=model_b), axis=1)
+    gap = np.linalg.norm(
+        robot.tool_position(q, model=model_a) - robot.tool_position(q, model=model_b), axis=1
+    )
     assert gap.max() < POSITION_TOL_M
 
 
-@pytest.mark.parametrize("name, defaults", [("ur5", UR5_DEFAULT_KINEMATICS), ("ur10e", UR10E_DEFAULT_KINEMATICS)])
+@pytest.mark.parametrize(
+    "name, defaults", [("ur5", UR5_DEFAULT_KINEMATICS), ("ur10e", UR10E_DEFAULT_KINEMATICS)]
+)
 def test_nominal_model_gives_ur_description_defaults(name, defaults):
     robot = load_robot(name)
     model = Parameterization(robot, "dh")
@@ -66,7 +70,9 @@ def test_ur10e_defaults_are_its_dh_links():
         np.testing.assert_allclose(link[:3, 3], values[:3], atol=DEFAULT_VALUE_TOL)
         from pinocchio import rpy
 
-        np.testing.assert_allclose(link[:3, :3], rpy.rpyToMatrix(*map(float, values[3:])), atol=ROTATION_TOL)
+        np.testing.assert_allclose(
+            link[:3, :3], rpy.rpyToMatrix(*map(float, values[3:])), atol=ROTATION_TOL
+        )
 
 
 def test_defaults_of_another_robot_come_from_its_dh():
@@ -82,7 +88,9 @@ def test_defaults_of_another_robot_come_from_its_dh():
         np.testing.assert_allclose(a[:3], b[:3], atol=DEFAULT_VALUE_TOL)
         from pinocchio import rpy
 
-        np.testing.assert_allclose(rpy.rpyToMatrix(*a[3:]), rpy.rpyToMatrix(*b[3:]), atol=ROTATION_TOL)
+        np.testing.assert_allclose(
+            rpy.rpyToMatrix(*a[3:]), rpy.rpyToMatrix(*b[3:]), atol=ROTATION_TOL
+        )
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -93,9 +101,13 @@ def test_round_trip_reproduces_the_calibrated_model(name, kind):
     model = Parameterization(robot, kind, None, "unknown", "unknown")
     x = rng.normal(0.0, 1.0, model.n) * np.where(model.is_angle, SIGMA_ANGLE_RAD, SIGMA_LENGTH_M)
     text = ur_calibration_yaml(robot, model, x)
-    assert_same_positions(robot, read_ur_calibration_yaml(robot, text), model.pinocchio_model(x), rng)
+    assert_same_positions(
+        robot, read_ur_calibration_yaml(robot, text), model.pinocchio_model(x), rng
+    )
     calibration = read_ur_calibration(robot, text)
-    np.testing.assert_allclose(calibration.base_in_measurement, model.measurement_frame_pose(x), atol=POSITION_TOL_M)
+    np.testing.assert_allclose(
+        calibration.base_in_measurement, model.measurement_frame_pose(x), atol=POSITION_TOL_M
+    )
 
 
 def test_round_trip_of_a_subset_model():
@@ -107,7 +119,11 @@ def test_round_trip_of_a_subset_model():
     calibration = read_ur_calibration(robot, text)
     # the arm stays nominal: the marker goes to the TCP
     for joint in UR_JOINTS:
-        np.testing.assert_allclose([calibration.kinematics[joint][a] for a in AXES], UR10E_DEFAULT_KINEMATICS[joint], atol=DEFAULT_VALUE_TOL)
+        np.testing.assert_allclose(
+            [calibration.kinematics[joint][a] for a in AXES],
+            UR10E_DEFAULT_KINEMATICS[joint],
+            atol=DEFAULT_VALUE_TOL,
+        )
     np.testing.assert_allclose(calibration.tcp_in_tool0[:3, 3], x[:3], atol=POSITION_TOL_M)
     assert_same_positions(robot, calibration.model, model.pinocchio_model(x), rng)
 
@@ -123,8 +139,14 @@ def test_format_hash_and_determinism():
     assert lines[3] == "kinematics:"
     hash_lines = [line for line in lines if line.strip().startswith("hash:")]
     assert len(hash_lines) == 1 and re.fullmatch(r"  hash: calib_[0-9]+", hash_lines[0])
-    values = [line for line in lines if not line.startswith("#") and line.strip().endswith(":") is False and "hash" not in line]
-    assert values and all(FLOAT_LINE.match(line) for line in values), [v for v in values if not FLOAT_LINE.match(v)]
+    values = [
+        line
+        for line in lines
+        if not line.startswith("#") and line.strip().endswith(":") is False and "hash" not in line
+    ]
+    assert values and all(FLOAT_LINE.match(line) for line in values), [
+        v for v in values if not FLOAT_LINE.match(v)
+    ]
     kinematics = read_ur_calibration(robot, text).kinematics
     assert kinematics["hash"] == calibration_hash(kinematics)
     other = x.copy()
@@ -137,10 +159,16 @@ def test_rpy_branch_nearest_the_reference():
     from pinocchio import rpy
 
     rotation = rpy.rpyToMatrix(np.pi / 2, np.pi, np.pi)
-    np.testing.assert_allclose(rpy_near(rotation, (np.pi / 2, np.pi, np.pi)), (np.pi / 2, np.pi, np.pi), atol=ROTATION_TOL)
+    np.testing.assert_allclose(
+        rpy_near(rotation, (np.pi / 2, np.pi, np.pi)), (np.pi / 2, np.pi, np.pi), atol=ROTATION_TOL
+    )
     roll, pitch, yaw = rpy_near(rotation)
     np.testing.assert_allclose(rpy.rpyToMatrix(roll, pitch, yaw), rotation, atol=ROTATION_TOL)
-    assert abs(roll + np.pi / 2) < ROTATION_TOL and abs(pitch) < ROTATION_TOL and abs(yaw) < ROTATION_TOL
+    assert (
+        abs(roll + np.pi / 2) < ROTATION_TOL
+        and abs(pitch) < ROTATION_TOL
+        and abs(yaw) < ROTATION_TOL
+    )
 
 
 @needs_factory
@@ -155,9 +183,15 @@ def test_reads_real_factory_files_as_study_cell_does(name):
     from study.cell import _read_yaml, chain_in_dh_frames, ur_yaml_chain
 
     kinematics = _read_yaml(SHARED_DATA / FACTORY_FILES[name])["kinematics"]
-    links, tool = chain_in_dh_frames(robot, ur_yaml_chain(kinematics), ur_yaml_chain(UR5_DEFAULT_KINEMATICS))
+    links, tool = chain_in_dh_frames(
+        robot, ur_yaml_chain(kinematics), ur_yaml_chain(UR5_DEFAULT_KINEMATICS)
+    )
     written, tcp = kinematics_from_links(robot, links, tool)
     again = read_ur_calibration_yaml(robot, calibration_yaml_text(robot, written, tcp))
     assert_same_positions(robot, again, truth.model, rng)
     for joint in UR_JOINTS:  # the real files' xyz survive exactly
-        np.testing.assert_allclose([written[joint][a] for a in AXES[:3]], [kinematics[joint][a] for a in AXES[:3]], atol=POSITION_TOL_M)
+        np.testing.assert_allclose(
+            [written[joint][a] for a in AXES[:3]],
+            [kinematics[joint][a] for a in AXES[:3]],
+            atol=POSITION_TOL_M,
+        )
