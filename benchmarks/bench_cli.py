@@ -35,6 +35,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The environment every command runs in: this process' as it started (importing ``study``
+#: here later must not change what the commands, the reference included, inherit).
+ENVIRONMENT = dict(os.environ)
 TARGET_GA_LM_S = 1.5
 TARGET_SPEEDUP = 5.0
 TARGET_RUN_S = 30.0
@@ -78,7 +81,7 @@ print(f"reference: {len(q)} poses, {result.nfev} evaluations, training RMS {rms:
 def run(command: list[str], cwd: Path) -> tuple[float, str]:
     """Wall time of one process, and its output; a failure stops the benchmark."""
     start = time.perf_counter()
-    done = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    done = subprocess.run(command, cwd=cwd, capture_output=True, text=True, env=ENVIRONMENT)
     seconds = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({done.returncode}):\n{done.stderr}")

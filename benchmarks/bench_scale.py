@@ -70,6 +70,7 @@ def measure(poses: int, seed: int, repeats: int, memory_gib: float, timeout_s: f
     try:
         done = subprocess.run(
             [sys.executable, "-c", WORKER, str(poses), str(seed), str(repeats)],
+            env=dict(os.environ),
             capture_output=True,
             text=True,
             timeout=timeout_s,

@@ -144,21 +144,37 @@ def cmd_calibrate(args) -> int:
     from .report import write_calibration
     from .robot import load_robot
 
+    from .crossval import FAST_SETTINGS, kfold_residuals, model_for
+    from .identify import split_rows
+
     start = time.perf_counter()
     robot = load_robot(args.robot)
+    if args.model in ("frame+tool", "theta+frame+tool"):
+        args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
     measurements = read_measurements(args.measurements, mapping=args.mapping, robot=robot, frame=frame)
     settings = _calibration_settings(args)
     with output_folder(args.out, args.force) as folder:
-        model = build_model(robot, measurements, args.model, args.measurement_frame, args.tool_point)
+        train, _ = split_rows(len(measurements), args.holdout, args.seed)
+        model, choice = model_for(robot, measurements, args.model, args.measurement_frame, args.tool_point, train, args.seed, args.cv_repeats)
         result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+        extra = {}
+        if choice is not None:
+            extra["model_choice"] = choice
+        if args.cv > 1:
+            factory = (lambda r, m: model_for(r, m, args.model, args.measurement_frame, args.tool_point)[0]) if choice is None else choice["factory"]
+            extra["cross_validation"] = kfold_residuals(robot, measurements.subset(train), FAST_SETTINGS, factory, k=min(args.cv, len(train)), seed=args.seed)
         result.timing_s["total_s"] = time.perf_counter() - start
-        report = write_calibration(folder, robot, measurements, result)
+        report = write_calibration(folder, robot, measurements, result, extra)
     res = report["residuals"]
-    print(f"calibrated {robot.name} from {len(measurements)} rows ({report['model']['kind']}, {report['method']}): "
+    print(f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
           f"training RMS {res['train']['before']['rms_mm']:.4f} -> {res['train']['after']['rms_mm']:.4f} mm"
           + (f", held-out RMS {res['holdout']['before']['rms_mm']:.4f} -> {res['holdout']['after']['rms_mm']:.4f} mm" if res["holdout"]["after"]["rows"] else "")
           + f"; wrote {args.out}")
+    if "model_choice" in report:
+        print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
+    if "cross_validation" in report:
+        print(f"  {report['cross_validation']['k']}-fold cross-validated RMS: {report['cross_validation']['rms_mm']:.4f} mm")
     for note in report["notes"]:
         print(f"  note: {note}")
     return 0
@@ -317,7 +333,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mapping", help="column mapping: a TOML file, a name in configs/mappings, or 'x=x1,...,unit=mm'")
     p.add_argument("--out", required=True)
     p.add_argument("--method", choices=("ga", "lm", "ga+lm"), default="ga+lm")
-    p.add_argument("--model", choices=("dh", "complete"), default="dh")
+    p.add_argument("--model", choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"), default="dh",
+                   help="dh: the paper's 24 D-H offsets; complete: 6-D errors per link; frame+tool: only the measurement frame "
+                   "and the measured point; auto: chosen by k-fold cross-validation on the training rows")
+    p.add_argument("--cv", type=int, default=5, help="k of the k-fold cross-validated residuals in the report (0: none)")
+    p.add_argument("--cv-repeats", type=_positive_int, default=3, help="fold assignments averaged by --model auto")
     p.add_argument("--measurement-frame", choices=("known", "unknown"), default="known")
     p.add_argument("--tool-point", choices=("known", "unknown"), default="known")
     p.add_argument("--fitness", choices=("absolute", "paper"), default="absolute")

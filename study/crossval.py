@@ -545,3 +545,40 @@ def holdout_check(
         "choice": summary,
         "candidates": per,
     }
+
+
+#: What ``study calibrate --model`` takes.
+MODEL_CHOICES = ("dh", "complete", "frame+tool", "theta+frame+tool", "auto")
+
+
+def model_for(robot, measurements, name, measurement_frame="known", tool_point="known", train=None, seed=0, repeats=1):
+    """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
+
+    Args:
+        robot, measurements: as for :func:`study.identify.calibrate`.
+        name: one of :data:`MODEL_CHOICES`. ``frame+tool`` and ``theta+frame+tool`` imply
+            an unknown measurement frame and tool point.
+        measurement_frame, tool_point: ``"known"`` or ``"unknown"`` (``dh``, ``complete``
+            and the candidates of ``auto`` when the frame is known).
+        train: the training row indices (``auto`` chooses on these rows only).
+        seed, repeats: the folds of ``auto``'s cross-validation.
+
+    Returns:
+        ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
+    """
+    if name in ("dh", "complete"):
+        return build_model(robot, measurements, name, measurement_frame, tool_point), None
+    if name in CANDIDATES:
+        return CANDIDATES[name](robot, measurements), None
+    if name != "auto":
+        raise IdentificationError(f"model {name!r}: expected one of {', '.join(MODEL_CHOICES)}")
+    if measurement_frame == "unknown":
+        candidates = dict(CANDIDATES)
+    else:
+        candidates = {
+            kind: (lambda r, m, kind=kind: build_model(r, m, kind, measurement_frame, tool_point))
+            for kind in ("dh", "complete")
+        }
+    rows = measurements if train is None else measurements.subset(train)
+    choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
+    return choice["factory"](robot, measurements), choice

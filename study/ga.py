@@ -19,10 +19,14 @@ How a generation runs (DEAP's operators do the selecting, crossing and mutating)
 * Which pairs mate and which offspring mutate are drawn with NumPy; only the offspring
   that changed are evaluated, all in one batch call.
 * The ``elite`` best of the hall of fame replace the worst offspring.
+* DEAP's operators get a ``random.Random(seed)`` of their own while the GA runs, so that
+  other threads drawing from the module ``random`` do not change the result.
 
-Per generation of 200 individuals this costs about 1 ms besides the fitness with the
-blend crossover, about 2.5 ms with SBX (DEAP's SBX does some 30 Python float operations
-per gene): see ``benchmarks/bench_identify.py``.
+A generation of 200 individuals with 19 genes costs 1.1-1.8 ms of CPU besides the fitness
+(about 5 ms before: a deep copy per selected individual, the operators called per pair and
+per mutant on NumPy scalars). The blend crossover (BLX-0.5, the default) is used because
+DEAP's SBX runs some 30 Python float operations per gene, about 1 ms more a generation; on
+the UR5 problem both reach the same accuracy. See ``benchmarks/bench_identify.py``.
 
 Example:
     >>> import numpy as np
@@ -170,6 +174,7 @@ class _Population:
 
     def __init__(self, creator, genes: np.ndarray):
         self.genes = np.ascontiguousarray(genes, dtype=float)
+        self.weight = creator.StudyFitness.weights[0]
         self.values = np.full(len(self.genes), INVALID_FITNESS)
         self.individuals = []
         for slot in range(len(self.genes)):
@@ -179,11 +184,16 @@ class _Population:
             self.individuals.append(individual)
 
     def set(self, genes: np.ndarray, values: np.ndarray) -> None:
-        """Overwrite every row and fitness (the views see the new rows)."""
+        """Overwrite every row and fitness (the views see the new rows).
+
+        The fitness is stored as DEAP keeps it, ``wvalues`` (value x weight): what
+        ``fitness.values = (value,)`` stores, without its checks, 200 times a generation.
+        """
         self.genes[...] = genes
         self.values[...] = values
-        for individual, value in zip(self.individuals, self.values.tolist(), strict=True):
-            individual.fitness.values = (value,)
+        weighted = (self.values * self.weight).tolist()
+        for individual, value in zip(self.individuals, weighted, strict=True):
+            individual.fitness.wvalues = (value,)
 
 
 class _Evaluator:
@@ -253,7 +263,11 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
     size = settings.population
     elite = min(max(settings.elite, 0), size)
     toolbox = base.Toolbox()
-    toolbox.register("select", tools.selTournament, tournsize=settings.tournament)
+    # Tournaments compare the fitnesses' weighted values, as DEAP's Fitness comparisons do,
+    # as tuples (in C) rather than through Fitness.__gt__ and __le__ (in Python).
+    toolbox.register(
+        "select", tools.selTournament, tournsize=settings.tournament, fit_attr="fitness.wvalues"
+    )
     if settings.crossover == "sbx":
         toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
     else:
@@ -271,14 +285,17 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
     logbook = tools.Logbook()
     logbook.header = ["gen", "nevals", "min", "median", "max"]
 
+    middle = (size - 1) // 2, size // 2
+
     def record(gen, nevals):
-        values = population.values
+        ordered = np.sort(population.values)  # min, median (as np.median) and max at once
+        median = (ordered[middle[0]] + ordered[middle[1]]) / 2
         logbook.record(
             gen=gen,
             nevals=nevals,
-            min=float(values.min()),
-            median=float(np.median(values)),
-            max=float(values.max()),
+            min=float(ordered[0]),
+            median=float(median),
+            max=float(ordered[-1]),
         )
 
     record(0, evaluate.evaluations)

@@ -19,7 +19,7 @@ from .errormodel import linearisation_check
 from .outputs import clean, save_figure, write_json
 from .urdf import calibrated_urdf_text
 
-#: Above this ratio of held-out to training RMS, the report warns of overfitting.
+#: Above this ratio of held-out RMS to what the noise explains, the report warns of overfitting.
 OVERFIT_RATIO = 1.5
 
 
@@ -47,11 +47,14 @@ def verdict(result) -> list[str]:
     )
     held = result.residuals["holdout"]["after"]
     if held["rows"]:
-        ratio = held["rms_mm"] / max(train["rms_mm"], 1e-12)
+        # what held-out rows should show if the model is right: the noise plus the
+        # estimation error of n_fit parameters from 3·rows coordinates
+        expected = floor * math.sqrt(1 + n_fit / max(3 * rows, 1))
+        ratio = held["rms_mm"] / max(expected, 1e-12)
         if ratio > OVERFIT_RATIO:
             notes.append(
-                f"held-out RMS {held['rms_mm']:.4g} mm is {ratio:.2f}x the training RMS: the data cannot support "
-                f"this model; use fewer parameters (e.g. --model dh) or more poses."
+                f"held-out RMS {held['rms_mm']:.4g} mm is {ratio:.2f}x what the noise explains ({expected:.4g} mm): "
+                f"the data cannot support this model; use fewer parameters (--model auto or frame+tool) or more poses."
             )
     if result.outlier_rows:
         notes.append(
@@ -173,10 +176,21 @@ def markdown(report: dict, has_plot: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_calibration(folder: Path, robot, measurements, result) -> dict:
-    """Write every calibration file into ``folder``; return the report."""
+def write_calibration(folder: Path, robot, measurements, result, extra: dict | None = None) -> dict:
+    """Write every calibration file into ``folder``; return the report.
+
+    Args:
+        extra: more report sections, e.g. ``model_choice`` (a
+            :func:`study.crossval.choose_model` result) and ``cross_validation``.
+    """
     model = result.model
     report = calibration_report(robot, measurements, result)
+    for key, value in (extra or {}).items():
+        if key == "model_choice":
+            from .crossval import choice_summary
+
+            value = choice_summary(value)
+        report[key] = clean(value)
     write_json(folder / "report.json", report)
     write_json(
         folder / "parameters.json",
@@ -208,6 +222,11 @@ def write_calibration(folder: Path, robot, measurements, result) -> dict:
     (folder / "calibrated.urdf").write_text(
         calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8"
     )
+    from .urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
+
+    if robot.name in DEFAULT_KINEMATICS:  # a UR: also its controller's kinematics format
+        yaml = ur_calibration_yaml(robot, model, result.x)
+        (folder / "calibration.yaml").write_text(yaml, encoding="utf-8")
     if result.ga is not None:
         (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
         convergence_plot(result, folder / "convergence.png")
@@ -223,8 +242,8 @@ def load_calibration(folder: Path | str):
     """
     import json
 
+    from .crossval import model_from_description
     from .errors import ConfigError
-    from .parameterization import Parameterization
     from .robot import load_robot
 
     path = Path(folder) / "parameters.json"
@@ -237,13 +256,8 @@ def load_calibration(folder: Path | str):
         robot_file = Path(data["robot_file"])
         robot = load_robot(robot_file if robot_file.is_file() else data["robot"])
         described = data["model"]
-        model = Parameterization(
-            robot,
-            described["kind"],
-            np.array(data["base_in_measurement_start"], dtype=float),
-            described["measurement_frame"],
-            described["tool_point"],
-        )
+        start = np.array(data["base_in_measurement_start"], dtype=float)
+        model = model_from_description(robot, described, start)
         names = [p["name"] for p in data["parameters"]]
         x = np.array([p["value"] for p in data["parameters"]], dtype=float)
     except (KeyError, TypeError, ValueError) as error:

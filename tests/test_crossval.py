@@ -189,6 +189,7 @@ def test_choice_is_small_when_noise_dominates(ur5):
     assert choice["model"].n == 9 and choice["x"].shape == (9,)
 
 
+@pytest.mark.slow
 def test_choice_is_the_kinematics_when_the_data_carry_it(ur5):
     rng = np.random.default_rng(SEED + 5)
     truth = make_truth(ur5, "offsets:length_mm=1,angle_deg=0.1", rng).model
@@ -237,6 +238,7 @@ def test_real_file_kfold_prefers_frame_and_tool(figaroh):
     assert cv["frame+tool"] < 1.05 * REAL_HOLDOUT_TARGET_MM
 
 
+@pytest.mark.slow
 @needs_figaroh
 def test_real_file_holdout_with_the_model_chosen_by_cv(figaroh):
     robot, data = figaroh
