@@ -95,32 +95,41 @@ def linear_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     )
 
 
-def plot(points: list[dict], slope: float, intercept: float, r2: float, path: Path) -> None:
+def plot(points: list[dict], fits: dict, path: Path) -> None:
+    """Time against poses, linear and log-log, with the linear fits."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     n = np.array([p["poses"] for p in points], float)
-    t = np.array([p["seconds"] for p in points])
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    series = {
+        "calibrate, ga+lm": np.array([p["seconds"] for p in points]),
+        "identifiability + least squares": np.array(
+            [p["timing"].get("identifiability_s", 0) + p["timing"].get("lm_s", 0) for p in points]
+        ),
+    }
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+    grid = np.linspace(n.min(), n.max(), 200)
     for ax, log in zip(axes, (False, True), strict=True):
-        ax.plot(n, t, "o", label="calibrate, ga+lm")
-        grid = np.linspace(n.min(), n.max(), 200)
-        ax.plot(
-            grid,
-            intercept + slope * grid,
-            "-",
-            alpha=0.7,
-            label=f"{intercept:.3f} s + {slope * 1e3:.3f} ms/pose (R² {r2:.4f})",
-        )
+        for (label, t), marker in zip(series.items(), ("o", "s"), strict=True):
+            slope, intercept, r2 = fits[label]
+            (line,) = ax.plot(n, t, marker, label=label)
+            ax.plot(
+                grid,
+                intercept + slope * grid,
+                "-",
+                color=line.get_color(),
+                alpha=0.6,
+                label=f"{intercept:.3f} s + {slope * 1e3:.4f} ms/pose, R² {r2:.4f}",
+            )
         ax.axhline(TARGET_S, color="grey", ls=":", label=f"target at {TARGET_POSES} poses")
         if log:
             ax.set_xscale("log")
             ax.set_yscale("log")
         ax.set(xlabel="poses", ylabel="time, s", title="log-log" if log else "calibration time")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=6.5)
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
     plt.close(fig)
@@ -173,7 +182,9 @@ def main(argv: list[str] | None = None) -> None:
         f"the GA (at most 50 poses) {np.mean([p['timing'].get('ga_s', 0) for p in points]):.3f} s "
         f"on average"
     )
-    plot(points, slope, intercept, r2, args.out)
+    fits = {"calibrate, ga+lm": (slope, intercept, r2)}
+    fits["identifiability + least squares"] = (g_slope, g_intercept, g_r2)
+    plot(points, fits, args.out)
     print(f"wrote {args.out}")
     at = {p["poses"]: p["seconds"] for p in points}
     print(f"load average at the end {os.getloadavg()[0]:.1f}")

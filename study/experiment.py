@@ -56,20 +56,10 @@ def iso9283(attained_m: np.ndarray, commanded_m: np.ndarray) -> dict:
     }
 
 
-def calibration_settings(config: StudyConfig, model: str | None = None) -> CalibrationSettings:
-    c, g = config.calibration, config.ga
-    ga = GASettings(
-        population=g.population,
-        generations=g.generations,
-        threshold=g.threshold,
-        crossover_probability=g.crossover_probability,
-        mutation_probability=g.mutation_probability,
-        tournament=g.tournament,
-        eta=g.eta,
-        bound=g.bound,
-        elite=g.elite,
-        seed=config.seed,
-    )
+def calibration_settings(config: StudyConfig) -> CalibrationSettings:
+    """The :class:`CalibrationSettings` a study config asks for (its [ga] and [calibration])."""
+    c = config.calibration
+    ga = GASettings(**dataclasses.asdict(config.ga), seed=config.seed)
     return CalibrationSettings(
         method=c.method,
         fitness=c.fitness,
