@@ -32,14 +32,27 @@ import pinocchio as pin
 from .dh import N_JOINTS, DHOffsets, parameter_is_angle
 from .errors import ConfigError
 
-SHARED_DATA = Path(
-    os.environ.get("STUDY_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
 FACTORY_FILES = {
     "tungkw": "ur_real_calibration_ur5_tungkw.yaml",
     "foodbanana": "ur_real_calibration_ur5_foodbanana.yaml",
     "calibconf": "ur_real_calibration_ur5_calibconf_issue179.yaml",
 }
+
+
+def _shared_data() -> Path:
+    """``$STUDY_SHARED_DATA``, else ``shared/data`` beside the repository, else the package's copy."""
+    if os.environ.get("STUDY_SHARED_DATA"):
+        return Path(os.environ["STUDY_SHARED_DATA"])
+    beside = Path(__file__).resolve().parents[2] / "shared" / "data"
+    return (
+        beside
+        if (beside / FACTORY_FILES["tungkw"]).is_file()
+        else Path(__file__).resolve().parent / "data"
+    )
+
+
+SHARED_DATA = _shared_data()
+
 # ur_description's default UR5 kinematics (x, y, z, roll, pitch, yaw per joint).
 UR5_DEFAULT_KINEMATICS = {
     "shoulder": (0, 0, 0.089159, 0, 0, 0),

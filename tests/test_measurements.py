@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from study import load_robot
+from study.cell import SHARED_DATA
 from study.errors import MeasurementError, OutputError
 from study.measurements import (
     FIGAROH_UR10E_MAPPING,
@@ -31,9 +32,7 @@ QUATERNION_TOL = 1e-12
 FIGAROH_ROTATION_AGREEMENT_RAD = 0.01  # median gap of relative rotation angles, file vs FK
 SEED = 20240611
 
-FIGAROH_FILE = (
-    Path(__file__).resolve().parents[2] / "shared" / "data" / "figaroh_ur10e_calibration.csv"
-)
+FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 FIGAROH_ROWS = 23
 needs_figaroh = pytest.mark.skipif(
     not FIGAROH_FILE.is_file(), reason=f"real data file {FIGAROH_FILE} is not in this checkout"
