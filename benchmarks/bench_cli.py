@@ -175,6 +175,20 @@ def main(argv: list[str] | None = None) -> None:
             ),
             "reference, 5000 poses": [sys.executable, str(tmp / "reference.py"), str(files[5000])],
         }
+        if "--cv" in run(study("calibrate", "--help"), ROOT)[1]:  # k-fold CV in the report
+            cases["lm, 5000 poses, --cv 0"] = study(
+                "calibrate",
+                "--measurements",
+                str(files[5000]),
+                "--method",
+                "lm",
+                "--cv",
+                "0",
+                "--out",
+                str(tmp / "lm_5000_cv0"),
+                "--force",
+                "--quiet",
+            )
         for _ in range(args.repeats):
             for name, command in cases.items():
                 seconds, out = run(command, ROOT)
@@ -214,12 +228,12 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{name:<40} {summary(values):<34} {notes.get(name, '')[:90]}")
     fastest = min(breakdown, key=lambda t: t["wall_s"])
     rest = fastest["wall_s"] - fastest["total_s"]
-    other = fastest["total_s"] - fastest["identifiability_s"] - fastest["lm_s"]
+    other = fastest["total_s"] - fastest["identifiability_s"] - fastest["lm_s"]  # in cmd_calibrate
     print(
         f"\nlm on 5000 poses, fastest run: wall {fastest['wall_s']:.2f} s = identifiability "
-        f"{fastest['identifiability_s']:.2f} s + least squares {fastest['lm_s']:.2f} s + other "
-        f"calibrate work {other:.2f} s"
-        f" + imports, reading, writing {rest:.2f} s"
+        f"{fastest['identifiability_s']:.2f} s + least squares {fastest['lm_s']:.2f} s + the rest "
+        f"of cmd_calibrate (loading the robot, reading the file, cross-validation) {other:.2f} s "
+        f"+ imports and writing the outputs {rest:.2f} s"
     )
 
     ga_lm = min(times["ga+lm, 50 poses"])
@@ -239,6 +253,17 @@ def main(argv: list[str] | None = None) -> None:
             speedup >= TARGET_SPEEDUP,
         ),
     ]
+    if "lm, 5000 poses, --cv 0" in times:
+        cv0 = min(times["lm, 5000 poses, --cv 0"])
+        ratio = min(times["reference, 5000 poses"]) / cv0
+        rows.append(
+            (
+                "... with --cv 0 (no k-fold CV in the report)",
+                f"{cv0:.2f} s, {ratio:.1f}x",
+                f">= {TARGET_SPEEDUP:g}x",
+                ratio >= TARGET_SPEEDUP,
+            )
+        )
     if "study run configs/paper.toml" in times:
         run_s = times["study run configs/paper.toml"][0]
         rows.append(
