@@ -23,13 +23,22 @@ import numpy as np
 from .errors import StudyError
 
 
+#: Above this many training rows the k-fold residuals are left out of the report: held-out
+#: rows and the noise estimate say enough, and k more fits would double the run time.
+CV_MAX_ROWS = 1000
+
+
 def _floats(text: str, n: int, what: str) -> np.ndarray:
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{what}: expected {n} comma-separated numbers, found {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"{what}: expected {n} comma-separated numbers, found {text!r}"
+        ) from None
     if len(values) != n or not all(np.isfinite(values)):
-        raise argparse.ArgumentTypeError(f"{what}: expected {n} comma-separated finite numbers, found {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"{what}: expected {n} comma-separated finite numbers, found {text!r}"
+        )
     return np.array(values)
 
 
@@ -74,9 +83,13 @@ def cmd_check(args) -> int:
     robot = load_robot(args.robot)
     rng = np.random.default_rng(args.seed)
     q = robot.sample_configurations(args.poses, rng)
-    offsets = DHOffsets.from_vector(rng.normal(0, 1, 24) * np.where(np.arange(24) // 6 % 2 == 0, np.deg2rad(0.05), 0.5e-3))
+    offsets = DHOffsets.from_vector(
+        rng.normal(0, 1, 24) * np.where(np.arange(24) // 6 % 2 == 0, np.deg2rad(0.05), 0.5e-3)
+    )
     symbolic = SymbolicModel.for_robot(robot)
-    casadi_gap = np.max(np.abs(symbolic.positions(q, offsets.to_vector()) - robot.tool_position(q, offsets)))
+    casadi_gap = np.max(
+        np.abs(symbolic.positions(q, offsets.to_vector()) - robot.tool_position(q, offsets))
+    )
     report = analyse(symbolic.jacobians(q, np.zeros(24)).reshape(-1, 24), parameter_names())
     out = {
         "robot": robot.name,
@@ -101,8 +114,10 @@ def cmd_simulate(args) -> int:
     truth = make_truth(robot, args.truth, streams[0])
     q = robot.sample_configurations(args.poses, streams[1])
     device = MeasuringDevice(
-        noise_m=args.noise_mm * 1e-3, orientation_noise_rad=np.deg2rad(args.orientation_noise_deg or 0.0),
-        outlier_fraction=args.outliers, outlier_m=args.outlier_mm * 1e-3,
+        noise_m=args.noise_mm * 1e-3,
+        orientation_noise_rad=np.deg2rad(args.orientation_noise_deg or 0.0),
+        outlier_fraction=args.outliers,
+        outlier_m=args.outlier_mm * 1e-3,
     )
     tool_in_base = truth.tool_pose(q)
     if args.marker_mm is not None:
@@ -124,8 +139,10 @@ def cmd_simulate(args) -> int:
         quaternions = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
     with output_file(args.out, args.force) as temporary:
         write_measurements(temporary, Measurements.from_arrays(q, positions, quaternions))
-    print(f"wrote {args.out}: {args.poses} poses of {truth.description}, noise {args.noise_mm} mm"
-          + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else ""))
+    print(
+        f"wrote {args.out}: {args.poses} poses of {truth.description}, noise {args.noise_mm} mm"
+        + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
+    )
     return 0
 
 
@@ -134,47 +151,86 @@ def _calibration_settings(args):
     from .identify import CalibrationSettings
 
     ga = GASettings(population=args.population, generations=args.generations, seed=args.seed)
-    return CalibrationSettings(method=args.method, fitness=args.fitness, loss=args.loss, holdout=args.holdout, seed=args.seed, ga=ga)
+    return CalibrationSettings(
+        method=args.method,
+        fitness=args.fitness,
+        loss=args.loss,
+        holdout=args.holdout,
+        seed=args.seed,
+        ga=ga,
+    )
 
 
 def cmd_calibrate(args) -> int:
-    from .identify import build_model, calibrate
+    from .crossval import FAST_SETTINGS, kfold_residuals, model_for
+    from .identify import calibrate, split_rows
     from .measurements import read_measurements
     from .outputs import output_folder
     from .report import write_calibration
     from .robot import load_robot
-
-    from .crossval import FAST_SETTINGS, kfold_residuals, model_for
-    from .identify import split_rows
 
     start = time.perf_counter()
     robot = load_robot(args.robot)
     if args.model in ("frame+tool", "theta+frame+tool"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
-    measurements = read_measurements(args.measurements, mapping=args.mapping, robot=robot, frame=frame)
+    measurements = read_measurements(
+        args.measurements, mapping=args.mapping, robot=robot, frame=frame
+    )
     settings = _calibration_settings(args)
     with output_folder(args.out, args.force) as folder:
         train, _ = split_rows(len(measurements), args.holdout, args.seed)
-        model, choice = model_for(robot, measurements, args.model, args.measurement_frame, args.tool_point, train, args.seed, args.cv_repeats)
+        model, choice = model_for(
+            robot,
+            measurements,
+            args.model,
+            args.measurement_frame,
+            args.tool_point,
+            train,
+            args.seed,
+            args.cv_repeats,
+        )
         result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
         extra = {}
         if choice is not None:
             extra["model_choice"] = choice
-        if args.cv > 1:
-            factory = (lambda r, m: model_for(r, m, args.model, args.measurement_frame, args.tool_point)[0]) if choice is None else choice["factory"]
-            extra["cross_validation"] = kfold_residuals(robot, measurements.subset(train), FAST_SETTINGS, factory, k=min(args.cv, len(train)), seed=args.seed)
+        if args.cv > 1 and len(train) <= CV_MAX_ROWS:
+            factory = (
+                (
+                    lambda r, m: model_for(
+                        r, m, args.model, args.measurement_frame, args.tool_point
+                    )[0]
+                )
+                if choice is None
+                else choice["factory"]
+            )
+            extra["cross_validation"] = kfold_residuals(
+                robot,
+                measurements.subset(train),
+                FAST_SETTINGS,
+                factory,
+                k=min(args.cv, len(train)),
+                seed=args.seed,
+            )
         result.timing_s["total_s"] = time.perf_counter() - start
         report = write_calibration(folder, robot, measurements, result, extra)
     res = report["residuals"]
-    print(f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
-          f"training RMS {res['train']['before']['rms_mm']:.4f} -> {res['train']['after']['rms_mm']:.4f} mm"
-          + (f", held-out RMS {res['holdout']['before']['rms_mm']:.4f} -> {res['holdout']['after']['rms_mm']:.4f} mm" if res["holdout"]["after"]["rows"] else "")
-          + f"; wrote {args.out}")
+    print(
+        f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
+        f"training RMS {res['train']['before']['rms_mm']:.4f} -> {res['train']['after']['rms_mm']:.4f} mm"
+        + (
+            f", held-out RMS {res['holdout']['before']['rms_mm']:.4f} -> {res['holdout']['after']['rms_mm']:.4f} mm"
+            if res["holdout"]["after"]["rows"]
+            else ""
+        )
+        + f"; wrote {args.out}"
+    )
     if "model_choice" in report:
         print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
     if "cross_validation" in report:
-        print(f"  {report['cross_validation']['k']}-fold cross-validated RMS: {report['cross_validation']['rms_mm']:.4f} mm")
+        print(
+            f"  {report['cross_validation']['k']}-fold cross-validated RMS: {report['cross_validation']['rms_mm']:.4f} mm"
+        )
     for note in report["notes"]:
         print(f"  note: {note}")
     return 0
@@ -195,11 +251,19 @@ def cmd_compensate(args) -> int:
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     q_nominal = solve_ik(robot, robot.model, pose, label=label)
     q_calibrated = compensate(robot, model, x, pose, args.strategy, label)
-    print(json.dumps({
-        "target_m": pose[:3, 3].tolist(), "rpy_deg": np.rad2deg(rpy).tolist(), "strategy": args.strategy,
-        "q_nominal_rad": q_nominal.tolist(), "q_calibrated_rad": q_calibrated.tolist(),
-        "joint_names": robot.joint_names,
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "target_m": pose[:3, 3].tolist(),
+                "rpy_deg": np.rad2deg(rpy).tolist(),
+                "strategy": args.strategy,
+                "q_nominal_rad": q_nominal.tolist(),
+                "q_calibrated_rad": q_calibrated.tolist(),
+                "joint_names": robot.joint_names,
+            },
+            indent=2,
+        )
+    )
     return 0
 
 
@@ -210,7 +274,9 @@ def cmd_predict(args) -> int:
 
     robot, model, x = load_calibration(args.calibration)
     frame = "device" if model.measurement_frame == "unknown" else "base"
-    measurements = read_measurements(args.measurements, mapping=args.mapping, robot=robot, frame=frame)
+    measurements = read_measurements(
+        args.measurements, mapping=args.mapping, robot=robot, frame=frame
+    )
     predicted = model.positions(measurements.q, x)
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
     with output_file(args.out, args.force) as temporary:
@@ -218,7 +284,9 @@ def cmd_predict(args) -> int:
         for row, p, e in zip(measurements.rows, predicted, error_mm, strict=True):
             lines.append(",".join([str(int(row)), *(repr(float(v)) for v in p), repr(float(e))]))
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print(f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, max {error_mm.max():.4f} mm")
+    print(
+        f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, max {error_mm.max():.4f} mm"
+    )
     return 0
 
 
@@ -235,12 +303,22 @@ def cmd_view(args) -> int:
         pose = tool_down_pose(np.array(xyz_mm) * 1e-3)
         q = compensate(robot, model, x, pose, "ik", f"target {name}")
         postures.append(SceneRobot(f"{name} (compensated)", q))
-        frames += [SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
-                   SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated), 0x30C0E0)]
+        frames += [
+            SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
+            SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated), 0x30C0E0),
+        ]
         targets.append(pose[:3, 3])
     out = Path(args.out) if args.out else Path(args.calibration) / "scene.html"
     with output_file(out, args.force or args.out is None) as temporary:
-        write_scene(temporary, robot, postures, frames, np.array(targets), np.array([robot.tool_position(p.q) for p in postures]), title=f"calibration {args.calibration}")
+        write_scene(
+            temporary,
+            robot,
+            postures,
+            frames,
+            np.array(targets),
+            np.array([robot.tool_position(p.q) for p in postures]),
+            title=f"calibration {args.calibration}",
+        )
     print(f"wrote {out}")
     return 0
 
@@ -294,19 +372,31 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="study", description="Kinematic calibration of a 6R arm (the paper's GA, least squares, compensation).")
+    parser = OneLineParser(
+        prog="study",
+        description="Kinematic calibration of a 6R arm (the paper's GA, least squares, compensation).",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("run", help="run a study config (default configs/paper.toml): Table 1 and more")
-    p.add_argument("config", nargs="?", default=None, help="a study TOML (default configs/paper.toml)")
+    p = sub.add_parser(
+        "run", help="run a study config (default configs/paper.toml): Table 1 and more"
+    )
+    p.add_argument(
+        "config", nargs="?", default=None, help="a study TOML (default configs/paper.toml)"
+    )
     p.add_argument("--out", help="output folder (default runs/<config name>)")
     p.add_argument("--seed", type=int)
-    p.add_argument("--workers", type=_positive_int, help="worker processes for a sweep (default: the config's)")
+    p.add_argument(
+        "--workers", type=_positive_int, help="worker processes for a sweep (default: the config's)"
+    )
     p.add_argument("--force", action="store_true", help="replace an existing output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("check", help="the model check: D-H vs URDF, CasADi vs Pinocchio, first-order model, identifiability")
+    p = sub.add_parser(
+        "check",
+        help="the model check: D-H vs URDF, CasADi vs Pinocchio, first-order model, identifiability",
+    )
     p.add_argument("--robot", default="ur5")
     p.add_argument("--poses", type=_positive_int, default=50)
     p.add_argument("--seed", type=int, default=0)
@@ -314,14 +404,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="write simulated measurements of a hidden true robot")
     p.add_argument("--robot", default="ur5")
-    p.add_argument("--truth", default="factory:tungkw", help="offsets[:length_mm=..,angle_deg=..] or factory:NAME")
+    p.add_argument(
+        "--truth",
+        default="factory:tungkw",
+        help="offsets[:length_mm=..,angle_deg=..] or factory:NAME",
+    )
     p.add_argument("--poses", type=_positive_int, default=50)
     p.add_argument("--noise-mm", type=_non_negative, default=0.02)
-    p.add_argument("--orientation-noise-deg", type=_non_negative, help="also write measured orientations, with this noise")
-    p.add_argument("--outliers", type=_fraction, default=0.0, help="fraction of rows with a gross error")
+    p.add_argument(
+        "--orientation-noise-deg",
+        type=_non_negative,
+        help="also write measured orientations, with this noise",
+    )
+    p.add_argument(
+        "--outliers", type=_fraction, default=0.0, help="fraction of rows with a gross error"
+    )
     p.add_argument("--outlier-mm", type=_non_negative, default=5.0)
-    p.add_argument("--device-pose", type=lambda t: _floats(t, 6, "--device-pose"), help="x,y,z (m),roll,pitch,yaw (deg) of the base in the device frame")
-    p.add_argument("--marker-mm", type=lambda t: _floats(t, 3, "--marker-mm"), help="measured point in the tool frame, mm")
+    p.add_argument(
+        "--device-pose",
+        type=lambda t: _floats(t, 6, "--device-pose"),
+        help="x,y,z (m),roll,pitch,yaw (deg) of the base in the device frame",
+    )
+    p.add_argument(
+        "--marker-mm",
+        type=lambda t: _floats(t, 3, "--marker-mm"),
+        help="measured point in the tool frame, mm",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
@@ -330,14 +438,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="calibrate from a measurement file")
     p.add_argument("--robot", default="ur5")
     p.add_argument("--measurements", required=True)
-    p.add_argument("--mapping", help="column mapping: a TOML file, a name in configs/mappings, or 'x=x1,...,unit=mm'")
+    p.add_argument(
+        "--mapping",
+        help="column mapping: a TOML file, a name in configs/mappings, or 'x=x1,...,unit=mm'",
+    )
     p.add_argument("--out", required=True)
     p.add_argument("--method", choices=("ga", "lm", "ga+lm"), default="ga+lm")
-    p.add_argument("--model", choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"), default="dh",
-                   help="dh: the paper's 24 D-H offsets; complete: 6-D errors per link; frame+tool: only the measurement frame "
-                   "and the measured point; auto: chosen by k-fold cross-validation on the training rows")
-    p.add_argument("--cv", type=int, default=5, help="k of the k-fold cross-validated residuals in the report (0: none)")
-    p.add_argument("--cv-repeats", type=_positive_int, default=3, help="fold assignments averaged by --model auto")
+    p.add_argument(
+        "--model",
+        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
+        default="dh",
+        help="dh: the paper's 24 D-H offsets; complete: 6-D errors per link; frame+tool: only the measurement frame "
+        "and the measured point; auto: chosen by k-fold cross-validation on the training rows",
+    )
+    p.add_argument(
+        "--cv",
+        type=int,
+        default=5,
+        help="k of the k-fold cross-validated residuals in the report (0: none; left out above 1000 training rows)",
+    )
+    p.add_argument(
+        "--cv-repeats",
+        type=_positive_int,
+        default=3,
+        help="fold assignments averaged by --model auto",
+    )
     p.add_argument("--measurement-frame", choices=("known", "unknown"), default="known")
     p.add_argument("--tool-point", choices=("known", "unknown"), default="known")
     p.add_argument("--fitness", choices=("absolute", "paper"), default="absolute")
@@ -350,10 +475,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("compensate", help="joint angles that put the calibrated robot at a target, as JSON")
+    p = sub.add_parser(
+        "compensate", help="joint angles that put the calibrated robot at a target, as JSON"
+    )
     p.add_argument("--calibration", required=True, help="a folder written by 'study calibrate'")
-    p.add_argument("--target", required=True, type=lambda t: _floats(t, 3, "--target"), help="X,Y,Z in the base frame")
-    p.add_argument("--rpy", type=lambda t: _floats(t, 3, "--rpy"), help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0)")
+    p.add_argument(
+        "--target",
+        required=True,
+        type=lambda t: _floats(t, 3, "--target"),
+        help="X,Y,Z in the base frame",
+    )
+    p.add_argument(
+        "--rpy",
+        type=lambda t: _floats(t, 3, "--rpy"),
+        help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0)",
+    )
     p.add_argument("--units", choices=("m", "mm"), default="m")
     p.add_argument("--strategy", choices=("ik", "first-order"), default="ik")
     p.set_defaults(func=cmd_compensate)
@@ -391,7 +527,10 @@ def main(argv: list[str] | None = None) -> int:
 
     outputs.reset_interrupt()
     previous = signal.getsignal(signal.SIGINT)
-    catch = previous is signal.default_int_handler and threading.current_thread() is threading.main_thread()
+    catch = (
+        previous is signal.default_int_handler
+        and threading.current_thread() is threading.main_thread()
+    )
     if catch:  # remember a Ctrl-C even where a library swallows the KeyboardInterrupt
         signal.signal(signal.SIGINT, outputs.note_interrupt)
     try:
@@ -410,7 +549,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Exception as error:  # a bug: keep the traceback, say where
         log = _bug_log(error)
-        print(f"study {args.command}: internal error ({type(error).__name__}: {error}); traceback in {log}", file=sys.stderr)
+        print(
+            f"study {args.command}: internal error ({type(error).__name__}: {error}); traceback in {log}",
+            file=sys.stderr,
+        )
         return 1
     finally:
         outputs.reset_interrupt()

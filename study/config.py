@@ -78,7 +78,9 @@ class GASection:
 class ExperimentSection:
     """The paper's Section 3: trials at the targets, compensated."""
 
-    targets_mm: dict = field(default_factory=lambda: {"A": [515.5, 0.0, 132.5], "B": [432.3, 256.7, 132.5]})
+    targets_mm: dict = field(
+        default_factory=lambda: {"A": [515.5, 0.0, 132.5], "B": [432.3, 256.7, 132.5]}
+    )
     trials: int = 5
     repeatability_mm: float = 0.1
     strategy: str = "ik"
@@ -109,8 +111,29 @@ class StudyConfig:
 
 
 SECTIONS = {f.name: f.type for f in dataclasses.fields(StudyConfig)}
-_POSITIVE = {"poses", "population", "generations", "trials", "ga_poses", "tournament", "workspace_poses", "workers", "eta", "bound", "prior_length_mm", "prior_angle_deg"}
-_NON_NEGATIVE = {"noise_mm", "outlier_fraction", "outlier_mm", "repeatability_mm", "threshold", "elite", "seed"}
+_POSITIVE = {
+    "poses",
+    "population",
+    "generations",
+    "trials",
+    "ga_poses",
+    "tournament",
+    "workspace_poses",
+    "workers",
+    "eta",
+    "bound",
+    "prior_length_mm",
+    "prior_angle_deg",
+}
+_NON_NEGATIVE = {
+    "noise_mm",
+    "outlier_fraction",
+    "outlier_mm",
+    "repeatability_mm",
+    "threshold",
+    "elite",
+    "seed",
+}
 _FRACTIONS = {"outlier_fraction", "crossover_probability", "mutation_probability"}
 _CHOICES = {
     "model": ("dh", "complete"),
@@ -121,7 +144,13 @@ _CHOICES = {
 }
 _MINIMUM = {"population": 2}
 #: Beyond these the simulation and the fit overflow or stop meaning anything (1 m of noise, a 180° prior).
-_MAXIMUM = {"noise_mm": 1000.0, "outlier_mm": 1000.0, "repeatability_mm": 1000.0, "prior_length_mm": 1000.0, "prior_angle_deg": 180.0}
+_MAXIMUM = {
+    "noise_mm": 1000.0,
+    "outlier_mm": 1000.0,
+    "repeatability_mm": 1000.0,
+    "prior_length_mm": 1000.0,
+    "prior_angle_deg": 180.0,
+}
 #: Top-level keys that may be given as a list (a sweep); see :func:`sweep_keys`.
 _TOP_LEVEL_SWEEPS = ("seed", "robot", "name")
 
@@ -132,7 +161,9 @@ def _type_ok(value, kind) -> bool:
     if kind is int:
         return isinstance(value, int) and not isinstance(value, bool)
     if kind is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        return (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        )
     if kind is str:
         return isinstance(value, str)
     return isinstance(value, typing.get_origin(kind) or kind)
@@ -140,19 +171,27 @@ def _type_ok(value, kind) -> bool:
 
 def _check_value(key: str, value, kind, where: str) -> None:
     if not _type_ok(value, kind):
-        raise ConfigError(f"{where}: key {key!r}: expected {getattr(kind, '__name__', kind)}, found {type(value).__name__} {value!r}")
+        raise ConfigError(
+            f"{where}: key {key!r}: expected {getattr(kind, '__name__', kind)}, found {type(value).__name__} {value!r}"
+        )
     if key in _POSITIVE and value <= 0:
         raise ConfigError(f"{where}: key {key!r}: expected a value > 0, found {value!r}")
     if key in _MINIMUM and value < _MINIMUM[key]:
-        raise ConfigError(f"{where}: key {key!r}: expected at least {_MINIMUM[key]}, found {value!r}")
+        raise ConfigError(
+            f"{where}: key {key!r}: expected at least {_MINIMUM[key]}, found {value!r}"
+        )
     if key in _MAXIMUM and value > _MAXIMUM[key]:
-        raise ConfigError(f"{where}: key {key!r}: expected at most {_MAXIMUM[key]:g}, found {value!r}")
+        raise ConfigError(
+            f"{where}: key {key!r}: expected at most {_MAXIMUM[key]:g}, found {value!r}"
+        )
     if key in _NON_NEGATIVE and value < 0:
         raise ConfigError(f"{where}: key {key!r}: expected a value >= 0, found {value!r}")
     if key in _FRACTIONS and not 0 <= value <= 1:
         raise ConfigError(f"{where}: key {key!r}: expected a fraction in [0, 1], found {value!r}")
     if key in _CHOICES and value not in _CHOICES[key]:
-        raise ConfigError(f"{where}: key {key!r}: expected one of {', '.join(_CHOICES[key])}, found {value!r}")
+        raise ConfigError(
+            f"{where}: key {key!r}: expected one of {', '.join(_CHOICES[key])}, found {value!r}"
+        )
 
 
 def _check_sweep(key: str, values: list, kind, where: str) -> None:
@@ -164,7 +203,9 @@ def _check_sweep(key: str, values: list, kind, where: str) -> None:
         _check_value(key, item, kind, where)
         label = str(float(item) if kind is float else item)
         if label in seen:
-            raise ConfigError(f"{where}: key {key!r}: {item!r} is listed twice; expected distinct values")
+            raise ConfigError(
+                f"{where}: key {key!r}: {item!r} is listed twice; expected distinct values"
+            )
         seen.add(label)
 
 
@@ -202,7 +243,9 @@ def _check_targets(targets, where: str) -> None:
         raise ConfigError(f"{where}: key 'targets_mm': expected at least one target")
     for name, xyz in targets.items():
         if not (isinstance(xyz, list) and len(xyz) == 3 and all(_type_ok(v, float) for v in xyz)):
-            raise ConfigError(f"{where}: key 'targets_mm.{name}': expected [x, y, z] in mm, found {xyz!r}")
+            raise ConfigError(
+                f"{where}: key 'targets_mm.{name}': expected [x, y, z] in mm, found {xyz!r}"
+            )
 
 
 def parse_config(raw: dict, source: str) -> StudyConfig:
@@ -235,7 +278,9 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
     _check_targets(config.experiment.targets_mm, f"{source} [experiment]")
     for model in config.calibration.compare_models:
         if model not in _CHOICES["model"]:
-            raise ConfigError(f"{source} [calibration]: key 'compare_models': unknown model {model!r}; expected dh or complete")
+            raise ConfigError(
+                f"{source} [calibration]: key 'compare_models': unknown model {model!r}; expected dh or complete"
+            )
     return config
 
 
@@ -291,7 +336,9 @@ def expand_grid(config: StudyConfig) -> list[StudyConfig]:
         point = config
         for (section, key, _), value in zip(keys, combination, strict=True):
             if section:
-                point = dataclasses.replace(point, **{section: dataclasses.replace(getattr(point, section), **{key: value})})
+                point = dataclasses.replace(
+                    point, **{section: dataclasses.replace(getattr(point, section), **{key: value})}
+                )
             else:
                 point = dataclasses.replace(point, **{key: value})
         out.append(point)

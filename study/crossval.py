@@ -551,7 +551,16 @@ def holdout_check(
 MODEL_CHOICES = ("dh", "complete", "frame+tool", "theta+frame+tool", "auto")
 
 
-def model_for(robot, measurements, name, measurement_frame="known", tool_point="known", train=None, seed=0, repeats=1):
+def model_for(
+    robot,
+    measurements,
+    name,
+    measurement_frame="known",
+    tool_point="known",
+    train=None,
+    seed=0,
+    repeats=1,
+):
     """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
     Args:

@@ -114,7 +114,11 @@ class Study:
         q = self.robot.sample_configurations(self.config.device.poses, self.rng["poses"])
         poses = self.truth.tool_pose(q)
         positions, _, outliers = self.device.measure(poses, self.rng["noise"])
-        measured = Measurements.from_arrays(q, positions, source=f"{self.config.source or self.config.name} [device] (simulated cell)")
+        measured = Measurements.from_arrays(
+            q,
+            positions,
+            source=f"{self.config.source or self.config.name} [device] (simulated cell)",
+        )
         exact = Measurements.from_arrays(q, poses[:, :3, 3], source="<simulated cell, noise free>")
         return measured, exact, outliers
 

@@ -129,7 +129,8 @@ def analyse(
     _, _, pivots = scipy.linalg.qr(scaled, mode="economic", pivoting=True)
     identifiable = np.sort(pivots[:rank])
     fixed = tuple(names[i] for i in range(n) if i not in set(identifiable.tolist()))
-    _, _, vt = np.linalg.svd(scaled)
+    # vt (n x n) spans the null space; U (M x M) is not needed (M can be 30 000).
+    _, _, vt = np.linalg.svd(scaled, full_matrices=scaled.shape[0] < n)
     null = vt[rank:] / scale  # back to unscaled units
     combos = []
     for row in _null_basis_rref(null) if len(null) else []:

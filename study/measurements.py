@@ -42,11 +42,11 @@ import difflib
 import math
 import os
 import re
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tomllib
 from scipy.spatial.transform import Rotation
 
 from .errors import MeasurementError, OutputError

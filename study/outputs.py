@@ -59,8 +59,12 @@ def _attempt(action, target: Path, what: str):
         return action()
     except OSError as error:
         reason = error.strerror or type(error).__name__
-        where = f" ({error.filename})" if error.filename and str(error.filename) != str(target) else ""
-        raise OutputError(f"{target}: {what}: {reason}{where}; expected a writable output path") from None
+        where = (
+            f" ({error.filename})" if error.filename and str(error.filename) != str(target) else ""
+        )
+        raise OutputError(
+            f"{target}: {what}: {reason}{where}; expected a writable output path"
+        ) from None
 
 
 def _make_parents(target: Path) -> list[Path]:
@@ -68,7 +72,9 @@ def _make_parents(target: Path) -> list[Path]:
     missing = [p for p in target.parents if not p.exists()]
     above = target.parents[len(missing)] if len(missing) < len(target.parents) else Path(".")
     if not above.is_dir():
-        raise OutputError(f"{target}: {above} is not a folder; expected an output path inside a folder")
+        raise OutputError(
+            f"{target}: {above} is not a folder; expected an output path inside a folder"
+        )
     for folder in reversed(missing):
         _attempt(lambda f=folder: f.mkdir(exist_ok=True), target, "cannot make its folder")
     return missing

@@ -199,15 +199,33 @@ class Parameterization:
         return self._functions
 
     # --- evaluation -------------------------------------------------------------------
+    def _plain_dh(self) -> bool:
+        """The 24 D-H offsets alone: tool point and frame known, points in the base frame."""
+        return (
+            self.kind == "dh"
+            and self.tool_point == "known"
+            and self.measurement_frame == "known"
+            and np.allclose(self.base_in_measurement, np.eye(4))
+        )
+
     def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3): the measured points predicted for q (N, 6) and x (n,), m."""
         q = np.atleast_2d(q)
-        return np.array(self._casadi()[0].map(q.shape[0])(q.T, np.asarray(x, float))).T
+        x = np.asarray(x, float)
+        if self._plain_dh():
+            return _dh_batch(self.robot.dh, q, self.tool_in_flange[:3, 3])(x[None])[0]
+        return self._casadi()[0].map(q.shape[0])(q.T, x).full().T
 
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n): ∂P/∂x by CasADi."""
+        """Shape (N, 3, n): ∂P/∂x (geometric for the plain D-H model, else by CasADi).
+
+        The geometric D-H Jacobian is checked against CasADi's in the tests.
+        """
         q = np.atleast_2d(q)
-        out = np.array(self._casadi()[1].map(q.shape[0])(q.T, np.asarray(x, float)))
+        x = np.asarray(x, float)
+        if self._plain_dh():
+            return _dh_jacobians(self.robot.dh, q, x, self.tool_in_flange[:3, 3])
+        out = self._casadi()[1].map(q.shape[0])(q.T, x).full()
         return out.reshape(3, q.shape[0], self.n).transpose(1, 0, 2)
 
     def batch(self, q: np.ndarray):
@@ -216,12 +234,7 @@ class Parameterization:
         The joint trigonometry is computed once here and shared by every call.
         """
         q = np.atleast_2d(q)
-        if (
-            self.kind == "dh"
-            and self.tool_point == "known"
-            and self.measurement_frame == "known"
-            and np.allclose(self.base_in_measurement, np.eye(4))
-        ):
+        if self._plain_dh():
             return _dh_batch(self.robot.dh, q, self.tool_in_flange[:3, 3])
         cq = [np.cos(q[None, :, j]) for j in range(N_JOINTS)]
         sq = [np.sin(q[None, :, j]) for j in range(N_JOINTS)]
@@ -306,6 +319,45 @@ def _dh_batch(table, q, tool_point_m):
         from .dh import batched_tool_positions
 
         return lambda x: batched_tool_positions(table, q, x, tool_point_m)
+
+
+def _dh_jacobians(table, q: np.ndarray, x: np.ndarray, tool_point_m: np.ndarray) -> np.ndarray:
+    """Shape (N, 3, 24): ∂P/∂x of the plain D-H chain, geometrically (exact, vectorised over poses).
+
+    Joint j moves the frame A (after joint j-1) by Rx(α) Dx(a) Rz(θ) Dz(d) Rz(q): the tool
+    point P turns about A's x axis through A's origin (α), slides along it (a), turns about
+    the axis z_C through o_C = o_A + a·x_A (θ) and slides along z_C (d). Frame axes are
+    kept as (3, N) arrays, one column per pose.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    p = table.to_vector() + np.asarray(x, dtype=float)
+    alpha, a, theta, d = (p[k * N_JOINTS : (k + 1) * N_JOINTS] for k in range(4))
+    n = q.shape[0]
+    cq, sq = np.cos(q.T), np.sin(q.T)  # (6, N)
+    ex, ey, ez = (np.repeat(np.eye(3)[:, [k]], n, axis=1) for k in range(3))
+    origin = np.zeros((3, n))
+    frames = []  # per joint: x_A, o_A, z_C, o_C
+    for j in range(N_JOINTS):
+        c, s = np.cos(alpha[j]), np.sin(alpha[j])
+        y_b, z_b = c * ey + s * ez, c * ez - s * ey
+        o_c = origin + a[j] * ex
+        frames.append((ex, origin, z_b, o_c))
+        c, s = np.cos(theta[j]), np.sin(theta[j])
+        x_d, y_d = c * ex + s * y_b, c * y_b - s * ex
+        origin = o_c + d[j] * z_b
+        c, s = cq[j], sq[j]
+        ex, ey, ez = c * x_d + s * y_d, c * y_d - s * x_d, z_b
+    point = origin + tool_point_m[0] * ex + tool_point_m[1] * ey + tool_point_m[2] * ez
+    out = np.empty((4 * N_JOINTS, 3, n))
+    for j, (x_a, o_a, z_c, o_c) in enumerate(frames):
+        for column, axis, centre in ((j, x_a, o_a), (2 * N_JOINTS + j, z_c, o_c)):
+            r = point - centre
+            out[column, 0] = axis[1] * r[2] - axis[2] * r[1]
+            out[column, 1] = axis[2] * r[0] - axis[0] * r[2]
+            out[column, 2] = axis[0] * r[1] - axis[1] * r[0]
+        out[N_JOINTS + j] = x_a
+        out[3 * N_JOINTS + j] = z_c
+    return out.transpose(2, 1, 0)
 
 
 def _numeric(entries) -> np.ndarray:

@@ -11,9 +11,8 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import numpy as np
-
 import defusedxml.ElementTree as SafeET
+import numpy as np
 from defusedxml import DefusedXmlException
 
 from .errors import RobotError
@@ -28,7 +27,9 @@ def parse_urdf(path: Path):
     try:
         root = SafeET.parse(str(path)).getroot()
     except DefusedXmlException as error:
-        raise RobotError(f"{path}: refused: the URDF uses XML entities or DTDs ({type(error).__name__})") from None
+        raise RobotError(
+            f"{path}: refused: the URDF uses XML entities or DTDs ({type(error).__name__})"
+        ) from None
     except SafeET.ParseError as error:
         raise RobotError(f"{path}: malformed XML: {error}") from None
     if root.tag != "robot":
@@ -39,13 +40,17 @@ def parse_urdf(path: Path):
 def resolve_mesh(filename: str, urdf_path: Path, package_dirs: tuple[Path, ...]) -> Path:
     """The file a URDF mesh reference points at, refused unless it is a mesh inside the package folders."""
     if not filename.lower().endswith(MESH_EXTENSIONS):
-        raise RobotError(f"{urdf_path}: mesh {filename!r} refused: expected one of {', '.join(MESH_EXTENSIONS)}")
+        raise RobotError(
+            f"{urdf_path}: mesh {filename!r} refused: expected one of {', '.join(MESH_EXTENSIONS)}"
+        )
     roots = [Path(d).resolve() for d in package_dirs] + [urdf_path.parent.resolve()]
     if filename.startswith("package://"):
-        relative = filename[len("package://"):]
+        relative = filename[len("package://") :]
         package = relative.split("/", 1)[0]
         if package in ("", ".", ".."):  # "package:///etc/x.stl" would make "/" a package root
-            raise RobotError(f"{urdf_path}: mesh {filename!r} refused: expected package://PACKAGE/path, a package name first")
+            raise RobotError(
+                f"{urdf_path}: mesh {filename!r} refused: expected package://PACKAGE/path, a package name first"
+            )
         # ROS convention: the package is a folder of that name above the URDF
         homes = [a.parent for a in urdf_path.resolve().parents if a.name == package]
         roots += [home / package for home in homes]
@@ -58,10 +63,14 @@ def resolve_mesh(filename: str, urdf_path: Path, package_dirs: tuple[Path, ...])
         resolved = candidate.resolve()
         inside = any(resolved.is_relative_to(root) for root in roots)
         if not inside:
-            raise RobotError(f"{urdf_path}: mesh {filename!r} refused: it points outside the URDF's package folders")
+            raise RobotError(
+                f"{urdf_path}: mesh {filename!r} refused: it points outside the URDF's package folders"
+            )
         if resolved.is_file():
             return resolved
-    raise RobotError(f"{urdf_path}: mesh {filename!r} not found in {', '.join(map(str, package_dirs))}")
+    raise RobotError(
+        f"{urdf_path}: mesh {filename!r} not found in {', '.join(map(str, package_dirs))}"
+    )
 
 
 def check_urdf(path: Path, package_dirs: tuple[Path, ...]) -> list[Path]:
@@ -90,7 +99,12 @@ def _origin(element, placement: np.ndarray) -> None:
     origin.set("rpy", _format(pin.rpy.matrixToRpy(placement[:3, :3])))
 
 
-def calibrated_urdf_text(robot, model, measured_point_in_tool: np.ndarray | None = None, tool_in_joint6: np.ndarray | None = None) -> str:
+def calibrated_urdf_text(
+    robot,
+    model,
+    measured_point_in_tool: np.ndarray | None = None,
+    tool_in_joint6: np.ndarray | None = None,
+) -> str:
     """The robot's URDF with the joint origins of a calibrated Pinocchio model.
 
     Joint names, order, links, base and tool frames are kept; mesh references become
@@ -107,7 +121,9 @@ def calibrated_urdf_text(robot, model, measured_point_in_tool: np.ndarray | None
     """
     root = parse_urdf(robot.spec.urdf_path)
     joints = {j.get("name"): j for j in root.findall("joint")}
-    parent_of = {j.find("child").get("link"): j for j in joints.values() if j.find("child") is not None}
+    parent_of = {
+        j.find("child").get("link"): j for j in joints.values() if j.find("child") is not None
+    }
     for i, name in enumerate(robot.joint_names, start=1):
         joint = joints[name]
         parent_link = joint.find("parent").get("link")
@@ -128,6 +144,9 @@ def calibrated_urdf_text(robot, model, measured_point_in_tool: np.ndarray | None
     ET.SubElement(fixed, "child", link="measured_point")
     ET.SubElement(fixed, "origin", xyz=_format(point), rpy="0.0 0.0 0.0")
     for mesh in root.iter("mesh"):
-        mesh.set("filename", str(resolve_mesh(mesh.get("filename"), robot.spec.urdf_path, robot.spec.package_dirs)))
+        mesh.set(
+            "filename",
+            str(resolve_mesh(mesh.get("filename"), robot.spec.urdf_path, robot.spec.package_dirs)),
+        )
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
