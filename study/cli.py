@@ -22,7 +22,6 @@ import numpy as np
 
 from .errors import StudyError
 
-
 #: Above this many training rows the k-fold residuals are left out of the report: held-out
 #: rows and the noise estimate say enough, and k more fits would double the run time.
 CV_MAX_ROWS = 1000
@@ -42,34 +41,29 @@ def _floats(text: str, n: int, what: str) -> np.ndarray:
     return np.array(values)
 
 
-def _fraction(text: str) -> float:
+def _checked(text: str, convert, ok, expected: str):
+    """``convert(text)`` if it parses and passes ``ok``, else an argparse error naming ``expected``."""
     try:
-        value = float(text)
+        value = convert(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if not 0 <= value < 1:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1), found {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected {' '.join(expected.split()[:2])}, found {text!r}"
+        ) from None
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}, found {text!r}")
     return value
+
+
+def _fraction(text: str) -> float:
+    return _checked(text, float, lambda v: 0 <= v < 1, "a number in [0, 1)")
 
 
 def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, found {text!r}")
-    return value
+    return _checked(text, float, lambda v: v >= 0, "a number >= 0")
 
 
 def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {text!r}")
-    return value
+    return _checked(text, int, lambda v: v >= 1, "an integer >= 1")
 
 
 # --- commands -----------------------------------------------------------------------
