@@ -395,6 +395,14 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         ]
         targets.append(c["pose"][:3, 3])
         reached.append(truth.tool_position(c["conventional"]))
+    # the measurement poses, coloured by their residual after calibration (viridis, 0 to max)
+    from matplotlib import colormaps
+
+    measured = artefacts["measured"]
+    residual = np.linalg.norm(
+        result.model.positions(measured.q, result.x) - measured.positions_m, axis=1
+    )
+    colors = colormaps["viridis"](residual / max(float(residual.max()), 1e-12))[:, :3]
     write_scene(
         path,
         robot,
@@ -403,5 +411,7 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         np.array(targets),
         np.array(reached),
         magnify=100.0,
-        title=f"study {study.config.name}: conventional (nominal-model) errors x100",
+        points_m=measured.positions_m,
+        point_colors=colors,
+        title=f"study {study.config.name}: nominal-model errors; points by residual after (≤ {residual.max() * 1e3:.3f} mm)",
     )
