@@ -146,6 +146,7 @@ def _calibration_settings(args):
 
     ga = GASettings(population=args.population, generations=args.generations, seed=args.seed)
     return CalibrationSettings(
+        orientation_weight_mm_per_deg=args.orientation_weight_mm_per_deg,
         method=args.method,
         fitness=args.fitness,
         loss=args.loss,
@@ -444,6 +445,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="dh",
         help="dh: the paper's 24 D-H offsets; complete: 6-D errors per link; frame+tool: only the measurement frame "
         "and the measured point; auto: chosen by k-fold cross-validation on the training rows",
+    )
+    p.add_argument(
+        "--orientation-weight-mm-per-deg",
+        type=_non_negative,
+        default=0.0,
+        help="fit measured orientations too: 1 degree counts like this many mm (default 0: positions only)",
     )
     p.add_argument(
         "--cv",

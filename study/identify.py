@@ -62,6 +62,9 @@ class CalibrationSettings:
         outlier_sigma: with a robust loss, rows whose residual exceeds this many
             sigmas are listed as outliers and left out of a final linear refit.
         holdout: fraction of rows held out for judging (0 to < 1).
+        orientation_weight_mm_per_deg: above 0, measured orientations enter the fit and
+            the GA's fitness: a rotation error of 1° counts about as much as √2 × this many
+            mm of position error (the rotation matrix entries are weighted; 0: off).
         seed: feeds the GA, the holdout split and the GA pose subset.
     """
 
@@ -75,6 +78,7 @@ class CalibrationSettings:
     loss: str = "soft_l1"
     outlier_sigma: float = 5.0
     holdout: float = 0.0
+    orientation_weight_mm_per_deg: float = 0.0
     seed: int = 0
 
     def __post_init__(self):
@@ -97,6 +101,14 @@ class CalibrationSettings:
             ),
             (self.ga_poses >= 1, f"ga_poses {self.ga_poses}: expected at least 1"),
             (self.outlier_sigma > 0, f"outlier_sigma {self.outlier_sigma}: expected > 0"),
+            (
+                self.orientation_weight_mm_per_deg >= 0,
+                f"orientation weight {self.orientation_weight_mm_per_deg}: expected >= 0",
+            ),
+            (
+                self.orientation_weight_mm_per_deg == 0 or self.fitness == "absolute",
+                "fitness 'paper' is for positions: use fitness 'absolute' with orientations",
+            ),
         ]
         for ok, message in checks:
             if not ok:
@@ -196,6 +208,27 @@ def check_identifiable(model, q: np.ndarray, where: str) -> IdentifiabilityRepor
     return report
 
 
+def _fit_targets(model, measurements, settings):
+    """The model the fit sees and what it fits: positions, or positions and orientations."""
+    if settings.orientation_weight_mm_per_deg == 0:
+        return model, measurements.positions_m
+    where = str(measurements.source)
+    if measurements.quaternions is None:
+        raise IdentificationError(
+            f"{where}: an orientation weight was given but the file has no orientation "
+            "columns (qw,qx,qy,qz, or a mapping's roll,pitch,yaw / rx,ry,rz)"
+        )
+    if not hasattr(model, "poses"):
+        raise IdentificationError(
+            f"{where}: orientations can be fitted with the dh and complete models, not {model.describe()}"
+        )
+    from .parameterization import WithOrientation
+
+    weight_m = settings.orientation_weight_mm_per_deg * 1e-3 / math.radians(1.0)
+    fit_model = WithOrientation(model, weight_m)
+    return fit_model, fit_model.targets(measurements.positions_m, measurements.quaternions)
+
+
 def effective_sigma(jacobian: np.ndarray, index: np.ndarray, prior: np.ndarray) -> np.ndarray:
     """The prior sigma of each fitted parameter once the unfitted ones are folded into it.
 
@@ -286,7 +319,7 @@ def _lm_stage(model, q, measured, x0, index, sigma, settings, rows):
         x, result = _least_squares(model, q, measured, x, index, sigma, settings.loss, scale)
         axis_residuals = model.positions(q, x) - measured
         scale = max(MAD_TO_SIGMA * float(np.median(np.abs(axis_residuals))), 1e-7)
-        norms = np.linalg.norm(axis_residuals, axis=1)
+        norms = np.linalg.norm(axis_residuals[:, :3], axis=1)
         keep = norms <= settings.outlier_sigma * scale * math.sqrt(3)
         record["robust_scale_mm"] = scale * 1e3
         if keep.sum() * 3 < len(index) + 1:
@@ -295,7 +328,7 @@ def _lm_stage(model, q, measured, x0, index, sigma, settings, rows):
             x, result = _least_squares(
                 model, q[keep], measured[keep], x, index, sigma, "linear", 1.0
             )
-    residual = (model.positions(q[keep], x) - measured[keep]).ravel()
+    residual = (model.positions(q[keep], x) - measured[keep])[:, :3].ravel()
     dof = max(residual.size - len(index), 1)
     noise = math.sqrt(float(residual @ residual) / dof)
     jac = model.jacobians(q[keep], x)[:, :, index].reshape(-1, len(index))
@@ -336,15 +369,16 @@ def calibrate(
     where = str(measurements.source)
     q_all, measured_all = measurements.q, measurements.positions_m
     train, holdout = split_rows(len(q_all), settings.holdout, settings.seed)
-    q, measured = q_all[train], measured_all[train]
+    fit_model, targets = _fit_targets(model, measurements, settings)
+    q, measured, targets = q_all[train], measured_all[train], targets[train]
     timing = {}
     clock = time.perf_counter()
-    report = check_identifiable(model, q, where)
+    report = check_identifiable(fit_model, q, where)
     index = report.identifiable
     prior = model.prior_sigma(
         settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg)
     )
-    sigma = effective_sigma(stacked_jacobian(model, q, np.zeros(model.n)), index, prior)
+    sigma = effective_sigma(stacked_jacobian(fit_model, q, np.zeros(model.n)), index, prior)
     timing["identifiability_s"] = time.perf_counter() - clock
 
     x = np.zeros(model.n)
@@ -362,7 +396,7 @@ def calibrate(
             ga_settings = replace(ga_settings, threshold=settings.basin_mm)
         if settings.method == "ga+lm" and ga_settings.stall == 0:
             ga_settings = replace(ga_settings, stall=GA_LM_STALL)
-        fitness = _fitness_function(model, q[subset], measured[subset], settings, sigma, index)
+        fitness = _fitness_function(fit_model, q[subset], targets[subset], settings, sigma, index)
         ga_result = run_ga(fitness, len(index), ga_settings, progress=progress)
         x[index] = ga_result.best * sigma[index]
         timing["ga_s"] = time.perf_counter() - clock
@@ -373,18 +407,18 @@ def calibrate(
     if "lm" in settings.method:
         clock = time.perf_counter()
         x, std, outliers, noise, lm_record = _lm_stage(
-            model, q, measured, x, index, sigma, settings, measurements.rows[train]
+            fit_model, q, targets, x, index, sigma, settings, measurements.rows[train]
         )
         # What the data see can depend on where the fit lands (a marker found off axis 6
         # makes its rotation visible): analyse again there, and refit if more is seen.
         # Parameters are added only if the data then pin them down better than the prior.
-        refined = analyse(stacked_jacobian(model, q, x), model.names)
+        refined = analyse(stacked_jacobian(fit_model, q, x), model.names)
         if refined.rank > report.rank and refined.condition_number <= CONDITION_LIMIT:
             added = np.setdiff1d(refined.identifiable, index)
             again = _lm_stage(
-                model,
+                fit_model,
                 q,
-                measured,
+                targets,
                 x,
                 refined.identifiable,
                 sigma,

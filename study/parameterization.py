@@ -250,6 +250,52 @@ class Parameterization:
 
         return positions
 
+    # --- with orientation: the measured pose as 12 numbers (position, rotation matrix) ---
+    def _casadi_pose(self):
+        if getattr(self, "_pose_functions", None) is None:
+            q, x = ca.SX.sym("q", N_JOINTS), ca.SX.sym("x", self.n)
+            trig = ([ca.cos(q[j]) for j in range(6)], [ca.sin(q[j]) for j in range(6)])
+            pose = self._pose_entries(x, *trig, ca.cos, ca.sin)
+            rows = [pose[i][3] for i in range(3)] + [pose[i][j] for i in range(3) for j in range(3)]
+            out = ca.vertcat(*rows)
+            self._pose_functions = (
+                ca.Function("measured_pose", [q, x], [out]),
+                ca.Function("measured_pose_jacobian", [q, x], [ca.jacobian(out, x)]),
+            )
+        return self._pose_functions
+
+    def poses(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, 12): the measured point (m) and the rotation matrix (row-major), by CasADi."""
+        q = np.atleast_2d(q)
+        return self._casadi_pose()[0].map(q.shape[0])(q.T, np.asarray(x, float)).full().T
+
+    def pose_jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, 12, n): ∂(point, rotation)/∂x by CasADi."""
+        q = np.atleast_2d(q)
+        out = self._casadi_pose()[1].map(q.shape[0])(q.T, np.asarray(x, float)).full()
+        return out.reshape(12, q.shape[0], self.n).transpose(1, 0, 2)
+
+    def pose_batch(self, q: np.ndarray):
+        """A function mapping parameter sets (P, n) to poses (P, N, 12), for the GA."""
+        q = np.atleast_2d(q)
+        cq = [np.cos(q[None, :, j]) for j in range(N_JOINTS)]
+        sq = [np.sin(q[None, :, j]) for j in range(N_JOINTS)]
+
+        def poses(x):
+            x = np.atleast_2d(x)
+            pose = self._pose_entries(
+                [x[:, i, None] for i in range(self.n)], cq, sq, np.cos, np.sin
+            )
+            entries = [pose[i][3] for i in range(3)] + [
+                pose[i][j] for i in range(3) for j in range(3)
+            ]
+            out = np.empty((x.shape[0], q.shape[0], 12))
+            for k, value in enumerate(entries):
+                out[..., k] = value
+            return out
+
+        return poses
+
     # --- what the parameters mean -----------------------------------------------------
     def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
         """Shape (n,): the prior sigma of each parameter, in its own unit."""
@@ -381,3 +427,52 @@ def kabsch(points_from: np.ndarray, points_to: np.ndarray) -> np.ndarray:
     out = np.eye(4)
     out[:3, :3], out[:3, 3] = rotation, mean_to - rotation @ mean_from
     return out
+
+
+class WithOrientation:
+    """A parameterization whose "measurements" are the point and the weighted rotation.
+
+    Each pose gives 12 numbers: the measured point (m) and ``weight_m`` times the 9 entries
+    of the measured rotation matrix, so that a rotation error of θ rad counts about as
+    √2·θ·weight_m metres. The fit then sees orientations too: with them, the tool frame's
+    rotation becomes identifiable. Everything else is the wrapped model's.
+
+    Args:
+        model: a :class:`Parameterization`.
+        weight_m: metres a 1-rad rotation error counts as.
+    """
+
+    def __init__(self, model: Parameterization, weight_m: float):
+        self.base, self.weight_m = model, float(weight_m)
+
+    def __getattr__(self, name):
+        return getattr(self.base, name)
+
+    def _weighted(self, values: np.ndarray) -> np.ndarray:
+        scale = np.r_[np.ones(3), np.full(9, self.weight_m)]
+        return (
+            values * scale.reshape((1,) * (values.ndim - 1) + (12,))
+            if values.shape[-1] == 12
+            else values
+        )
+
+    def positions(self, q, x):
+        """Shape (N, 12): point and weighted rotation entries."""
+        return self._weighted(self.base.poses(q, x))
+
+    def jacobians(self, q, x):
+        """Shape (N, 12, n)."""
+        scale = np.r_[np.ones(3), np.full(9, self.weight_m)]
+        return self.base.pose_jacobians(q, x) * scale[None, :, None]
+
+    def batch(self, q):
+        poses = self.base.pose_batch(q)
+        return lambda x: self._weighted(poses(x))
+
+    def targets(self, positions_m: np.ndarray, quaternions: np.ndarray) -> np.ndarray:
+        """Shape (N, 12): the measured point and weighted rotation entries, from wxyz quaternions."""
+        from scipy.spatial.transform import Rotation
+
+        xyzw = np.column_stack([quaternions[:, 1:], quaternions[:, :1]])
+        rotations = Rotation.from_quat(xyzw).as_matrix().reshape(-1, 9)
+        return np.column_stack([positions_m, self.weight_m * rotations])

@@ -239,3 +239,59 @@ def test_singular_configurations_do_not_produce_nan(robot):
         result = calibrate(robot, data, CalibrationSettings(method=method), progress=False)
         assert np.all(np.isfinite(result.x))
         assert fresh_rms_mm(robot, truth, result) < 0.05
+
+
+def test_orientations_make_the_tool_rotation_identifiable(robot, tmp_path):
+    from study.cli import main
+
+    data = tmp_path / "m.csv"
+    assert (
+        main(
+            [
+                "simulate",
+                "--truth",
+                "factory:tungkw",
+                "--poses",
+                "50",
+                "--orientation-noise-deg",
+                "0.01",
+                "--seed",
+                "3",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    from study.measurements import read_measurements
+
+    measurements = read_measurements(data, robot=robot)
+    assert measurements.quaternions is not None
+    model = build_model(robot, measurements, "complete")
+    positions_only = calibrate(robot, measurements, lm(), model=model, progress=False)
+    with_orientation = calibrate(
+        robot, measurements, lm(orientation_weight_mm_per_deg=1.0), model=model, progress=False
+    )
+    assert positions_only.identifiability.rank == 25
+    assert with_orientation.identifiability.rank == 30  # the tool frame's 3 rotations and 2 more
+    assert {"tool_rx_rad", "tool_ry_rad"} & {
+        model.names[i] for i in np.flatnonzero(with_orientation.identified)
+    }
+    truth = make_truth_for(robot)
+    q = robot.sample_configurations(200, np.random.default_rng(2))
+    fitted = robot.tool_pose(q, model=model.pinocchio_model(with_orientation.x))
+    true = truth.tool_pose(q)
+    angle = [
+        np.linalg.norm(pin.log3(a[:3, :3].T @ b[:3, :3])) for a, b in zip(fitted, true, strict=True)
+    ]
+    assert np.degrees(np.sqrt(np.mean(np.square(angle)))) < 0.01
+    assert np.sqrt(np.mean(np.sum((fitted[:, :3, 3] - true[:, :3, 3]) ** 2, axis=1))) < 3e-5
+    with pytest.raises(IdentificationError, match="no orientation"):
+        no_quaternions = Measurements.from_arrays(measurements.q, measurements.positions_m)
+        calibrate(robot, no_quaternions, lm(orientation_weight_mm_per_deg=1.0), progress=False)
+
+
+def make_truth_for(robot):
+    from study.cell import factory_truth
+
+    return factory_truth(robot, "tungkw")
