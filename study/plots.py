@@ -66,11 +66,11 @@ def offsets_plot(result, x_reference: np.ndarray, path: Path) -> None:
     """Recovered parameters against those of a noise-free many-pose fit, identifiable subspace."""
     plt = _pyplot()
     index = np.flatnonzero(result.identified)
-    scale = np.where(result.model.is_angle, 1e3, 1e3)  # mrad and mm
+    milli = 1e3  # m -> mm and rad -> mrad alike
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
-    truth, found = x_reference[index] * scale[index], result.x[index] * scale[index]
+    truth, found = x_reference[index] * milli, result.x[index] * milli
     ax.errorbar(
-        truth, found, yerr=np.nan_to_num(result.std[index]) * scale[index], fmt="o", ms=4, capsize=2
+        truth, found, yerr=np.nan_to_num(result.std[index]) * milli, fmt="o", ms=4, capsize=2
     )
     limit = max(np.max(np.abs(truth)), np.max(np.abs(found)), 1e-6) * 1.1
     ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
