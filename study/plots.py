@@ -84,30 +84,36 @@ def offsets_plot(result, x_reference: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def vision_plot(vision: dict, path: Path) -> None:
-    """Pick errors over the conveyor plane, conventional and calibrated, as arrows."""
+def vision_plot(vision: dict, path: Path, magnify: float = 100.0) -> None:
+    """Pick errors over the conveyor plane, conventional and calibrated, as magnified arrows."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.8), sharey=True)
-    for ax, key in zip(axes, ("conventional", "calibrated"), strict=True):
-        picks = vision["_picks"][key]
-        objects, reached = np.asarray(picks["objects_m"]), np.asarray(picks["reached_m"])
-        error = np.linalg.norm(reached - objects, axis=1) * 1e3
+    picks = {k: vision["_picks"][k] for k in ("conventional", "calibrated")}
+    errors = {
+        k: np.linalg.norm(np.asarray(p["reached_m"]) - np.asarray(p["objects_m"]), axis=1) * 1e3
+        for k, p in picks.items()
+    }
+    top = max(float(e.max()) for e in errors.values())
+    for ax, (key, p) in zip(axes, picks.items(), strict=True):
+        objects, reached = np.asarray(p["objects_m"]), np.asarray(p["reached_m"])
         d = (reached - objects)[:, :2]
         art = ax.quiver(
             objects[:, 0],
             objects[:, 1],
             d[:, 0],
             d[:, 1],
-            error,
+            errors[key],
             angles="xy",
             scale_units="xy",
-            scale=1 / 50,
+            scale=1 / magnify,
             cmap="viridis",
+            clim=(0, top),
+            width=0.006,
         )
-        ax.set(title=f"{key}: mean {error.mean():.3f} mm", xlabel="x, m", aspect="equal")
-        fig.colorbar(art, ax=ax, label="pick error, mm")
+        ax.scatter(objects[:, 0], objects[:, 1], s=6, color="black")
+        ax.set(title=f"{key}: mean {errors[key].mean():.3f} mm", xlabel="x, m", aspect="equal")
+    fig.colorbar(art, ax=axes, label="pick error, mm")
     axes[0].set_ylabel("y, m")
-    fig.suptitle("Pick loop errors on the conveyor plane (arrows x50)")
-    fig.tight_layout()
+    fig.suptitle(f"Pick loop errors on the conveyor plane (arrows ×{magnify:g})")
     save_figure(fig, path)
     plt.close(fig)
