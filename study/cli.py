@@ -294,7 +294,9 @@ def cmd_view(args) -> int:
     robot, model, x = load_calibration(args.calibration)
     calibrated = model.pinocchio_model(x)
     postures, frames, targets = [], [], []
-    for name, xyz_mm in (("A", (515.5, 0.0, 132.5)), ("B", (432.3, 256.7, 132.5))):
+    from .config import PAPER_TARGETS_MM
+
+    for name, xyz_mm in PAPER_TARGETS_MM.items():
         pose = tool_down_pose(np.array(xyz_mm) * 1e-3)
         q = compensate(robot, model, x, pose, "ik", f"target {name}")
         postures.append(SceneRobot(f"{name} (compensated)", q))

@@ -24,8 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import ConfigError, StudyError
+from .ga import GASettings
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+#: The paper's points A and B, mm, in the robot's base frame (tool pointing down).
+PAPER_TARGETS_MM = {"A": (515.5, 0.0, 132.5), "B": (432.3, 256.7, 132.5)}
 
 
 @dataclass(frozen=True)
@@ -63,15 +66,15 @@ class CalibrationSection:
 class GASection:
     """The genetic algorithm (see :class:`study.ga.GASettings`)."""
 
-    population: int = 200
-    generations: int = 300
-    threshold: float = 0.0
-    crossover_probability: float = 0.9
-    mutation_probability: float = 0.5
-    tournament: int = 3
-    eta: float = 15.0
-    bound: float = 3.0
-    elite: int = 2
+    population: int = GASettings.population
+    generations: int = GASettings.generations
+    threshold: float = GASettings.threshold
+    crossover_probability: float = GASettings.crossover_probability
+    mutation_probability: float = GASettings.mutation_probability
+    tournament: int = GASettings.tournament
+    eta: float = GASettings.eta
+    bound: float = GASettings.bound
+    elite: int = GASettings.elite
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,7 @@ class ExperimentSection:
     """The paper's Section 3: trials at the targets, compensated."""
 
     targets_mm: dict = field(
-        default_factory=lambda: {"A": [515.5, 0.0, 132.5], "B": [432.3, 256.7, 132.5]}
+        default_factory=lambda: {k: list(v) for k, v in PAPER_TARGETS_MM.items()}
     )
     trials: int = 5
     repeatability_mm: float = 0.1

@@ -189,8 +189,14 @@ def stacked_jacobian(model, q: np.ndarray, x: np.ndarray) -> np.ndarray:
     return model.jacobians(q, x).reshape(-1, model.n)
 
 
-def check_identifiable(model, q: np.ndarray, where: str) -> IdentifiabilityReport:
-    """Analyse the poses; refuse too few rows or a rank below what random poses give."""
+def check_identifiable(
+    model, q: np.ndarray, where: str, jacobian: np.ndarray | None = None
+) -> IdentifiabilityReport:
+    """Analyse the poses; refuse too few rows or a rank below what random poses give.
+
+    Args:
+        jacobian: the stacked Jacobian of ``q`` at zero, if the caller has it already.
+    """
     reference_q = model.robot.sample_configurations(REFERENCE_POSES, np.random.default_rng(0))
     reference = analyse(stacked_jacobian(model, reference_q, np.zeros(model.n)), model.names)
     needed = math.ceil(reference.rank / 3)
@@ -198,7 +204,9 @@ def check_identifiable(model, q: np.ndarray, where: str) -> IdentifiabilityRepor
         raise IdentificationError(
             f"{where}: {len(q)} training rows; the {reference.rank} identifiable parameters need at least {needed} rows"
         )
-    report = analyse(stacked_jacobian(model, q, np.zeros(model.n)), model.names)
+    if jacobian is None:
+        jacobian = stacked_jacobian(model, q, np.zeros(model.n))
+    report = analyse(jacobian, model.names)
     if report.rank < reference.rank:
         unseen = [name for name in report.unidentifiable if name not in reference.unidentifiable]
         raise IdentificationError(
@@ -373,12 +381,13 @@ def calibrate(
     q, measured, targets = q_all[train], measured_all[train], targets[train]
     timing = {}
     clock = time.perf_counter()
-    report = check_identifiable(fit_model, q, where)
+    jacobian_at_zero = stacked_jacobian(fit_model, q, np.zeros(model.n))
+    report = check_identifiable(fit_model, q, where, jacobian_at_zero)
     index = report.identifiable
     prior = model.prior_sigma(
         settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg)
     )
-    sigma = effective_sigma(stacked_jacobian(fit_model, q, np.zeros(model.n)), index, prior)
+    sigma = effective_sigma(jacobian_at_zero, index, prior)
     timing["identifiability_s"] = time.perf_counter() - clock
 
     x = np.zeros(model.n)
