@@ -44,6 +44,7 @@ import numpy as np
 
 from .errors import IdentificationError
 from .identify import CalibrationSettings, build_model, calibrate, residual_stats_mm, split_rows
+from .parameterization import AtPoses
 
 #: Least squares only, plain loss: fast and deterministic, for the many fits of a CV.
 FAST_SETTINGS = CalibrationSettings(method="lm", loss="linear")
@@ -118,6 +119,14 @@ class SubsetParameterization:
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n): ∂P/∂x."""
         return self.base.jacobians(q, self.full(x))[:, :, self.index]
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """This model at fixed poses: ``positions(x)`` (N, 3), ``jacobians(x)`` (N, 3, n)."""
+        base = self.base.at(q)
+        return AtPoses(
+            lambda x: base.positions(self.full(x)),
+            lambda x: base.jacobians(self.full(x))[:, :, self.index],
+        )
 
     def batch(self, q: np.ndarray):
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA."""

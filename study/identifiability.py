@@ -25,10 +25,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 
 RANK_RTOL = 1e-9
 COEFFICIENT_TOL = 1e-6
+#: Column norms this close (relative) count as equal in the pivot order.
+TIE_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,45 @@ def _null_basis_rref(null: np.ndarray) -> np.ndarray:
     return basis[:row]
 
 
+def pivot_order(matrix: np.ndarray) -> np.ndarray:
+    """The column order of QR with column pivoting (Businger-Golub), as LAPACK's ``geqp3``.
+
+    At each step the column with the largest norm orthogonal to the columns already
+    taken comes next; of columns within ``TIE_RTOL`` of that norm, the first. (Ties are
+    common here: unit-scaled columns start equal, and the columns of an unseen combination
+    stay equal. LAPACK breaks them by rounding; this rule is reproducible and says which
+    member of a combination is fitted: the one listed first.) The matrix (M, n) is first reduced to its
+    triangular factor R (n, n), which has the same column geometry, so the greedy
+    selection runs on n rows, not M. ``tests/test_identifiability.py`` checks the order
+    against ``scipy.linalg.qr(..., pivoting=True)``, not imported here: it costs 0.2 s.
+
+    Args:
+        matrix: shape (M, n).
+
+    Returns:
+        Shape (n,): column indices, the chosen order.
+    """
+    work = np.linalg.qr(np.asarray(matrix, dtype=float), mode="r")
+    rows, n = work.shape
+    order = np.arange(n)
+    for k in range(min(rows, n)):
+        norms = np.linalg.norm(work[k:, k:], axis=0)
+        remaining = order[k:]
+        ties = norms >= (1.0 - TIE_RTOL) * np.max(norms)
+        pick = k + int(np.flatnonzero(ties)[np.argmin(remaining[ties])])
+        if pick != k:
+            work[:, [k, pick]] = work[:, [pick, k]]
+            order[[k, pick]] = order[[pick, k]]
+        column = work[k:, k].copy()
+        alpha = np.linalg.norm(column)
+        if alpha == 0.0:
+            break
+        column[0] += np.copysign(alpha, column[0])
+        column /= np.linalg.norm(column)
+        work[k:, k:] -= 2.0 * np.outer(column, column @ work[k:, k:])
+    return order
+
+
 def analyse(
     jacobian: np.ndarray, names: list[str] | tuple[str, ...], rtol: float = RANK_RTOL
 ) -> IdentifiabilityReport:
@@ -123,14 +163,15 @@ def analyse(
     live = norms > rtol * max(float(np.max(norms)), 1e-300)
     scale = np.where(live, norms, 1.0)
     scaled = np.where(live, jacobian / scale, 0.0)
-    singular = np.linalg.svd(scaled, compute_uv=False)
+    # The triangular factor (n, n) has the Jacobian's singular values and right singular
+    # vectors: the SVD runs on it, not on the (M, n) Jacobian (M can be 30 000).
+    triangular = np.linalg.qr(scaled, mode="r")
+    _, singular, vt = np.linalg.svd(triangular)
+    singular = np.concatenate([singular, np.zeros(n - singular.size)])
     s_max = singular[0] if singular.size else 0.0
     rank = int(np.sum(singular > rtol * s_max)) if s_max > 0 else 0
-    _, _, pivots = scipy.linalg.qr(scaled, mode="economic", pivoting=True)
-    identifiable = np.sort(pivots[:rank])
+    identifiable = np.sort(pivot_order(triangular)[:rank])
     fixed = tuple(names[i] for i in range(n) if i not in set(identifiable.tolist()))
-    # vt (n x n) spans the null space; U (M x M) is not needed (M can be 30 000).
-    _, _, vt = np.linalg.svd(scaled, full_matrices=scaled.shape[0] < n)
     null = vt[rank:] / scale  # back to unscaled units
     combos = []
     for row in _null_basis_rref(null) if len(null) else []:

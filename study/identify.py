@@ -2,7 +2,8 @@
 
 Methods:
     ``ga``: the paper's method (:mod:`study.ga`) on the identifiable parameters;
-    ``lm``: ``scipy.optimize.least_squares`` with the CasADi Jacobian, from zero;
+    ``lm``: Levenberg-Marquardt (:mod:`study.lsq`, the minimiser of
+    ``scipy.optimize.least_squares``' cost) with the exact Jacobian, from zero;
     ``ga+lm`` (default): the GA finds the basin, least squares polishes.
 
 Only the parameters the data can see are fitted (QR with column pivoting, see
@@ -22,11 +23,11 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.optimize
 
 from .errors import IdentificationError
 from .ga import GAResult, GASettings, run_ga
 from .identifiability import IdentifiabilityReport, analyse
+from .lsq import least_squares
 from .parameterization import Parameterization, kabsch
 
 METHODS = ("ga", "lm", "ga+lm")
@@ -287,23 +288,23 @@ def _fitness_function(model, q, measured, settings, sigma, index):
 
 def _least_squares(model, q, measured, x0, index, sigma, loss, f_scale):
     x_full = x0.copy()
+    at_poses = model.at(q)
 
     def residual(xr):
         x_full[index] = xr
-        return (model.positions(q, x_full) - measured).ravel()
+        return (at_poses.positions(x_full) - measured).ravel()
 
     def jacobian(xr):
         x_full[index] = xr
-        return model.jacobians(q, x_full)[:, :, index].reshape(-1, len(index))
+        return at_poses.jacobians(x_full)[:, :, index].reshape(-1, len(index))
 
-    result = scipy.optimize.least_squares(
+    result = least_squares(
         residual,
+        jacobian,
         x0[index],
-        jac=jacobian,
-        method="trf",
+        x_scale=sigma[index],
         loss=loss,
         f_scale=f_scale,
-        x_scale=sigma[index],
         xtol=1e-12,
         ftol=1e-12,
         gtol=1e-12,

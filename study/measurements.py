@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import MeasurementError, OutputError
 
@@ -564,6 +563,8 @@ def _split(line: str, number: int, where: str) -> list[str]:
             f"{where}: line {number}: carriage return inside a line; "
             "expected \\n or \\r\\n line endings"
         )
+    if '"' not in line:  # what the CSV reader would return, without making one per line
+        return [f.strip() for f in line.split(",")]
     try:
         fields = next(csv.reader([line], strict=True))
     except (csv.Error, StopIteration) as error:
@@ -716,7 +717,7 @@ def _units(kind: str, mapping: Mapping) -> dict[str, str]:
 
 def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, where: str):
     """Shape (N, len(columns)) values and (N,) line numbers of the data rows."""
-    values, lines = [], []
+    cells, lines = [], []
     for number, fields in rows_iter:
         if len(fields) != width:
             hint = _separator_hint(fields) if width > 1 else ""
@@ -724,11 +725,36 @@ def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, wher
                 f"{where}: line {number}: found {len(fields)} fields; expected {width} "
                 f"(one per header column){hint}"
             )
-        values.append([_number(fields[c.index], number, c, where, units[c.key]) for c in columns])
+        cells.append([fields[c.index] for c in columns])
         lines.append(number)
+    values = _plain_numbers(cells)
+    if values is None:  # something to report: find the first bad cell, row by row
+        values = [
+            [_number(cell, number, c, where, units[c.key]) for cell, c in zip(row, columns)]
+            for row, number in zip(cells, lines, strict=True)
+        ]
     return np.array(values, dtype=float).reshape(len(lines), len(columns)), np.array(
         lines, dtype=np.int64
     )
+
+
+def _plain_numbers(cells: list[list[str]]) -> np.ndarray | None:
+    """The cells as floats if every one is a finite plain decimal number, else None.
+
+    ``float`` (and NumPy's conversion, which follows it) accepts exactly what
+    :data:`_NUMBER` does, plus ``nan``/``inf`` (not finite), underscores and non-ASCII
+    digits, which are ruled out here: the same values as :func:`_number` cell by cell, at
+    a fraction of the cost.
+    """
+    flat = [cell for row in cells for cell in row]
+    joined = ",".join(flat)
+    if not joined.isascii() or "_" in joined:
+        return None
+    try:
+        values = np.array(flat, dtype=float)
+    except ValueError:
+        return None
+    return values if np.all(np.isfinite(values)) else None
 
 
 def _check_quaternions(quats: np.ndarray, rows: np.ndarray, columns, where: str) -> None:
@@ -749,6 +775,8 @@ def _to_quaternions(kind: str, values: np.ndarray, mapping: Mapping) -> np.ndarr
     """Shape (N, 4) unit quaternions (w, x, y, z), w >= 0, from RPY or rotation vectors."""
     if len(values) == 0:
         return np.zeros((0, 4))
+    from scipy.spatial.transform import Rotation  # here: importing SciPy costs 0.1-0.3 s
+
     if kind == "rpy":
         rotation = Rotation.from_euler(RPY_CONVENTIONS[mapping.rpy_convention], values)
     else:

@@ -26,6 +26,9 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
@@ -210,23 +213,22 @@ class Parameterization:
 
     def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3): the measured points predicted for q (N, 6) and x (n,), m."""
-        q = np.atleast_2d(q)
-        x = np.asarray(x, float)
-        if self._plain_dh():
-            return _dh_batch(self.robot.dh, q, self.tool_in_flange[:3, 3])(x[None])[0]
-        return self._casadi()[0].map(q.shape[0])(q.T, x).full().T
+        return self.at(q).positions(x)
 
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n): ∂P/∂x (geometric for the plain D-H model, else by CasADi).
 
         The geometric D-H Jacobian is checked against CasADi's in the tests.
         """
-        q = np.atleast_2d(q)
-        x = np.asarray(x, float)
-        if self._plain_dh():
-            return _dh_jacobians(self.robot.dh, q, x, self.tool_in_flange[:3, 3])
-        out = self._casadi()[1].map(q.shape[0])(q.T, x).full()
-        return out.reshape(3, q.shape[0], self.n).transpose(1, 0, 2)
+        return self.at(q).jacobians(x)
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """The model at fixed poses q (N, 6): what depends on q alone is done once.
+
+        Fits evaluate the same poses many times: the joint trigonometry (and for the
+        CasADi models the mapped functions) are made here, not at every call.
+        """
+        return _at_poses(self, np.atleast_2d(np.asarray(q, dtype=float)))
 
     def batch(self, q: np.ndarray):
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA.
@@ -355,6 +357,36 @@ class Parameterization:
         }
 
 
+@dataclass(frozen=True)
+class AtPoses:
+    """A model at fixed poses: ``positions(x)`` (N, k) and ``jacobians(x)`` (N, k, n).
+
+    Made by ``model.at(q)`` (:meth:`Parameterization.at` and the wrappers' ``at``).
+    """
+
+    positions: Callable[[np.ndarray], np.ndarray]
+    jacobians: Callable[[np.ndarray], np.ndarray]
+
+
+def _at_poses(model: Parameterization, q: np.ndarray) -> AtPoses:
+    if model._plain_dh():
+        batch = _dh_batch(model.robot.dh, q, model.tool_in_flange[:3, 3])
+        trig = (np.cos(q.T), np.sin(q.T))
+        tool = model.tool_in_flange[:3, 3]
+        return AtPoses(
+            lambda x: batch(np.asarray(x, float)[None])[0],
+            lambda x: _dh_jacobians(model.robot.dh, q, x, tool, trig),
+        )
+    columns = np.ascontiguousarray(q.T)
+    position_map, jacobian_map = (f.map(q.shape[0]) for f in model._casadi())
+
+    def jacobians(x):
+        out = jacobian_map(columns, np.asarray(x, float)).full()
+        return out.reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
+
+    return AtPoses(lambda x: position_map(columns, np.asarray(x, float)).full().T, jacobians)
+
+
 def _dh_batch(table, q, tool_point_m):
     """The fastest D-H batch available: the compiled path of :mod:`study.fastfk`, else NumPy."""
     try:
@@ -367,19 +399,22 @@ def _dh_batch(table, q, tool_point_m):
         return lambda x: batched_tool_positions(table, q, x, tool_point_m)
 
 
-def _dh_jacobians(table, q: np.ndarray, x: np.ndarray, tool_point_m: np.ndarray) -> np.ndarray:
+def _dh_jacobians(
+    table, q: np.ndarray, x: np.ndarray, tool_point_m: np.ndarray, trig=None
+) -> np.ndarray:
     """Shape (N, 3, 24): ∂P/∂x of the plain D-H chain, geometrically (exact, vectorised over poses).
 
     Joint j moves the frame A (after joint j-1) by Rx(α) Dx(a) Rz(θ) Dz(d) Rz(q): the tool
     point P turns about A's x axis through A's origin (α), slides along it (a), turns about
     the axis z_C through o_C = o_A + a·x_A (θ) and slides along z_C (d). Frame axes are
-    kept as (3, N) arrays, one column per pose.
+    kept as (3, N) arrays, one column per pose. ``trig``: (cos q.T, sin q.T), each (6, N),
+    if the caller has them.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     p = table.to_vector() + np.asarray(x, dtype=float)
     alpha, a, theta, d = (p[k * N_JOINTS : (k + 1) * N_JOINTS] for k in range(4))
     n = q.shape[0]
-    cq, sq = np.cos(q.T), np.sin(q.T)  # (6, N)
+    cq, sq = trig if trig is not None else (np.cos(q.T), np.sin(q.T))  # (6, N)
     ex, ey, ez = (np.repeat(np.eye(3)[:, [k]], n, axis=1) for k in range(3))
     origin = np.zeros((3, n))
     frames = []  # per joint: x_A, o_A, z_C, o_C
@@ -468,6 +503,10 @@ class WithOrientation:
     def batch(self, q):
         poses = self.base.pose_batch(q)
         return lambda x: self._weighted(poses(x))
+
+    def at(self, q) -> AtPoses:
+        """This model at fixed poses: ``positions(x)`` (N, 12), ``jacobians(x)`` (N, 12, n)."""
+        return AtPoses(lambda x: self.positions(q, x), lambda x: self.jacobians(q, x))
 
     def targets(self, positions_m: np.ndarray, quaternions: np.ndarray) -> np.ndarray:
         """Shape (N, 12): the measured point and weighted rotation entries, from wxyz quaternions."""

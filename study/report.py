@@ -19,6 +19,9 @@ from .errormodel import linearisation_check
 from .outputs import clean, save_figure, write_json
 from .urdf import calibrated_urdf_text
 
+#: The first-order check of a calibration runs on at most this many of its training poses.
+LINEARISATION_POSES = 500
+
 #: Above this ratio of held-out RMS to what the noise explains, the report warns of overfitting.
 OVERFIT_RATIO = 1.5
 
@@ -66,7 +69,10 @@ def verdict(result) -> list[str]:
 def calibration_report(robot, measurements, result) -> dict:
     """The JSON-ready report of one calibration (no wall times)."""
     settings = result.settings
-    check = linearisation_check(result.model, result.x, measurements.q[result.train_index])
+    # Pinocchio, pose by pose: the first LINEARISATION_POSES training poses are plenty
+    check = linearisation_check(
+        result.model, result.x, measurements.q[result.train_index[:LINEARISATION_POSES]]
+    )
     ga = result.ga
     return clean(
         {
