@@ -730,7 +730,10 @@ def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, wher
     values = _plain_numbers(cells)
     if values is None:  # something to report: find the first bad cell, row by row
         values = [
-            [_number(cell, number, c, where, units[c.key]) for cell, c in zip(row, columns)]
+            [
+                _number(cell, number, c, where, units[c.key])
+                for cell, c in zip(row, columns, strict=True)
+            ]
             for row, number in zip(cells, lines, strict=True)
         ]
     return np.array(values, dtype=float).reshape(len(lines), len(columns)), np.array(
