@@ -13,11 +13,13 @@ How a generation runs (DEAP's operators do the selecting, crossing and mutating)
 * DEAP's crossover and mutation act gene by gene, each gene independently of the others
   (``cxBlend``, ``cxSimulatedBinaryBounded``: gene i of a pair from gene i of its parents;
   ``mutGaussian``: each gene with probability ``indpb``). Applied to the concatenated genes
-  of all the mating pairs (or of all the mutants) in one call, as flat Python lists, they
-  draw from exactly the distribution that one call per pair (per mutant) draws from,
+  of all the mating pairs (or of all the mutated genes) in one call, as flat Python lists,
+  they draw from exactly the distribution that one call per pair (per mutant) draws from,
   without the per-call and NumPy-scalar overhead.
-* Which pairs mate and which offspring mutate are drawn with NumPy; only the offspring
-  that changed are evaluated, all in one batch call.
+* Which pairs mate, which offspring mutate and which of their genes (each with
+  probability ``indpb = 2 / n``, mutGaussian's own draw) are drawn with NumPy;
+  ``mutGaussian`` (with ``indpb=1``) adds the Gaussian to the genes drawn. Only the
+  offspring that changed are evaluated, all in one batch call.
 * The ``elite`` best of the hall of fame replace the worst offspring.
 * DEAP's operators get a ``random.Random(seed)`` of their own while the GA runs, so that
   other threads drawing from the module ``random`` do not change the result.
@@ -272,7 +274,10 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
         toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
     else:
         toolbox.register("mate", tools.cxBlend, alpha=settings.blend_alpha)
-    toolbox.register("mutate", tools.mutGaussian, mu=0.0, indpb=min(1.0, 2.0 / n_genes))
+    # Which genes mutate (each with probability indpb, as mutGaussian draws it) is drawn
+    # below with NumPy; DEAP's mutGaussian then adds the Gaussian to exactly those.
+    indpb = min(1.0, 2.0 / n_genes)
+    toolbox.register("mutate", tools.mutGaussian, mu=0.0, indpb=1.0)
     evaluate = _Evaluator(fitness_batch)
 
     start = np.clip(rng.normal(0.0, 1.0, (size, n_genes)), -b, b)
@@ -329,9 +334,11 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
             genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
             changed[first] = changed[second] = True
         mutants = np.flatnonzero(rng.random(size) < settings.mutation_probability)
-        if mutants.size:
-            (genes[mutants],) = _apply_flat(toolbox.mutate, genes[mutants], sigma=sigma)
-            changed[mutants] = True
+        rows, columns = np.nonzero(rng.random((mutants.size, n_genes)) < indpb)
+        if rows.size:
+            rows = mutants[rows]
+            (genes[rows, columns],) = _apply_flat(toolbox.mutate, genes[rows, columns], sigma=sigma)
+            changed[rows] = True
         np.clip(genes, -b, b, out=genes)
         nevals = int(changed.sum())
         values[changed] = evaluate(genes[changed])
