@@ -24,7 +24,7 @@ How a generation runs (DEAP's operators do the selecting, crossing and mutating)
 * DEAP's operators get a ``random.Random(seed)`` of their own while the GA runs, so that
   other threads drawing from the module ``random`` do not change the result.
 
-A generation of 200 individuals with 19 genes costs 1.1-1.8 ms of CPU besides the fitness
+A generation of 200 individuals with 19 genes costs about 1.25 ms of CPU besides the fitness
 (about 5 ms before: a deep copy per selected individual, the operators called per pair and
 per mutant on NumPy scalars). The blend crossover (BLX-0.5, the default) is used because
 DEAP's SBX runs some 30 Python float operations per gene, about 1 ms more a generation; on

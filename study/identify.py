@@ -244,7 +244,8 @@ def effective_sigma(jacobian: np.ndarray, index: np.ndarray, prior: np.ndarray) 
     Holding a parameter at zero moves what the data see onto the fitted ones: the fitted
     values that reproduce a robot are x_I + A·x_F, with A = −J_I⁺·J_F. Their prior
     covariance is Σ_I + A·Σ_F·Aᵀ. The GA searches, and least squares scales, in these
-    sigmas (e.g. θ5 takes up a6 / 0.0823 m on a UR5, several times its own prior).
+    sigmas (e.g. on a UR5 ``d_a_m[5]`` takes up 0.0823 m × ``d_theta_rad[4]``, which is
+    held at zero; the other way round θ5 would have to take up several times its prior).
 
     Args:
         jacobian: shape (M, n), the stacked identification Jacobian.

@@ -10,7 +10,8 @@ It minimises the same cost as ``scipy.optimize.least_squares`` with the same ``l
     ρ(z) = z if z <= 1 else 2√z − 1   "huber"
 
 and reaches the same minimiser (``tests/test_lsq.py`` checks it against SciPy on the
-calibration problems, to 1e-9 of the parameters' scales). Why not SciPy's solver itself:
+calibration problems: they agree to about 1e-7 of the parameters' prior sigmas, the
+tolerance both stop at). Why not SciPy's solver itself:
 importing ``scipy.optimize`` takes 0.3 s, more than a whole calibration of 5 000 poses
 (the fits are small and well conditioned: 19 to 42 parameters, a few steps from the GA's
 basin or from zero). The calibration's other SciPy needs are not on this path either
