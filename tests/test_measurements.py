@@ -224,6 +224,7 @@ BAD_INPUTS = [
     ("non-numeric cell", f"{GOOD}0.1,-1,abc,0,0,0,0.5,0.1,0.3\n", {}, ["line 4", "'q3'", "abc"]),
     ("empty cell", f"{HEADER}\n0.1,-1,,0,0,0,0.5,0.1,0.3\n", {}, ["line 2", "'q3'", "empty"]),
     ("python-only number", f"{HEADER}\n0.1,-1,1_0,0,0,0,0.5,0.1,0.3\n", {}, ["line 2", "'q3'"]),
+    ("non-ASCII digit", f"{HEADER}\n0.1,-1,\u0661,0,0,0,0.5,0.1,0.3\n", {}, ["line 2", "'q3'"]),
     ("NaN", f"{HEADER}\n0.1,-1,nan,0,0,0,0.5,0.1,0.3\n", {}, ["line 2", "'q3'", "finite"]),
     ("inf", f"{HEADER}\n0.1,-1,0,0,0,0,-inf,0.1,0.3\n", {}, ["line 2", "'x'", "finite"]),
     ("overflow", f"{HEADER}\n0.1,-1,0,0,0,0,1e999,0.1,0.3\n", {}, ["line 2", "'x'", "finite"]),
@@ -299,6 +300,20 @@ def test_bad_input_gives_one_line_naming_file_and_place(tmp_path, robot, content
     for token in tokens:
         assert token in message, f"{token!r} not in {message!r}"
     assert "expected" in message
+
+
+def test_the_fast_number_path_reads_what_the_cell_by_cell_path_reads(tmp_path, monkeypatch):
+    import study.measurements as measurements_module
+
+    forms = ["1.", ".5", "+1e-3", "-0", "1.E5", "007", "-.25e+2", "3"]
+    rows = [",".join(forms[(i + k) % len(forms)] for k in range(9)) for i in range(len(forms))]
+    path = write(tmp_path, HEADER + "\n" + "\n".join(rows) + "\n")
+    fast = read_measurements(path)
+    monkeypatch.setattr(measurements_module, "_plain_numbers", lambda cells: None)
+    slow = read_measurements(path)
+    np.testing.assert_array_equal(fast.q, slow.q)
+    np.testing.assert_array_equal(fast.positions_m, slow.positions_m)
+    np.testing.assert_array_equal(np.signbit(fast.q), np.signbit(slow.q))  # -0 stays -0
 
 
 def test_a_missing_file_is_a_measurement_error(tmp_path):
