@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -35,3 +41,43 @@ def fresh_rms_mm(robot, truth, result, n=300, seed=99):
     q = robot.sample_configurations(n, np.random.default_rng(seed))
     calibrated = robot.tool_position(q, model=result.model.pinocchio_model(result.x))
     return float(np.sqrt(np.mean(np.sum((calibrated - truth.tool_position(q)) ** 2, axis=1)))) * 1e3
+
+
+REPO = Path(__file__).resolve().parent.parent
+CLI_TIMEOUT_S = 300
+
+
+def run_cli(args: list[str], cwd: Path, check: bool = False) -> subprocess.CompletedProcess:
+    """``python -m study ARGS`` in ``cwd``, the environment (STUDY_CACHE_DIR too) unchanged.
+
+    With ``check``, a non-zero exit status fails the test with the command's stderr.
+    """
+    done = subprocess.run(
+        [sys.executable, "-m", "study", *args],
+        cwd=cwd,
+        env=dict(os.environ),
+        capture_output=True,
+        text=True,
+        timeout=CLI_TIMEOUT_S,
+    )
+    if check:
+        assert done.returncode == 0, done.stderr
+    return done
+
+
+def small_config_text(poses: int = 30, generations: int = 40) -> str:
+    """configs/paper.toml cut down to run in seconds: few poses and generations, no model
+    comparison, scene or camera."""
+    text = (REPO / "configs" / "paper.toml").read_text(encoding="utf-8")
+    text = text[: text.index("[camera]")]
+    replacements = {
+        r"(?m)^poses = \d+": f"poses = {poses}",
+        r"(?m)^generations = \d+": f"generations = {generations}",
+        r"(?m)^workspace_poses = \d+": "workspace_poses = 50",
+        r"(?m)^compare_models = .*$": "compare_models = []",
+        r"(?m)^scene = .*$": "scene = false",
+    }
+    for pattern, new in replacements.items():
+        text, count = re.subn(pattern, new, text)
+        assert count == 1, pattern
+    return text

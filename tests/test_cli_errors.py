@@ -9,51 +9,18 @@ The messages are listed in ``docs/errors.md``.
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import REPO, run_cli, small_config_text
 
 import study.cli
 from study import load_robot
 
-REPO = Path(__file__).resolve().parent.parent
 POSES = 30
-TIMEOUT_S = 300
-
-
-def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    """``python -m study ARGS`` in ``cwd``, the environment (STUDY_CACHE_DIR too) unchanged."""
-    return subprocess.run(
-        [sys.executable, "-m", "study", *args],
-        cwd=cwd,
-        env=dict(os.environ),
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-    )
-
-
-def small_config_text() -> str:
-    """configs/paper.toml cut down to run in seconds: 30 poses, 40 generations, no camera."""
-    text = (REPO / "configs" / "paper.toml").read_text(encoding="utf-8")
-    text = text[: text.index("[camera]")]
-    replacements = {
-        r"(?m)^poses = \d+": f"poses = {POSES}",
-        r"(?m)^generations = \d+": "generations = 40",
-        r"(?m)^workspace_poses = \d+": "workspace_poses = 50",
-        r"(?m)^compare_models = .*$": "compare_models = []",
-        r"(?m)^scene = .*$": "scene = false",
-    }
-    for pattern, new in replacements.items():
-        text, count = re.subn(pattern, new, text)
-        assert count == 1, pattern
-    return text
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,6 @@ as a user would rerun it. Only ``timing.json`` may differ.
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -15,42 +14,11 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_cli, small_config_text
 
-REPO = Path(__file__).resolve().parent.parent
-TIMEOUT_S = 300
 ALLOWED_TO_DIFFER = {"timing.json"}
 SIMULATE = ["simulate", "--robot", "ur5", "--truth", "factory:tungkw", "--poses", "30"]
 SIMULATE += ["--noise-mm", "0.02", "--seed", "1", "--out", "good.csv"]
-
-
-def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    done = subprocess.run(
-        [sys.executable, "-m", "study", *args],
-        cwd=cwd,
-        env=dict(os.environ),
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-    )
-    assert done.returncode == 0, done.stderr
-    return done
-
-
-def small_config_text(generations: int = 40) -> str:
-    """configs/paper.toml cut down: 30 poses, few generations, no comparison, scene or camera."""
-    text = (REPO / "configs" / "paper.toml").read_text(encoding="utf-8")
-    text = text[: text.index("[camera]")]
-    replacements = {
-        r"(?m)^poses = \d+": "poses = 30",
-        r"(?m)^generations = \d+": f"generations = {generations}",
-        r"(?m)^workspace_poses = \d+": "workspace_poses = 50",
-        r"(?m)^compare_models = .*$": "compare_models = []",
-        r"(?m)^scene = .*$": "scene = false",
-    }
-    for pattern, new in replacements.items():
-        text, count = re.subn(pattern, new, text)
-        assert count == 1, pattern
-    return text
 
 
 def files_of(folder: Path) -> dict[str, bytes]:
@@ -73,7 +41,7 @@ def twice(tmp_path_factory) -> tuple[Path, Path]:
     """Two fresh folders, each with good.csv from the same 'study simulate' command."""
     folders = tmp_path_factory.mktemp("first"), tmp_path_factory.mktemp("second")
     for folder in folders:
-        run_cli(SIMULATE, folder)
+        run_cli(SIMULATE, folder, check=True)
     return folders
 
 
@@ -85,7 +53,7 @@ def test_simulate_is_byte_identical(twice):
 def test_calibrate_ga_lm_is_byte_identical(twice):
     for folder in twice:
         args = ["calibrate", "--robot", "ur5", "--measurements", "good.csv", "--out", "cal"]
-        run_cli([*args, "--method", "ga+lm", "--seed", "3", "--quiet"], folder)
+        run_cli([*args, "--method", "ga+lm", "--seed", "3", "--quiet"], folder, check=True)
     first, second = (folder / "cal" for folder in twice)
     assert_same_outputs(first, second, ("parameters.json", "report.json"))
 
@@ -93,7 +61,7 @@ def test_calibrate_ga_lm_is_byte_identical(twice):
 def test_run_is_byte_identical(twice):
     for folder in twice:
         (folder / "small.toml").write_text(small_config_text(), encoding="utf-8")
-        run_cli(["run", "small.toml", "--out", "run", "--seed", "5", "--quiet"], folder)
+        run_cli(["run", "small.toml", "--out", "run", "--seed", "5", "--quiet"], folder, check=True)
     first, second = (folder / "run" for folder in twice)
     assert_same_outputs(first, second, ("report.json", "table1.csv", "timing.json"))
 
