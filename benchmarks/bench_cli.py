@@ -8,7 +8,8 @@ interleaved with its baseline; the table gives the best and the median wall time
 * ``study calibrate --method lm`` on 5 000 poses (target: at least 5x faster than the
   reference), and where its time goes (``timing.json``: identifiability, least squares;
   the rest is imports, reading the file and writing the outputs).
-* The reference, a straightforward script (``REFERENCE`` below, run as its own process):
+* The reference, a straightforward script (``benchmarks/reference_calibration.py``, run as
+  its own process):
   the 24 offsets applied to the joint placements (``robot.model_with_offsets``),
   Pinocchio FK in a Python loop, a finite-difference Jacobian,
   ``scipy.optimize.least_squares`` over all 24 offsets; on 50 and 5 000 poses.
@@ -43,39 +44,7 @@ TARGET_SPEEDUP = 5.0
 TARGET_RUN_S = 30.0
 TARGET_GA_LM_MM = 0.03
 
-REFERENCE = '''\
-"""Reference calibration: Pinocchio FK in a Python loop, finite differences, 24 offsets."""
-import sys
-
-import numpy as np
-import pinocchio as pin
-import scipy.optimize
-
-from study import DHOffsets, load_robot
-
-robot = load_robot("ur5")
-data = np.loadtxt(sys.argv[1], delimiter=",", skiprows=1)
-q, measured = data[:, :6], data[:, 6:9]
-world_in_base = np.linalg.inv(robot.base_in_world)
-frame = robot.tool_frame_id
-
-
-def positions(x):
-    model = robot.model_with_offsets(DHOffsets.from_vector(x))
-    model_data = model.createData()
-    out = np.empty((len(q), 3))
-    for n, qn in enumerate(q):
-        pin.forwardKinematics(model, model_data, qn)
-        out[n] = pin.updateFramePlacement(model, model_data, frame).translation
-    return out @ world_in_base[:3, :3].T + world_in_base[:3, 3]
-
-
-result = scipy.optimize.least_squares(
-    lambda x: (positions(x) - measured).ravel(), np.zeros(24), x_scale="jac"
-)
-rms = np.sqrt(np.mean(np.sum((positions(result.x) - measured) ** 2, axis=1))) * 1e3
-print(f"reference: {len(q)} poses, {result.nfev} evaluations, training RMS {rms:.4f} mm")
-'''
+REFERENCE = ROOT / "benchmarks" / "reference_calibration.py"
 
 
 def run(command: list[str], cwd: Path) -> tuple[float, str]:
@@ -126,7 +95,6 @@ def main(argv: list[str] | None = None) -> None:
     )
     with tempfile.TemporaryDirectory(prefix="bench-cli-") as tmp:
         tmp = Path(tmp)
-        (tmp / "reference.py").write_text(REFERENCE, encoding="utf-8")
         files = {}
         for poses in (50, 5000):
             files[poses] = tmp / f"m{poses}.csv"
@@ -161,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
                 "--force",
                 "--quiet",
             ),
-            "reference, 50 poses": [sys.executable, str(tmp / "reference.py"), str(files[50])],
+            "reference, 50 poses": [sys.executable, str(REFERENCE), str(files[50])],
             "lm, 5000 poses": study(
                 "calibrate",
                 "--measurements",
@@ -173,7 +141,7 @@ def main(argv: list[str] | None = None) -> None:
                 "--force",
                 "--quiet",
             ),
-            "reference, 5000 poses": [sys.executable, str(tmp / "reference.py"), str(files[5000])],
+            "reference, 5000 poses": [sys.executable, str(REFERENCE), str(files[5000])],
         }
         if "--cv" in run(study("calibrate", "--help"), ROOT)[1]:  # k-fold CV in the report
             cases["lm, 5000 poses, --cv 0"] = study(

@@ -36,15 +36,15 @@ import time
 
 import study  # before NumPy: the package may set the process' BLAS thread policy
 import numpy as np
-import pinocchio as pin
-import scipy.optimize
 
-from study import DHOffsets, load_robot
+from study import load_robot
 from study.cell import MeasuringDevice, make_truth
 from study.ga import INVALID_FITNESS, GASettings, _creator, run_ga
 from study.identify import CalibrationSettings, calibrate, check_identifiable
 from study.measurements import Measurements
 from study.parameterization import Parameterization
+
+from reference_calibration import reference_fit
 
 NOISE_M = 2e-5
 POSES = 50
@@ -187,25 +187,12 @@ def time_ga(run, fitness, n_genes, settings, repeats):
 
 # --- the least-squares reference -----------------------------------------------------
 def reference_least_squares(robot, q, measured):
-    """Pinocchio FK in a Python loop, finite differences, least_squares over 24 offsets."""
-    world_in_base = np.linalg.inv(robot.base_in_world)
-    frame = robot.tool_frame_id
-
-    def positions(x):
-        model = robot.model_with_offsets(DHOffsets.from_vector(x))
-        data = model.createData()
-        out = np.empty((len(q), 3))
-        for n, qn in enumerate(q):
-            pin.forwardKinematics(model, data, qn)
-            out[n] = pin.updateFramePlacement(model, data, frame).translation
-        return out @ world_in_base[:3, :3].T + world_in_base[:3, 3]
-
+    """The reference fit (``reference_calibration.py``), timed: (seconds, training RMS mm)."""
     start = time.perf_counter()
-    result = scipy.optimize.least_squares(
-        lambda x: (positions(x) - measured).ravel(), np.zeros(24), x_scale="jac"
-    )
+    result, positions = reference_fit(robot, q, measured)
+    seconds = time.perf_counter() - start
     print(f"    (reference: {len(q)} poses, {result.nfev} evaluations, {result.njev} Jacobians)")
-    return time.perf_counter() - start, rms_mm(positions(result.x), measured)
+    return seconds, rms_mm(positions(result.x), measured)
 
 
 def ga_section(fitness, n_genes, seed, repeats, reference, rows):
