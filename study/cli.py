@@ -224,7 +224,8 @@ def cmd_calibrate(args) -> int:
         print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
     if "cross_validation" in report:
         print(
-            f"  {report['cross_validation']['k']}-fold cross-validated RMS: {report['cross_validation']['rms_mm']:.4f} mm"
+            f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
+            f"{report['cross_validation']['rows']} training rows: {report['cross_validation']['rms_mm']:.4f} mm"
         )
     for note in report["notes"]:
         print(f"  note: {note}")
@@ -237,6 +238,14 @@ def cmd_compensate(args) -> int:
 
     robot, model, x = load_calibration(args.calibration)
     scale = 1e-3 if args.units == "mm" else 1.0
+    distance_m = float(np.linalg.norm(args.target)) * scale
+    if args.units == "m" and distance_m > 10 * robot.reach_m:
+        from .errors import CompensationError
+
+        raise CompensationError(
+            f"--target {','.join(f'{v:g}' for v in args.target)} m is {distance_m:g} m from the "
+            f"base, far beyond the arm's reach ({robot.reach_m:.2f} m): millimetres? add --units mm"
+        )
     pose = np.eye(4)
     pose[:3, 3] = args.target * scale
     import pinocchio as pin
@@ -369,6 +378,9 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .cell import FACTORY_FILES
+    from .robot import available_robots
+
     parser = OneLineParser(
         prog="study",
         description="Kinematic calibration of a 6R arm (the paper's GA, least squares, compensation).",
@@ -382,7 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
         "config", nargs="?", default=None, help="a study TOML (default configs/paper.toml)"
     )
     p.add_argument("--out", help="output folder (default runs/<config name>)")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=int, help="replace the config's seed")
     p.add_argument(
         "--workers", type=_positive_int, help="worker processes for a sweep (default: the config's)"
     )
@@ -394,20 +406,38 @@ def build_parser() -> argparse.ArgumentParser:
         "check",
         help="the model check: D-H vs URDF, CasADi vs Pinocchio, first-order model, identifiability",
     )
-    p.add_argument("--robot", default="ur5")
-    p.add_argument("--poses", type=_positive_int, default=50)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--robot",
+        default="ur5",
+        help=f"a robot of robots/ ({', '.join(available_robots())}) or a robot TOML file (default ur5)",
+    )
+    p.add_argument(
+        "--poses", type=_positive_int, default=50, help="random configurations checked (default 50)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seeds the configurations (default 0)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("simulate", help="write simulated measurements of a hidden true robot")
-    p.add_argument("--robot", default="ur5")
+    p.add_argument(
+        "--robot",
+        default="ur5",
+        help=f"a robot of robots/ ({', '.join(available_robots())}) or a robot TOML file (default ur5)",
+    )
     p.add_argument(
         "--truth",
         default="factory:tungkw",
-        help="offsets[:length_mm=..,angle_deg=..] or factory:NAME",
+        help="offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
+        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory:tungkw)",
     )
-    p.add_argument("--poses", type=_positive_int, default=50)
-    p.add_argument("--noise-mm", type=_non_negative, default=0.02)
+    p.add_argument(
+        "--poses", type=_positive_int, default=50, help="measured configurations (default 50)"
+    )
+    p.add_argument(
+        "--noise-mm",
+        type=_non_negative,
+        default=0.02,
+        help="position noise sigma per axis, mm (default 0.02)",
+    )
     p.add_argument(
         "--orientation-noise-deg",
         type=_non_negative,
@@ -416,7 +446,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--outliers", type=_fraction, default=0.0, help="fraction of rows with a gross error"
     )
-    p.add_argument("--outlier-mm", type=_non_negative, default=5.0)
+    p.add_argument(
+        "--outlier-mm",
+        type=_non_negative,
+        default=5.0,
+        help="size of a gross error, mm (default 5)",
+    )
     p.add_argument(
         "--device-pose",
         type=lambda t: _floats(t, 6, "--device-pose"),
@@ -427,26 +462,42 @@ def build_parser() -> argparse.ArgumentParser:
         type=lambda t: _floats(t, 3, "--marker-mm"),
         help="measured point in the tool frame, mm",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the truth, poses and noise (default 0)"
+    )
+    p.add_argument("--out", required=True, help="the measurement CSV to write")
+    p.add_argument("--force", action="store_true", help="replace an existing file")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("calibrate", help="calibrate from a measurement file")
-    p.add_argument("--robot", default="ur5")
-    p.add_argument("--measurements", required=True)
+    p.add_argument(
+        "--robot",
+        default="ur5",
+        help=f"a robot of robots/ ({', '.join(available_robots())}) or a robot TOML file (default ur5)",
+    )
+    p.add_argument(
+        "--measurements", required=True, help="a measurement CSV (see docs/measurements.md)"
+    )
     p.add_argument(
         "--mapping",
         help="column mapping: a TOML file, a name in configs/mappings, or 'x=x1,...,unit=mm'",
     )
-    p.add_argument("--out", required=True)
-    p.add_argument("--method", choices=("ga", "lm", "ga+lm"), default="ga+lm")
+    p.add_argument("--out", required=True, help="the output folder (refused if it exists)")
+    p.add_argument(
+        "--method",
+        choices=("ga", "lm", "ga+lm"),
+        default="ga+lm",
+        help="ga: the paper's genetic algorithm; lm: least squares from the nominal model; "
+        "ga+lm: the GA finds the basin, least squares finishes (default)",
+    )
     p.add_argument(
         "--model",
         choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
         default="dh",
-        help="dh: the paper's 24 D-H offsets; complete: 6-D errors per link; frame+tool: only the measurement frame "
-        "and the measured point; auto: chosen by k-fold cross-validation on the training rows",
+        help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
+        "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
+        "those and the joint zero offsets; auto: chosen among these by k-fold "
+        "cross-validation on the training rows",
     )
     p.add_argument(
         "--orientation-weight-mm-per-deg",
@@ -458,24 +509,61 @@ def build_parser() -> argparse.ArgumentParser:
         "--cv",
         type=int,
         default=5,
-        help="k of the k-fold cross-validated residuals in the report (0: none; left out above 1000 training rows)",
+        help="k of the k-fold cross-validated residuals in the report (default 5; 0: none; "
+        "left out above 1000 training rows)",
     )
     p.add_argument(
         "--cv-repeats",
         type=_positive_int,
         default=3,
-        help="fold assignments averaged by --model auto",
+        help="fold assignments averaged by --model auto (default 3)",
     )
-    p.add_argument("--measurement-frame", choices=("known", "unknown"), default="known")
-    p.add_argument("--tool-point", choices=("known", "unknown"), default="known")
-    p.add_argument("--fitness", choices=("absolute", "paper"), default="absolute")
-    p.add_argument("--loss", choices=("linear", "soft_l1", "huber"), default="soft_l1")
-    p.add_argument("--holdout", type=_fraction, default=0.0)
-    p.add_argument("--population", type=_positive_int, default=200)
-    p.add_argument("--generations", type=_positive_int, default=300)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--force", action="store_true")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument(
+        "--measurement-frame",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: points are in the robot's base frame (default); unknown: in a device "
+        "frame whose pose is fitted too",
+    )
+    p.add_argument(
+        "--tool-point",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: the measured point is the tool frame's origin (default); unknown: a marker "
+        "whose offset is fitted too",
+    )
+    p.add_argument(
+        "--fitness",
+        choices=("absolute", "paper"),
+        default="absolute",
+        help="the GA's fitness: absolute, the RMS position error in mm (default); paper: eq. 6",
+    )
+    p.add_argument(
+        "--loss",
+        choices=("linear", "soft_l1", "huber"),
+        default="soft_l1",
+        help="least-squares loss; soft_l1 and huber resist outliers (default soft_l1)",
+    )
+    p.add_argument(
+        "--holdout",
+        type=_fraction,
+        default=0.0,
+        help="fraction of the rows held out for judging, in [0, 1), e.g. 0.3043 = 7 of 23 (default 0)",
+    )
+    p.add_argument(
+        "--population", type=_positive_int, default=200, help="GA population (default 200)"
+    )
+    p.add_argument(
+        "--generations",
+        type=_positive_int,
+        default=300,
+        help="GA generations at most (default 300)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the GA, the holdout split, the folds (default 0)"
+    )
+    p.add_argument("--force", action="store_true", help="replace an existing output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser(
@@ -486,29 +574,47 @@ def build_parser() -> argparse.ArgumentParser:
         "--target",
         required=True,
         type=lambda t: _floats(t, 3, "--target"),
-        help="X,Y,Z in the base frame",
+        help="X,Y,Z in the base frame, in --units",
     )
     p.add_argument(
         "--rpy",
         type=lambda t: _floats(t, 3, "--rpy"),
         help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0)",
     )
-    p.add_argument("--units", choices=("m", "mm"), default="m")
-    p.add_argument("--strategy", choices=("ik", "first-order"), default="ik")
+    p.add_argument(
+        "--units",
+        choices=("m", "mm"),
+        default="m",
+        help="unit of --target (default m); the output is in m and rad",
+    )
+    p.add_argument(
+        "--strategy",
+        choices=("ik", "first-order"),
+        default="ik",
+        help="ik: inverse kinematics of the calibrated model (default); first-order: nominal IK "
+        "corrected by the error model",
+    )
     p.set_defaults(func=cmd_compensate)
 
     p = sub.add_parser("predict", help="predict measured points of a file with a calibration")
-    p.add_argument("--calibration", required=True)
-    p.add_argument("--measurements", required=True)
-    p.add_argument("--mapping")
-    p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--calibration", required=True, help="a folder written by 'study calibrate'")
+    p.add_argument(
+        "--measurements", required=True, help="a measurement CSV (its x,y,z are compared)"
+    )
+    p.add_argument("--mapping", help="column mapping, as for 'study calibrate'")
+    p.add_argument(
+        "--out", required=True, help="the CSV to write: line, predicted x,y,z (m), error_mm"
+    )
+    p.add_argument("--force", action="store_true", help="replace an existing file")
     p.set_defaults(func=cmd_predict)
 
     p = sub.add_parser("view", help="write a 3-D scene (meshcat static HTML) of a calibration")
-    p.add_argument("--calibration", required=True)
-    p.add_argument("--out")
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--calibration", required=True, help="a folder written by 'study calibrate'")
+    p.add_argument(
+        "--out",
+        help="the HTML file to write (default CALIBRATION/scene.html, replaced if it exists)",
+    )
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=cmd_view)
     return parser
 

@@ -84,7 +84,8 @@ def solve_ik(
     if not error_norm < 1e-8:
         raise CompensationError(
             f"{label} at ({position[0]:.1f}, {position[1]:.1f}, {position[2]:.1f}) mm: unreachable "
-            f"(IK pose error {error_norm:.3g} after {IK_ITERATIONS} iterations); expected a pose inside the workspace"
+            f"(IK pose error {error_norm:.3g}, m and rad, after {IK_ITERATIONS} iterations); expected a pose inside the "
+            f"workspace (within {robot.reach_m:.2f} m of the base)"
         )
     q = (q + np.pi) % (2 * np.pi) - np.pi  # the same pose, angles in [-pi, pi)
     low, high = model.lowerPositionLimit, model.upperPositionLimit

@@ -156,7 +156,7 @@ def markdown(report: dict, has_plot: bool) -> str:
         "",
         f"- measurements: `{report['measurements']['file']}` ({report['measurements']['rows']} rows, "
         f"{report['measurements']['holdout_rows']} held out)",
-        f"- model: {report['model']['kind']} ({report['identifiability']['rank']} of "
+        f"- model: {report['model'].get('subset', report['model']['kind'])} ({report['identifiability']['rank']} of "
         f"{report['identifiability']['n_parameters']} parameters identifiable, condition number "
         f"{report['identifiability']['condition_number']:.3g}); method: {report['method']}, seed {report['seed']}",
         "",

@@ -386,7 +386,12 @@ CASES = {
     ),
     "compensate-unreachable": Case(
         ["compensate", "--calibration", "{cal}", "--target", "3,0,0"],
-        expect=("target 3,0,0 m at (3000.0, 0.0, 0.0) mm: unreachable",),
+        expect=("target 3,0,0 m at (3000.0, 0.0, 0.0) mm: unreachable", "within 1.19 m"),
+        out=None,
+    ),
+    "compensate-millimetres-as-metres": Case(
+        ["compensate", "--calibration", "{cal}", "--target", "515.5,0,132.5"],
+        expect=("--target 515.5,0,132.5 m is 532.256 m from the base", "add --units mm"),
         out=None,
     ),
 }
