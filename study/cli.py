@@ -296,23 +296,20 @@ def cmd_predict(args) -> int:
 
 def cmd_view(args) -> int:
     from .compensate import compensate, tool_down_pose
+    from .config import PAPER_TARGETS_MM
     from .outputs import output_file
     from .report import load_calibration
-    from .viewer import SceneFrame, SceneRobot, write_scene
+    from .viewer import compensated_posture, write_scene
 
     robot, model, x = load_calibration(args.calibration)
     calibrated = model.pinocchio_model(x)
     postures, frames, targets = [], [], []
-    from .config import PAPER_TARGETS_MM
-
     for name, xyz_mm in PAPER_TARGETS_MM.items():
         pose = tool_down_pose(np.array(xyz_mm) * 1e-3)
         q = compensate(robot, model, x, pose, "ik", f"target {name}")
-        postures.append(SceneRobot(f"{name} (compensated)", q))
-        frames += [
-            SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
-            SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated), 0x30C0E0),
-        ]
+        posture, tool_frames = compensated_posture(robot, calibrated, name, q)
+        postures.append(posture)
+        frames += tool_frames
         targets.append(pose[:3, 3])
     out = Path(args.out) if args.out else Path(args.calibration) / "scene.html"
     with output_file(out, args.force or args.out is None) as temporary:

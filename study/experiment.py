@@ -380,19 +380,16 @@ def write_study(folder: Path, report: dict, artefacts: dict, study: Study) -> No
 
 def study_scene(path: Path, study: Study, artefacts: dict) -> None:
     """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
-    from .viewer import SceneFrame, SceneRobot, write_scene
+    from .viewer import TRUE_COLOR, SceneFrame, compensated_posture, write_scene
 
     robot, truth, result = study.robot, study.truth, artefacts["result"]
     calibrated_model = result.model.pinocchio_model(result.x)
     postures, frames, targets, reached = [], [], [], []
     for name, c in artefacts["commands"].items():
         q = c["calibrated"]
-        postures.append(SceneRobot(f"{name} (compensated)", q))
-        frames += [
-            SceneFrame(f"{name} nominal", robot.tool_pose(q), 0xF0F0F0),
-            SceneFrame(f"{name} calibrated", robot.tool_pose(q, model=calibrated_model), 0x30C0E0),
-            SceneFrame(f"{name} true", truth.tool_pose(q), 0xE05020),
-        ]
+        posture, tool_frames = compensated_posture(robot, calibrated_model, name, q)
+        postures.append(posture)
+        frames += [*tool_frames, SceneFrame(f"{name} true", truth.tool_pose(q), TRUE_COLOR)]
         targets.append(c["pose"][:3, 3])
         reached.append(truth.tool_position(c["conventional"]))
     # the measurement poses, coloured by their residual after calibration (viridis, 0 to max)

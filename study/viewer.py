@@ -159,6 +159,24 @@ class SceneFrame:
     color: int
 
 
+NOMINAL_COLOR, CALIBRATED_COLOR, TRUE_COLOR = 0xF0F0F0, 0x30C0E0, 0xE05020
+
+
+def compensated_posture(robot, calibrated_model, name: str, q: np.ndarray):
+    """The robot at target ``name`` with its compensated joint angles q (6,), rad, and the
+    tool frames the nominal and the calibrated Pinocchio models put there.
+
+    Returns:
+        ``(SceneRobot, [SceneFrame nominal, SceneFrame calibrated])``.
+    """
+    return SceneRobot(f"{name} (compensated)", q), [
+        SceneFrame(f"{name} nominal", robot.tool_pose(q), NOMINAL_COLOR),
+        SceneFrame(
+            f"{name} calibrated", robot.tool_pose(q, model=calibrated_model), CALIBRATED_COLOR
+        ),
+    ]
+
+
 # --- meshcat without a server ------------------------------------------------------------
 class _Reply:
     def __init__(self) -> None:
