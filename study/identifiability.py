@@ -44,7 +44,8 @@ class IdentifiabilityReport:
         identifiable: indices of the parameters fitted (QR pivots), ascending.
         unidentifiable: names of the parameters held at their prior value.
         null_combinations: the combinations the data cannot see, each a dict
-            name -> coefficient (unscaled units), normalised so the largest is 1.
+            name -> coefficient (unscaled units), normalised so the largest magnitude is 1
+            and the first coefficient is positive.
     """
 
     names: tuple[str, ...]
@@ -176,6 +177,7 @@ def analyse(
     combos = []
     for row in _null_basis_rref(null) if len(null) else []:
         row = row / np.max(np.abs(row))
+        row = -row if row[np.flatnonzero(np.abs(row) > COEFFICIENT_TOL)[0]] < 0 else row
         combos.append(
             {
                 names[i]: float(np.round(row[i], 6))
