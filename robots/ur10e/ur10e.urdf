@@ -8,7 +8,9 @@
        shoulder_height = d1, upper_arm_length = -a2, forearm_length = -a3,
        wrist_2_length = d5, wrist_3_length = d6,
        shoulder_offset = 0.176, elbow_offset = 0.137,
-       wrist_1_length = d4 - shoulder_offset + elbow_offset = 0.13515.
+       wrist_1_length = d4 - shoulder_offset + elbow_offset = 0.13515
+     (ros-industrial ur_description, config/ur10e/physical_parameters.yaml, "measured
+     from model": shoulder_offset 0.1762, elbow at 0.1762 - 0.0393 = 0.1369).
      Joints 2, 3 and 4 are parallel (axis y): only shoulder_offset - elbow_offset +
      wrist_1_length (= d4) matters to the kinematics; the split places the joint frames
      on the link bodies. robots/ur10e.toml holds the matching modified D-H table;
