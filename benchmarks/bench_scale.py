@@ -4,14 +4,15 @@ The GA looks for the basin on at most ``ga_poses`` = 50 of the poses; least squa
 all of them. Each pose count runs in its own process (imports and simulating the
 measurements are not timed; the time is ``calibrate`` itself, best of ``--repeats``),
 with an address-space limit (``--memory-gib``) and a timeout, so that a step that grows
-faster than linearly fails alone instead of taking the machine's memory. The cell is
+faster than linearly fails alone instead of taking the machine's memory. All the counts
+run ``--rounds`` times over; each count keeps its best round. The cell is
 ``study simulate --truth offsets --noise-mm 0.02 --seed SEED``.
 
 Prints a table, a linear fit of time against poses and its R^2, and writes
 ``benchmarks/scale.png`` (matplotlib, Agg). Target: 5 000 poses in at most 5 s.
 
 Usage:
-    python benchmarks/bench_scale.py [--seed 0] [--repeats 2] [--out benchmarks/scale.png]
+    python benchmarks/bench_scale.py [--seed 0] [--repeats 3] [--rounds 3] [--out benchmarks/scale.png]
 """
 
 from __future__ import annotations
@@ -123,7 +124,20 @@ def plot(points: list[dict], fits: dict, path: Path) -> None:
                 alpha=0.6,
                 label=f"{intercept:.3f} s + {slope * 1e3:.4f} ms/pose, R² {r2:.4f}",
             )
-        ax.axhline(TARGET_S, color="grey", ls=":", label=f"target at {TARGET_POSES} poses")
+        top = max(float(t.max()) for t in series.values())
+        if log or 3 * top > TARGET_S:
+            ax.axhline(TARGET_S, color="grey", ls=":", label=f"target at {TARGET_POSES} poses")
+        else:  # the target would squash the data: say where it is instead
+            ax.set_ylim(0, 1.15 * top)
+            ax.text(
+                0.02,
+                0.97,
+                f"target: {TARGET_S:g} s at {TARGET_POSES} poses (off this scale)",
+                transform=ax.transAxes,
+                va="top",
+                fontsize=7,
+                color="grey",
+            )
         if log:
             ax.set_xscale("log")
             ax.set_yscale("log")
@@ -138,7 +152,16 @@ def plot(points: list[dict], fits: dict, path: Path) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--repeats", type=int, default=2, help="calibrations per count: the best")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="calibrations per count and round: the best"
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="passes over all the counts, each count in a fresh process per pass: the best "
+        "(a slow spell of the machine then hits one pass of a count, not all of them)",
+    )
     parser.add_argument("--memory-gib", type=float, default=6.0, help="address-space limit per run")
     parser.add_argument("--timeout-s", type=float, default=300.0, help="time limit per run")
     parser.add_argument("--out", type=Path, default=HERE / "scale.png")
@@ -151,9 +174,21 @@ def main(argv: list[str] | None = None) -> None:
     )
     header = f"{'poses':>6} {'calibrate s':>12} {'identif. s':>11} {'GA s':>7} {'GA gens':>8}"
     print(header + f" {'LS s':>7} {'train mm':>9}")
+    best: dict[int, dict] = {}
+    for round_ in range(args.rounds):
+        for poses in POSES:
+            point = measure(poses, args.seed, args.repeats, args.memory_gib, args.timeout_s)
+            if "error" in point:
+                best.setdefault(poses, point)
+            elif (
+                "error" in best.get(poses, {"error": 1})
+                or point["seconds"] < best[poses]["seconds"]
+            ):
+                best[poses] = point
+        print(f"round {round_ + 1} of {args.rounds} done", flush=True)
     points = []
     for poses in POSES:
-        point = measure(poses, args.seed, args.repeats, args.memory_gib, args.timeout_s)
+        point = best[poses]
         if "error" in point:
             print(f"{poses:>6} {point['error']}")
             continue
