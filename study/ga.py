@@ -24,7 +24,7 @@ How a generation runs (DEAP's operators do the selecting, crossing and mutating)
 * DEAP's operators get a ``random.Random(seed)`` of their own while the GA runs, so that
   other threads drawing from the module ``random`` do not change the result.
 
-A generation of 200 individuals with 19 genes costs about 1.25 ms of CPU besides the fitness
+A generation of 200 individuals with 19 genes costs about 1.2 ms of CPU besides the fitness
 (about 5 ms before: a deep copy per selected individual, the operators called per pair and
 per mutant on NumPy scalars). The blend crossover (BLX-0.5, the default) is used because
 DEAP's SBX runs some 30 Python float operations per gene, about 1 ms more a generation; on
@@ -190,12 +190,15 @@ class _Population:
 
         The fitness is stored as DEAP keeps it, ``wvalues`` (value x weight): what
         ``fitness.values = (value,)`` stores, without its checks, 200 times a generation.
+        The same weighted value is also the plain float ``weighted`` that tournaments
+        compare (one attribute lookup, not two and a tuple).
         """
         self.genes[...] = genes
         self.values[...] = values
         weighted = (self.values * self.weight).tolist()
         for individual, value in zip(self.individuals, weighted, strict=True):
             individual.fitness.wvalues = (value,)
+            individual.weighted = value
 
 
 class _Evaluator:
@@ -266,9 +269,9 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
     elite = min(max(settings.elite, 0), size)
     toolbox = base.Toolbox()
     # Tournaments compare the fitnesses' weighted values, as DEAP's Fitness comparisons do,
-    # as tuples (in C) rather than through Fitness.__gt__ and __le__ (in Python).
+    # as floats (in C) rather than through Fitness.__gt__ and __le__ (in Python).
     toolbox.register(
-        "select", tools.selTournament, tournsize=settings.tournament, fit_attr="fitness.wvalues"
+        "select", tools.selTournament, tournsize=settings.tournament, fit_attr="weighted"
     )
     if settings.crossover == "sbx":
         toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
