@@ -111,12 +111,13 @@ def pivot_order(matrix: np.ndarray) -> np.ndarray:
 
     At each step the column with the largest norm orthogonal to the columns already
     taken comes next; of columns within ``TIE_RTOL`` of that norm, the first. (Ties are
-    common here: unit-scaled columns start equal, and the columns of an unseen combination
-    stay equal. LAPACK breaks them by rounding; this rule is reproducible and says which
-    member of a combination is fitted: the one listed first.) The matrix (M, n) is first reduced to its
-    triangular factor R (n, n), which has the same column geometry, so the greedy
-    selection runs on n rows, not M. ``tests/test_identifiability.py`` checks the order
-    against ``scipy.linalg.qr(..., pivoting=True)``, not imported here: it costs 0.2 s.
+    common here: unit-scaled columns start equal, and the columns of an unseen
+    combination stay equal. LAPACK breaks them by rounding; this rule is reproducible and
+    says which member of a combination is fitted: the one listed first.) The matrix
+    (M, n) is first reduced to its triangular factor R (n, n), which has the same column
+    geometry, so the greedy selection runs on n rows, not M.
+    ``tests/test_identifiability.py`` checks the order against
+    ``scipy.linalg.qr(..., pivoting=True)``, not imported here: it costs 0.2 s.
 
     Args:
         matrix: shape (M, n).
