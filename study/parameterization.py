@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -369,22 +370,25 @@ class AtPoses:
 
 
 def _at_poses(model: Parameterization, q: np.ndarray) -> AtPoses:
+    # Each side is prepared at its first call: a single positions() or jacobians() call
+    # (Parameterization.positions, .jacobians) pays for its own side only.
     if model._plain_dh():
-        batch = _dh_batch(model.robot.dh, q, model.tool_in_flange[:3, 3])
-        trig = (np.cos(q.T), np.sin(q.T))
         tool = model.tool_in_flange[:3, 3]
+        batch = cache(lambda: _dh_batch(model.robot.dh, q, tool))
+        trig = cache(lambda: (np.cos(q.T), np.sin(q.T)))
         return AtPoses(
-            lambda x: batch(np.asarray(x, float)[None])[0],
-            lambda x: _dh_jacobians(model.robot.dh, q, x, tool, trig),
+            lambda x: batch()(np.asarray(x, float)[None])[0],
+            lambda x: _dh_jacobians(model.robot.dh, q, x, tool, trig()),
         )
     columns = np.ascontiguousarray(q.T)
-    position_map, jacobian_map = (f.map(q.shape[0]) for f in model._casadi())
+    position_map = cache(lambda: model._casadi()[0].map(q.shape[0]))
+    jacobian_map = cache(lambda: model._casadi()[1].map(q.shape[0]))
 
     def jacobians(x):
-        out = jacobian_map(columns, np.asarray(x, float)).full()
+        out = jacobian_map()(columns, np.asarray(x, float)).full()
         return out.reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
 
-    return AtPoses(lambda x: position_map(columns, np.asarray(x, float)).full().T, jacobians)
+    return AtPoses(lambda x: position_map()(columns, np.asarray(x, float)).full().T, jacobians)
 
 
 def _dh_batch(table, q, tool_point_m):
