@@ -181,9 +181,12 @@ def least_squares(
             damping = DAMPING_START * max(float(s2[0]) if s2.size else 0.0, 1e-300)
         u_norm = float(np.linalg.norm(x / scale))
         while nfev < max_nfev:
-            step = -(vt.T @ (projected / (s2 + damping)))
-            predicted = -(gradient @ step + 0.5 * float(np.sum(s2 * (vt @ step) ** 2)))
-            step_norm = float(np.linalg.norm(step))
+            # In the eigenbasis (vt is orthogonal, n x n) the damped step is diagonal:
+            # step = -vtᵀ c, and the model's decrease is Σ p·c − ½ Σ s²·c².
+            coefficients = projected / (s2 + damping)
+            step = -(vt.T @ coefficients)
+            predicted = float(projected @ coefficients - 0.5 * np.sum(s2 * coefficients**2))
+            step_norm = float(np.linalg.norm(coefficients))
             if step_norm <= xtol * (xtol + u_norm):
                 status = 3
                 break
