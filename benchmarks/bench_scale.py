@@ -178,12 +178,9 @@ def main(argv: list[str] | None = None) -> None:
     for round_ in range(args.rounds):
         for poses in POSES:
             point = measure(poses, args.seed, args.repeats, args.memory_gib, args.timeout_s)
-            if "error" in point:
-                best.setdefault(poses, point)
-            elif (
-                "error" in best.get(poses, {"error": 1})
-                or point["seconds"] < best[poses]["seconds"]
-            ):
+            current = best.get(poses, {})  # keep the fastest success; an error only if none
+            faster = "error" not in point and point["seconds"] < current.get("seconds", 0)
+            if not current or "error" in current or faster:
                 best[poses] = point
         print(f"round {round_ + 1} of {args.rounds} done", flush=True)
     points = []
