@@ -64,8 +64,8 @@ def study(*args: str) -> list[str]:
 def held_out_rms_mm(folder: Path, seed: int) -> float:
     """|truth - calibrated| RMS over 500 fresh configurations, truth as study simulate's."""
     from study import load_robot
-    from study.cell import make_truth
-    from study.report import load_calibration
+    from study.export import load_calibration
+    from study.simulation import make_truth
 
     robot = load_robot("ur5")
     truth = make_truth(

@@ -24,9 +24,9 @@ import numpy as np
 import pinocchio as pin
 
 from study import load_robot
-from study.cell import MeasuringDevice, make_truth
-from study.identify import CalibrationSettings, build_model, calibrate
+from study.calibration import CalibrationSettings, build_model, calibrate
 from study.measurements import Measurements
+from study.simulation import MeasuringDevice, make_truth
 
 TRUTHS = ("factory:tungkw", "factory:foodbanana", "factory:calibconf")
 NOISE_M = 2e-5

@@ -6,7 +6,7 @@ On the simulated UR5 of ``study simulate --truth offsets --seed SEED`` (D-H offs
 1. GA time per generation (population 200, the identifiable genes, 300 generations, the
    real batched fitness), split into the fitness and everything else (DEAP's selection,
    crossover, mutation, the hall of fame, the logbook: the "overhead"), for
-   :func:`study.ga.run_ga` with its blend and its SBX crossover, beside the GA as it was
+   :func:`study.calibration.run_ga` with its blend and its SBX crossover, beside the GA as it was
    before (``reference_run_ga`` below: a deep copy of every selected individual and
    DEAP's operators called per pair and per mutant, SBX). Best of ``--repeats``.
 2. Fitness evaluations per second (individuals; positions = individuals x poses).
@@ -38,11 +38,12 @@ import study  # before NumPy: the package may set the process' BLAS thread polic
 import numpy as np
 
 from study import load_robot
-from study.cell import MeasuringDevice, make_truth
-from study.ga import INVALID_FITNESS, GASettings, _creator, run_ga
-from study.identify import CalibrationSettings, calibrate, check_identifiable
+from study.simulation import MeasuringDevice, make_truth
+from study.calibration import INVALID_FITNESS, GASettings, run_ga
+from study.calibration._ga import _creator
+from study.calibration import CalibrationSettings, calibrate, check_identifiable
 from study.measurements import Measurements
-from study.parameterization import Parameterization
+from study.models import Parameterization
 
 from reference_calibration import reference_fit
 

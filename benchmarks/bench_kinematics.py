@@ -2,10 +2,10 @@
 
 (a) Pinocchio in a Python loop: ``robot.model_with_offsets`` once per parameter set, then
     ``pin.forwardKinematics`` + ``pin.updateFramePlacement`` per pose.
-(b) The NumPy batched D-H chain, :func:`study.dh.batched_tool_positions`.
+(b) The NumPy batched D-H chain, :func:`study.kinematics.batched_tool_positions`.
 (c) CasADi ``Function.map`` over the whole batch, NumPy → DM → NumPy conversion included
     (serial, and with CasADi's own ``"thread"`` map on 2 threads).
-(d) :class:`study.fastfk.BatchedFK` (C backend on 1 and 2 threads, and its NumPy backend).
+(d) :class:`study.kinematics.BatchedFK` (C backend on 1 and 2 threads, and its NumPy backend).
 
 Each figure is the best of ``--repeats`` timings of one whole batch (a repeat runs the
 batch several times when one run is short). One-time set-up (building the CasADi map, the
@@ -27,10 +27,10 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from study import DHOffsets, fastfk, load_robot
-from study.dh import batched_tool_positions, parameter_is_angle
-from study.errormodel import SymbolicModel
-from study.fastfk import BatchedFK
+from study import DHOffsets, load_robot
+from study.kinematics import BatchedFK, batched_tool_positions, parameter_is_angle
+from study.kinematics import _fastfk as fastfk
+from study.models import SymbolicModel
 
 SIGMA_LENGTH_M = 1e-3
 SIGMA_ANGLE_RAD = np.deg2rad(0.1)
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> None:
         )
     print(
         f"* a second thread starts only from {2 * fastfk.MIN_POSITIONS_PER_THREAD} positions "
-        f"per call (study.fastfk.MIN_POSITIONS_PER_THREAD); this batch: "
+        f"per call (study.kinematics.MIN_POSITIONS_PER_THREAD); this batch: "
         f"{'2 threads' if batch >= 2 * fastfk.MIN_POSITIONS_PER_THREAD else '1 thread'}"
     )
     best_rate = max(rate for name, _, rate, _ in rows if name.startswith("(d) BatchedFK c"))

@@ -37,8 +37,8 @@ import json, sys, time
 import study  # first: the package may set the process' BLAS thread policy
 import numpy as np
 from study import load_robot
-from study.cell import MeasuringDevice, make_truth
-from study.identify import CalibrationSettings, calibrate
+from study.simulation import MeasuringDevice, make_truth
+from study.calibration import CalibrationSettings, calibrate
 from study.measurements import Measurements
 
 poses, seed, repeats = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])

@@ -19,8 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from study.config import load_config
-from study.experiment import Study
+from study.experiment import Study, load_config
 
 TRUTHS = ("factory:tungkw", "factory:foodbanana", "factory:calibconf")
 

@@ -8,7 +8,7 @@ Everything else (50 poses, the complete model, ga+lm, the plots) is the paper's 
 1. ``study run CONFIG --workers 1`` then ``--workers 2`` (whole processes, one after the
    other, same machine); target: 2 workers at least 1.8x faster.
 2. The same grid on Dask distributed: ``LocalCluster(n_workers=2, threads_per_worker=1)``
-   mapping :func:`study.sweep.run_study` over it (cluster start-up timed apart); its
+   mapping :func:`study.experiment.run_study` over it (cluster start-up timed apart); its
    reports are checked against the ``study run`` ones (same seed, same numbers). Skipped,
    with a note, when Dask is not installed (``pip install "dask[distributed]"``).
 
@@ -83,8 +83,7 @@ def dask_sweep(config_path: Path, out: Path) -> dict:
     """The grid on a LocalCluster(n_workers=2, threads_per_worker=1): times and reports."""
     from dask.distributed import Client, LocalCluster
 
-    from study.config import expand_grid, grid_label, load_config
-    from study.sweep import run_study
+    from study.experiment import expand_grid, grid_label, load_config, run_study
 
     base = load_config(config_path)
     grid = expand_grid(base)

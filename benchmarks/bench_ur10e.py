@@ -4,7 +4,7 @@
 
 ``shared/data/figaroh_ur10e_calibration.csv`` (23 poses of a marker, camera at an unknown
 pose; read with ``configs/mappings/figaroh_ur10e.toml``). For each split seed 0 ..
-``splits - 1``: :func:`study.crossval.holdout_check` splits the rows 16 / 7
+``splits - 1``: :func:`study.calibration.holdout_check` splits the rows 16 / 7
 (``split_rows(23, 7/23, seed)``), chooses a model by 5-fold CV on the 16 training rows
 (one-standard-error rule; ``--repeats`` fold assignments), fits every candidate on the 16
 rows and judges it on the 7. Printed: per candidate the mean training and held-out RMS
@@ -19,13 +19,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+from pathlib import Path
 
 from tqdm import tqdm
 
 from study import load_robot
-from study.cell import SHARED_DATA
-from study.crossval import CANDIDATES, FAST_SETTINGS, holdout_check, kfold_residuals
+from study.calibration import CANDIDATES, FAST_SETTINGS, holdout_check, kfold_residuals
 from study.measurements import read_measurements
+from study.resources import data_dir
 
 BAR_MM = 4.0
 FIGAROH_MM = 4.1
@@ -41,7 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=1, help="CV fold assignments averaged")
     args = parser.parse_args(argv)
 
-    path = SHARED_DATA / "figaroh_ur10e_calibration.csv"
+    path = (data_dir() or Path("../shared/data")) / "figaroh_ur10e_calibration.csv"
     if not path.is_file():
         sys.exit(f"{path}: not in this checkout (the UR10e file of shared/data)")
     robot = load_robot("ur10e")

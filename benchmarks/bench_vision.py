@@ -15,9 +15,8 @@ import dataclasses
 
 import numpy as np
 
-from study.config import load_config
-from study.experiment import Study
-from study.vision_study import vision_section
+from study.experiment import Study, load_config
+from study.vision import vision_section
 
 
 class _Known:
@@ -36,8 +35,8 @@ def main() -> None:
     study = Study(base, progress=False)
     measured, exact, _ = study.measure()
     result = study.calibrate(measured, base.calibration.model)
-    q_ref = study.robot.sample_configurations(400, np.random.default_rng(5))
-    from study.identify import fit_subspace
+    q_ref = study.kinematics.sample_configurations(400, np.random.default_rng(5))
+    from study.calibration import fit_subspace
 
     x_true = fit_subspace(
         result.model,

@@ -4,10 +4,10 @@ Run from anywhere (needs Debian's ``chromium``: ``apt-get install chromium``)::
 
     python docs/make_screenshots.py
 
-It writes the demo scene of :func:`study.viewer.demo_scene` (the UR5 at two postures,
+It writes the demo scene of :func:`study.viz.demo_scene` (the UR5 at two postures,
 the nominal, calibrated and true tool frames, two targets with errors of 0.1 mm and
-3 mm drawn x100) to a temporary page with :func:`study.viewer.write_scene`, renders
-it with headless chromium at 1024 x 768 (:func:`study.viewer.screenshot`), and saves
+3 mm drawn x100) to a temporary page with :func:`study.viz.write_scene`, renders
+it with headless chromium at 1024 x 768 (:func:`study.viz.screenshot`), and saves
 a 720 x 540 copy (RGB, about 160 kB: a palette would band meshcat's background
 gradient). ``--html PATH`` keeps the page too; ``--out PATH`` writes the PNG elsewhere.
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 from PIL import Image
 
 from study import load_robot
-from study.viewer import demo_scene, screenshot, write_scene
+from study.viz import demo_scene, screenshot, write_scene
 
 DOCS = Path(__file__).resolve().parent
 RENDER_SIZE = (1024, 768)

@@ -10,8 +10,9 @@ import os
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-from .dh import DHOffsets, DHTable  # noqa: E402
-from .errors import (  # noqa: E402
+from study.kinematics import DHOffsets, DHTable, Robot, load_robot  # noqa: E402
+
+from .errors import (
     CompensationError,
     ConfigError,
     IdentificationError,
@@ -20,7 +21,6 @@ from .errors import (  # noqa: E402
     RobotError,
     StudyError,
 )
-from .robot import Robot, load_robot  # noqa: E402
 
 __all__ = [
     "CompensationError",

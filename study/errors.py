@@ -39,3 +39,7 @@ class CompensationError(StudyError):
 
 class OutputError(StudyError):
     """An output path exists already, or cannot be written."""
+
+
+class VisionError(StudyError):
+    """The camera cannot see a point, or the correspondences cannot give a homography."""

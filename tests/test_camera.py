@@ -9,12 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from study.camera import (
+from study.errors import ConfigError, StudyError, VisionError
+from study.vision import (
     CONVEYOR_Z_M,
     CameraSettings,
     Homography,
     PinholeCamera,
-    VisionError,
     add_pixel_noise,
     calibrate_hand_eye,
     estimate_homography,
@@ -23,7 +23,6 @@ from study.camera import (
     observe,
     pick_loop,
 )
-from study.errors import ConfigError, StudyError
 
 PIXEL_TOL = 1e-9  # px: round trips and noise-free fits
 POINT_TOL_M = 1e-12  # m: back-projection round trips

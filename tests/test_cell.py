@@ -3,16 +3,15 @@
 import numpy as np
 import pytest
 
-from study.cell import (
+from study.errors import ConfigError
+from study.kinematics import (
     UR5_DEFAULT_KINEMATICS,
     UR5_STANDARD_DH,
-    MeasuringDevice,
     chain_in_dh_frames,
-    make_truth,
     standard_dh_chain,
     ur_yaml_chain,
 )
-from study.errors import ConfigError
+from study.simulation import MeasuringDevice, make_truth
 
 POSITION_TOL_M = 1e-9
 

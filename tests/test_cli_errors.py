@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import REPO, run_cli, small_config_text
+from helpers import REPO, run_cli, small_config_text
 
 import study.cli
+import study.cli._main
 from study import load_robot
 
 POSES = 30
@@ -446,7 +447,7 @@ def test_bug_gives_status_1_and_a_log(monkeypatch, capsys, tmp_path):
     def broken(args):
         raise RuntimeError("deliberate bug for the test")
 
-    monkeypatch.setattr(study.cli, "cmd_check", broken)
+    monkeypatch.setattr(study.cli._main, "cmd_check", broken)
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     status = study.cli.main(["check", "--poses", "5"])
     err = capsys.readouterr().err.strip()

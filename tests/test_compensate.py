@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from study.cell import make_truth
-from study.compensate import compensate, solve_ik, tool_down_pose
+from study.compensation import compensate, solve_ik, tool_down_pose
 from study.errors import CompensationError
-from study.parameterization import Parameterization
+from study.models import Parameterization
+from study.simulation import make_truth
 
 TARGETS_M = {"A": [0.5155, 0.0, 0.1325], "B": [0.4323, 0.2567, 0.1325]}
 POSITION_TOL_M = 1e-9
@@ -39,8 +39,8 @@ def test_first_order_strategy_reaches_the_target(robot, known_truth, point):
 
 
 def test_complete_model_compensation_on_a_factory_truth(robot):
-    from study.cell import factory_truth
-    from study.identify import fit_subspace
+    from study.calibration import fit_subspace
+    from study.simulation import factory_truth
 
     truth = factory_truth(robot, "foodbanana")
     model = Parameterization(robot, "complete")
@@ -61,7 +61,7 @@ def test_complete_model_compensation_on_a_factory_truth(robot):
 
 
 def _identifiable(model, q):
-    from study.identifiability import analyse
+    from study.calibration import analyse
 
     report = analyse(model.jacobians(q, np.zeros(model.n)).reshape(-1, model.n), model.names)
     mask = np.zeros(model.n, bool)

@@ -17,7 +17,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from study.config import (
+from study.errors import ConfigError, StudyError
+from study.experiment import (
     SECTIONS,
     StudyConfig,
     expand_grid,
@@ -25,7 +26,6 @@ from study.config import (
     load_config,
     parse_config,
 )
-from study.errors import ConfigError, StudyError
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "configs" / "paper.toml"

@@ -6,13 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from helpers import SHARED_DATA
 
 from study import IdentificationError, load_robot
-from study.cell import SHARED_DATA, MeasuringDevice, make_truth
-from study.crossval import (
+from study.calibration import (
     CANDIDATES,
     FAST_SETTINGS,
     SubsetParameterization,
+    calibrate,
     choose_model,
     fit,
     fold_indices,
@@ -21,9 +22,9 @@ from study.crossval import (
     kfold_residuals,
     noise_per_axis_mm,
 )
-from study.identify import calibrate
 from study.measurements import Measurements, read_measurements
-from study.parameterization import Parameterization
+from study.models import Parameterization
+from study.simulation import MeasuringDevice, make_truth
 
 SEED = 7
 JACOBIAN_TOL = 1e-6  # m per unit parameter: CasADi against central differences
@@ -266,7 +267,7 @@ def test_real_file_noise_estimate(figaroh):
 
 
 def test_model_from_description_round_trip(ur5):
-    from study.crossval import model_from_description
+    from study.calibration import model_from_description
 
     data = tracker_measurements(ur5, ur5.model, 12, 0.0, SEED + 6)
     rng = np.random.default_rng(SEED + 6)
@@ -283,7 +284,7 @@ def test_model_from_description_round_trip(ur5):
 def test_repeated_kfold_averages_fold_assignments(ur5):
     import json
 
-    from study.crossval import choice_summary, repeated_kfold
+    from study.calibration import choice_summary, repeated_kfold
 
     data = tracker_measurements(ur5, ur5.model, 15, 1e-3, SEED + 7)
     runs = [

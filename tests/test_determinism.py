@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import run_cli, small_config_text
+from helpers import run_cli, small_config_text
 
 ALLOWED_TO_DIFFER = {"timing.json"}
 SIMULATE = ["simulate", "--robot", "ur5", "--truth", "factory:tungkw", "--poses", "30"]
@@ -106,7 +106,8 @@ def test_interrupted_run_leaves_nothing(tmp_path, delay_s):
 def test_swallowed_interrupt_still_writes_nothing(monkeypatch, capsys, tmp_path):
     """A Ctrl-C that a library swallows (CasADi's callbacks do) still stops the output."""
     import study.cli
-    from study.outputs import output_folder
+    import study.cli._main
+    from study.export import output_folder
 
     def swallowing(args):
         with output_folder(tmp_path / "OUT") as folder:
@@ -118,7 +119,7 @@ def test_swallowed_interrupt_still_writes_nothing(monkeypatch, capsys, tmp_path)
             (folder / "report.json").write_text("{}\n", encoding="utf-8")
         return 0
 
-    monkeypatch.setattr(study.cli, "cmd_check", swallowing)
+    monkeypatch.setattr(study.cli._main, "cmd_check", swallowing)
     assert study.cli.main(["check"]) == 130
     assert capsys.readouterr().err.strip() == "study check: interrupted; nothing was written"
     assert list(tmp_path.iterdir()) == []

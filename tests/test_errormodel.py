@@ -4,7 +4,7 @@ import numpy as np
 from test_robot import random_offsets
 
 from study import DHOffsets
-from study.errormodel import SymbolicModel, first_order_check
+from study.models import SymbolicModel, first_order_check
 
 POSITION_TOL_M = 1e-9
 JACOBIAN_TOL = 1e-6  # central differences of step 1e-6 on a metre-scale arm

@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from study.config import expand_grid, grid_label, load_config
-from study.experiment import RP_PER_SIGMA, iso9283, trimmed_mean
-from study.sweep import run_study, run_sweep
+from study.experiment import expand_grid, grid_label, load_config, run_study, run_sweep
+from study.simulation import RP_PER_SIGMA, iso9283, trimmed_mean
+from study.viz import study_figures, sweep_plot
 
 
 def small_config(**experiment):
@@ -46,7 +46,9 @@ def test_rp_per_sigma_matches_sampling():
 
 
 def test_study_run_writes_every_file_and_reproduces_table1(tmp_path):
-    report = run_study(small_config(scene=False), tmp_path / "run", force=False, progress=False)
+    report = run_study(
+        small_config(scene=False), tmp_path / "run", force=False, progress=False, figures=study_figures
+    )
     folder = tmp_path / "run"
     for name in (
         "report.json",
@@ -81,7 +83,7 @@ def test_sweep_expands_runs_in_parallel_and_resumes(tmp_path):
     grid = expand_grid(base)
     assert [grid_label(c, base) for c in grid] == ["noise_mm=0.01", "noise_mm=0.05"]
     out = tmp_path / "sweep"
-    run_sweep(base, grid, out, force=False, workers=2, progress=False)
+    run_sweep(base, grid, out, force=False, workers=2, progress=False, sweep_figure=sweep_plot)
     summary = (out / "summary.csv").read_text().splitlines()
     assert summary[0].startswith("noise_mm,label") and len(summary) == 3
     assert (out / "sweep.png").is_file()

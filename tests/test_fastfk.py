@@ -7,9 +7,9 @@ import warnings
 import numpy as np
 import pytest
 
-from study import ConfigError, DHOffsets, fastfk, load_robot
-from study.dh import batched_tool_positions, parameter_is_angle
-from study.fastfk import BatchedFK, batched_fk
+from study import ConfigError, DHOffsets, load_robot
+from study.kinematics import BatchedFK, batched_fk, batched_tool_positions, parameter_is_angle
+from study.kinematics import _fastfk as fastfk
 
 POSITION_TOL_M = 1e-9  # against Pinocchio and the NumPy D-H chain
 BACKEND_TOL_M = 1e-14  # C against NumPy backend: same operations in the same order

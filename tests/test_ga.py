@@ -13,7 +13,7 @@ import threading
 import numpy as np
 import pytest
 
-from study.ga import INVALID_FITNESS, GAResult, GASettings, run_ga
+from study.calibration import INVALID_FITNESS, GAResult, GASettings, run_ga
 
 
 def sphere(z: np.ndarray) -> np.ndarray:

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from study.dh import parameter_names
-from study.errormodel import SymbolicModel
-from study.identifiability import analyse
+from study.calibration import analyse
+from study.kinematics import parameter_names
+from study.models import SymbolicModel
 
 
 def ur5_report(robot, rng, poses=50):
@@ -50,7 +50,7 @@ def test_one_configuration_is_rank_deficient(robot):
 def test_pivot_order_is_lapacks_without_ties():
     import scipy.linalg
 
-    from study.identifiability import pivot_order
+    from study.calibration import pivot_order
 
     rng = np.random.default_rng(7)
     for rows, columns in ((200, 24), (30, 42), (5, 8)):
@@ -80,10 +80,10 @@ def test_of_equal_columns_the_first_is_fitted(robot, rng):
 
 def test_identifiable_set_has_the_full_rank(robot):
     # on each kind of Jacobian the calibrations use, the chosen columns alone carry the rank
-    from conftest import simulate
+    from helpers import simulate
 
-    from study.identify import build_model, stacked_jacobian
-    from study.parameterization import WithOrientation
+    from study.calibration import build_model, stacked_jacobian
+    from study.models import WithOrientation
 
     for kind, frame in (("dh", "known"), ("complete", "known"), ("complete", "unknown")):
         measurements, _, _ = simulate(robot, "factory:tungkw", poses=30, seed=1)

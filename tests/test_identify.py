@@ -5,15 +5,14 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import fresh_rms_mm, simulate
+from helpers import fresh_rms_mm, simulate
 
+from study.calibration import CalibrationSettings, GASettings, build_model, calibrate
+from study.calibration._calibrate import _fitness_function
 from study.errors import IdentificationError
-from study.ga import GASettings
-from study.identify import CalibrationSettings, _fitness_function, build_model, calibrate
+from study.export import load_calibration, output_folder, write_calibration
 from study.measurements import Measurements
-from study.outputs import output_folder
-from study.parameterization import Parameterization
-from study.report import load_calibration, write_calibration
+from study.models import Parameterization
 
 NOISE_M = 2e-5
 POSITION_TOL_M = 1e-9
@@ -292,6 +291,6 @@ def test_orientations_make_the_tool_rotation_identifiable(robot, tmp_path):
 
 
 def make_truth_for(robot):
-    from study.cell import factory_truth
+    from study.simulation import factory_truth
 
     return factory_truth(robot, "tungkw")

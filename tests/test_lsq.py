@@ -3,11 +3,16 @@
 import numpy as np
 import pytest
 import scipy.optimize
-from conftest import simulate
+from helpers import simulate
 
-from study.identify import build_model, check_identifiable, effective_sigma, stacked_jacobian
-from study.lsq import least_squares
-from study.parameterization import WithOrientation
+from study.calibration import (
+    build_model,
+    check_identifiable,
+    effective_sigma,
+    least_squares,
+    stacked_jacobian,
+)
+from study.models import WithOrientation
 
 #: The two solvers stop on their own tolerances (1e-12 of the cost): their minimisers agree
 #: to about 1e-7 of the parameters' prior sigmas; this bound leaves room.

@@ -7,24 +7,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import SHARED_DATA
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from study import load_robot
-from study.cell import SHARED_DATA
 from study.errors import MeasurementError, OutputError
+from study.export import format_measurements, write_measurements
 from study.measurements import (
     FIGAROH_UR10E_MAPPING,
-    MAPPINGS_DIR,
     QUATERNION_NORM_TOL,
     Mapping,
     Measurements,
-    format_measurements,
     read_mapping,
     read_measurements,
-    write_measurements,
 )
+from study.resources import mappings_dir
 
 POSITION_TOL_M = 1e-12
 ANGLE_TOL_RAD = 1e-12
@@ -303,7 +302,7 @@ def test_bad_input_gives_one_line_naming_file_and_place(tmp_path, robot, content
 
 
 def test_the_fast_number_path_reads_what_the_cell_by_cell_path_reads(tmp_path, monkeypatch):
-    import study.measurements as measurements_module
+    import study.measurements._reader as measurements_module
 
     forms = ["1.", ".5", "+1e-3", "-0", "1.E5", "007", "-.25e+2", "3"]
     rows = [",".join(forms[(i + k) % len(forms)] for k in range(9)) for i in range(len(forms))]
@@ -384,7 +383,7 @@ def test_mapping_forms_agree(tmp_path):
 
 
 def test_the_ready_figaroh_mapping():
-    from_file = read_mapping(MAPPINGS_DIR / "figaroh_ur10e.toml")
+    from_file = read_mapping(mappings_dir() / "figaroh_ur10e.toml")
     assert from_file == FIGAROH_UR10E_MAPPING == read_mapping("figaroh_ur10e")
     assert read_mapping(FIGAROH_UR10E_MAPPING.as_cli_string()) == FIGAROH_UR10E_MAPPING
     assert FIGAROH_UR10E_MAPPING.orientation == "rpy" and FIGAROH_UR10E_MAPPING.unit == "m"

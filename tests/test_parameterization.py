@@ -3,9 +3,14 @@
 import numpy as np
 import pytest
 
-from study.errormodel import SymbolicModel, linearisation_check, measured_points_by_pinocchio
 from study.errors import ConfigError
-from study.parameterization import Parameterization, kabsch
+from study.models import (
+    Parameterization,
+    SymbolicModel,
+    kabsch,
+    linearisation_check,
+    measured_points_by_pinocchio,
+)
 
 POSITION_TOL_M = 1e-9
 JACOBIAN_TOL = 1e-6

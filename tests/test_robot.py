@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 
 from study import DHOffsets, RobotError, load_robot
-from study.dh import batched_tool_positions, frame_poses, parameter_names
 from study.errors import ConfigError
+from study.kinematics import batched_tool_positions, frame_poses, parameter_names
 
 POSITION_TOL_M = 1e-9
 ANGLE_TOL_RAD = 1e-9

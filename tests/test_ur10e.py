@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import SHARED_DATA
 
 from study import load_robot
-from study.cell import SHARED_DATA, standard_dh_chain
-from study.dh import frame_poses
+from study.kinematics import check_urdf, frame_poses, standard_dh_chain
 from study.measurements import read_measurements
-from study.urdf import check_urdf
 
 POSITION_TOL_M = 1e-9
 ANGLE_TOL_RAD = 1e-9

@@ -6,12 +6,11 @@ import re
 
 import numpy as np
 import pytest
+from helpers import SHARED_DATA
 
 from study import load_robot
-from study.cell import FACTORY_FILES, SHARED_DATA, UR5_DEFAULT_KINEMATICS, UR_JOINTS, factory_truth
-from study.crossval import frame_and_tool_only
-from study.parameterization import Parameterization
-from study.urexport import (
+from study.calibration import frame_and_tool_only
+from study.export import (
     AXES,
     UR10E_DEFAULT_KINEMATICS,
     calibration_hash,
@@ -23,6 +22,9 @@ from study.urexport import (
     rpy_near,
     ur_calibration_yaml,
 )
+from study.kinematics import UR5_DEFAULT_KINEMATICS, UR_JOINTS
+from study.models import Parameterization
+from study.simulation import FACTORY_FILES, factory_truth
 
 POSITION_TOL_M = 1e-9
 DEFAULT_VALUE_TOL = 1e-12  # m or rad: the nominal export against ur_description's numbers
@@ -180,7 +182,8 @@ def test_reads_real_factory_files_as_study_cell_does(name):
     rng = np.random.default_rng(SEED + 3)
     assert_same_positions(robot, read_ur_calibration_yaml(robot, text), truth.model, rng)
     # and written again, from the chain in D-H frames
-    from study.cell import _read_yaml, chain_in_dh_frames, ur_yaml_chain
+    from study.kinematics import chain_in_dh_frames, ur_yaml_chain
+    from study.kinematics._ur import _read_yaml
 
     kinematics = _read_yaml(SHARED_DATA / FACTORY_FILES[name])["kinematics"]
     links, tool = chain_in_dh_frames(

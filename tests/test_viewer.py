@@ -18,7 +18,7 @@ from scipy import ndimage
 
 from study import load_robot
 from study.errors import OutputError, RobotError
-from study.viewer import (
+from study.viz import (
     DEMO_TARGETS_M,
     SceneFrame,
     SceneRobot,

@@ -1,0 +1,147 @@
+"""Compensation (the paper's step 7): the joint angles that put the real tool on target.
+
+Two strategies:
+    ``ik``: inverse kinematics directly on the calibrated Pinocchio model;
+    ``first-order``: command P_cmd = P_target − ΔP on the *nominal* model, where ΔP is the
+    error predicted by the first-order model N·Δx at the commanded configuration,
+    iterated a few times (what a controller that only knows the nominal model can do).
+
+IK is damped Gauss-Newton on SE(3) (Pinocchio's frame Jacobian and ``log6``), from a seed
+configuration, inside the URDF joint limits. An unreachable target, or a solution outside
+the limits, raises :class:`~study.errors.CompensationError` naming the target.
+
+Example:
+    >>> import numpy as np
+    >>> from study import load_robot
+    >>> robot = load_robot("ur5")
+    >>> target = tool_down_pose([0.5155, 0.0, 0.1325])
+    >>> q = solve_ik(robot, robot.model, target)
+    >>> float(np.linalg.norm(robot.tool_position(q) - target[:3, 3])) < 1e-9
+    True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from study.errors import CompensationError
+
+IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
+IK_ITERATIONS = 200
+IK_DAMPING = 1e-8
+FIRST_ORDER_ITERATIONS = 4
+STRATEGIES = ("ik", "first-order")
+#: A seed with the tool pointing down, elbow up, wrist down; joint 1 turns towards the target.
+DEFAULT_SEED_Q = np.array([np.pi, -1.8, 1.9, -1.67, -1.5708, 0.0])
+
+
+def tool_down_pose(position_m, yaw_rad: float = 0.0) -> np.ndarray:
+    """(4, 4): the tool at ``position_m`` (3,), its z axis pointing down (−z of the base)."""
+    pose = np.eye(4)
+    pose[:3, :3] = pin.rpy.rpyToMatrix(np.pi, 0.0, float(yaw_rad))
+    pose[:3, 3] = position_m
+    return pose
+
+
+def _seed_towards(position_m: np.ndarray) -> np.ndarray:
+    seed = DEFAULT_SEED_Q.copy()
+    seed[0] = (
+        np.arctan2(position_m[1], position_m[0]) + np.pi
+    )  # the UR base frame faces -x at q = 0
+    return seed
+
+
+def solve_ik(
+    robot,
+    model: pin.Model,
+    tool_in_base: np.ndarray,
+    q_seed: np.ndarray | None = None,
+    label: str = "target",
+) -> np.ndarray:
+    """Joint angles (6,) at which ``model`` puts the tool frame at ``tool_in_base`` (4, 4).
+
+    Raises:
+        CompensationError: no solution within the tolerance, or outside the joint limits.
+    """
+    data = model.createData()
+    target_in_world = pin.SE3(robot.base_in_world @ tool_in_base)
+    q = _seed_towards(tool_in_base[:3, 3]) if q_seed is None else np.array(q_seed, dtype=float)
+    frame = robot.tool_frame_id
+    error_norm = np.inf
+    for _ in range(IK_ITERATIONS):
+        pin.forwardKinematics(model, data, q)
+        current = pin.updateFramePlacement(model, data, frame)
+        error = pin.log6(current.actInv(target_in_world)).vector
+        error_norm = float(np.linalg.norm(error))
+        if error_norm < IK_TOL:
+            break
+        jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
+        jacobian = pin.Jlog6(current.actInv(target_in_world)) @ jacobian
+        step = np.linalg.solve(jacobian.T @ jacobian + IK_DAMPING * np.eye(6), jacobian.T @ error)
+        q = q + step
+    position = tool_in_base[:3, 3] * 1e3
+    if not error_norm < 1e-8:
+        raise CompensationError(
+            f"{label} at ({position[0]:.1f}, {position[1]:.1f}, {position[2]:.1f}) mm: unreachable "
+            f"(IK pose error {error_norm:.3g}, m and rad, after {IK_ITERATIONS} iterations); expected a pose inside the "
+            f"workspace (within {robot.reach_m:.2f} m of the base)"
+        )
+    q = (q + np.pi) % (2 * np.pi) - np.pi  # the same pose, angles in [-pi, pi)
+    low, high = model.lowerPositionLimit, model.upperPositionLimit
+    if np.any(q < low - 1e-9) or np.any(q > high + 1e-9):
+        joint = int(np.argmax((q < low) | (q > high)))
+        raise CompensationError(
+            f"{label} at ({position[0]:.1f}, {position[1]:.1f}, {position[2]:.1f}) mm: joint {joint + 1} would be at "
+            f"{q[joint]:.4f} rad, outside its limits [{low[joint]:.4f}, {high[joint]:.4f}]"
+        )
+    return q
+
+
+def compensate(
+    robot,
+    parameterization,
+    x: np.ndarray,
+    tool_in_base: np.ndarray,
+    strategy: str = "ik",
+    label: str = "target",
+) -> np.ndarray:
+    """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
+
+    Args:
+        robot: the :class:`study.robot.Robot`.
+        parameterization: the calibrated model's :class:`study.parameterization.Parameterization`.
+        x: its identified parameters (n,).
+        tool_in_base: (4, 4) the commanded tool pose, m, base frame.
+        strategy: ``"ik"`` or ``"first-order"``.
+
+    Returns:
+        q, shape (6,), rad.
+    """
+    if strategy not in STRATEGIES:
+        raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
+    seed = solve_ik(robot, robot.model, tool_in_base, label=label)
+    if strategy == "ik":
+        return solve_ik(robot, parameterization.pinocchio_model(x), tool_in_base, seed, label)
+    kinematic = _kinematic_twin(parameterization)
+    x_kin = x[: kinematic.n]
+    command = tool_in_base.copy()
+    q = seed
+    for _ in range(FIRST_ORDER_ITERATIONS):
+        predicted_error = kinematic.jacobians(q[None], np.zeros(kinematic.n))[0] @ x_kin
+        command[:3, 3] = tool_in_base[:3, 3] - predicted_error
+        q = solve_ik(robot, robot.model, command, q, label)
+    return q
+
+
+def _kinematic_twin(parameterization):
+    """The same arm model without a measurement frame: positions in the base frame."""
+    from study.models import Parameterization
+
+    if parameterization.measurement_frame == "known" and np.allclose(
+        parameterization.base_in_measurement, np.eye(4)
+    ):
+        return parameterization
+    return Parameterization(
+        parameterization.robot, parameterization.kind, None, "known", parameterization.tool_point
+    )

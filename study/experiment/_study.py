@@ -1,0 +1,348 @@
+"""The paper's experiment (Section 3): calibrate, compensate at A and B, Table 1.
+
+One study: a simulated cell (true robot, measuring device, poses) is measured, the
+robot is calibrated, and the commanded poses at the targets are compensated. Each
+target is attempted ``trials`` times by the true robot, with its repeatability noise.
+"Conventional" commands come from the nominal model, "calibrated" ones from the
+identified model. Every random draw comes from one seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from study.calibration import CalibrationSettings, GASettings, build_model, calibrate, fit_subspace
+from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
+from study.export import calibration_report, study_markdown, write_calibration, write_json
+from study.measurements import Measurements
+from study.vision import vision_section
+
+from ._config import StudyConfig
+
+PAPER_TABLE1 = {
+    "calibrated": {"mean_mm": 0.8, "max_mm": 1.2},
+    "conventional": {"mean_mm": 3.2, "max_mm": 5.0},
+}
+from study.simulation._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean  # noqa: F401
+
+
+def calibration_settings(config: StudyConfig) -> CalibrationSettings:
+    """The :class:`CalibrationSettings` a study config asks for (its [ga] and [calibration])."""
+    c = config.calibration
+    ga = GASettings(**dataclasses.asdict(config.ga), seed=config.seed)
+    return CalibrationSettings(
+        method=c.method,
+        fitness=c.fitness,
+        prior_length_mm=c.prior_length_mm,
+        prior_angle_deg=c.prior_angle_deg,
+        ga=ga,
+        ga_poses=c.ga_poses,
+        loss=c.loss,
+        seed=config.seed,
+    )
+
+
+def _stats(values_mm) -> dict:
+    values_mm = np.asarray(values_mm, dtype=float)
+    return {
+        "mean_mm": float(values_mm.mean()),
+        "max_mm": float(values_mm.max()),
+        "trimmed_mean_mm": trimmed_mean(values_mm),
+    }
+
+
+class Study:
+    """One run of the experiment; :meth:`run` returns the report and writes nothing."""
+
+    def __init__(self, config: StudyConfig, progress: bool = True):
+        from study.kinematics import load_robot
+        from study.simulation import MeasuringDevice, make_truth
+
+        self.config, self.progress = config, progress
+        streams = np.random.SeedSequence(config.seed).spawn(6)
+        self.rng = dict(
+            zip(
+                ("truth", "poses", "noise", "trials", "workspace", "vision"),
+                map(np.random.default_rng, streams),
+                strict=True,
+            )
+        )
+        self.robot = load_robot(config.robot)
+        self.truth = make_truth(self.robot, config.truth.spec, self.rng["truth"])
+        d = config.device
+        self.device = MeasuringDevice(
+            noise_m=d.noise_mm * 1e-3,
+            outlier_fraction=d.outlier_fraction,
+            outlier_m=d.outlier_mm * 1e-3,
+        )
+        self.timing: dict[str, float] = {}
+
+    def _clock(self, label, start):
+        self.timing[label] = round(time.perf_counter() - start, 6)
+
+    def measure(self):
+        q = self.robot.sample_configurations(self.config.device.poses, self.rng["poses"])
+        poses = self.truth.tool_pose(q)
+        positions, _, outliers = self.device.measure(poses, self.rng["noise"])
+        measured = Measurements.from_arrays(
+            q,
+            positions,
+            source=f"{self.config.source or self.config.name} [device] (simulated cell)",
+        )
+        exact = Measurements.from_arrays(q, poses[:, :3, 3], source="<simulated cell, noise free>")
+        return measured, exact, outliers
+
+    def calibrate(self, measurements, model_kind):
+        model = build_model(self.robot, measurements, model_kind)
+        return calibrate(
+            self.robot, measurements, calibration_settings(self.config), model=model, progress=False
+        )
+
+    def compensated(self, result, strategy):
+        """Joint angles per target: conventional (nominal IK) and calibrated."""
+        out = {}
+        for name, xyz_mm in self.config.experiment.targets_mm.items():
+            pose = tool_down_pose(np.array(xyz_mm) * 1e-3)
+            label = f"target {name}"
+            out[name] = {
+                "pose": pose,
+                "conventional": solve_ik(self.robot, self.robot.model, pose, label=label),
+                "calibrated": compensate(self.robot, result.model, result.x, pose, strategy, label),
+            }
+        return out
+
+    def trials(self, commands) -> tuple[list[dict], dict, dict]:
+        e = self.config.experiment
+        sigma = e.repeatability_mm * 1e-3 / RP_PER_SIGMA
+        rows, attained = [], {}
+        for name, c in commands.items():
+            target = c["pose"][:3, 3]
+            reached = {k: self.truth.tool_position(c[k]) for k in ("calibrated", "conventional")}
+            attained[name] = {k: [] for k in reached}
+            for trial in range(1, e.trials + 1):
+                jitter = self.rng["trials"].normal(0.0, sigma, 3)
+                row = {"trial": trial, "point": name, "target_mm": (target * 1e3).tolist()}
+                for k in ("calibrated", "conventional"):
+                    position = reached[k] + jitter
+                    attained[name][k].append(position)
+                    row[f"{k}_mm"] = float(np.linalg.norm(position - target)) * 1e3
+                rows.append(row)
+        iso = {
+            name: {k: iso9283(np.array(v), commands[name]["pose"][:3, 3]) for k, v in per.items()}
+            for name, per in attained.items()
+        }
+        static = {
+            name: {
+                k: float(np.linalg.norm(self.truth.tool_position(c[k]) - c["pose"][:3, 3])) * 1e3
+                for k in ("calibrated", "conventional")
+            }
+            for name, c in commands.items()
+        }
+        return rows, iso, static
+
+    def workspace(self, result):
+        q = self.robot.sample_configurations(
+            self.config.experiment.workspace_poses, self.rng["workspace"]
+        )
+        true_positions = self.truth.tool_position(q)
+        kinematic = self.robot.tool_position(q, model=result.model.pinocchio_model(result.x))
+        before = np.linalg.norm(self.robot.tool_position(q) - true_positions, axis=1) * 1e3
+        after = np.linalg.norm(kinematic - true_positions, axis=1) * 1e3
+        return q, before, after
+
+    def run(self) -> tuple[dict, dict]:
+        """Run the study: returns ``(report, artefacts)``; artefacts hold arrays for plots."""
+        from tqdm import tqdm
+
+        config = self.config
+        steps = tqdm(total=6, desc=f"study {config.name}", disable=not self.progress, leave=False)
+        start = time.perf_counter()
+        measured, exact, outliers = self.measure()
+        self._clock("simulate_s", start)
+        steps.update(1)
+
+        start = time.perf_counter()
+        result = self.calibrate(measured, config.calibration.model)
+        self._clock("calibrate_s", start)
+        steps.update(1)
+
+        start = time.perf_counter()
+        commands = self.compensated(result, config.experiment.strategy)
+        other = [s for s in STRATEGIES if s != config.experiment.strategy][0]
+        other_commands = self.compensated(result, other)
+        strategy_gap = {
+            name: float(
+                np.linalg.norm(
+                    self.truth.tool_position(commands[name]["calibrated"])
+                    - self.truth.tool_position(other_commands[name]["calibrated"])
+                )
+            )
+            * 1e3
+            for name in commands
+        }
+        rows, iso, static = self.trials(commands)
+        self._clock("compensate_s", start)
+        steps.update(1)
+
+        start = time.perf_counter()
+        q_ws, before, after = self.workspace(result)
+        # Error budget: the same fit on noise-free data, and a fit on many noise-free poses.
+        exact_result = calibrate(
+            self.robot,
+            exact,
+            dataclasses.replace(calibration_settings(config), method="lm", loss="linear"),
+            model=build_model(self.robot, exact, config.calibration.model),
+            progress=False,
+        )
+        exact_commands = self.compensated(exact_result, config.experiment.strategy)
+        exact_static = {
+            name: float(
+                np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
+            )
+            * 1e3
+            for name, c in exact_commands.items()
+        }
+        q_ref = self.robot.sample_configurations(
+            REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919)
+        )
+        sigma = result.model.prior_sigma(
+            config.calibration.prior_length_mm * 1e-3,
+            math.radians(config.calibration.prior_angle_deg),
+        )
+        x_reference = fit_subspace(
+            result.model, q_ref, self.truth.tool_position(q_ref), result.identified, sigma
+        )
+        self._clock("analysis_s", start)
+        steps.update(1)
+
+        start = time.perf_counter()
+        comparison = {}
+        for kind in config.calibration.compare_models:
+            if kind == config.calibration.model:
+                continue
+            other_result = self.calibrate(measured, kind)
+            other_cmd = self.compensated(other_result, config.experiment.strategy)
+            _, _, other_after = self.workspace(other_result)
+            comparison[kind] = {
+                "static_error_mm": {
+                    n: float(
+                        np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
+                    )
+                    * 1e3
+                    for n, c in other_cmd.items()
+                },
+                "workspace_rms_mm": float(np.sqrt(np.mean(other_after**2))),
+                "training_rms_mm": other_result.residuals["train"]["after"]["rms_mm"],
+                "identifiable": other_result.identifiability.rank,
+            }
+        self._clock("compare_s", start)
+        steps.update(1)
+
+        start = time.perf_counter()
+        vision = self.vision(result) if config.camera is not None else None
+        self._clock("vision_s", start)
+        steps.update(1)
+        steps.close()
+
+        calibrated = [r["calibrated_mm"] for r in rows]
+        conventional = [r["conventional_mm"] for r in rows]
+        report = {
+            "name": config.name,
+            "seed": config.seed,
+            "truth": self.truth.description,
+            "table1": rows,
+            "summary": {"calibrated": _stats(calibrated), "conventional": _stats(conventional)},
+            "paper": PAPER_TABLE1,
+            "iso9283": iso,
+            "static_error_mm": static,
+            "strategies": {
+                "used": config.experiment.strategy,
+                "other": other,
+                "gap_mm": strategy_gap,
+            },
+            "error_budget": {
+                "note": "static_error_mm: calibrated model, no repeatability noise; noise_free_fit: the same poses measured "
+                "without noise (what the model structure leaves); repeatability_sigma_mm: per-axis sigma of the trials.",
+                "static_error_mm": {n: static[n]["calibrated"] for n in static},
+                "noise_free_fit_static_error_mm": exact_static,
+                "repeatability_sigma_mm": config.experiment.repeatability_mm / RP_PER_SIGMA,
+            },
+            "workspace": {
+                "poses": int(len(before)),
+                "before": {
+                    "rms_mm": float(np.sqrt(np.mean(before**2))),
+                    "mean_mm": float(before.mean()),
+                    "max_mm": float(before.max()),
+                },
+                "after": {
+                    "rms_mm": float(np.sqrt(np.mean(after**2))),
+                    "mean_mm": float(after.mean()),
+                    "max_mm": float(after.max()),
+                },
+            },
+            "model_comparison": comparison,
+            "simulated_outlier_rows": [int(measured.rows[i]) for i in outliers],
+            "identification": calibration_report(self.robot, measured, result),
+            "first_order_check": None,
+            "vision": vision,
+            "config": config.to_dict(),
+        }
+        report["first_order_check"] = report["identification"]["first_order_check"]
+        artefacts = {
+            "result": result,
+            "measured": measured,
+            "commands": commands,
+            "before": before,
+            "after": after,
+            "x_reference": x_reference,
+            "vision": vision,
+        }
+        return report, artefacts
+
+    def vision(self, result) -> dict:
+        """The vision section of the report: the hand-eye homography and the pick loop."""
+        return vision_section(self, result)
+
+
+def write_study(
+    folder: Path,
+    report: dict,
+    artefacts: dict,
+    study: Study,
+    figures: Callable[[Path, dict, dict, Study], None] | None = None,
+) -> None:
+    """Write a study's files into ``folder`` (a temporary folder, renamed by the caller).
+
+    Args:
+        figures: called as ``figures(folder, report, artefacts, study)`` to draw the
+            plots and the scene (:func:`study.viz.study_figures`); None draws none.
+    """
+    write_json(folder / "report.json", report)
+    write_json(folder / "config.json", report["config"])
+    write_json(folder / "timing.json", study.timing)
+    lines = ["trial,point,target_x_mm,target_y_mm,target_z_mm,calibrated_mm,conventional_mm"]
+    for r in report["table1"]:
+        lines.append(
+            ",".join(
+                [
+                    str(r["trial"]),
+                    r["point"],
+                    *map(repr, r["target_mm"]),
+                    repr(r["calibrated_mm"]),
+                    repr(r["conventional_mm"]),
+                ]
+            )
+        )
+    (folder / "table1.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    calibration = folder / "calibration"
+    calibration.mkdir()
+    write_calibration(calibration, study.robot, artefacts["measured"], artefacts["result"])
+    if figures is not None:
+        figures(folder, report, artefacts, study)
+    (folder / "report.md").write_text(study_markdown(report), encoding="utf-8")

@@ -1,0 +1,380 @@
+"""What a calibration writes: parameters, an honest report, a calibrated URDF, plots.
+
+Files (see ``docs/cli.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
+``report.json`` (same seed, same bytes), ``timing.json`` (wall times, kept apart),
+``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from study.models import linearisation_check
+
+from ._atomic import clean, write_json
+from ._urdf import calibrated_urdf_text
+
+#: The first-order check of a calibration runs on at most this many of its training poses.
+LINEARISATION_POSES = 500
+
+#: Above this ratio of held-out RMS to what the noise explains, the report warns of overfitting.
+OVERFIT_RATIO = 1.5
+
+
+def verdict(result) -> list[str]:
+    """Plain-language notes on what the data can and cannot support."""
+    notes = []
+    report = result.identifiability
+    if report.unidentifiable:
+        notes.append(
+            f"{len(report.unidentifiable)} of {report.n_parameters} parameters are not identifiable from these data "
+            f"and stay at their prior value: {', '.join(report.unidentifiable)}. Unseen combinations: "
+            f"{'; '.join(report.describe_null())}."
+        )
+    train = result.residuals["train"]["after"]
+    rows = train["rows"] or 0
+    n_fit = int(np.sum(result.identified))
+    if rows and 3 * rows < 3 * n_fit:
+        notes.append(
+            f"only {3 * rows} coordinates for {n_fit} parameters: the fit is not over-determined enough to trust."
+        )
+    floor = result.noise_mm * math.sqrt(3)
+    notes.append(
+        f"estimated device noise {result.noise_mm:.4g} mm per axis (|error| floor about {floor:.4g} mm); "
+        f"training RMS after calibration {train['rms_mm']:.4g} mm."
+    )
+    held = result.residuals["holdout"]["after"]
+    if held["rows"]:
+        # what held-out rows should show if the model is right: the noise plus the
+        # estimation error of n_fit parameters from 3·rows coordinates
+        expected = floor * math.sqrt(1 + n_fit / max(3 * rows, 1))
+        ratio = held["rms_mm"] / max(expected, 1e-12)
+        if ratio > OVERFIT_RATIO:
+            notes.append(
+                f"held-out RMS {held['rms_mm']:.4g} mm is {ratio:.2f}x what the noise explains ({expected:.4g} mm): "
+                f"the data cannot support this model; use fewer parameters (--model auto or frame+tool) or more poses."
+            )
+    if result.outlier_rows:
+        notes.append(
+            f"{len(result.outlier_rows)} rows flagged as outliers and left out of the final fit: lines {result.outlier_rows}."
+        )
+    return notes
+
+
+def calibration_report(robot, measurements, result) -> dict:
+    """The JSON-ready report of one calibration (no wall times)."""
+    settings = result.settings
+    # Pinocchio, pose by pose: the first LINEARISATION_POSES training poses are plenty
+    check = linearisation_check(
+        result.model, result.x, measurements.q[result.train_index[:LINEARISATION_POSES]]
+    )
+    ga = result.ga
+    return clean(
+        {
+            "robot": robot.name,
+            "measurements": {
+                "file": str(measurements.source),
+                "rows": len(measurements),
+                "training_rows": len(result.train_index),
+                "holdout_rows": len(result.holdout_index),
+                "duplicate_rows": [list(pair) for pair in measurements.duplicates],
+            },
+            "model": result.model.describe(),
+            "method": settings.method,
+            "seed": settings.seed,
+            "settings": asdict(settings),
+            "residuals": result.residuals,
+            "noise_mm_per_axis_estimated": result.noise_mm,
+            "identifiability": result.identifiability.summary(),
+            "ga": None
+            if ga is None
+            else {
+                "generations": ga.generations,
+                "evaluations": ga.evaluations,
+                "best_fitness": ga.best_fitness,
+                "stopped_by": ga.stopped_by,
+                "fitness": settings.fitness,
+            },
+            "least_squares": result.lm,
+            "outlier_rows": result.outlier_rows,
+            "first_order_check": check,
+            "measurement_frame": result.model.measurement_frame_pose(result.x),
+            "notes": verdict(result),
+        }
+    )
+
+
+def parameters_csv(result) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["name", "unit", "value", "std", "identified"])
+    for p in result.parameters():
+        writer.writerow(
+            [
+                p["name"],
+                p["unit"],
+                repr(p["value"]),
+                "" if p["std"] is None else repr(p["std"]),
+                str(p["identified"]).lower(),
+            ]
+        )
+    return out.getvalue()
+
+
+def markdown(report: dict, has_plot: bool) -> str:
+    res = report["residuals"]
+
+    def cell(v):
+        return "–" if v is None else f"{v:.4f}"
+
+    lines = [
+        f"# Calibration of {report['robot']}",
+        "",
+        f"- measurements: `{report['measurements']['file']}` ({report['measurements']['rows']} rows, "
+        f"{report['measurements']['holdout_rows']} held out)",
+        f"- model: {report['model'].get('subset', report['model']['kind'])} ({report['identifiability']['rank']} of "
+        f"{report['identifiability']['n_parameters']} parameters identifiable, condition number "
+        f"{report['identifiability']['condition_number']:.3g}); method: {report['method']}, seed {report['seed']}",
+        "",
+        "| rows | before RMS mm | after RMS mm | after mean mm | after max mm |",
+        "|---|---|---|---|---|",
+    ]
+    for label in ("train", "holdout"):
+        b, a = res[label]["before"], res[label]["after"]
+        if a["rows"]:
+            lines.append(
+                f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | {cell(a['mean_mm'])} | {cell(a['max_mm'])} |"
+            )
+    lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
+    check = report["first_order_check"]
+    lines += [
+        "",
+        f"First-order model check: largest |ΔP − N·Δx| {check['max_remainder_mm']:.3g} mm over "
+        f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
+        f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic).",
+    ]
+    if has_plot:
+        lines += ["", "![GA convergence](convergence.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def write_calibration(
+    folder: Path,
+    robot,
+    measurements,
+    result,
+    extra: dict | None = None,
+    figures: Callable[[Path, object], None] | None = None,
+) -> dict:
+    """Write every calibration file into ``folder``; return the report.
+
+    Args:
+        figures: called as ``figures(folder, result)`` to draw the figures (e.g.
+            :func:`study.viz.calibration_figures`); None writes none.
+        extra: more report sections, e.g. ``model_choice`` (a
+            :func:`study.crossval.choose_model` result) and ``cross_validation``.
+    """
+    model = result.model
+    report = calibration_report(robot, measurements, result)
+    for key, value in (extra or {}).items():
+        if key == "model_choice":
+            from study.calibration import choice_summary
+
+            value = choice_summary(value)
+        report[key] = clean(value)
+    write_json(folder / "report.json", report)
+    write_json(
+        folder / "parameters.json",
+        {
+            "robot": robot.name,
+            "robot_file": str(robot.spec.source.resolve()),
+            "model": model.describe(),
+            "base_in_measurement_start": model.base_in_measurement,
+            "parameters": result.parameters(),
+        },
+    )
+    (folder / "parameters.csv").write_text(parameters_csv(result), encoding="utf-8")
+    write_json(folder / "timing.json", {k: round(v, 6) for k, v in result.timing_s.items()})
+    write_json(
+        folder / "measurement_frame.json",
+        {
+            "base_in_measurement": model.measurement_frame_pose(result.x),
+            "identified": model.measurement_frame == "unknown",
+        },
+    )
+    pin_model = model.pinocchio_model(result.x)
+    _, tool = model.links(result.x)
+    tool_in_joint6 = None
+    point = None
+    if model.tool_point == "unknown":
+        nominal_tool = robot.tool_in_flange
+        point = (np.linalg.inv(nominal_tool) @ tool)[:3, 3]
+        tool_in_joint6 = robot.model.frames[robot.tool_frame_id].placement.homogeneous
+    (folder / "calibrated.urdf").write_text(
+        calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8"
+    )
+    from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
+
+    if robot.name in DEFAULT_KINEMATICS:  # a UR: also its controller's kinematics format
+        yaml = ur_calibration_yaml(robot, model, result.x)
+        (folder / "calibration.yaml").write_text(yaml, encoding="utf-8")
+    if result.ga is not None:
+        (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
+    if figures is not None:
+        figures(folder, result)
+    has_plot = figures is not None and result.ga is not None
+    (folder / "report.md").write_text(markdown(report, has_plot), encoding="utf-8")
+    return report
+
+
+def load_calibration(folder: Path | str):
+    """Read a calibration folder back: ``(robot, parameterization, x)``.
+
+    Raises:
+        StudyError: the folder or its ``parameters.json`` is missing or malformed.
+    """
+    import json
+
+    from study.calibration import model_from_description
+    from study.errors import ConfigError
+    from study.kinematics import load_robot
+
+    path = Path(folder) / "parameters.json"
+    if not path.is_file():
+        raise ConfigError(
+            f"{path}: not found; expected a folder written by 'study calibrate' or 'study run'"
+        )
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        robot_file = Path(data["robot_file"])
+        robot = load_robot(robot_file if robot_file.is_file() else data["robot"])
+        described = data["model"]
+        start = np.array(data["base_in_measurement_start"], dtype=float)
+        model = model_from_description(robot, described, start)
+        names = [p["name"] for p in data["parameters"]]
+        x = np.array([p["value"] for p in data["parameters"]], dtype=float)
+    except (KeyError, TypeError, ValueError) as error:
+        raise ConfigError(f"{path}: malformed ({type(error).__name__}: {error})") from None
+    if tuple(names) != model.names:
+        raise ConfigError(f"{path}: parameter names do not match a {described['kind']} model")
+    return robot, model, x
+
+
+def _row(label, stats, paper=None):
+    cells = (
+        [
+            label,
+            f"{stats['mean_mm']:.3f}",
+            f"{stats['max_mm']:.3f}",
+            f"{stats['trimmed_mean_mm']:.3f}",
+        ]
+        if "trimmed_mean_mm" in stats
+        else [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", "–"]
+    )
+    if paper:
+        cells += [f"{paper['mean_mm']:.1f}", f"{paper['max_mm']:.1f}"]
+    return "| " + " | ".join(cells) + " |"
+
+
+def study_markdown(report: dict) -> str:
+    """The human-readable report of a study: Table 1 beside the paper's numbers."""
+    s, paper = report["summary"], report["paper"]
+    lines = [
+        f"# Study `{report['name']}` (seed {report['seed']})",
+        "",
+        f"True robot: {report['truth']}. Model: {report['identification']['model']['kind']}, method "
+        f"{report['identification']['method']}, {report['identification']['measurements']['rows']} poses.",
+        "",
+        "## Table 1: absolute position deviation, mm",
+        "",
+        "| trial | point | target (mm) | calibrated | conventional |",
+        "|---|---|---|---|---|",
+    ]
+    for r in report["table1"]:
+        t = ", ".join(f"{v:.1f}" for v in r["target_mm"])
+        lines.append(
+            f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+        )
+    lines += [
+        "",
+        "| | mean | max | trimmed mean | paper mean | paper max |",
+        "|---|---|---|---|---|---|",
+        _row("calibrated", s["calibrated"], paper["calibrated"]),
+        _row("conventional", s["conventional"], paper["conventional"]),
+        "",
+        "## ISO 9283 at the targets, mm",
+        "",
+        "| point | model | AP | RP |",
+        "|---|---|---|---|",
+    ]
+    for point, per in report["iso9283"].items():
+        for model, v in per.items():
+            lines.append(f"| {point} | {model} | {v['AP_mm']:.3f} | {v['RP_mm']:.3f} |")
+    budget = report["error_budget"]
+    ws = report["workspace"]
+    lines += [
+        "",
+        "## Where the remaining error comes from",
+        "",
+        "- static error of the calibrated model at the targets (no repeatability): "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["static_error_mm"].items()),
+        "- the same fit on noise-free measurements (what the model structure leaves): "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["noise_free_fit_static_error_mm"].items()),
+        f"- robot repeatability per trial: sigma {budget['repeatability_sigma_mm']:.4f} mm per axis",
+        f"- over {ws['poses']} random configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
+        f"{ws['after']['rms_mm']:.4f} mm after",
+    ]
+    for kind, c in report["model_comparison"].items():
+        lines.append(
+            f"- the `{kind}` model on the same data: static error "
+            + ", ".join(f"{k} {v:.3f} mm" for k, v in c["static_error_mm"].items())
+            + f", workspace RMS {c['workspace_rms_mm']:.3f} mm"
+        )
+    gap = report["strategies"]
+    lines.append(
+        f"- strategies `{gap['used']}` and `{gap['other']}` end up "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items())
+        + " apart"
+    )
+    vision = report.get("vision")
+    if vision:
+        lines += [
+            "",
+            "## Vision chain: pick loop through the hand-eye homography, mm",
+            "",
+            "| trial | point | calibrated | conventional |",
+            "|---|---|---|---|",
+        ]
+        for r in vision["table"]:
+            lines.append(
+                f"| {r['trial']} | {r['point']} | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+            )
+        lines += [
+            "",
+            "| | mean (all picks) | max (all picks) | mean at targets | H reprojection RMS px | H back-projection RMS mm |",
+            "|---|---|---|---|---|---|",
+        ]
+        for key in ("calibrated", "conventional"):
+            v, h = vision["summary"][key], vision["homography"][key]
+            lines.append(
+                f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |"
+            )
+        lines.append(f"\nPixel-noise floor of a pick: {vision['noise_floor_mm']:.3f} mm mean.")
+    lines += [
+        "",
+        "![trials](trials.png) ![workspace](workspace.png)",
+        "",
+        "![offsets](offsets.png)",
+    ]
+    if report["identification"]["ga"]:
+        lines.append("![GA convergence](convergence.png)")
+    if vision:
+        lines.append("![vision](vision.png)")
+    return "\n".join(lines) + "\n"

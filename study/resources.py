@@ -1,0 +1,94 @@
+"""Where the package's own files are: robots, configs, column mappings, and real data.
+
+One resolver for every file the package ships or reads by name. The robot descriptions
+(``robots/``) and the configs (``configs/``, with ``configs/mappings/``) live at the top
+of the repository; a wheel carries them inside the package as ``study/_share/robots`` and
+``study/_share/configs`` (a setuptools package-dir mapping in ``pyproject.toml``). Either
+way the same call finds them:
+
+- installed from a wheel: ``<site-packages>/study/_share/<name>``;
+- a checkout or an editable install: ``<repository>/<name>``.
+
+Real data files (factory calibrations, FIGAROH's files) are never shipped: they are read
+from a folder the user gives, ``$STUDY_SHARED_DATA``, or, in this repository's checkout,
+``../shared/data`` beside it.
+
+Example:
+    >>> from study.resources import robots_dir, configs_dir
+    >>> (robots_dir() / "ur5.toml").is_file(), (configs_dir() / "paper.toml").is_file()
+    (True, True)
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = [
+    "DATA_ENV",
+    "configs_dir",
+    "data_dir",
+    "find_data_file",
+    "mappings_dir",
+    "robots_dir",
+]
+
+#: The environment variable naming a folder of real data files.
+DATA_ENV = "STUDY_SHARED_DATA"
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def _shipped(name: str) -> Path:
+    """The folder ``name`` of the wheel, else of the checkout the package sits in."""
+    installed = _PACKAGE / "_share" / name
+    if installed.is_dir():
+        return installed
+    return _PACKAGE.parent / name
+
+
+def robots_dir() -> Path:
+    """The folder of robot descriptions (``<name>.toml`` and their URDFs)."""
+    return _shipped("robots")
+
+
+def configs_dir() -> Path:
+    """The folder of study configs (``paper.toml``)."""
+    return _shipped("configs")
+
+
+def mappings_dir() -> Path:
+    """The folder of column mappings (``<name>.toml``)."""
+    return configs_dir() / "mappings"
+
+
+def data_dir() -> Path | None:
+    """The folder of real data: ``$STUDY_SHARED_DATA``, else ``shared/data`` beside the checkout.
+
+    Returns:
+        The folder, or None when neither is there (an installed package with no data).
+    """
+    if os.environ.get(DATA_ENV):
+        return Path(os.environ[DATA_ENV])
+    beside = _PACKAGE.parent.parent / "shared" / "data"
+    return beside if beside.is_dir() else None
+
+
+def find_data_file(name: str) -> tuple[Path | None, list[Path]]:
+    """A real data file by name, and the folders that were looked in.
+
+    Args:
+        name: the file's name, e.g. ``"ur_real_calibration_ur5_tungkw.yaml"``.
+
+    Returns:
+        ``(path, looked_in)``: the file, or None when it is not found, and the folders
+        searched (for an error message that says where it looked).
+    """
+    looked = []
+    if os.environ.get(DATA_ENV):
+        looked.append(Path(os.environ[DATA_ENV]))
+    looked.append(_PACKAGE.parent.parent / "shared" / "data")
+    for folder in looked:
+        if (folder / name).is_file():
+            return folder / name, looked
+    return None, looked

@@ -1,0 +1,68 @@
+"""The 3-D scene of a study run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ._plots import convergence_plot, offsets_plot, trials_plot, vision_plot, workspace_plot
+
+
+def study_scene(path: Path, study, artefacts: dict) -> None:
+    """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
+    from ._scene import TRUE_COLOR, SceneFrame, compensated_posture, write_scene
+
+    robot, truth, result = study.robot, study.truth, artefacts["result"]
+    calibrated_model = result.model.pinocchio_model(result.x)
+    postures, frames, targets, reached = [], [], [], []
+    for name, c in artefacts["commands"].items():
+        q = c["calibrated"]
+        posture, tool_frames = compensated_posture(robot, calibrated_model, name, q)
+        postures.append(posture)
+        frames += [*tool_frames, SceneFrame(f"{name} true", truth.tool_pose(q), TRUE_COLOR)]
+        targets.append(c["pose"][:3, 3])
+        reached.append(truth.tool_position(c["conventional"]))
+    # the measurement poses, coloured by their residual after calibration (viridis, 0 to max)
+    from matplotlib import colormaps
+
+    measured = artefacts["measured"]
+    residual = np.linalg.norm(
+        result.model.positions(measured.q, result.x) - measured.positions_m, axis=1
+    )
+    colors = colormaps["viridis"](residual / max(float(residual.max()), 1e-12))[:, :3]
+    write_scene(
+        path,
+        robot,
+        postures,
+        frames,
+        np.array(targets),
+        np.array(reached),
+        magnify=100.0,
+        points_m=measured.positions_m,
+        point_colors=colors,
+        title=f"study {study.config.name}: nominal-model errors; points by residual after (≤ {residual.max() * 1e3:.3f} mm)",
+    )
+
+
+def calibration_figures(folder: Path, result) -> None:
+    """The figures of a calibration folder: the GA's convergence, when a GA ran."""
+    if result.ga is not None:
+        convergence_plot(result, folder / "convergence.png")
+
+
+def study_figures(folder: Path, report: dict, artefacts: dict, study) -> None:
+    """The figures of a study folder: convergence, trials, workspace, offsets, vision, scene.
+
+    Pass it as ``figures`` to :func:`study.experiment.run_study` or ``run_sweep``.
+    """
+    result = artefacts["result"]
+    calibration_figures(folder / "calibration", result)
+    calibration_figures(folder, result)
+    trials_plot(report, folder / "trials.png")
+    workspace_plot(artefacts["before"], artefacts["after"], folder / "workspace.png")
+    offsets_plot(result, artefacts["x_reference"], folder / "offsets.png")
+    if artefacts.get("vision"):
+        vision_plot(artefacts["vision"], folder / "vision.png")
+    if study.config.experiment.scene:
+        study_scene(folder / "scene.html", study, artefacts)

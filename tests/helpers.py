@@ -1,0 +1,89 @@
+"""Helpers for the tests: simulated measurements, the CLI in a subprocess, real data files."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from study.measurements import Measurements
+from study.resources import DATA_ENV, data_dir
+from study.simulation import MeasuringDevice, make_truth
+
+REPO = Path(__file__).resolve().parent.parent
+#: The folder of real data files: $STUDY_SHARED_DATA, else ../shared/data beside the checkout.
+SHARED_DATA = data_dir() or REPO.parent / "shared" / "data"
+
+
+def data_file(name: str) -> Path:
+    """The real data file ``name``; the calling test is skipped, saying where it looked, when absent."""
+    path = SHARED_DATA / name
+    if not path.is_file():
+        pytest.skip(f"real data file {name} not found in {SHARED_DATA} (set ${DATA_ENV})")
+    return path
+
+
+def has_data(name: str) -> bool:
+    """Whether the real data file ``name`` is there (for ``skipif``)."""
+    return (SHARED_DATA / name).is_file()
+
+
+def simulate(robot, truth_spec="offsets", poses=50, noise_m=2e-5, seed=0, outlier_fraction=0.0):
+    """Measurements of a hidden true robot, and the truth."""
+    truth = make_truth(robot, truth_spec, np.random.default_rng(seed))
+    rng = np.random.default_rng(seed + 1)
+    q = robot.sample_configurations(poses, rng)
+    device = MeasuringDevice(noise_m=noise_m, outlier_fraction=outlier_fraction)
+    positions, _, outliers = device.measure(truth.tool_pose(q), rng)
+    return Measurements.from_arrays(q, positions, source="<test>"), truth, outliers
+
+
+def fresh_rms_mm(robot, truth, result, n=300, seed=99):
+    """RMS over fresh noise-free configurations of |true − calibrated| tool position, mm."""
+    q = robot.sample_configurations(n, np.random.default_rng(seed))
+    calibrated = robot.tool_position(q, model=result.model.pinocchio_model(result.x))
+    return float(np.sqrt(np.mean(np.sum((calibrated - truth.tool_position(q)) ** 2, axis=1)))) * 1e3
+
+
+CLI_TIMEOUT_S = 300
+
+
+def run_cli(args: list[str], cwd: Path, check: bool = False) -> subprocess.CompletedProcess:
+    """``python -m study ARGS`` in ``cwd``, the environment (STUDY_CACHE_DIR too) unchanged.
+
+    With ``check``, a non-zero exit status fails the test with the command's stderr.
+    """
+    done = subprocess.run(
+        [sys.executable, "-m", "study", *args],
+        cwd=cwd,
+        env=dict(os.environ),
+        capture_output=True,
+        text=True,
+        timeout=CLI_TIMEOUT_S,
+    )
+    if check:
+        assert done.returncode == 0, done.stderr
+    return done
+
+
+def small_config_text(poses: int = 30, generations: int = 40) -> str:
+    """configs/paper.toml cut down to run in seconds: few poses and generations, no model
+    comparison, scene or camera."""
+    text = (REPO / "configs" / "paper.toml").read_text(encoding="utf-8")
+    text = text[: text.index("[camera]")]
+    replacements = {
+        r"(?m)^poses = \d+": f"poses = {poses}",
+        r"(?m)^generations = \d+": f"generations = {generations}",
+        r"(?m)^workspace_poses = \d+": "workspace_poses = 50",
+        r"(?m)^compare_models = .*$": "compare_models = []",
+        r"(?m)^scene = .*$": "scene = false",
+    }
+    for pattern, new in replacements.items():
+        text, count = re.subn(pattern, new, text)
+        assert count == 1, pattern
+    return text
