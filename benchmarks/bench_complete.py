@@ -24,8 +24,9 @@ import numpy as np
 import pinocchio as pin
 
 from study import load_robot
-from study.calibration import CalibrationSettings, build_model, calibrate
+from study.calibration import CalibrationSettings, calibrate
 from study.measurements import Measurements
+from study.models import build_model
 from study.simulation import MeasuringDevice, make_truth
 
 TRUTHS = ("factory:tungkw", "factory:foodbanana", "factory:calibconf")

@@ -24,8 +24,9 @@ from pathlib import Path
 from tqdm import tqdm
 
 from study import load_robot
-from study.calibration import CANDIDATES, FAST_SETTINGS, holdout_check, kfold_residuals
+from study.calibration import FAST_SETTINGS, holdout_check, kfold_residuals
 from study.measurements import read_measurements
+from study.models import CANDIDATES
 from study.resources import data_dir
 
 BAR_MM = 4.0

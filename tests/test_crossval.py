@@ -10,20 +10,17 @@ from helpers import SHARED_DATA
 
 from study import IdentificationError, load_robot
 from study.calibration import (
-    CANDIDATES,
     FAST_SETTINGS,
-    SubsetParameterization,
     calibrate,
     choose_model,
     fit,
     fold_indices,
-    frame_and_tool_only,
     holdout_check,
     kfold_residuals,
     noise_per_axis_mm,
 )
 from study.measurements import Measurements, read_measurements
-from study.models import Parameterization
+from study.models import CANDIDATES, Parameterization, SubsetParameterization, frame_and_tool_only
 from study.simulation import MeasuringDevice, make_truth
 
 SEED = 7
@@ -267,7 +264,7 @@ def test_real_file_noise_estimate(figaroh):
 
 
 def test_model_from_description_round_trip(ur5):
-    from study.calibration import model_from_description
+    from study.models import model_from_description
 
     data = tracker_measurements(ur5, ur5.model, 12, 0.0, SEED + 6)
     rng = np.random.default_rng(SEED + 6)

@@ -47,7 +47,11 @@ def test_rp_per_sigma_matches_sampling():
 
 def test_study_run_writes_every_file_and_reproduces_table1(tmp_path):
     report = run_study(
-        small_config(scene=False), tmp_path / "run", force=False, progress=False, figures=study_figures
+        small_config(scene=False),
+        tmp_path / "run",
+        force=False,
+        progress=False,
+        figures=study_figures,
     )
     folder = tmp_path / "run"
     for name in (

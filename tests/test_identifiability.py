@@ -82,8 +82,8 @@ def test_identifiable_set_has_the_full_rank(robot):
     # on each kind of Jacobian the calibrations use, the chosen columns alone carry the rank
     from helpers import simulate
 
-    from study.calibration import build_model, stacked_jacobian
-    from study.models import WithOrientation
+    from study.calibration import stacked_jacobian
+    from study.models import WithOrientation, build_model
 
     for kind, frame in (("dh", "known"), ("complete", "known"), ("complete", "unknown")):
         measurements, _, _ = simulate(robot, "factory:tungkw", poses=30, seed=1)

@@ -7,12 +7,12 @@ import pinocchio as pin
 import pytest
 from helpers import fresh_rms_mm, simulate
 
-from study.calibration import CalibrationSettings, GASettings, build_model, calibrate
+from study.calibration import CalibrationSettings, GASettings, calibrate
 from study.calibration._calibrate import _fitness_function
 from study.errors import IdentificationError
 from study.export import load_calibration, output_folder, write_calibration
 from study.measurements import Measurements
-from study.models import Parameterization
+from study.models import Parameterization, build_model
 
 NOISE_M = 2e-5
 POSITION_TOL_M = 1e-9

@@ -6,13 +6,12 @@ import scipy.optimize
 from helpers import simulate
 
 from study.calibration import (
-    build_model,
     check_identifiable,
     effective_sigma,
     least_squares,
     stacked_jacobian,
 )
-from study.models import WithOrientation
+from study.models import WithOrientation, build_model
 
 #: The two solvers stop on their own tolerances (1e-12 of the cost): their minimisers agree
 #: to about 1e-7 of the parameters' prior sigmas; this bound leaves room.

@@ -9,7 +9,6 @@ import pytest
 from helpers import SHARED_DATA
 
 from study import load_robot
-from study.calibration import frame_and_tool_only
 from study.export import (
     AXES,
     UR10E_DEFAULT_KINEMATICS,
@@ -23,7 +22,7 @@ from study.export import (
     ur_calibration_yaml,
 )
 from study.kinematics import UR5_DEFAULT_KINEMATICS, UR_JOINTS
-from study.models import Parameterization
+from study.models import Parameterization, frame_and_tool_only
 from study.simulation import FACTORY_FILES, factory_truth
 
 POSITION_TOL_M = 1e-9

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import Parameterization, kabsch
+from study.models import Parameterization
 
 from ._ga import GAResult, GASettings, run_ga
 from ._identifiability import IdentifiabilityReport, analyse
@@ -476,21 +476,6 @@ def calibrate(
         settings,
         timing,
     )
-
-
-def build_model(robot, measurements, kind="dh", measurement_frame="known", tool_point="known"):
-    """The parameterization for these measurements; an unknown frame starts from a Kabsch fit.
-
-    Args:
-        robot: a :class:`study.robot.Robot`.
-        measurements: a :class:`study.measurements.Measurements`.
-        kind: ``"dh"`` or ``"complete"``.
-        measurement_frame, tool_point: ``"known"`` or ``"unknown"``.
-    """
-    base_in_measurement = None
-    if measurement_frame == "unknown":
-        base_in_measurement = kabsch(robot.tool_position(measurements.q), measurements.positions_m)
-    return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
 
 
 def fit_subspace(

@@ -38,196 +38,18 @@ Example (a simulated UR5 cell with a tracker at an unknown pose):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import AtPoses
+from study.models import CANDIDATES, build_model
 
-from ._calibrate import CalibrationSettings, build_model, calibrate, residual_stats_mm, split_rows
+from ._calibrate import CalibrationSettings, calibrate, residual_stats_mm, split_rows
 
 #: Least squares only, plain loss: fast and deterministic, for the many fits of a CV.
 FAST_SETTINGS = CalibrationSettings(method="lm", loss="linear")
 #: The default selection rule: the simplest candidate within one standard error of the best.
 RULES = ("one_se", "min")
-
-
-# --- fitting a subset of a parameterization --------------------------------------------
-class SubsetParameterization:
-    """A :class:`~study.parameterization.Parameterization` with only some parameters free.
-
-    The others are held at zero (their nominal value). Every method takes and returns the
-    reduced vector x (shape (n,)), in the order of ``names``.
-
-    Args:
-        base: the full parameterization.
-        free: the names (or indices) of the parameters to fit.
-        label: a short name for reports (default ``"subset"``).
-
-    Example:
-        >>> from study import load_robot
-        >>> from study.models import Parameterization
-        >>> full = Parameterization(load_robot("ur5"), "dh", None, "unknown", "unknown")
-        >>> model = frame_and_tool_only(full)
-        >>> model.n, full.n, model.names[:2]
-        (9, 33, ('tool_x_m', 'tool_y_m'))
-    """
-
-    def __init__(self, base, free: Sequence, label: str = "subset"):
-        names = list(base.names)
-        index = []
-        for item in free:
-            if isinstance(item, str):
-                if item not in names:
-                    raise IdentificationError(
-                        f"parameter {item!r} is not in the {base.kind} model; names are {', '.join(names)}"
-                    )
-                index.append(names.index(item))
-            else:
-                index.append(int(item))
-        if len(set(index)) != len(index) or not all(0 <= i < base.n for i in index):
-            raise IdentificationError(
-                f"free parameters {list(free)!r}: expected distinct parameters of the {base.kind} model"
-            )
-        self.base = base
-        self.label = label
-        self.index = np.array(sorted(index), dtype=int)
-        self.names = tuple(base.names[i] for i in self.index)
-        self.units = tuple(base.units[i] for i in self.index)
-        self.is_angle = np.asarray(base.is_angle)[self.index]
-        self.n = len(self.index)
-
-    # what the base model is, passed through
-    robot = property(lambda self: self.base.robot)
-    kind = property(lambda self: self.base.kind)
-    measurement_frame = property(lambda self: self.base.measurement_frame)
-    tool_point = property(lambda self: self.base.tool_point)
-    base_in_measurement = property(lambda self: self.base.base_in_measurement)
-    tool_in_flange = property(lambda self: self.base.tool_in_flange)
-
-    def full(self, x: np.ndarray) -> np.ndarray:
-        """Shape (base.n,) (or (P, base.n) for x (P, n)): x in the base model's vector, zeros elsewhere."""
-        x = np.asarray(x, float)
-        out = np.zeros(x.shape[:-1] + (self.base.n,))
-        out[..., self.index] = x
-        return out
-
-    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3): the measured points predicted for q (N, 6) and x (n,), m."""
-        return self.base.positions(q, self.full(x))
-
-    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n): ∂P/∂x."""
-        return self.base.jacobians(q, self.full(x))[:, :, self.index]
-
-    def at(self, q: np.ndarray) -> AtPoses:
-        """This model at fixed poses: ``positions(x)`` (N, 3), ``jacobians(x)`` (N, 3, n)."""
-        base = self.base.at(q)
-        return AtPoses(
-            lambda x: base.positions(self.full(x)),
-            lambda x: base.jacobians(self.full(x))[:, :, self.index],
-        )
-
-    def batch(self, q: np.ndarray):
-        """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA."""
-        positions_of = self.base.batch(q)
-        return lambda x: positions_of(self.full(np.atleast_2d(x)))
-
-    def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
-        return self.base.prior_sigma(length_m, angle_rad)[self.index]
-
-    def links(self, x: np.ndarray):
-        return self.base.links(self.full(x))
-
-    def pinocchio_model(self, x: np.ndarray):
-        return self.base.pinocchio_model(self.full(x))
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        return self.base.measurement_frame_pose(self.full(x))
-
-    def offsets(self, x: np.ndarray):
-        return self.base.offsets(self.full(x))
-
-    def describe(self) -> dict:
-        out = dict(self.base.describe())
-        out.update(
-            n_parameters=self.n,
-            subset=self.label,
-            free_parameters=list(self.names),
-            base_n_parameters=self.base.n,
-        )
-        return out
-
-
-def frame_and_tool_only(base) -> SubsetParameterization:
-    """Only the measurement frame (if unknown) and the measured point (if unknown) free."""
-    free = [
-        name
-        for name in base.names
-        if name.startswith("frame_") or (name.startswith("tool_") and name.endswith("_m"))
-    ]
-    if not free:
-        raise IdentificationError(
-            "frame+tool: the model has neither an unknown measurement frame nor an unknown tool point"
-        )
-    return SubsetParameterization(base, free, "frame+tool")
-
-
-def _dh_frame_tool(robot, measurements, kind="dh"):
-    return build_model(robot, measurements, kind, "unknown", "unknown")
-
-
-def _nominal(robot, measurements):
-    return SubsetParameterization(
-        build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal"
-    )
-
-
-def _frame_tool(robot, measurements):
-    return frame_and_tool_only(_dh_frame_tool(robot, measurements))
-
-
-def _theta_frame_tool(robot, measurements):
-    base = _dh_frame_tool(robot, measurements)
-    free = [n for n in base.names if n.startswith(("frame_", "tool_", "d_theta_rad"))]
-    return SubsetParameterization(base, free, "theta+frame+tool")
-
-
-def _complete_frame_tool(robot, measurements):
-    return _dh_frame_tool(robot, measurements, "complete")
-
-
-#: name -> model_factory(robot, measurements), simplest first. ``nominal`` fits nothing.
-CANDIDATES: dict[str, Callable] = {
-    "nominal": _nominal,
-    "frame+tool": _frame_tool,
-    "theta+frame+tool": _theta_frame_tool,
-    "dh+frame+tool": _dh_frame_tool,
-    "complete+frame+tool": _complete_frame_tool,
-}
-
-
-def model_from_description(robot, described: dict, base_in_measurement=None):
-    """The parameterization a ``describe()`` dict names (as ``parameters.json`` stores it).
-
-    A plain :class:`~study.parameterization.Parameterization`, or a
-    :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
-    """
-    from study.models import Parameterization
-
-    base = Parameterization(
-        robot,
-        described["kind"],
-        base_in_measurement,
-        described["measurement_frame"],
-        described["tool_point"],
-    )
-    if "free_parameters" not in described:
-        return base
-    return SubsetParameterization(
-        base, described["free_parameters"], described.get("subset", "subset")
-    )
 
 
 # --- fitting and predicting ------------------------------------------------------------
@@ -265,7 +87,7 @@ def kfold_residuals(
     robot,
     measurements,
     settings: CalibrationSettings = FAST_SETTINGS,
-    model_factory=_dh_frame_tool,
+    model_factory=CANDIDATES["dh+frame+tool"],
     k: int = 5,
     seed: int = 0,
 ) -> dict:
@@ -365,7 +187,7 @@ def repeated_kfold(
     robot,
     measurements,
     settings: CalibrationSettings = FAST_SETTINGS,
-    model_factory=_dh_frame_tool,
+    model_factory=CANDIDATES["dh+frame+tool"],
     k: int = 5,
     seed: int = 0,
     repeats: int = 1,

@@ -17,10 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from study.calibration import CalibrationSettings, GASettings, build_model, calibrate, fit_subspace
+from study.calibration import CalibrationSettings, GASettings, calibrate, fit_subspace
 from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
 from study.export import calibration_report, study_markdown, write_calibration, write_json
 from study.measurements import Measurements
+from study.models import build_model
+from study.simulation import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean  # noqa: F401
 from study.vision import vision_section
 
 from ._config import StudyConfig
@@ -29,7 +31,6 @@ PAPER_TABLE1 = {
     "calibrated": {"mean_mm": 0.8, "max_mm": 1.2},
     "conventional": {"mean_mm": 3.2, "max_mm": 5.0},
 }
-from study.simulation._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean  # noqa: F401
 
 
 def calibration_settings(config: StudyConfig) -> CalibrationSettings:

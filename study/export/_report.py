@@ -242,9 +242,9 @@ def load_calibration(folder: Path | str):
     """
     import json
 
-    from study.calibration import model_from_description
     from study.errors import ConfigError
     from study.kinematics import load_robot
+    from study.models import model_from_description
 
     path = Path(folder) / "parameters.json"
     if not path.is_file():

@@ -6,6 +6,7 @@ from ._errormodel import (
     linearisation_check,
     measured_points_by_pinocchio,
 )
+from ._orientation import WithOrientation
 from ._parameterization import (
     ERROR_AXES,
     FRAME_SIGMA,
@@ -13,25 +14,31 @@ from ._parameterization import (
     TOOL_POINT_SIGMA_M,
     AtPoses,
     Parameterization,
-    WithOrientation,
     dh_link,
     error_transform,
     kabsch,
 )
+from ._registry import CANDIDATES, build_model, model_from_description
+from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
     "AtPoses",
+    "CANDIDATES",
     "ERROR_AXES",
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
     "Parameterization",
+    "SubsetParameterization",
     "SymbolicModel",
     "TOOL_POINT_SIGMA_M",
     "WithOrientation",
+    "build_model",
     "dh_link",
     "error_transform",
     "first_order_check",
+    "frame_and_tool_only",
     "kabsch",
     "linearisation_check",
     "measured_points_by_pinocchio",
+    "model_from_description",
 ]

@@ -30,15 +30,6 @@ import pinocchio as pin
 
 from study.errors import ConfigError
 from study.kinematics import N_JOINTS, DHOffsets, parameter_is_angle
-from study.resources import DATA_ENV, find_data_file
-
-FACTORY_FILES = {
-    "tungkw": "ur_real_calibration_ur5_tungkw.yaml",
-    "foodbanana": "ur_real_calibration_ur5_foodbanana.yaml",
-    "calibconf": "ur_real_calibration_ur5_calibconf_issue179.yaml",
-}
-
-
 from study.kinematics._ur import (  # noqa: F401
     UR5_DEFAULT_KINEMATICS,
     UR5_STANDARD_DH,
@@ -52,6 +43,13 @@ from study.kinematics._ur import (  # noqa: F401
     standard_dh_chain,
     ur_yaml_chain,
 )
+from study.resources import DATA_ENV, find_data_file
+
+FACTORY_FILES = {
+    "tungkw": "ur_real_calibration_ur5_tungkw.yaml",
+    "foodbanana": "ur_real_calibration_ur5_foodbanana.yaml",
+    "calibconf": "ur_real_calibration_ur5_calibconf_issue179.yaml",
+}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,92 @@
+"""Calibration models by name: building one for a data set, and one back from its description.
+
+:func:`build_model` makes the parameterization a fit starts from (an unknown measurement
+frame starts from a Kabsch alignment of the nominal tool points to the measured ones).
+:data:`CANDIDATES` holds the standard models of cross-validation, simplest first, each a
+``model_factory(robot, measurements)``, called on the training rows only:
+
+``nominal``: the nominal arm and tool, the frame by Kabsch alignment (nothing fitted);
+``frame+tool``: the measurement frame and the measured point, the arm held at nominal;
+``theta+frame+tool``: plus the six joint zero offsets Δθ (those the data can see);
+``dh+frame+tool``: plus every identifiable modified-D-H offset;
+``complete+frame+tool``: the complete model (a 6-D error on every link), identifiable part.
+
+:func:`model_from_description` rebuilds a model from the ``describe()`` dict that
+``parameters.json`` stores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ._parameterization import Parameterization, kabsch
+from ._subset import SubsetParameterization, frame_and_tool_only
+
+
+def build_model(robot, measurements, kind="dh", measurement_frame="known", tool_point="known"):
+    """The parameterization for these measurements; an unknown frame starts from a Kabsch fit.
+
+    Args:
+        robot: a :class:`study.robot.Robot`.
+        measurements: a :class:`study.measurements.Measurements`.
+        kind: ``"dh"`` or ``"complete"``.
+        measurement_frame, tool_point: ``"known"`` or ``"unknown"``.
+    """
+    base_in_measurement = None
+    if measurement_frame == "unknown":
+        base_in_measurement = kabsch(robot.tool_position(measurements.q), measurements.positions_m)
+    return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
+
+
+def _dh_frame_tool(robot, measurements, kind="dh"):
+    return build_model(robot, measurements, kind, "unknown", "unknown")
+
+
+def _nominal(robot, measurements):
+    return SubsetParameterization(
+        build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal"
+    )
+
+
+def _frame_tool(robot, measurements):
+    return frame_and_tool_only(_dh_frame_tool(robot, measurements))
+
+
+def _theta_frame_tool(robot, measurements):
+    base = _dh_frame_tool(robot, measurements)
+    free = [n for n in base.names if n.startswith(("frame_", "tool_", "d_theta_rad"))]
+    return SubsetParameterization(base, free, "theta+frame+tool")
+
+
+def _complete_frame_tool(robot, measurements):
+    return _dh_frame_tool(robot, measurements, "complete")
+
+
+#: name -> model_factory(robot, measurements), simplest first. ``nominal`` fits nothing.
+CANDIDATES: dict[str, Callable] = {
+    "nominal": _nominal,
+    "frame+tool": _frame_tool,
+    "theta+frame+tool": _theta_frame_tool,
+    "dh+frame+tool": _dh_frame_tool,
+    "complete+frame+tool": _complete_frame_tool,
+}
+
+
+def model_from_description(robot, described: dict, base_in_measurement=None):
+    """The parameterization a ``describe()`` dict names (as ``parameters.json`` stores it).
+
+    A plain :class:`~study.parameterization.Parameterization`, or a
+    :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
+    """
+    base = Parameterization(
+        robot,
+        described["kind"],
+        base_in_measurement,
+        described["measurement_frame"],
+        described["tool_point"],
+    )
+    if "free_parameters" not in described:
+        return base
+    return SubsetParameterization(
+        base, described["free_parameters"], described.get("subset", "subset")
+    )
