@@ -15,9 +15,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import itertools
-import math
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -26,6 +24,7 @@ from pathlib import Path
 from study.calibration import GASettings
 from study.errors import ConfigError, StudyError
 from study.resources import configs_dir
+from study.validation import Field, check_value, type_ok, unknown_key
 
 #: The paper's points A and B, mm, in the robot's base frame (tool pointing down).
 PAPER_TARGETS_MM = {"A": (515.5, 0.0, 132.5), "B": (432.3, 256.7, 132.5)}
@@ -156,45 +155,24 @@ _MAXIMUM = {
 }
 #: Top-level keys that may be given as a list (a sweep); see :func:`sweep_keys`.
 _TOP_LEVEL_SWEEPS = ("seed", "robot", "name")
+#: Smallest similarity of a suggested key to an unknown one (a little looser than the default).
+_CUTOFF = 0.5
 
 
-def _type_ok(value, kind) -> bool:
-    if kind is bool:
-        return isinstance(value, bool)
-    if kind is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if kind is float:
-        return (
-            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-        )
-    if kind is str:
-        return isinstance(value, str)
-    return isinstance(value, typing.get_origin(kind) or kind)
+def _field(key: str, kind) -> Field:
+    """What the validator checks of ``key`` (of type ``kind``): its kind and its range."""
+    return Field(
+        kind,
+        above=0 if key in _POSITIVE else None,
+        minimum=_MINIMUM.get(key, 0 if key in _NON_NEGATIVE else None),
+        maximum=_MAXIMUM.get(key),
+        fraction=key in _FRACTIONS,
+        choices=_CHOICES.get(key),
+    )
 
 
 def _check_value(key: str, value, kind, where: str) -> None:
-    if not _type_ok(value, kind):
-        raise ConfigError(
-            f"{where}: key {key!r}: expected {getattr(kind, '__name__', kind)}, found {type(value).__name__} {value!r}"
-        )
-    if key in _POSITIVE and value <= 0:
-        raise ConfigError(f"{where}: key {key!r}: expected a value > 0, found {value!r}")
-    if key in _MINIMUM and value < _MINIMUM[key]:
-        raise ConfigError(
-            f"{where}: key {key!r}: expected at least {_MINIMUM[key]}, found {value!r}"
-        )
-    if key in _MAXIMUM and value > _MAXIMUM[key]:
-        raise ConfigError(
-            f"{where}: key {key!r}: expected at most {_MAXIMUM[key]:g}, found {value!r}"
-        )
-    if key in _NON_NEGATIVE and value < 0:
-        raise ConfigError(f"{where}: key {key!r}: expected a value >= 0, found {value!r}")
-    if key in _FRACTIONS and not 0 <= value <= 1:
-        raise ConfigError(f"{where}: key {key!r}: expected a fraction in [0, 1], found {value!r}")
-    if key in _CHOICES and value not in _CHOICES[key]:
-        raise ConfigError(
-            f"{where}: key {key!r}: expected one of {', '.join(_CHOICES[key])}, found {value!r}"
-        )
+    check_value(key, value, _field(key, kind), where)
 
 
 def _check_sweep(key: str, values: list, kind, where: str) -> None:
@@ -213,9 +191,7 @@ def _check_sweep(key: str, values: list, kind, where: str) -> None:
 
 
 def _unknown(key: str, allowed, where: str) -> ConfigError:
-    near = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.5)
-    hint = f"; did you mean {near[0]!r}?" if near else f"; valid keys: {', '.join(sorted(allowed))}"
-    return ConfigError(f"{where}: unknown key {key!r}{hint}")
+    return unknown_key(key, allowed, where, cutoff=_CUTOFF)
 
 
 def _section(cls, table: dict, where: str):
@@ -245,7 +221,7 @@ def _check_targets(targets, where: str) -> None:
     if not targets:
         raise ConfigError(f"{where}: key 'targets_mm': expected at least one target")
     for name, xyz in targets.items():
-        if not (isinstance(xyz, list) and len(xyz) == 3 and all(_type_ok(v, float) for v in xyz)):
+        if not (isinstance(xyz, list) and len(xyz) == 3 and all(type_ok(v, float) for v in xyz)):
             raise ConfigError(
                 f"{where}: key 'targets_mm.{name}': expected [x, y, z] in mm, found {xyz!r}"
             )

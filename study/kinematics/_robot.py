@@ -30,7 +30,6 @@ Example:
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from dataclasses import dataclass
 from functools import cached_property
@@ -41,6 +40,7 @@ import pinocchio as pin
 
 from study.errors import ConfigError, RobotError
 from study.resources import robots_dir
+from study.validation import check_keys, check_type
 
 from ._dh import N_JOINTS, DHOffsets, DHTable, frame_poses, link_transform
 from ._urdf import check_urdf
@@ -111,14 +111,6 @@ def _floats(table: dict, key: str, where: str, n: int = N_JOINTS) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
-def _check_keys(table: dict, allowed: set[str], where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            near = difflib.get_close_matches(key, sorted(allowed), n=1)
-            hint = f"; did you mean {near[0]!r}?" if near else f"; valid keys: {sorted(allowed)}"
-            raise ConfigError(f"{where}: unknown key {key!r}{hint}")
-
-
 def read_spec(name_or_path: str | Path) -> RobotSpec:
     """Read and validate a robot description (a name in ``robots/`` or a TOML path)."""
     path = _resolve_spec_path(name_or_path)
@@ -126,15 +118,14 @@ def read_spec(name_or_path: str | Path) -> RobotSpec:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
-    _check_keys(raw, _SPEC_KEYS, str(path))
+    check_keys(raw, _SPEC_KEYS, str(path))
     for key in ("name", "urdf", "base_frame", "tool_frame"):
-        if not isinstance(raw.get(key), str):
-            raise ConfigError(f"{path}: key {key!r} must be a string, found {raw.get(key)!r}")
+        check_type(key, raw.get(key), str, str(path))
     limits, dh = raw.get("limits"), raw.get("dh")
     if not isinstance(limits, dict) or not isinstance(dh, dict):
         raise ConfigError(f"{path}: tables [limits] and [dh] are required")
-    _check_keys(limits, {"lower_rad", "upper_rad"}, f"{path} [limits]")
-    _check_keys(dh, {"alpha_rad", "a_m", "theta_rad", "d_m"}, f"{path} [dh]")
+    check_keys(limits, {"lower_rad", "upper_rad"}, f"{path} [limits]")
+    check_keys(dh, {"alpha_rad", "a_m", "theta_rad", "d_m"}, f"{path} [dh]")
     lower = _floats(limits, "lower_rad", f"{path} [limits]")
     upper = _floats(limits, "upper_rad", f"{path} [limits]")
     if np.any(lower >= upper):

@@ -7,17 +7,22 @@ is the distance between where the true robot's tool ends and where the object re
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from study.calibration import CalibrationResult
 from study.compensation import compensate, solve_ik, tool_down_pose
 
-from ._camera import CameraSettings, calibrate_hand_eye, homography_report, pick_loop
+from ._handeye import calibrate_hand_eye, homography_report
+from ._pick import pick_loop
+from ._settings import CameraSettings
 
 RANDOM_PICKS = 20
 
 
 def _mover(study, result, jitter_sigma_m: float, rng):
-    """points (K, 3) -> where the true tool ends when the robot, by its model, goes there."""
+    """Points (K, 3) -> where the true tool ends when the robot, by its model, goes there."""
     robot, truth = study.robot, study.truth
 
     def move(points):
@@ -37,8 +42,17 @@ def _mover(study, result, jitter_sigma_m: float, rng):
     return move
 
 
-def vision_section(study, result) -> dict:
-    """The ``vision`` section of a study report."""
+def vision_section(study: Any, result: CalibrationResult) -> dict:
+    """The ``vision`` section of a study report.
+
+    Args:
+        study: the :class:`study.experiment.Study` (its config, robot, truth and seeded
+            generators).
+        result: the study's calibration.
+
+    Returns:
+        The section: camera settings, homography reports, the pick table and summaries.
+    """
     from study.simulation import RP_PER_SIGMA
 
     config = study.config
