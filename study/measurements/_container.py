@@ -1,0 +1,148 @@
+"""The validated container of measured poses: joint angles, tool points, orientations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from study.errors import MeasurementError
+
+
+def _find_duplicates(q: np.ndarray, rows: np.ndarray) -> tuple[tuple[int, int], ...]:
+    """Pairs (first line, later line) of rows with identical joint angles."""
+    first: dict[tuple[float, ...], int] = {}
+    pairs = []
+    for i, key in enumerate(map(tuple, q.tolist())):
+        if key in first:
+            pairs.append((int(rows[first[key]]), int(rows[i])))
+        else:
+            first[key] = i
+    return tuple(pairs)
+
+
+def _frozen_array(value: ArrayLike, width: int, name: str, source: str) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise MeasurementError(f"{source}: {name} is not an array of numbers") from None
+    if array.ndim != 2 or array.shape[1] != width:
+        raise MeasurementError(f"{source}: {name} has shape {array.shape}; expected (N, {width})")
+    if not np.all(np.isfinite(array)):
+        raise MeasurementError(f"{source}: {name} holds NaN or inf; expected finite numbers")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """Measured poses: joint angles and tool points, with where each came from.
+
+    Arrays are read-only copies.
+
+    Attributes:
+        q: shape (N, 6), joint angles, rad.
+        positions_m: shape (N, 3), measured tool points, m (base or device frame).
+        quaternions: shape (N, 4), measured tool orientations (w, x, y, z), norm within
+            ``QUATERNION_NORM_TOL`` of 1 as read (not renormalised), or None.
+        rows: shape (N,), int, the 1-based line of each row in the file (header = line 1);
+            default 2..N+1.
+        source: the file path as given (or a label such as ``"<memory>"``).
+        duplicates: pairs (first line, later line) of rows with identical ``q``; reported,
+            not dropped. Default (None): computed from ``q``.
+    """
+
+    q: np.ndarray
+    positions_m: np.ndarray
+    quaternions: np.ndarray | None = None
+    rows: np.ndarray | None = None
+    source: str = "<memory>"
+    duplicates: tuple[tuple[int, int], ...] | None = None
+
+    def __post_init__(self) -> None:
+        source = str(self.source)
+        q = _frozen_array(self.q, 6, "q", source)
+        n = q.shape[0]
+        positions = _frozen_array(self.positions_m, 3, "positions_m", source)
+        if positions.shape[0] != n:
+            raise MeasurementError(
+                f"{source}: positions_m has {positions.shape[0]} rows; expected {n} (as q)"
+            )
+        quats = self.quaternions
+        if quats is not None:
+            quats = _frozen_array(quats, 4, "quaternions", source)
+            if quats.shape[0] != n:
+                raise MeasurementError(
+                    f"{source}: quaternions has {quats.shape[0]} rows; expected {n} (as q)"
+                )
+        rows = np.arange(2, n + 2) if self.rows is None else np.array(self.rows)
+        if rows.shape != (n,) or not np.issubdtype(rows.dtype, np.integer):
+            raise MeasurementError(
+                f"{source}: rows has shape {rows.shape} and dtype {rows.dtype}; "
+                f"expected ({n},) integers"
+            )
+        rows = rows.astype(np.int64)
+        rows.setflags(write=False)
+        duplicates = self.duplicates
+        duplicates = (
+            _find_duplicates(q, rows)
+            if duplicates is None
+            else tuple((int(a), int(b)) for a, b in duplicates)
+        )
+        for name, value in (
+            ("q", q),
+            ("positions_m", positions),
+            ("quaternions", quats),
+            ("rows", rows),
+            ("source", source),
+            ("duplicates", duplicates),
+        ):
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        q: ArrayLike,
+        positions_m: ArrayLike,
+        quaternions: ArrayLike | None = None,
+        source: str = "<memory>",
+    ) -> Measurements:
+        """Measurements from arrays (q (N, 6) rad, positions (N, 3) m, quaternions (N, 4))."""
+        return cls(q, positions_m, quaternions, None, source, None)
+
+    def __len__(self) -> int:
+        return self.q.shape[0]
+
+    def subset(self, index: ArrayLike) -> Measurements:
+        """The rows selected by an int array (any order, repeats allowed) or a bool mask.
+
+        Args:
+            index: shape (K,) ints in [-N, N), or shape (N,) bool.
+
+        Returns:
+            A new :class:`Measurements` with the selected rows, their file lines, and the
+            duplicates among them.
+        """
+        n = len(self)
+        idx = np.atleast_1d(np.asarray(index))
+        if idx.dtype == bool:
+            if idx.shape != (n,):
+                raise MeasurementError(
+                    f"{self.source}: subset mask has shape {idx.shape}; expected ({n},)"
+                )
+            idx = np.flatnonzero(idx)
+        elif idx.size == 0:
+            idx = np.zeros(0, dtype=np.int64)
+        elif not np.issubdtype(idx.dtype, np.integer) or idx.ndim != 1:
+            raise MeasurementError(
+                f"{self.source}: subset index has dtype {idx.dtype} and shape {idx.shape}; "
+                "expected a 1-D int array or a bool mask"
+            )
+        if idx.size and (idx.min() < -n or idx.max() >= n):
+            raise MeasurementError(
+                f"{self.source}: subset index {int(idx.max() if idx.max() >= n else idx.min())} "
+                f"is out of range; expected -{n} <= index < {n}"
+            )
+        quats = None if self.quaternions is None else self.quaternions[idx]
+        return Measurements(self.q[idx], self.positions_m[idx], quats, self.rows[idx], self.source)
