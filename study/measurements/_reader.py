@@ -18,9 +18,7 @@ expected. See ``docs/measurements.md``.
 
 Example:
     >>> import tempfile
-    >>> import os
-from pathlib import Path
-from typing import TYPE_CHECKING
+    >>> from pathlib import Path
     >>> import numpy as np
     >>> from study import load_robot
     >>> from study.measurements import Measurements, read_measurements
