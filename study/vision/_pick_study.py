@@ -42,6 +42,24 @@ def _mover(study, result, jitter_sigma_m: float, rng):
     return move
 
 
+def _trial_table(named: dict, trials: int, objects: np.ndarray, picks: dict) -> list[dict]:
+    """One row per trial at each named target: the pick errors of both ways, mm."""
+    table = []
+    for name in named:
+        for trial in range(1, trials + 1):
+            k = len(table)
+            table.append(
+                {
+                    "trial": trial,
+                    "point": name,
+                    "target_mm": (objects[k] * 1e3).tolist(),
+                    "calibrated_mm": float(picks["calibrated"].error_mm[k]),
+                    "conventional_mm": float(picks["conventional"].error_mm[k]),
+                }
+            )
+    return table
+
+
 def vision_section(study: Any, result: CalibrationResult) -> dict:
     """The ``vision`` section of a study report.
 
@@ -87,19 +105,8 @@ def vision_section(study: Any, result: CalibrationResult) -> dict:
             "objects_m": picks[key].objects_in_base.tolist(),
             "reached_m": picks[key].reached.tolist(),
         }
-    k = 0
-    for name in named:
-        for trial in range(1, config.experiment.trials + 1):
-            out["table"].append(
-                {
-                    "trial": trial,
-                    "point": name,
-                    "target_mm": (objects[k] * 1e3).tolist(),
-                    "calibrated_mm": float(picks["calibrated"].error_mm[k]),
-                    "conventional_mm": float(picks["conventional"].error_mm[k]),
-                }
-            )
-            k += 1
+    out["table"] = _trial_table(named, config.experiment.trials, objects, picks)
+    k = len(out["table"])
     for key in picks:
         at_targets = picks[key].error_mm[:k]
         out["summary"][key]["targets_mean_mm"] = float(at_targets.mean())
