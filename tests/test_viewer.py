@@ -58,8 +58,54 @@ def test_demo_postures_put_the_tool_down_at_the_targets(robot):
         pose = robot.tool_pose(posture.q)
         assert np.linalg.norm(pose[:3, 3] - target) < TOOL_TOL_M
         assert pose[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(np.radians(0.1))
-    errors_mm = 1e3 * np.linalg.norm(scene["reached_m"] - scene["targets_m"], axis=1)
-    np.testing.assert_allclose(errors_mm, [0.1, 3.0], rtol=1e-12)
+
+
+def _mesh(page: str, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, normals) of the shaded mesh a page sends to ``path``, float32 as sent."""
+    (command,) = [c for c in commands(page) if c["type"] == "set_object" and c["path"] == path]
+    (geometry,) = command["object"]["geometries"]
+    attributes = geometry["data"]["attributes"]
+    return tuple(
+        np.frombuffer(attributes[k]["array"].data, dtype=np.float32).reshape(-1, 3).astype(float)
+        for k in ("position", "normal")
+    )
+
+
+def _ball_centres(positions: np.ndarray, normals: np.ndarray, radius_m: float) -> np.ndarray:
+    """Centres of the spheres of ``radius_m`` in a mesh, in the order they are drawn.
+
+    A sphere's vertices sit at ``centre + radius * normal``: stepping back along the
+    normal takes all of them to one point (a tube's vertices, at another radius, spread).
+    """
+    back, centres = positions - radius_m * normals, []
+    while len(back):
+        near = np.linalg.norm(back - back[0], axis=1) < 1e-4  # float32: ~1e-7 m near 1 m
+        if near.sum() >= 20:
+            centres.append(back[near].mean(axis=0))
+        back = back[~near]
+    return np.array(centres)
+
+
+def test_demo_errors_read_back_from_the_page(robot, tmp_path):
+    """The errors drawn (arrow tips) and stated (legend) are the demo's 0.1 mm and 3 mm."""
+    scene = demo_scene(robot)
+    page = write_scene(tmp_path / "scene.html", robot, **scene).read_text(encoding="utf-8")
+    base_in_world = np.asarray(robot.base_in_world)
+    world_to_base = np.linalg.inv(base_in_world)
+
+    def in_base(points_world):
+        return points_world @ world_to_base[:3, :3].T + world_to_base[:3, 3]
+
+    targets_m = in_base(_ball_centres(*_mesh(page, "/meshcat/targets"), 0.009))
+    tips_m = in_base(_ball_centres(*_mesh(page, "/meshcat/errors"), 1.8 * 0.0035))
+    float32_m = 1e-6  # the page's vertices are float32: about 1e-7 m near 1 m
+    np.testing.assert_allclose(targets_m, DEMO_TARGETS_M, atol=float32_m)
+    errors_mm = 1e3 * np.linalg.norm(tips_m - targets_m, axis=1) / scene["magnify"]
+    np.testing.assert_allclose(errors_mm, [0.1, 3.0], atol=1e3 * 2 * float32_m / scene["magnify"])
+    stated = re.search(r"errors &times;100 \(max ([\d.]+) mm, mean ([\d.]+) mm\)", page)
+    assert stated, "the legend states no errors"
+    assert float(stated.group(1)) == pytest.approx(errors_mm.max(), abs=0.005)
+    assert float(stated.group(2)) == pytest.approx(errors_mm.mean(), abs=0.005)
 
 
 def test_page_is_self_contained_deterministic_and_names_its_nodes(robot, tmp_path):

@@ -1,5 +1,19 @@
 """Figures: matplotlib plots and the meshcat scene."""
 
+from ._demo import DEMO_Q_A, DEMO_Q_B, DEMO_TARGETS_M, demo_scene
+from ._framing import CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG, CAMERA_FOV_DEG
+from ._inputs import SceneFrame, SceneRobot, compensated_posture
+from ._legend import (
+    AXIS_COLORS,
+    ERROR_COLOR,
+    GRID_CELL_M,
+    POINT_COLOR,
+    POSTURE_COLORS,
+    POSTURE_OPACITY,
+    TARGET_COLOR,
+)
+from ._meshes import CREASE_DEG, crease_normals
+from ._page import external_urls
 from ._plots import (
     convergence_plot,
     offsets_plot,
@@ -8,33 +22,8 @@ from ._plots import (
     vision_plot,
     workspace_plot,
 )
-from ._scene import (
-    AXIS_COLORS,
-    CAMERA_AZIMUTH_DEG,
-    CAMERA_ELEVATION_DEG,
-    CAMERA_FOV_DEG,
-    CHROMIUM_FLAGS,
-    CREASE_DEG,
-    DEMO_Q_A,
-    DEMO_Q_B,
-    DEMO_TARGETS_M,
-    ERROR_COLOR,
-    GRID_CELL_M,
-    HALO_M,
-    POINT_COLOR,
-    POSTURE_COLORS,
-    POSTURE_OPACITY,
-    TARGET_COLOR,
-    SceneFrame,
-    SceneRobot,
-    compensated_posture,
-    crease_normals,
-    demo_scene,
-    external_urls,
-    find_chromium,
-    screenshot,
-    write_scene,
-)
+from ._scene import HALO_M, write_scene
+from ._screenshot import CHROMIUM_FLAGS, find_chromium, screenshot
 from ._study import calibration_figures, study_figures, study_scene
 
 __all__ = [

@@ -11,7 +11,8 @@ from ._plots import convergence_plot, offsets_plot, trials_plot, vision_plot, wo
 
 def study_scene(path: Path, study, artefacts: dict) -> None:
     """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
-    from ._scene import TRUE_COLOR, SceneFrame, compensated_posture, write_scene
+    from ._inputs import TRUE_COLOR, SceneFrame, compensated_posture
+    from ._scene import write_scene
 
     robot, truth, result = study.robot, study.truth, artefacts["result"]
     calibrated_model = result.model.pinocchio_model(result.x)
