@@ -18,7 +18,7 @@ import pytest
 from helpers import REPO, run_cli, small_config_text
 
 import study.cli
-import study.cli._main
+import study.cli._check
 from study import load_robot
 
 POSES = 30
@@ -447,7 +447,7 @@ def test_bug_gives_status_1_and_a_log(monkeypatch, capsys, tmp_path):
     def broken(args):
         raise RuntimeError("deliberate bug for the test")
 
-    monkeypatch.setattr(study.cli._main, "cmd_check", broken)
+    monkeypatch.setattr(study.cli._check, "run", broken)
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     status = study.cli.main(["check", "--poses", "5"])
     err = capsys.readouterr().err.strip()

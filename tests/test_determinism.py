@@ -106,7 +106,7 @@ def test_interrupted_run_leaves_nothing(tmp_path, delay_s):
 def test_swallowed_interrupt_still_writes_nothing(monkeypatch, capsys, tmp_path):
     """A Ctrl-C that a library swallows (CasADi's callbacks do) still stops the output."""
     import study.cli
-    import study.cli._main
+    import study.cli._check
     from study.export import output_folder
 
     def swallowing(args):
@@ -119,7 +119,7 @@ def test_swallowed_interrupt_still_writes_nothing(monkeypatch, capsys, tmp_path)
             (folder / "report.json").write_text("{}\n", encoding="utf-8")
         return 0
 
-    monkeypatch.setattr(study.cli._main, "cmd_check", swallowing)
+    monkeypatch.setattr(study.cli._check, "run", swallowing)
     assert study.cli.main(["check"]) == 130
     assert capsys.readouterr().err.strip() == "study check: interrupted; nothing was written"
     assert list(tmp_path.iterdir()) == []

@@ -43,12 +43,14 @@ from ._identifiability import (
     pivot_order,
 )
 from ._lsq import DAMPING_START, GRAM_RCOND, MESSAGES, LeastSquaresResult, least_squares
+from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
 
 __all__ = [
     "COEFFICIENT_TOL",
     "CONDITION_LIMIT",
     "CROSSOVERS",
     "CalibrationResult",
+    "CALIBRATION_KEYS",
     "CalibrationSettings",
     "DAMPING_START",
     "DEAP_RANDOM_MODULES",
@@ -56,6 +58,7 @@ __all__ = [
     "FITNESSES",
     "GAResult",
     "GASettings",
+    "GA_KEYS",
     "GA_LM_STALL",
     "GRAM_RCOND",
     "INVALID_FITNESS",
@@ -65,6 +68,7 @@ __all__ = [
     "MAD_TO_SIGMA",
     "MESSAGES",
     "METHODS",
+    "MODEL_KEYS",
     "MODEL_CHOICES",
     "PAPER_MIN_COORDINATE_M",
     "RANK_RTOL",
@@ -73,6 +77,7 @@ __all__ = [
     "TIE_RTOL",
     "analyse",
     "calibrate",
+    "calibration_settings_from",
     "check_identifiable",
     "choice_summary",
     "choose_model",

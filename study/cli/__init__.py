@@ -1,18 +1,15 @@
-"""The ``study`` command line."""
+"""The ``study`` command line: a parser per command, each command a thin ``run(args)``."""
 
-from ._main import (
-    CV_MAX_ROWS,
-    OneLineParser,
-    build_parser,
-    cmd_calibrate,
-    cmd_check,
-    cmd_compensate,
-    cmd_predict,
-    cmd_run,
-    cmd_simulate,
-    cmd_view,
-    main,
-)
+from ._calibrate import CV_MAX_ROWS
+from ._calibrate import run as cmd_calibrate
+from ._check import run as cmd_check
+from ._compensate import run as cmd_compensate
+from ._main import build_parser, main
+from ._parser import OneLineParser
+from ._predict import run as cmd_predict
+from ._run import run as cmd_run
+from ._simulate import run as cmd_simulate
+from ._view import run as cmd_view
 
 __all__ = [
     "CV_MAX_ROWS",

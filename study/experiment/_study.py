@@ -17,7 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from study.calibration import CalibrationSettings, GASettings, calibrate, fit_subspace
+from study.calibration import (
+    CalibrationSettings,
+    calibrate,
+    calibration_settings_from,
+    fit_subspace,
+)
 from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
 from study.export import calibration_report, study_markdown, write_calibration, write_json
 from study.measurements import Measurements
@@ -35,18 +40,8 @@ PAPER_TABLE1 = {
 
 def calibration_settings(config: StudyConfig) -> CalibrationSettings:
     """The :class:`CalibrationSettings` a study config asks for (its [ga] and [calibration])."""
-    c = config.calibration
-    ga = GASettings(**dataclasses.asdict(config.ga), seed=config.seed)
-    return CalibrationSettings(
-        method=c.method,
-        fitness=c.fitness,
-        prior_length_mm=c.prior_length_mm,
-        prior_angle_deg=c.prior_angle_deg,
-        ga=ga,
-        ga_poses=c.ga_poses,
-        loss=c.loss,
-        seed=config.seed,
-    )
+    options = {**dataclasses.asdict(config.calibration), "seed": config.seed}
+    return calibration_settings_from(options, dataclasses.asdict(config.ga))
 
 
 def _stats(values_mm) -> dict:

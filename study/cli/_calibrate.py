@@ -1,0 +1,270 @@
+"""``study calibrate``: calibrate from a measurement file into a calibration folder.
+
+Every setting a study config's ``[calibration]`` and ``[ga]`` sections can set has an
+option here of the same name (``prior_length_mm``: ``--prior-length-mm``), and both
+become :class:`~study.calibration.CalibrationSettings` through one builder,
+:func:`study.calibration.calibration_settings_from`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from ._parser import (
+    add_force,
+    add_quiet,
+    add_robot,
+    fraction,
+    non_negative,
+    non_negative_int,
+    positive,
+    positive_int,
+    probability,
+)
+
+#: Above this many training rows the k-fold residuals are left out of the report: held-out
+#: rows and the noise estimate say enough, and k more fits would double the run time.
+CV_MAX_ROWS = 1000
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Declare ``study calibrate`` and its options."""
+    p = subparsers.add_parser("calibrate", help="calibrate from a measurement file")
+    add_robot(p)
+    p.add_argument(
+        "--measurements", required=True, help="a measurement CSV (see docs/measurements.md)"
+    )
+    p.add_argument(
+        "--mapping",
+        help="column mapping: a TOML file, a name in configs/mappings, or 'x=x1,...,unit=mm'",
+    )
+    p.add_argument("--out", required=True, help="the output folder (refused if it exists)")
+    _add_model_options(p)
+    _add_fit_options(p)
+    _add_ga_options(p)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the GA, the holdout split, the folds (default 0)"
+    )
+    add_force(p, "output folder")
+    add_quiet(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def _add_model_options(p: argparse.ArgumentParser) -> None:
+    """``--method``, ``--model``, ``--orientation-weight-mm-per-deg``, ``--cv``, ``--cv-repeats``,
+    ``--measurement-frame``, ``--tool-point``."""
+    p.add_argument(
+        "--method",
+        choices=("ga", "lm", "ga+lm"),
+        default="ga+lm",
+        help="ga: the paper's genetic algorithm; lm: least squares from the nominal model; "
+        "ga+lm: the GA finds the basin, least squares finishes (default)",
+    )
+    p.add_argument(
+        "--model",
+        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
+        default="dh",
+        help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
+        "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
+        "those and the joint zero offsets; auto: chosen among these by k-fold "
+        "cross-validation on the training rows",
+    )
+    p.add_argument(
+        "--orientation-weight-mm-per-deg",
+        type=non_negative,
+        default=0.0,
+        help="fit measured orientations too: 1 degree counts like this many mm (default 0: positions only)",
+    )
+    p.add_argument(
+        "--cv",
+        type=int,
+        default=5,
+        help="k of the k-fold cross-validated residuals in the report (default 5; 0: none; "
+        "left out above 1000 training rows)",
+    )
+    p.add_argument(
+        "--cv-repeats",
+        type=positive_int,
+        default=3,
+        help="fold assignments averaged by --model auto (default 3)",
+    )
+    p.add_argument(
+        "--measurement-frame",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: points are in the robot's base frame (default); unknown: in a device "
+        "frame whose pose is fitted too",
+    )
+    p.add_argument(
+        "--tool-point",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: the measured point is the tool frame's origin (default); unknown: a marker "
+        "whose offset is fitted too",
+    )
+
+
+def _add_fit_options(p: argparse.ArgumentParser) -> None:
+    """``--fitness``, ``--loss``, the prior sigmas, ``--holdout``."""
+    from study.calibration import CalibrationSettings as S
+
+    p.add_argument(
+        "--fitness",
+        choices=("absolute", "paper"),
+        default="absolute",
+        help="the GA's fitness: absolute, the RMS position error in mm (default); paper: eq. 6",
+    )
+    p.add_argument(
+        "--loss",
+        choices=("linear", "soft_l1", "huber"),
+        default="soft_l1",
+        help="least-squares loss; soft_l1 and huber resist outliers (default soft_l1)",
+    )
+    p.add_argument(
+        "--prior-length-mm",
+        type=positive,
+        default=S.prior_length_mm,
+        help="prior sigma of the length offsets, mm: least squares' prior and, times --bound, "
+        f"the GA's search box (default {S.prior_length_mm:g})",
+    )
+    p.add_argument(
+        "--prior-angle-deg",
+        type=positive,
+        default=S.prior_angle_deg,
+        help=f"prior sigma of the angle offsets, degrees, likewise (default {S.prior_angle_deg:g})",
+    )
+    p.add_argument(
+        "--holdout",
+        type=fraction,
+        default=0.0,
+        help="fraction of the rows held out for judging, in [0, 1), e.g. 0.3043 = 7 of 23 (default 0)",
+    )
+
+
+def _add_ga_options(p: argparse.ArgumentParser) -> None:
+    """The GA's options: the [ga] section of a study config, and ``--ga-poses``."""
+    from study.calibration import CalibrationSettings
+    from study.calibration import GASettings as G
+
+    p.add_argument(
+        "--population", type=positive_int, default=200, help="GA population (default 200)"
+    )
+    p.add_argument(
+        "--generations",
+        type=positive_int,
+        default=300,
+        help="GA generations at most (default 300)",
+    )
+    p.add_argument(
+        "--ga-poses",
+        type=positive_int,
+        default=CalibrationSettings.ga_poses,
+        help="the GA uses at most this many training poses; least squares uses them all "
+        f"(default {CalibrationSettings.ga_poses})",
+    )
+    options = (  # option, type, help
+        (
+            "--threshold",
+            non_negative,
+            "the GA stops at this fitness, the paper's step 8, mm with --fitness absolute; "
+            "with ga+lm, 0 hands over at the 0.3 mm basin",
+        ),
+        ("--crossover-probability", probability, "GA crossover probability per pair"),
+        ("--mutation-probability", probability, "GA mutation probability per individual"),
+        ("--tournament", positive_int, "GA tournament size"),
+        ("--eta", positive, "crowding degree of the GA's SBX crossover"),
+        ("--bound", positive, "half-width of the GA's search box, in prior sigmas"),
+        ("--elite", non_negative_int, "best individuals the GA copies into each generation"),
+    )
+    for option, kind, text in options:
+        default = getattr(G, option[2:].replace("-", "_"))
+        p.add_argument(option, type=kind, default=default, help=f"{text} (default {default:g})")
+
+
+def settings_from_args(args: argparse.Namespace):
+    """The :class:`~study.calibration.CalibrationSettings` that ``args`` ask for."""
+    from study.calibration import CALIBRATION_KEYS, GA_KEYS, calibration_settings_from
+
+    return calibration_settings_from(
+        {k: getattr(args, k) for k in CALIBRATION_KEYS}, {k: getattr(args, k) for k in GA_KEYS}
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the measurements, fit the model, write the calibration folder, print a summary."""
+    from study.export import output_folder, write_calibration
+    from study.kinematics import load_robot
+    from study.measurements import read_measurements
+    from study.viz import calibration_figures
+
+    start = time.perf_counter()
+    robot = load_robot(args.robot)
+    if args.model in ("frame+tool", "theta+frame+tool"):
+        args.measurement_frame = args.tool_point = "unknown"
+    frame = "device" if args.measurement_frame == "unknown" else "base"
+    measurements = read_measurements(
+        args.measurements, mapping=args.mapping, robot=robot, frame=frame
+    )
+    settings = settings_from_args(args)
+    with output_folder(args.out, args.force) as folder:
+        result, extra = _fit(args, robot, measurements, settings)
+        result.timing_s["total_s"] = time.perf_counter() - start
+        report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
+    _print_summary(args, robot, measurements, report)
+    return 0
+
+
+def _fit(args: argparse.Namespace, robot, measurements, settings):
+    """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
+    from study.calibration import FAST_SETTINGS, calibrate, kfold_residuals, model_for, split_rows
+
+    train, _ = split_rows(len(measurements), args.holdout, args.seed)
+    frame, tool = args.measurement_frame, args.tool_point
+    model, choice = model_for(
+        robot, measurements, args.model, frame, tool, train, args.seed, args.cv_repeats
+    )
+    result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+    extra = {}
+    if choice is not None:
+        extra["model_choice"] = choice
+    if args.cv > 1 and len(train) <= CV_MAX_ROWS:
+        factory = (
+            (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
+            if choice is None
+            else choice["factory"]
+        )
+        extra["cross_validation"] = kfold_residuals(
+            robot,
+            measurements.subset(train),
+            FAST_SETTINGS,
+            factory,
+            k=min(args.cv, len(train)),
+            seed=args.seed,
+        )
+    return result, extra
+
+
+def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
+    """The residuals before and after, the model chosen, the cross-validation, the notes."""
+    res = report["residuals"]
+    print(
+        f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
+        f"training RMS {res['train']['before']['rms_mm']:.4f} -> {res['train']['after']['rms_mm']:.4f} mm"
+        + (
+            f", held-out RMS {res['holdout']['before']['rms_mm']:.4f} -> {res['holdout']['after']['rms_mm']:.4f} mm"
+            if res["holdout"]["after"]["rows"]
+            else ""
+        )
+        + f"; wrote {args.out}"
+    )
+    if "model_choice" in report:
+        print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
+    if "cross_validation" in report:
+        print(
+            f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
+            f"{report['cross_validation']['rows']} training rows: {report['cross_validation']['rms_mm']:.4f} mm"
+        )
+    for note in report["notes"]:
+        print(f"  note: {note}")

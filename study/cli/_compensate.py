@@ -1,0 +1,94 @@
+"""``study compensate``: the joint angles that put the calibrated robot at a target, as JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from ._parser import add_calibration, floats_type
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Declare ``study compensate`` and its options."""
+    p = subparsers.add_parser(
+        "compensate", help="joint angles that put the calibrated robot at a target, as JSON"
+    )
+    add_calibration(p)
+    p.add_argument(
+        "--target",
+        required=True,
+        type=floats_type(3, "--target"),
+        help="X,Y,Z in the base frame, in --units",
+    )
+    p.add_argument(
+        "--rpy",
+        type=floats_type(3, "--rpy"),
+        help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0)",
+    )
+    p.add_argument(
+        "--units",
+        choices=("m", "mm"),
+        default="m",
+        help="unit of --target (default m); the output is in m and rad",
+    )
+    p.add_argument(
+        "--strategy",
+        choices=("ik", "first-order"),
+        default="ik",
+        help="ik: inverse kinematics of the calibrated model (default); first-order: nominal IK "
+        "corrected by the error model",
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def _target_pose(args: argparse.Namespace, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The target's pose in the base frame, (4, 4), m, and its roll, pitch, yaw, (3,), rad.
+
+    Raises:
+        CompensationError: a target in m far beyond the arm's reach (millimetres?).
+    """
+    import pinocchio as pin
+
+    scale = 1e-3 if args.units == "mm" else 1.0
+    distance_m = float(np.linalg.norm(args.target)) * scale
+    if args.units == "m" and distance_m > 10 * reach_m:
+        from study.errors import CompensationError
+
+        raise CompensationError(
+            f"--target {','.join(f'{v:g}' for v in args.target)} m is {distance_m:g} m from the "
+            f"base, far beyond the arm's reach ({reach_m:.2f} m): millimetres? add --units mm"
+        )
+    pose = np.eye(4)
+    pose[:3, 3] = args.target * scale
+    rpy = np.deg2rad(args.rpy) if args.rpy is not None else np.array([np.pi, 0.0, 0.0])
+    pose[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
+    return pose, rpy
+
+
+def run(args: argparse.Namespace) -> int:
+    """Solve the nominal and the compensated joint angles; print them as JSON."""
+    from study.compensation import compensate, solve_ik
+    from study.export import load_calibration
+
+    robot, model, x = load_calibration(args.calibration)
+    pose, rpy = _target_pose(args, robot.reach_m)
+    label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
+    q_nominal = solve_ik(robot, robot.model, pose, label=label)
+    q_calibrated = compensate(robot, model, x, pose, args.strategy, label)
+    print(
+        json.dumps(
+            {
+                "target_m": pose[:3, 3].tolist(),
+                "rpy_deg": np.rad2deg(rpy).tolist(),
+                "strategy": args.strategy,
+                "q_nominal_rad": q_nominal.tolist(),
+                "q_calibrated_rad": q_calibrated.tolist(),
+                "joint_names": robot.joint_names,
+            },
+            indent=2,
+        )
+    )
+    return 0

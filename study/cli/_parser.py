@@ -1,0 +1,118 @@
+"""The parser's shared parts: one-line usage errors, checked argument types, common options.
+
+Every command module (``_check``, ``_simulate``, ...) has ``add_parser(subparsers)``,
+which declares its options with these helpers, and ``run(args)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from typing import NoReturn
+
+import numpy as np
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors in one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` and where to find help, on one line; exit with status 2."""
+        print(f"{self.prog}: error: {message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def floats(text: str, n: int, what: str) -> np.ndarray:
+    """``n`` comma-separated finite numbers, e.g. ``"1,2,3"``, as an array of shape (n,).
+
+    Raises:
+        argparse.ArgumentTypeError: naming ``what``, for anything else.
+    """
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{what}: expected {n} comma-separated numbers, found {text!r}"
+        ) from None
+    if len(values) != n or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(
+            f"{what}: expected {n} comma-separated finite numbers, found {text!r}"
+        )
+    return np.array(values)
+
+
+def floats_type(n: int, what: str) -> Callable[[str], np.ndarray]:
+    """An argparse type: :func:`floats` of ``n`` numbers for option ``what``."""
+    return lambda text: floats(text, n, what)
+
+
+def _checked(text: str, convert, ok, expected: str):
+    """``convert(text)`` if it parses and passes ``ok``, else an argparse error naming ``expected``."""
+    try:
+        value = convert(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected {' '.join(expected.split()[:2])}, found {text!r}"
+        ) from None
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}, found {text!r}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """An argparse type: a number in [0, 1)."""
+    return _checked(text, float, lambda v: 0 <= v < 1, "a number in [0, 1)")
+
+
+def probability(text: str) -> float:
+    """An argparse type: a number in [0, 1]."""
+    return _checked(text, float, lambda v: 0 <= v <= 1, "a number in [0, 1]")
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a number >= 0."""
+    return _checked(text, float, lambda v: v >= 0, "a number >= 0")
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    return _checked(text, float, lambda v: 0 < v < float("inf"), "a number > 0")
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    return _checked(text, int, lambda v: v >= 1, "an integer >= 1")
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    return _checked(text, int, lambda v: v >= 0, "an integer >= 0")
+
+
+def add_robot(parser: argparse.ArgumentParser) -> None:
+    """``--robot``: a robot of robots/ or a robot TOML file (default ur5)."""
+    from study.kinematics import available_robots
+
+    parser.add_argument(
+        "--robot",
+        default="ur5",
+        help=f"a robot of robots/ ({', '.join(available_robots())}) or a robot TOML file (default ur5)",
+    )
+
+
+def add_calibration(parser: argparse.ArgumentParser) -> None:
+    """``--calibration``: a folder written by ``study calibrate``."""
+    parser.add_argument(
+        "--calibration", required=True, help="a folder written by 'study calibrate'"
+    )
+
+
+def add_force(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--force``: replace an existing ``what``."""
+    parser.add_argument("--force", action="store_true", help=f"replace an existing {what}")
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress bars."""
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -1,0 +1,111 @@
+"""``study simulate``: measurements of a hidden true robot, written as a measurement CSV."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ._parser import add_force, add_robot, floats_type, fraction, non_negative, positive_int
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Declare ``study simulate`` and its options."""
+    from study.simulation import FACTORY_FILES
+
+    p = subparsers.add_parser(
+        "simulate", help="write simulated measurements of a hidden true robot"
+    )
+    add_robot(p)
+    p.add_argument(
+        "--truth",
+        default="factory:tungkw",
+        help="offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
+        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory:tungkw)",
+    )
+    p.add_argument(
+        "--poses", type=positive_int, default=50, help="measured configurations (default 50)"
+    )
+    p.add_argument(
+        "--noise-mm",
+        type=non_negative,
+        default=0.02,
+        help="position noise sigma per axis, mm (default 0.02)",
+    )
+    p.add_argument(
+        "--orientation-noise-deg",
+        type=non_negative,
+        help="also write measured orientations, with this noise",
+    )
+    p.add_argument(
+        "--outliers", type=fraction, default=0.0, help="fraction of rows with a gross error"
+    )
+    p.add_argument(
+        "--outlier-mm", type=non_negative, default=5.0, help="size of a gross error, mm (default 5)"
+    )
+    p.add_argument(
+        "--device-pose",
+        type=floats_type(6, "--device-pose"),
+        help="x,y,z (m),roll,pitch,yaw (deg) of the base in the device frame",
+    )
+    p.add_argument(
+        "--marker-mm",
+        type=floats_type(3, "--marker-mm"),
+        help="measured point in the tool frame, mm",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the truth, poses and noise (default 0)"
+    )
+    p.add_argument("--out", required=True, help="the measurement CSV to write")
+    add_force(p, "file")
+    p.set_defaults(func=run)
+    return p
+
+
+def _measured_frame(args: argparse.Namespace, tool_in_base: np.ndarray) -> np.ndarray:
+    """The frames the device sees, (N, 4, 4): the marker on the tool, in the device frame."""
+    if args.marker_mm is not None:
+        marker = np.eye(4)
+        marker[:3, 3] = args.marker_mm * 1e-3
+        tool_in_base = tool_in_base @ marker
+    if args.device_pose is not None:
+        from study.kinematics._ur import _homogeneous, _rpy
+
+        v = args.device_pose
+        base_in_device = _homogeneous(_rpy(*np.deg2rad(v[3:])), v[:3])
+        tool_in_base = base_in_device @ tool_in_base
+    return tool_in_base
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure a true robot at random poses with a noisy device; write the CSV atomically."""
+    from study.export import output_file, write_measurements
+    from study.kinematics import load_robot
+    from study.measurements import Measurements
+    from study.simulation import MeasuringDevice, make_truth
+
+    robot = load_robot(args.robot)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(3)]
+    truth = make_truth(robot, args.truth, streams[0])
+    q = robot.sample_configurations(args.poses, streams[1])
+    device = MeasuringDevice(
+        noise_m=args.noise_mm * 1e-3,
+        orientation_noise_rad=np.deg2rad(args.orientation_noise_deg or 0.0),
+        outlier_fraction=args.outliers,
+        outlier_m=args.outlier_mm * 1e-3,
+    )
+    measured = _measured_frame(args, truth.tool_pose(q))
+    positions, rotations, outliers = device.measure(measured, streams[2])
+    quaternions = None
+    if args.orientation_noise_deg is not None:
+        from scipy.spatial.transform import Rotation
+
+        xyzw = Rotation.from_matrix(rotations).as_quat()
+        quaternions = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+    with output_file(args.out, args.force) as temporary:
+        write_measurements(temporary, Measurements.from_arrays(q, positions, quaternions))
+    print(
+        f"wrote {args.out}: {args.poses} poses of {truth.description}, noise {args.noise_mm} mm"
+        + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
+    )
+    return 0
