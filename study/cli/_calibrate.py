@@ -53,8 +53,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
-    """``--method``, ``--model``, ``--orientation-weight-mm-per-deg``, ``--cv``, ``--cv-repeats``,
-    ``--measurement-frame``, ``--tool-point``."""
+    """The options that choose the model and what it fits.
+
+    ``--method``, ``--model``, ``--orientation-weight-mm-per-deg``, ``--cv``,
+    ``--cv-repeats``, ``--measurement-frame``, ``--tool-point``.
+    """
     p.add_argument(
         "--method",
         choices=("ga", "lm", "ga+lm"),

@@ -147,16 +147,9 @@ def write_scene(
         targets_m, reached_m, magnify, points_m, point_colors
     )
     base_in_world = np.asarray(robot.base_in_world, dtype=float)
-    geometry, approved = geometry_model(robot) if postures else (None, set())
     vis = meshcat.Visualizer(window=StaticWindow())
-    _draw_grid(vis, base_in_world)
-    extent: list[np.ndarray] = [base_in_world[:3, 3]]
     palette = posture_colors(len(postures))
-    names = node_names([p.label for p in postures])
-    for posture, name, (color, opacity) in zip(postures, names, palette, strict=True):
-        extent += draw_robot(
-            vis, robot, geometry, approved, posture, f"robots/{name}", color, opacity
-        )
+    extent = [base_in_world[:3, 3], *_draw_postures(vis, robot, postures, palette)]
     origins = _draw_frames(vis, base_in_world, frames)
     targets_world, errors_m, drawn = _draw_targets(vis, base_in_world, targets, reached, magnify)
     extent += origins + drawn + _draw_points(vis, base_in_world, points, colors)
@@ -168,8 +161,24 @@ def write_scene(
     return path
 
 
+def _draw_postures(vis, robot, postures: list[SceneRobot], palette) -> list[np.ndarray]:
+    """The grid, then the robot at each posture in its colour; returns the points drawn.
+
+    The meshes are checked (:func:`geometry_model`) before meshcat gets any command.
+    """
+    geometry, approved = geometry_model(robot) if postures else (None, set())
+    base_in_world = np.asarray(robot.base_in_world, dtype=float)
+    _draw_grid(vis, base_in_world)
+    extent: list[np.ndarray] = []
+    names = node_names([p.label for p in postures])
+    for posture, name, (color, opacity) in zip(postures, names, palette, strict=True):
+        node = f"robots/{name}"
+        extent += draw_robot(vis, robot, geometry, approved, posture, node, color, opacity)
+    return extent
+
+
 def _draw_grid(vis, base_in_world: np.ndarray) -> None:
-    """meshcat's grid in the base's xy plane, cells of :data:`GRID_CELL_M`; no world axes."""
+    """Draw meshcat's grid in the base's xy plane, cells of :data:`GRID_CELL_M`; no world axes."""
     grid = np.diag([GRID_CELL_M / 0.5] * 3 + [1.0])
     grid[:3, :3] = base_in_world[:3, :3] @ grid[:3, :3]
     grid[:3, 3] = base_in_world[:3, 3]
@@ -240,7 +249,7 @@ def _draw_points(vis, base_in_world, points, colors) -> list[np.ndarray]:
 
 
 def _page(vis, title: str, body_end: str) -> str:
-    """meshcat's static page, titled, with ``body_end`` (legend, camera) before ``</body>``."""
+    """The static page of meshcat, titled, with ``body_end`` (legend, camera) before ``</body>``."""
     page = vis.static_html()
     page = page.replace(
         "<title>MeshCat</title>", f"<title>{html_lib.escape(title or 'robot scene')}</title>", 1

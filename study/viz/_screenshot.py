@@ -76,10 +76,9 @@ def screenshot(
             f"--window-size={size[0]},{size[1]}",
             f"--virtual-time-budget={int(budget_ms)}",
             f"--screenshot={png}",
+            *([] if net_log is None else [f"--log-net-log={Path(net_log).resolve()}"]),
+            page.as_uri(),
         ]
-        if net_log is not None:
-            command.append(f"--log-net-log={Path(net_log).resolve()}")
-        command.append(page.as_uri())
         png.unlink(missing_ok=True)
         try:
             result = subprocess.run(
