@@ -8,6 +8,11 @@ become :class:`~study.calibration.CalibrationSettings` through one builder,
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.calibration import CalibrationSettings
+
 import argparse
 import time
 
@@ -28,7 +33,7 @@ from ._parser import (
 CV_MAX_ROWS = 1000
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study calibrate`` and its options."""
     p = subparsers.add_parser("calibrate", help="calibrate from a measurement file")
     add_robot(p)
@@ -186,7 +191,7 @@ def _add_ga_options(p: argparse.ArgumentParser) -> None:
         p.add_argument(option, type=kind, default=default, help=f"{text} (default {default:g})")
 
 
-def settings_from_args(args: argparse.Namespace):
+def settings_from_args(args: argparse.Namespace) -> CalibrationSettings:
     """The :class:`~study.calibration.CalibrationSettings` that ``args`` ask for."""
     from study.calibration import CALIBRATION_KEYS, GA_KEYS, calibration_settings_from
 

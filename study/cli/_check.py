@@ -10,7 +10,7 @@ import numpy as np
 from ._parser import add_robot, positive_int
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study check`` and its options."""
     p = subparsers.add_parser(
         "check",

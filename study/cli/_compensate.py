@@ -10,7 +10,7 @@ import numpy as np
 from ._parser import add_calibration, floats_type
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study compensate`` and its options."""
     p = subparsers.add_parser(
         "compensate", help="joint angles that put the calibrated robot at a target, as JSON"

@@ -9,7 +9,7 @@ import numpy as np
 from ._parser import add_calibration, add_force
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study predict`` and its options."""
     p = subparsers.add_parser(
         "predict", help="predict measured points of a file with a calibration"

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.experiment import StudyConfig
+
 import argparse
 from pathlib import Path
 
@@ -12,7 +17,7 @@ from study.errors import StudyError
 from ._parser import add_force, add_quiet, positive_int
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study run`` and its options."""
     p = subparsers.add_parser(
         "run", help="run a study config (default configs/paper.toml): Table 1 and more"
@@ -31,7 +36,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def check_study_inputs(config, grid) -> None:
+def check_study_inputs(config: StudyConfig, grid: list[StudyConfig]) -> None:
     """Refuse, before anything is written, a robot that does not load or a target the nominal robot cannot reach.
 
     The messages name the config file and the key.

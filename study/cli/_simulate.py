@@ -9,7 +9,7 @@ import numpy as np
 from ._parser import add_force, add_robot, floats_type, fraction, non_negative, positive_int
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study simulate`` and its options."""
     from study.simulation import FACTORY_FILES
 

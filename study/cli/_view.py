@@ -10,7 +10,7 @@ import numpy as np
 from ._parser import add_calibration
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study view`` and its options."""
     p = subparsers.add_parser(
         "view", help="write a 3-D scene (meshcat static HTML) of a calibration"

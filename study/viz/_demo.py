@@ -6,6 +6,11 @@ Made by ``python docs/make_screenshots.py``: :func:`demo_scene` gives the inputs
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.kinematics import Robot
+
 import numpy as np
 import pinocchio as pin
 
@@ -17,7 +22,7 @@ DEMO_Q_B = np.array([0.7547, -1.8637, -2.0774, -0.7713, 1.5708, -0.8161])
 DEMO_TARGETS_M = np.array([[0.5155, 0.0, 0.1325], [0.4323, 0.2567, 0.1325]])
 
 
-def demo_scene(robot) -> dict[str, object]:
+def demo_scene(robot: Robot) -> dict[str, object]:
     """Inputs of :func:`write_scene` for the documentation's picture.
 
     Two postures with the tool pointing down at the two targets (0.5155, 0, 0.1325) and

@@ -8,6 +8,11 @@ z axis) and :data:`CAMERA_ELEVATION_DEG` above, from far enough that the scene f
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import meshcat
+
 import numpy as np
 
 from ._meshes import unit
@@ -17,7 +22,9 @@ CAMERA_ELEVATION_DEG = 20.0
 CAMERA_AZIMUTH_DEG = 50.0  # from the mean direction of the targets, about the base z axis
 
 
-def camera_script(vis, center_world: np.ndarray, offset_world: np.ndarray) -> str:
+def camera_script(
+    vis: meshcat.Visualizer, center_world: np.ndarray, offset_world: np.ndarray
+) -> str:
     """Point meshcat's default camera from ``center + offset`` at ``center`` (world, m).
 
     meshcat draws its z-up world in a y-up three.js scene turned by Rx(-90 deg), and

@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pinocchio as pin
+    from numpy.typing import ArrayLike
+
+    from study.kinematics import Robot
+
 import re
 from dataclasses import dataclass
 
@@ -40,7 +48,7 @@ class SceneFrame:
 
 
 def compensated_posture(
-    robot, calibrated_model, name: str, q: np.ndarray
+    robot: Robot, calibrated_model: pin.Model, name: str, q: np.ndarray
 ) -> tuple[SceneRobot, list[SceneFrame]]:
     """The robot at target ``name`` at its compensated joint angles, and two tool frames.
 
@@ -61,7 +69,7 @@ def compensated_posture(
     ]
 
 
-def checked_points(name: str, value, n: int | None = None) -> np.ndarray | None:
+def checked_points(name: str, value: ArrayLike | None, n: int | None = None) -> np.ndarray | None:
     """``value`` as a finite array of shape (n, 3) (any length if ``n`` is None), or None.
 
     Raises:
@@ -95,7 +103,7 @@ def to_world(base_in_world: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ base_in_world[:3, :3].T + base_in_world[:3, 3]
 
 
-def check_postures(robot, postures: list[SceneRobot], frames: list[SceneFrame]) -> None:
+def check_postures(robot: Robot, postures: list[SceneRobot], frames: list[SceneFrame]) -> None:
     """Refuse a posture that is not ``robot.model.nq`` finite angles, or a non-finite frame.
 
     Raises:
@@ -113,7 +121,13 @@ def check_postures(robot, postures: list[SceneRobot], frames: list[SceneFrame]) 
             raise ValueError(f"frame {frame.label!r}: pose_in_base must be a finite (4, 4) matrix")
 
 
-def check_points(targets_m, reached_m, magnify: float, points_m, point_colors):
+def check_points(
+    targets_m: ArrayLike | None,
+    reached_m: ArrayLike | None,
+    magnify: float,
+    points_m: ArrayLike | None,
+    point_colors: ArrayLike | None,
+) -> tuple[np.ndarray | None, ...]:
     """The targets, reached positions, points and their colours as arrays, checked.
 
     Returns:

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.calibration import CalibrationResult
+
 from pathlib import Path
 
 import numpy as np
@@ -62,7 +67,7 @@ def workspace_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Path) -> N
     plt.close(fig)
 
 
-def offsets_plot(result, x_reference: np.ndarray, path: Path) -> None:
+def offsets_plot(result: CalibrationResult, x_reference: np.ndarray, path: Path) -> None:
     """Recovered parameters against those of a noise-free many-pose fit, identifiable subspace."""
     plt = _pyplot()
     index = np.flatnonzero(result.identified)
@@ -119,7 +124,7 @@ def vision_plot(vision: dict, path: Path, magnify: float = 100.0) -> None:
     plt.close(fig)
 
 
-def convergence_plot(result, path: Path) -> None:
+def convergence_plot(result: CalibrationResult, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

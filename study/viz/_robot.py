@@ -7,6 +7,13 @@ Meshes are taken only from files that :func:`study.kinematics.check_urdf` approv
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import meshcat
+
+    from study.kinematics import Robot
+
 import warnings
 from pathlib import Path
 
@@ -57,7 +64,7 @@ class _RobotDrawing(MeshcatVisualizer):
         return ShadedMesh(*crease_normals(vertices, faces))
 
 
-def geometry_model(robot) -> tuple[pin.GeometryModel, set[Path]]:
+def geometry_model(robot: Robot) -> tuple[pin.GeometryModel, set[Path]]:
     """The robot's collision meshes as Pinocchio loads them, and the mesh files approved.
 
     Raises:
@@ -88,7 +95,14 @@ def geometry_model(robot) -> tuple[pin.GeometryModel, set[Path]]:
 
 
 def draw_robot(
-    vis, robot, geometry, approved, posture: SceneRobot, node: str, color: int, opacity: float
+    vis: meshcat.Visualizer,
+    robot: Robot,
+    geometry: pin.GeometryModel,
+    approved: set[Path],
+    posture: SceneRobot,
+    node: str,
+    color: int,
+    opacity: float,
 ) -> list[np.ndarray]:
     """Draw the robot at ``posture`` under tree node ``node``, in colour 0xRRGGBB.
 

@@ -60,6 +60,11 @@ Example:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.kinematics import Robot
+
 import html as html_lib
 import os
 import warnings
@@ -104,7 +109,7 @@ _CYLINDER_TO_AXIS = (  # meshcat cylinders lie along y: turn them onto x, y, z
 
 def write_scene(
     path: str | os.PathLike,
-    robot,
+    robot: Robot,
     postures: Sequence[SceneRobot],
     frames: Sequence[SceneFrame] = (),
     targets_m: np.ndarray | None = None,

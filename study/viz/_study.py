@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from study.calibration import CalibrationResult
+    from study.experiment import Study
+
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +15,7 @@ import numpy as np
 from ._plots import convergence_plot, offsets_plot, trials_plot, vision_plot, workspace_plot
 
 
-def study_scene(path: Path, study, artefacts: dict) -> None:
+def study_scene(path: Path, study: Study, artefacts: dict) -> None:
     """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
     from ._inputs import TRUE_COLOR, SceneFrame, compensated_posture
     from ._scene import write_scene
@@ -46,13 +52,13 @@ def study_scene(path: Path, study, artefacts: dict) -> None:
     )
 
 
-def calibration_figures(folder: Path, result) -> None:
+def calibration_figures(folder: Path, result: CalibrationResult) -> None:
     """The figures of a calibration folder: the GA's convergence, when a GA ran."""
     if result.ga is not None:
         convergence_plot(result, folder / "convergence.png")
 
 
-def study_figures(folder: Path, report: dict, artefacts: dict, study) -> None:
+def study_figures(folder: Path, report: dict, artefacts: dict, study: Study) -> None:
     """The figures of a study folder: convergence, trials, workspace, offsets, vision, scene.
 
     Pass it as ``figures`` to :func:`study.experiment.run_study` or ``run_sweep``.
