@@ -10,6 +10,7 @@ import pytest
 from study import ConfigError, DHOffsets, load_robot
 from study.kinematics import BatchedFK, batched_fk, batched_tool_positions, parameter_is_angle
 from study.kinematics import _fastfk as fastfk
+from study.kinematics import _kernel as kernel
 
 POSITION_TOL_M = 1e-9  # against Pinocchio and the NumPy D-H chain
 BACKEND_TOL_M = 1e-14  # C against NumPy backend: same operations in the same order
@@ -154,9 +155,9 @@ def test_environment_forces_numpy(robot, monkeypatch):
 
 def test_fallback_warns_once_without_kernel(robot, monkeypatch):
     monkeypatch.delenv(fastfk.BACKEND_ENV, raising=False)
-    monkeypatch.setattr(fastfk, "_default_kernel_tried", True)
-    monkeypatch.setattr(fastfk, "_default_kernel", None)
-    monkeypatch.setattr(fastfk, "_default_kernel_error", "no C compiler found (test)")
+    monkeypatch.setattr(kernel, "_default_kernel_tried", True)
+    monkeypatch.setattr(kernel, "_default_kernel", None)
+    monkeypatch.setattr(kernel, "_default_kernel_error", "no C compiler found (test)")
     monkeypatch.setattr(fastfk, "_warned", False)
     q = robot.sample_configurations(3, np.random.default_rng(17))
     with pytest.warns(RuntimeWarning, match="NumPy backend.*no C compiler found"):
@@ -196,6 +197,6 @@ def test_builds_agree_bit_for_bit(tmp_path, robot, monkeypatch):
     offsets = random_offsets(rng, 11)
     fk = BatchedFK(robot.dh, q, TOOL_POINT_M, backend="c")
     reference = fk.positions(offsets)
-    monkeypatch.setattr(fastfk, "_FLAG_SETS", ((),))
+    monkeypatch.setattr(kernel, "_FLAG_SETS", ((),))
     fk._kernel = fastfk.build_kernel(tmp_path)
     np.testing.assert_array_equal(fk.positions(offsets), reference)

@@ -13,20 +13,17 @@ composing 4 × 4 transforms: link ``i`` maps a point ``(x, y, z)`` of frame ``i`
     Rx(α_{i-1}) · Dx(a_{i-1}):  (x + a_{i-1},  cα·y − sα·z,  sα·y + cα·z)
 
 with ``cφ = cos θ_i·cos q_i − sin θ_i·sin q_i`` (and ``sφ`` likewise), about 20 flops per
-link. That is the same chain as :func:`study.dh.chain`, checked against Pinocchio in
+link. That is :func:`study.kinematics.carry_point` of the D-H chain (the NumPy backend
+runs exactly that), checked against :func:`study.kinematics.chain` and Pinocchio in
 ``tests/test_fastfk.py``.
 
 Two backends run the same arithmetic in the same order, so they agree to the rounding of
 the sines and cosines of the perturbed α and θ (libm's in C, NumPy's otherwise):
 
-* ``"c"``: a small C kernel, compiled at first use with the system C compiler (``$CC``,
-  else ``cc``, ``gcc`` or ``clang``) into a cache directory (``$STUDY_CACHE_DIR``, else
-  ``$XDG_CACHE_HOME/study``, else ``~/.cache/study``), keyed by a hash of the source, the
-  compiler and its flags, and loaded with :mod:`ctypes` (which releases the GIL during the
-  call). A large population is split across ``threads`` POSIX threads by rows (each thread
+* ``"c"``: a small C kernel (:mod:`study.kinematics._kernel`: compiled at first use and
+  cached, loaded with :mod:`ctypes`, which releases the GIL during the call). A large population is split across ``threads`` POSIX threads by rows (each thread
   gets at least :data:`MIN_POSITIONS_PER_THREAD` positions); each (p, n) is computed by
   the same code whatever the split, so results do not depend on ``threads``.
-  Floating-point contraction (FMA) is disabled so that every build rounds the same way.
 * ``"numpy"``: the same recursion on (P, N) arrays. It is used, with one warning per
   process, when no C compiler works, and can be forced with ``backend="numpy"`` or the
   environment variable ``STUDY_FASTFK_BACKEND=numpy``.
@@ -45,30 +42,37 @@ Example:
 
 from __future__ import annotations
 
-import ctypes
-import hashlib
 import os
-import platform
-import shlex
-import shutil
-import subprocess
-import sys
-import tempfile
-import threading
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from study.errors import ConfigError
 
+from . import _kernel
+from ._chain import carry_point
 from ._dh import N_JOINTS, DHTable
+from ._kernel import CACHE_ENV, Kernel, build_kernel, cache_dir, default_kernel, find_compiler
+from ._transforms import NUMPY, dh_factors
+
+__all__ = [
+    "BACKENDS",
+    "BACKEND_ENV",
+    "CACHE_ENV",
+    "MIN_POSITIONS_PER_THREAD",
+    "N_PARAMETERS",
+    "BatchedFK",
+    "Kernel",
+    "batched_fk",
+    "build_kernel",
+    "cache_dir",
+    "default_kernel",
+    "find_compiler",
+]
 
 BACKENDS = ("auto", "c", "numpy")
 BACKEND_ENV = "STUDY_FASTFK_BACKEND"
-CACHE_ENV = "STUDY_CACHE_DIR"
 N_PARAMETERS = 4 * N_JOINTS
-_ABI_VERSION = 2
 # The C backend starts its threads per call: no pool lives between calls, so nothing spins
 # between GA generations and a fork is always safe (GNU OpenMP hangs in a forked child).
 # A thread start costs 35-50 µs, and on a small VM a sleeping vCPU takes 0.2-0.5 ms to pick
@@ -78,293 +82,7 @@ _ABI_VERSION = 2
 # never changes the results.
 MIN_POSITIONS_PER_THREAD = 131072
 
-_C_SOURCE = r"""
-/* study.fastfk kernel: tool positions of a modified D-H chain, population x poses. */
-#define _POSIX_C_SOURCE 200809L
-#include <math.h>
-#include <stddef.h>
-#ifndef _WIN32
-#include <pthread.h>
-#endif
-
-#define FASTFK_ABI_VERSION 2
-#define NJ 6
-#define NP 24
-#define BLOCK 64
-
-int fastfk_abi_version(void) { return FASTFK_ABI_VERSION; }
-
-/* Rows [p0, p1) of the population.
- *   cq, sq:   (6, N) cos and sin of the joint angles, joint-major.
- *   par:      (P, 24) nominal + offsets: alpha[6], a[6], theta[6], d[6] (rad, m).
- *   tool:     (3,) tool point in D-H frame 6, m.
- *   out:      (P, N, 3) positions in D-H frame 0, m.
- * The pose loop is blocked so that it vectorises over poses; each element goes through
- * the same operations in the same order whatever the block or row split. */
-#if defined(FASTFK_CLONES)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void fastfk_rows(long p0, long p1, long n_poses, const double *cq, const double *sq,
-                 const double *par, const double *tool, double *out)
-{
-    double x[BLOCK], y[BLOCK], z[BLOCK], c[2 * NJ], s[2 * NJ];
-    for (long p = p0; p < p1; ++p) {
-        const double *v = par + NP * p;
-        double *o = out + 3 * n_poses * p;
-        for (int j = 0; j < NJ; ++j) {
-            c[j] = cos(v[j]);
-            s[j] = sin(v[j]);
-            c[NJ + j] = cos(v[2 * NJ + j]);
-            s[NJ + j] = sin(v[2 * NJ + j]);
-        }
-        for (long n0 = 0; n0 < n_poses; n0 += BLOCK) {
-            const long m = n_poses - n0 < BLOCK ? n_poses - n0 : BLOCK;
-            for (long k = 0; k < m; ++k) {
-                x[k] = tool[0];
-                y[k] = tool[1];
-                z[k] = tool[2];
-            }
-            for (int j = NJ - 1; j >= 0; --j) {
-                const double *cqj = cq + j * n_poses + n0, *sqj = sq + j * n_poses + n0;
-                const double ca = c[j], sa = s[j], ct = c[NJ + j], st = s[NJ + j];
-                const double a = v[NJ + j], d = v[3 * NJ + j];
-                for (long k = 0; k < m; ++k) {
-                    const double cp = ct * cqj[k] - st * sqj[k];
-                    const double sp = st * cqj[k] + ct * sqj[k];
-                    const double zz = z[k] + d;
-                    const double xx = cp * x[k] - sp * y[k] + a;
-                    const double yy = sp * x[k] + cp * y[k];
-                    x[k] = xx;
-                    y[k] = ca * yy - sa * zz;
-                    z[k] = sa * yy + ca * zz;
-                }
-            }
-            for (long k = 0; k < m; ++k) {
-                o[3 * (n0 + k)] = x[k];
-                o[3 * (n0 + k) + 1] = y[k];
-                o[3 * (n0 + k) + 2] = z[k];
-            }
-        }
-    }
-}
-
-typedef struct {
-    long p0, p1, n_poses;
-    const double *cq, *sq, *par, *tool;
-    double *out;
-} fastfk_job;
-
-#ifndef _WIN32
-static void *fastfk_worker(void *arg)
-{
-    const fastfk_job *j = (const fastfk_job *)arg;
-    fastfk_rows(j->p0, j->p1, j->n_poses, j->cq, j->sq, j->par, j->tool, j->out);
-    return NULL;
-}
-#endif
-
-/* All rows, split into `threads` contiguous row ranges (the first on the calling thread).
- * Returns the number of threads that ran. A thread that cannot be started has its rows
- * computed on the calling thread: same results. */
-int fastfk_positions(long n_sets, long n_poses, const double *cq, const double *sq,
-                     const double *par, const double *tool, double *out, int threads)
-{
-#ifdef _WIN32
-    threads = 1;
-#endif
-    if (threads > 64) threads = 64;
-    if (threads > n_sets) threads = (int)n_sets;
-    if (threads <= 1) {
-        fastfk_rows(0, n_sets, n_poses, cq, sq, par, tool, out);
-        return 1;
-    }
-#ifndef _WIN32
-    fastfk_job jobs[64];
-    pthread_t ids[64];
-    int started[64];
-    const long chunk = (n_sets + threads - 1) / threads;
-    int ran = 1;
-    for (int t = 0; t < threads; ++t) {
-        long p0 = t * chunk, p1 = p0 + chunk;
-        if (p0 > n_sets) p0 = n_sets;
-        if (p1 > n_sets) p1 = n_sets;
-        fastfk_job job = {p0, p1, n_poses, cq, sq, par, tool, out};
-        jobs[t] = job;
-        started[t] = 0;
-        if (t > 0 && p1 > p0) {
-            started[t] = pthread_create(&ids[t], NULL, fastfk_worker, &jobs[t]) == 0;
-            ran += started[t];
-        }
-    }
-    fastfk_rows(jobs[0].p0, jobs[0].p1, n_poses, cq, sq, par, tool, out);
-    for (int t = 1; t < threads; ++t) {
-        if (started[t]) {
-            pthread_join(ids[t], NULL);
-        } else if (jobs[t].p1 > jobs[t].p0) {
-            fastfk_rows(jobs[t].p0, jobs[t].p1, n_poses, cq, sq, par, tool, out);
-        }
-    }
-    return ran;
-#endif
-}
-"""
-
-_BASE_FLAGS = ("-O3", "-ffp-contract=off", "-fPIC", "-shared", "-pthread")
-_LIBS = ("-lm",)  # after the source on the command line
-# Tried in order: with an AVX2 clone of the kernel chosen at load time, then plain.
-_FLAG_SETS = (("-DFASTFK_CLONES",), ())
-
-_lock = threading.Lock()
-_default_kernel: _Kernel | None = None
-_default_kernel_error: str | None = None
-_default_kernel_tried = False
 _warned = False
-
-
-class _Kernel:
-    """The loaded shared library and its typed entry point."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.library = ctypes.CDLL(str(path))
-        if self.library.fastfk_abi_version() != _ABI_VERSION:
-            raise OSError(f"{path}: kernel ABI version mismatch")
-        function = self.library.fastfk_positions
-        function.restype = ctypes.c_int
-        function.argtypes = [ctypes.c_long, ctypes.c_long] + [ctypes.c_void_p] * 5 + [ctypes.c_int]
-        self.positions = function
-
-
-def cache_dir() -> Path:
-    """The directory of compiled kernels: ``$STUDY_CACHE_DIR``, else ``~/.cache/study``.
-
-    ``$XDG_CACHE_HOME/study`` is used instead of ``~/.cache/study`` when that variable is set.
-    """
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV]).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base).expanduser() / "study"
-
-
-def find_compiler() -> list[str] | None:
-    """The C compiler command: ``$CC`` (split like a shell would), else cc, gcc or clang."""
-    if os.environ.get("CC"):
-        command = shlex.split(os.environ["CC"])
-        return command if command and shutil.which(command[0]) else None
-    for name in ("cc", "gcc", "clang"):
-        path = shutil.which(name)
-        if path:
-            return [path]
-    return None
-
-
-def _compiler_identity(compiler: list[str]) -> str:
-    try:
-        result = subprocess.run(
-            [*compiler, "--version"], capture_output=True, text=True, timeout=60, check=False
-        )
-    except (OSError, subprocess.SubprocessError) as error:
-        raise OSError(f"{compiler[0]} --version failed: {error}") from None
-    if result.returncode != 0:
-        raise OSError(f"{compiler[0]} --version failed: {result.stderr.strip()[-300:]}")
-    return result.stdout.strip().splitlines()[0] if result.stdout.strip() else compiler[0]
-
-
-def _library_suffix() -> str:
-    return {"win32": ".dll", "darwin": ".dylib"}.get(sys.platform, ".so")
-
-
-def build_kernel(directory: Path | None = None, compiler: list[str] | None = None) -> _Kernel:
-    """Compile (or find in the cache) and load the C kernel.
-
-    Args:
-        directory: the cache directory (default: :func:`cache_dir`).
-        compiler: the compiler command (default: :func:`find_compiler`).
-
-    Returns:
-        The loaded kernel.
-
-    Raises:
-        OSError: no compiler, the compiler fails on every flag set, or the library does
-            not load. The message says why.
-    """
-    directory = cache_dir() if directory is None else Path(directory)
-    compiler = find_compiler() if compiler is None else list(compiler)
-    if not compiler:
-        raise OSError("no C compiler found (set $CC, or install cc, gcc or clang)")
-    identity = _compiler_identity(compiler)
-    directory.mkdir(parents=True, exist_ok=True)
-    failures = []
-    for extra in _FLAG_SETS:
-        flags = [*_BASE_FLAGS, *extra]
-        key_text = "\0".join(
-            [
-                _C_SOURCE,
-                " ".join(compiler),
-                identity,
-                *flags,
-                *_LIBS,
-                platform.machine(),
-                sys.platform,
-            ]
-        )
-        key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
-        target = directory / f"fastfk-{key}{_library_suffix()}"
-        if not target.is_file():
-            error = _compile(compiler, flags, directory, target)
-            if error:
-                failures.append(f"{' '.join(flags)}: {error}")
-                continue
-        try:
-            return _Kernel(target)
-        except (OSError, AttributeError) as error:
-            failures.append(f"loading {target}: {error}")
-    raise OSError(f"the C kernel does not build with {compiler[0]}: " + " | ".join(failures))
-
-
-def _compile(compiler: list[str], flags: list[str], directory: Path, target: Path) -> str:
-    """Compile into a private temporary folder, then move into place atomically.
-
-    Returns:
-        An empty string on success, else the end of the compiler's message.
-    """
-    with tempfile.TemporaryDirectory(dir=directory, prefix=".build-") as build:
-        source = Path(build) / "fastfk.c"
-        source.write_text(_C_SOURCE, encoding="utf-8")
-        output = Path(build) / target.name
-        try:
-            result = subprocess.run(
-                [*compiler, *flags, str(source), "-o", str(output), *_LIBS],
-                capture_output=True,
-                text=True,
-                timeout=300,
-                check=False,
-            )
-        except (OSError, subprocess.SubprocessError) as error:
-            return str(error)
-        if result.returncode != 0 or not output.is_file():
-            return " ".join((result.stderr or result.stdout).split())[-400:] or "failed"
-        os.replace(output, target)
-    return ""
-
-
-def default_kernel() -> _Kernel | None:
-    """The process-wide C kernel, built on first call; None (and why, kept) if unavailable.
-
-    A cache directory that cannot be written is replaced by a fresh temporary one.
-    """
-    global _default_kernel, _default_kernel_error, _default_kernel_tried
-    with _lock:
-        if not _default_kernel_tried:
-            _default_kernel_tried = True
-            try:
-                try:
-                    _default_kernel = build_kernel()
-                except PermissionError:  # a read-only cache: build in a private temporary one
-                    _default_kernel = build_kernel(Path(tempfile.mkdtemp(prefix="study-fastfk-")))
-            except OSError as error:
-                _default_kernel_error = str(error)
-        return _default_kernel
 
 
 def _warn_fallback(reason: str) -> None:
@@ -438,8 +156,10 @@ class BatchedFK:
             self._kernel = default_kernel()
             if self._kernel is None:
                 if backend == "c":
-                    raise ConfigError(f"BatchedFK: C backend unavailable: {_default_kernel_error}")
-                _warn_fallback(_default_kernel_error or "no C kernel")
+                    raise ConfigError(
+                        f"BatchedFK: C backend unavailable: {_kernel.default_kernel_error()}"
+                    )
+                _warn_fallback(_kernel.default_kernel_error() or "no C kernel")
         self.backend = "c" if self._kernel is not None else "numpy"
 
     def _parameters(self, offsets: np.ndarray) -> np.ndarray:
@@ -485,7 +205,7 @@ class BatchedFK:
         return out
 
     def _numpy_positions(self, par: np.ndarray, out: np.ndarray) -> None:
-        """The C kernel's recursion on (P, N) arrays, same operations in the same order.
+        """The C kernel's arithmetic in NumPy: :func:`carry_point` on (P, N) entries.
 
         Args:
             par: shape (P, 24), the perturbed tables, rad and m.
@@ -493,24 +213,21 @@ class BatchedFK:
         """
         angles = par.reshape(-1, 4, N_JOINTS)[:, 0::2]  # alpha and theta rows, a view
         ang_cos, ang_sin = np.cos(angles), np.sin(angles)  # (P, 2, 6)
-        x, y, z = self.tool_point_m
-        for j in range(N_JOINTS - 1, -1, -1):
-            ca, sa = ang_cos[:, 0, j, None], ang_sin[:, 0, j, None]
+        links = []
+        for j in range(N_JOINTS):
             ct, st = ang_cos[:, 1, j, None], ang_sin[:, 1, j, None]
-            a, d = par[:, N_JOINTS + j, None], par[:, 3 * N_JOINTS + j, None]
             cqj, sqj = self._cq[j], self._sq[j]
-            cp = ct * cqj - st * sqj
-            sp = st * cqj + ct * sqj
-            zz = z + d
-            xx = cp * x - sp * y + a
-            yy = sp * x + cp * y
-            x = xx
-            y = ca * yy - sa * zz
-            z = sa * yy + ca * zz
+            cos_phi, sin_phi = ct * cqj - st * sqj, st * cqj + ct * sqj
+            a, d = par[:, N_JOINTS + j, None], par[:, 3 * N_JOINTS + j, None]
+            links.append(
+                dh_factors(ang_cos[:, 0, j, None], ang_sin[:, 0, j, None], a, cos_phi, sin_phi, d)
+            )
+        # (1,)-shaped coordinates: a zero coordinate is computed with, as in C, not skipped.
+        tool = self.tool_point_m
+        point = carry_point(links, [[tool[0:1]], [tool[1:2]], [tool[2:3]], [1.0]], NUMPY)
         shape = out.shape[:2]
-        out[..., 0] = np.broadcast_to(x, shape)
-        out[..., 1] = np.broadcast_to(y, shape)
-        out[..., 2] = np.broadcast_to(z, shape)
+        for k in range(3):
+            out[..., k] = np.broadcast_to(point[k][0], shape)
 
 
 def batched_fk(

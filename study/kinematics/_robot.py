@@ -42,7 +42,8 @@ import pinocchio as pin
 from study.errors import ConfigError, RobotError
 from study.resources import robots_dir
 
-from ._dh import N_JOINTS, DHOffsets, DHTable, frame_poses, link_transform
+from ._chain import frame_poses, link_transform
+from ._dh import N_JOINTS, DHOffsets, DHTable
 from ._urdf import check_urdf
 
 CHAIN_TOL_M = 1e-7

@@ -10,7 +10,9 @@ import pinocchio as pin
 
 from study.errors import ConfigError
 
+from ._chain import chain_frames
 from ._dh import N_JOINTS
+from ._transforms import MATRIX, rot_x, rot_z
 
 # ur_description's default UR5 kinematics (x, y, z, roll, pitch, yaw per joint).
 UR5_DEFAULT_KINEMATICS = {
@@ -43,9 +45,7 @@ def _rpy(roll, pitch, yaw) -> np.ndarray:
 
 def _rot(axis: str, angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
-    if axis == "x":
-        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return MATRIX.matrix((rot_x if axis == "x" else rot_z)(c, s))[:3, :3]
 
 
 @dataclass(frozen=True)
@@ -60,11 +60,9 @@ class JointChain:
 
     def frames(self) -> list[np.ndarray]:
         """Joint frames at q = 0, each (4, 4)."""
-        pose, out = np.eye(4), []
-        for link in self.links:
-            pose = pose @ link
-            out.append(pose)
-        return out
+        return [
+            after[-1] for after in chain_frames([[link] for link in self.links], MATRIX, np.eye(4))
+        ]
 
 
 def ur_yaml_chain(kinematics: dict) -> JointChain:
@@ -104,10 +102,8 @@ def chain_in_dh_frames(
     (both ride on link i with z on axis i). Returns six link transforms and the tool in
     D-H frame 6, as :meth:`study.robot.Robot.model_with_links` takes them.
     """
-    dh_frames, pose = [], np.eye(4)
-    for link in robot.link_transforms():
-        pose = pose @ link
-        dh_frames.append(pose)
+    dh_links = [[link] for link in robot.link_transforms()]
+    dh_frames = [after[-1] for after in chain_frames(dh_links, MATRIX, np.eye(4))]
     joint_to_dh = [
         np.linalg.inv(dh) @ joint for dh, joint in zip(dh_frames, nominal.frames(), strict=True)
     ]

@@ -12,12 +12,10 @@ from ._parameterization import (
     FRAME_SIGMA,
     KINDS_OF_MODEL,
     TOOL_POINT_SIGMA_M,
-    AtPoses,
     Parameterization,
-    dh_link,
-    error_transform,
     kabsch,
 )
+from ._protocol import MEMBERS, AtPoses, KinematicModel
 from ._registry import CANDIDATES, build_model, model_from_description
 from ._subset import SubsetParameterization, frame_and_tool_only
 
@@ -27,14 +25,14 @@ __all__ = [
     "ERROR_AXES",
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
+    "KinematicModel",
+    "MEMBERS",
     "Parameterization",
     "SubsetParameterization",
     "SymbolicModel",
     "TOOL_POINT_SIGMA_M",
     "WithOrientation",
     "build_model",
-    "dh_link",
-    "error_transform",
     "first_order_check",
     "frame_and_tool_only",
     "kabsch",

@@ -1,6 +1,6 @@
 """The CasADi symbolic model P(q, p) and its first-order error model ΔP = N·Δp.
 
-``p`` is the 24-vector of D-H offsets (order of :func:`study.dh.parameter_names`). The
+``p`` is the 24-vector of D-H offsets (order of :func:`study.kinematics.parameter_names`). The
 functions are built once per robot and evaluated batched with ``casadi.Function.map``.
 They are checked against Pinocchio in the tests, and :func:`first_order_check` reports,
 for a given offset vector, how far the linear model ``N·Δp`` is from the true
@@ -21,41 +21,22 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from study.kinematics import N_JOINTS, DHOffsets, chain
+from study.kinematics import DHOffsets, Robot
+
+from ._parameterization import Parameterization
+from ._protocol import KinematicModel
 
 _MODELS: dict[bytes, SymbolicModel] = {}
 
 
-def _symbolic_chain(nominal: np.ndarray, tool_in_flange: np.ndarray):
-    q = ca.SX.sym("q", N_JOINTS)
-    p = ca.SX.sym("p", 4 * N_JOINTS)
-    values = [
-        nominal[k * N_JOINTS + i] + p[k * N_JOINTS + i] for k in range(4) for i in range(N_JOINTS)
-    ]
-    alpha, a, theta, d = (values[k * N_JOINTS : (k + 1) * N_JOINTS] for k in range(4))
-    phi = [theta[i] + q[i] for i in range(N_JOINTS)]
-    r0, r1, r2, t = chain(
-        [ca.cos(x) for x in alpha],
-        [ca.sin(x) for x in alpha],
-        a,
-        d,
-        [ca.cos(x) for x in phi],
-        [ca.sin(x) for x in phi],
-    )
-    rotation_6 = ca.horzcat(ca.vertcat(*r0), ca.vertcat(*r1), ca.vertcat(*r2))
-    origin_6 = ca.vertcat(*t)
-    rotation = rotation_6 @ ca.DM(tool_in_flange[:3, :3])
-    position = origin_6 + rotation_6 @ ca.DM(tool_in_flange[:3, 3])
-    return q, p, position, ca.reshape(rotation, 9, 1)
-
-
 @dataclass
 class SymbolicModel:
-    """CasADi functions of one robot's D-H chain, built once.
+    """CasADi functions of one robot's D-H chain, built once: ``Parameterization(robot, "dh")``'s.
 
     Attributes:
         position: ``tool_position(q[6], p[24]) -> [3]``, m, base frame.
@@ -68,11 +49,13 @@ class SymbolicModel:
     position_jacobian: ca.Function
 
     @classmethod
-    def for_robot(cls, robot) -> SymbolicModel:
-        nominal = robot.dh.to_vector()
-        key = nominal.tobytes() + robot.tool_in_flange.tobytes()
+    def for_robot(cls, robot: Robot) -> SymbolicModel:
+        """The functions of ``robot`` (cached per D-H table and tool)."""
+        key = robot.dh.to_vector().tobytes() + robot.tool_in_flange.tobytes()
         if key not in _MODELS:
-            q, p, position, rotation = _symbolic_chain(nominal, robot.tool_in_flange)
+            q, p, pose = Parameterization(robot, "dh").symbolic_pose()
+            position = ca.vertcat(*[pose[i][3] for i in range(3)])
+            rotation = ca.vertcat(*[pose[i][j] for j in range(3) for i in range(3)])
             _MODELS[key] = cls(
                 ca.Function("tool_position", [q, p], [position], ["q", "p"], ["position"]),
                 ca.Function("tool_rotation", [q, p], [rotation], ["q", "p"], ["rotation"]),
@@ -99,7 +82,7 @@ class SymbolicModel:
         return out.reshape(3, q.shape[0], -1).transpose(1, 0, 2)
 
 
-def measured_points_by_pinocchio(model, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+def measured_points_by_pinocchio(model: KinematicModel, x: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Shape (N, 3): the points a parameterization predicts, computed by Pinocchio (not CasADi)."""
     robot = model.robot
     points = robot.tool_position(q, model=model.pinocchio_model(x))
@@ -107,11 +90,11 @@ def measured_points_by_pinocchio(model, x: np.ndarray, q: np.ndarray) -> np.ndar
     return points @ frame[:3, :3].T + frame[:3, 3]
 
 
-def linearisation_check(model, x: np.ndarray, q: np.ndarray) -> dict:
+def linearisation_check(model: KinematicModel, x: np.ndarray, q: np.ndarray) -> dict[str, Any]:
     """Check ΔP ≈ N·Δx for a parameterization, against Pinocchio, at Δx and Δx / 2.
 
     Args:
-        model: a :class:`study.parameterization.Parameterization`.
+        model: a :class:`study.models.Parameterization`.
         x: shape (n,), the parameter change Δx (e.g. the identified one).
         q: shape (N, 6), the poses used, rad.
 
@@ -124,7 +107,7 @@ def linearisation_check(model, x: np.ndarray, q: np.ndarray) -> dict:
     zero = np.zeros(model.n)
     start = measured_points_by_pinocchio(model, zero, q)
     jacobians = model.jacobians(q, zero)
-    out = {"poses": int(q.shape[0])}
+    out: dict[str, Any] = {"poses": int(q.shape[0])}
     remainders = []
     for scale, label in ((1.0, ""), (0.5, "_half")):
         dx = np.asarray(x, dtype=float) * scale
@@ -137,7 +120,7 @@ def linearisation_check(model, x: np.ndarray, q: np.ndarray) -> dict:
     return out
 
 
-def first_order_check(robot, offsets: DHOffsets, q: np.ndarray) -> dict:
+def first_order_check(robot: Robot, offsets: DHOffsets, q: np.ndarray) -> dict[str, Any]:
     """Check the paper's ΔP = N·Δp (eq. 4-5) for D-H offsets: see :func:`linearisation_check`.
 
     Example:
@@ -150,6 +133,4 @@ def first_order_check(robot, offsets: DHOffsets, q: np.ndarray) -> dict:
         >>> 3.9 < check["remainder_ratio"] < 4.1
         True
     """
-    from ._parameterization import Parameterization
-
     return linearisation_check(Parameterization(robot, "dh"), offsets.to_vector(), q)

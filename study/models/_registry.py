@@ -18,19 +18,35 @@ frame starts from a Kabsch alignment of the nominal tool points to the measured 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from study.kinematics import Robot
 
 from ._parameterization import Parameterization, kabsch
+from ._protocol import KinematicModel
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 
-def build_model(robot, measurements, kind="dh", measurement_frame="known", tool_point="known"):
+def build_model(
+    robot: Robot,
+    measurements: Any,
+    kind: str = "dh",
+    measurement_frame: str = "known",
+    tool_point: str = "known",
+) -> Parameterization:
     """The parameterization for these measurements; an unknown frame starts from a Kabsch fit.
 
     Args:
-        robot: a :class:`study.robot.Robot`.
-        measurements: a :class:`study.measurements.Measurements`.
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: a :class:`study.measurements.Measurements` (``q``, ``positions_m``).
         kind: ``"dh"`` or ``"complete"``.
-        measurement_frame, tool_point: ``"known"`` or ``"unknown"``.
+        measurement_frame: ``"known"`` or ``"unknown"``.
+        tool_point: ``"known"`` or ``"unknown"``.
+
+    Returns:
+        The parameterization.
     """
     base_in_measurement = None
     if measurement_frame == "unknown":
@@ -38,32 +54,32 @@ def build_model(robot, measurements, kind="dh", measurement_frame="known", tool_
     return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
 
 
-def _dh_frame_tool(robot, measurements, kind="dh"):
+def _dh_frame_tool(robot: Robot, measurements: Any, kind: str = "dh") -> Parameterization:
     return build_model(robot, measurements, kind, "unknown", "unknown")
 
 
-def _nominal(robot, measurements):
+def _nominal(robot: Robot, measurements: Any) -> SubsetParameterization:
     return SubsetParameterization(
         build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal"
     )
 
 
-def _frame_tool(robot, measurements):
+def _frame_tool(robot: Robot, measurements: Any) -> SubsetParameterization:
     return frame_and_tool_only(_dh_frame_tool(robot, measurements))
 
 
-def _theta_frame_tool(robot, measurements):
+def _theta_frame_tool(robot: Robot, measurements: Any) -> SubsetParameterization:
     base = _dh_frame_tool(robot, measurements)
     free = [n for n in base.names if n.startswith(("frame_", "tool_", "d_theta_rad"))]
     return SubsetParameterization(base, free, "theta+frame+tool")
 
 
-def _complete_frame_tool(robot, measurements):
+def _complete_frame_tool(robot: Robot, measurements: Any) -> Parameterization:
     return _dh_frame_tool(robot, measurements, "complete")
 
 
 #: name -> model_factory(robot, measurements), simplest first. ``nominal`` fits nothing.
-CANDIDATES: dict[str, Callable] = {
+CANDIDATES: dict[str, Callable[[Robot, Any], KinematicModel]] = {
     "nominal": _nominal,
     "frame+tool": _frame_tool,
     "theta+frame+tool": _theta_frame_tool,
@@ -72,10 +88,12 @@ CANDIDATES: dict[str, Callable] = {
 }
 
 
-def model_from_description(robot, described: dict, base_in_measurement=None):
+def model_from_description(
+    robot: Robot, described: dict[str, Any], base_in_measurement: np.ndarray | None = None
+) -> KinematicModel:
     """The parameterization a ``describe()`` dict names (as ``parameters.json`` stores it).
 
-    A plain :class:`~study.parameterization.Parameterization`, or a
+    A plain :class:`~study.models.Parameterization`, or a
     :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
     """
     base = Parameterization(

@@ -15,18 +15,23 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from study.errors import IdentificationError
+from study.kinematics import DHOffsets, Robot
 
-from ._parameterization import AtPoses
+from ._parameterization import Batch
+from ._protocol import AtPoses, KinematicModel
 
 
 class SubsetParameterization:
-    """A :class:`~study.parameterization.Parameterization` with only some parameters free.
+    """A :class:`~study.models.Parameterization` with only some parameters free.
 
-    The others are held at zero (their nominal value). Every method takes and returns the
+    Implements :class:`study.models.KinematicModel`. The others are held at zero (their
+    nominal value). Every method takes and returns the
     reduced vector x (shape (n,)), in the order of ``names``.
 
     Args:
@@ -43,7 +48,7 @@ class SubsetParameterization:
         (9, 33, ('tool_x_m', 'tool_y_m'))
     """
 
-    def __init__(self, base, free: Sequence, label: str = "subset"):
+    def __init__(self, base: KinematicModel, free: Sequence[str | int], label: str = "subset"):
         names = list(base.names)
         index = []
         for item in free:
@@ -68,12 +73,35 @@ class SubsetParameterization:
         self.n = len(self.index)
 
     # what the base model is, passed through
-    robot = property(lambda self: self.base.robot)
-    kind = property(lambda self: self.base.kind)
-    measurement_frame = property(lambda self: self.base.measurement_frame)
-    tool_point = property(lambda self: self.base.tool_point)
-    base_in_measurement = property(lambda self: self.base.base_in_measurement)
-    tool_in_flange = property(lambda self: self.base.tool_in_flange)
+    @property
+    def robot(self) -> Robot:
+        """The robot modelled."""
+        return self.base.robot
+
+    @property
+    def kind(self) -> str:
+        """``"dh"`` or ``"complete"``."""
+        return self.base.kind
+
+    @property
+    def measurement_frame(self) -> str:
+        """``"known"`` or ``"unknown"``."""
+        return self.base.measurement_frame
+
+    @property
+    def tool_point(self) -> str:
+        """``"known"`` or ``"unknown"``."""
+        return self.base.tool_point
+
+    @property
+    def base_in_measurement(self) -> np.ndarray:
+        """(4, 4): the base frame in the measuring device's frame at x = 0."""
+        return self.base.base_in_measurement
+
+    @property
+    def tool_in_flange(self) -> np.ndarray:
+        """(4, 4): the measured point's frame in D-H frame 6 at x = 0."""
+        return self.base.tool_in_flange
 
     def full(self, x: np.ndarray) -> np.ndarray:
         """Shape (base.n,) (or (P, base.n) for x (P, n)): x in the base model's vector, zeros elsewhere."""
@@ -98,27 +126,33 @@ class SubsetParameterization:
             lambda x: base.jacobians(self.full(x))[:, :, self.index],
         )
 
-    def batch(self, q: np.ndarray):
+    def batch(self, q: np.ndarray) -> Batch:
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA."""
         positions_of = self.base.batch(q)
         return lambda x: positions_of(self.full(np.atleast_2d(x)))
 
     def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
+        """Shape (n,): the base model's prior sigmas of the free parameters."""
         return self.base.prior_sigma(length_m, angle_rad)[self.index]
 
-    def links(self, x: np.ndarray):
+    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """The six link transforms (4, 4) and the tool in D-H frame 6 (4, 4), for x."""
         return self.base.links(self.full(x))
 
-    def pinocchio_model(self, x: np.ndarray):
+    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
+        """A Pinocchio model of the robot with parameters x."""
         return self.base.pinocchio_model(self.full(x))
 
     def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
+        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
         return self.base.measurement_frame_pose(self.full(x))
 
-    def offsets(self, x: np.ndarray):
+    def offsets(self, x: np.ndarray) -> DHOffsets | None:
+        """The D-H offsets in x (``dh`` model), else None."""
         return self.base.offsets(self.full(x))
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
+        """The base model's description, with the free parameters and the label."""
         out = dict(self.base.describe())
         out.update(
             n_parameters=self.n,
@@ -129,7 +163,7 @@ class SubsetParameterization:
         return out
 
 
-def frame_and_tool_only(base) -> SubsetParameterization:
+def frame_and_tool_only(base: KinematicModel) -> SubsetParameterization:
     """Only the measurement frame (if unknown) and the measured point (if unknown) free."""
     free = [
         name

@@ -1,0 +1,147 @@
+"""What every calibration model offers a fit: the :class:`KinematicModel` protocol.
+
+:class:`~study.models.Parameterization`, :class:`~study.models.SubsetParameterization`
+and :class:`~study.models.WithOrientation` implement it explicitly (no attribute
+forwarding), and a test checks each against the list of members here.
+
+Example:
+    >>> from study import load_robot
+    >>> from study.models import Parameterization
+    >>> isinstance(Parameterization(load_robot("ur5"), "dh"), KinematicModel)
+    True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+
+from study.kinematics import DHOffsets, Robot
+
+
+@dataclass(frozen=True)
+class AtPoses:
+    """A model at fixed poses: ``positions(x)`` (N, k) and ``jacobians(x)`` (N, k, n).
+
+    Made by ``model.at(q)`` (:meth:`Parameterization.at` and the wrappers' ``at``).
+    """
+
+    positions: Callable[[np.ndarray], np.ndarray]
+    jacobians: Callable[[np.ndarray], np.ndarray]
+
+
+#: The members of :class:`KinematicModel`, attributes first, for explicit checks.
+MEMBERS = (
+    "robot",
+    "kind",
+    "measurement_frame",
+    "tool_point",
+    "base_in_measurement",
+    "tool_in_flange",
+    "names",
+    "units",
+    "is_angle",
+    "n",
+    "positions",
+    "jacobians",
+    "at",
+    "batch",
+    "prior_sigma",
+    "links",
+    "pinocchio_model",
+    "measurement_frame_pose",
+    "offsets",
+    "describe",
+)
+
+
+@runtime_checkable
+class KinematicModel(Protocol):
+    """A parameter vector x (shape (n,)) and the measurements it predicts at poses q.
+
+    Attributes:
+        robot: the robot modelled.
+        kind: ``"dh"`` or ``"complete"``.
+        measurement_frame: ``"known"`` or ``"unknown"``.
+        tool_point: ``"known"`` or ``"unknown"``.
+        base_in_measurement: (4, 4), the base frame in the measuring device's frame at x = 0.
+        tool_in_flange: (4, 4), the measured point's frame in D-H frame 6 at x = 0.
+        names: the n parameter names.
+        units: the n units (``"m"`` or ``"rad"``).
+        is_angle: shape (n,) bool.
+        n: the number of parameters.
+    """
+
+    @property
+    def robot(self) -> Robot: ...  # noqa: D102
+
+    @property
+    def kind(self) -> str: ...  # noqa: D102
+
+    @property
+    def measurement_frame(self) -> str: ...  # noqa: D102
+
+    @property
+    def tool_point(self) -> str: ...  # noqa: D102
+
+    @property
+    def base_in_measurement(self) -> np.ndarray: ...  # noqa: D102
+
+    @property
+    def tool_in_flange(self) -> np.ndarray: ...  # noqa: D102
+
+    @property
+    def names(self) -> tuple[str, ...]: ...  # noqa: D102
+
+    @property
+    def units(self) -> tuple[str, ...]: ...  # noqa: D102
+
+    @property
+    def is_angle(self) -> np.ndarray: ...  # noqa: D102
+
+    @property
+    def n(self) -> int: ...  # noqa: D102
+
+    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, k): the measurements predicted for q (N, 6) and x (n,)."""
+        ...
+
+    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, k, n): their derivatives with respect to x."""
+        ...
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """The model at fixed poses q (N, 6)."""
+        ...
+
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """A function mapping parameter sets (P, n) to measurements (P, N, k), for the GA."""
+        ...
+
+    def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
+        """Shape (n,): the prior sigma of each parameter, in its own unit."""
+        ...
+
+    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """The six link transforms (4, 4) and the tool in D-H frame 6 (4, 4), for x."""
+        ...
+
+    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
+        """A Pinocchio model of the robot with parameters x."""
+        ...
+
+    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
+        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
+        ...
+
+    def offsets(self, x: np.ndarray) -> DHOffsets | None:
+        """The D-H offsets in x (``dh`` model), else None."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """What the model is, as ``parameters.json`` stores it."""
+        ...
