@@ -46,3 +46,15 @@ def test_first_order_remainder_shrinks_quadratically(robot, rng):
     assert check["max_displacement_mm"] > 0.5
     assert check["max_remainder_mm"] < 0.05 * check["max_displacement_mm"]
     assert 3.5 < check["remainder_ratio"] < 4.5
+
+
+def test_symbolic_model_equals_the_reference_column_chain(robot, rng):
+    import reference_kinematics as reference
+
+    model = SymbolicModel.for_robot(robot)
+    function = reference.symbolic_tool_pose(robot.dh, robot.tool_in_flange)
+    for qi in robot.sample_configurations(20, rng):
+        p = random_offsets(rng).to_vector()
+        position, rotation = (np.array(v) for v in function(qi, p))
+        np.testing.assert_allclose(model.positions(qi, p)[0], position[:, 0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(model.rotations(qi, p)[0], rotation, rtol=0, atol=1e-15)

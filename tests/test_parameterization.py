@@ -124,3 +124,49 @@ def test_plain_dh_jacobian_and_positions_equal_casadi(robot, rng):
     np.testing.assert_allclose(
         model.positions(q, x), np.array(position.map(len(q))(q.T, x)).T, rtol=0, atol=1e-12
     )
+
+
+def test_geometric_jacobian_is_the_former_code_to_the_bit(robot, rng):
+    """Same operations in the same order as tests/reference_kinematics.tool_point_jacobians."""
+    import reference_kinematics as reference
+
+    model = Parameterization(robot, "dh")
+    q = robot.sample_configurations(60, rng)
+    x = rng.normal(size=model.n) * SIGMA
+    tool = model.tool_in_flange[:3, 3]
+    np.testing.assert_array_equal(
+        model.jacobians(q, x), reference.tool_point_jacobians(robot.dh, q, x, tool)
+    )
+
+
+def test_every_model_is_a_kinematic_model(robot, rng):
+    from study.models import (
+        MEMBERS,
+        KinematicModel,
+        SubsetParameterization,
+        WithOrientation,
+        frame_and_tool_only,
+    )
+
+    full = make(robot, rng, "dh", "unknown", "unknown")
+    models = [
+        full,
+        make(robot, rng, "complete", "known", "known"),
+        SubsetParameterization(full, ["d_theta_rad[1]", "tool_x_m"], "two"),
+        frame_and_tool_only(full),
+        WithOrientation(full, 0.05),
+    ]
+    q = robot.sample_configurations(4, rng)
+    for model in models:
+        assert isinstance(model, KinematicModel), type(model).__name__
+        for name in MEMBERS:
+            assert hasattr(type(model), name) or name in vars(model), (type(model).__name__, name)
+        assert "__getattr__" not in vars(type(model))
+        x = rng.normal(0, SIGMA, model.n)
+        k = model.positions(q, x).shape[1]
+        assert model.jacobians(q, x).shape == (4, k, model.n)
+        np.testing.assert_allclose(model.at(q).positions(x), model.positions(q, x), atol=1e-12)
+        assert model.batch(q)(x[None]).shape == (1, 4, k)
+        assert len(model.names) == len(model.units) == model.is_angle.size == model.n
+        assert model.prior_sigma(1e-3, 1e-3).shape == (model.n,)
+    assert not isinstance(object(), KinematicModel)

@@ -84,3 +84,33 @@ def test_wrong_dh_table_is_refused(tmp_path, robot):
     path.write_text(text)
     with pytest.raises(RobotError, match="does not reproduce"):
         load_robot(path)
+
+
+def test_chain_equals_the_reference_chains_and_pinocchio(robot, rng):
+    """The package's chain against the former closed-form and column chains (tests/reference_kinematics)."""
+    import reference_kinematics as reference
+
+    from study.kinematics import link_transform
+
+    for _ in range(5):
+        table = robot.dh.perturbed(random_offsets(rng))
+        for qi in robot.sample_configurations(20, rng):
+            for i in range(6):
+                args = (table.alpha_rad[i], table.a_m[i], table.theta_rad[i] + qi[i], table.d_m[i])
+                np.testing.assert_array_equal(
+                    link_transform(*args), reference.link_transform(*args)
+                )
+            for mine, theirs in zip(
+                frame_poses(table, qi), reference.frame_poses(table, qi), strict=True
+            ):
+                np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-15)
+    offsets = np.stack([random_offsets(rng).to_vector() for _ in range(4)])
+    q = robot.sample_configurations(30, rng)
+    tool = robot.tool_in_flange[:3, 3]
+    mine = batched_tool_positions(robot.dh, q, offsets, tool)
+    np.testing.assert_allclose(
+        mine, reference.batched_tool_positions(robot.dh, q, offsets, tool), rtol=0, atol=1e-15
+    )
+    for p, x in enumerate(offsets):
+        expected = robot.tool_position(q, DHOffsets.from_vector(x))
+        assert np.max(np.abs(mine[p] - expected)) < POSITION_TOL_M

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import Parameterization
+from study.models import KinematicModel, Parameterization
 
 from ._ga import GAResult, GASettings, run_ga
 from ._identifiability import IdentifiabilityReport, analyse
@@ -149,7 +149,7 @@ class CalibrationResult:
         settings: what was asked.
     """
 
-    model: object
+    model: KinematicModel
     x: np.ndarray
     std: np.ndarray
     identified: np.ndarray

@@ -97,6 +97,7 @@ class DHOffsets:
 
     @classmethod
     def zeros(cls) -> DHOffsets:
+        """No offsets: the nominal table."""
         return cls.from_vector(np.zeros(4 * N_JOINTS))
 
     @classmethod
@@ -112,6 +113,7 @@ class DHOffsets:
         return np.concatenate([self.d_alpha_rad, self.d_a_m, self.d_theta_rad, self.d_d_m])
 
     def as_dict(self) -> dict[str, float]:
+        """The offsets by name (order of :func:`parameter_names`), rad and m."""
         return dict(zip(self.names, self.to_vector().tolist(), strict=True))
 
 

@@ -68,6 +68,7 @@ _SPEC_KEYS = {"name", "urdf", "base_frame", "tool_frame", "limits", "dh", "descr
 
 
 def available_robots() -> list[str]:
+    """The names of the robot descriptions in ``robots/``, sorted."""
     return sorted(p.stem for p in robots_dir().glob("*.toml"))
 
 
@@ -165,6 +166,13 @@ class Robot:
     """A 6R arm: its Pinocchio model, D-H table, frames and the maps between them.
 
     Positions are in m, in the base frame ``base_frame``; angles in rad.
+
+    Args:
+        spec: the validated description (see :func:`read_spec`).
+
+    Raises:
+        RobotError: the URDF is not a 6R serial arm, a frame is missing, or the [dh]
+            table does not reproduce the URDF's tool frame.
     """
 
     def __init__(self, spec: RobotSpec):
@@ -262,6 +270,9 @@ class Robot:
             links: six (4, 4) transforms, D-H frame i-1 to D-H frame i at q = 0, each
                 followed by a rotation q_i about its own z axis.
             tool_in_flange: (4, 4) tool frame in D-H frame 6 (default: the URDF's).
+
+        Returns:
+            The new model.
         """
         model = pin.Model(self.model)
         parent_from_dh = self.base_in_world
@@ -299,14 +310,14 @@ class Robot:
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         world_in_base = np.linalg.inv(self.base_in_world)
-        out = []
+        poses = []
         for qi in np.atleast_2d(q):
             pin.forwardKinematics(model, data, qi)
-            out.append(
+            poses.append(
                 world_in_base
                 @ pin.updateFramePlacement(model, data, self.tool_frame_id).homogeneous
             )
-        out = np.array(out)
+        out = np.array(poses)
         return out[0] if single else out
 
     def tool_position(

@@ -142,7 +142,7 @@ CASADI = Math("casadi", ca.cos, ca.sin, _same, mul)
 MATRIX = Math("matrix", np.cos, np.sin, to_array, np.matmul)
 
 
-def error_transform(e: Sequence[Any], math: Math) -> Any:
+def error_transform(e: Any, math: Math) -> Any:
     """Trans(dx, dy, dz) · Rz(rz) · Ry(ry) · Rx(rx) for ``e = (dx, dy, dz, rx, ry, rz)`` (m, rad)."""
     cos, sin = math.cos, math.sin
     out = mul(translation(e[0], e[1], e[2]), rot_z(cos(e[5]), sin(e[5])))
@@ -150,7 +150,9 @@ def error_transform(e: Sequence[Any], math: Math) -> Any:
     return math.matrix(mul(out, rot_x(cos(e[3]), sin(e[3]))))
 
 
-def dh_factors(cos_alpha: Any, sin_alpha: Any, a: Any, cos_theta: Any, sin_theta: Any, d: Any):
+def dh_factors(
+    cos_alpha: Any, sin_alpha: Any, a: Any, cos_theta: Any, sin_theta: Any, d: Any
+) -> list[Entries]:
     """The four factors of a modified D-H link: Rx(α), Dx(a), Rz(θ), Dz(d), as nested lists."""
     return [
         rot_x(cos_alpha, sin_alpha),

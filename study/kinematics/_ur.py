@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +15,9 @@ from study.errors import ConfigError
 from ._chain import chain_frames
 from ._dh import N_JOINTS
 from ._transforms import MATRIX, rot_x, rot_z
+
+if TYPE_CHECKING:
+    from ._robot import Robot
 
 # ur_description's default UR5 kinematics (x, y, z, roll, pitch, yaw per joint).
 UR5_DEFAULT_KINEMATICS = {
@@ -33,13 +38,13 @@ UR5_STANDARD_DH = {
 }
 
 
-def _homogeneous(rotation: np.ndarray, translation) -> np.ndarray:
+def _homogeneous(rotation: np.ndarray, translation: Any) -> np.ndarray:
     out = np.eye(4)
     out[:3, :3], out[:3, 3] = rotation, translation
     return out
 
 
-def _rpy(roll, pitch, yaw) -> np.ndarray:
+def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return pin.rpy.rpyToMatrix(float(roll), float(pitch), float(yaw))
 
 
@@ -65,7 +70,7 @@ class JointChain:
         ]
 
 
-def ur_yaml_chain(kinematics: dict) -> JointChain:
+def ur_yaml_chain(kinematics: dict[str, Any]) -> JointChain:
     """The chain of a ``ur_description`` kinematics dict (joint origin x, y, z, roll, pitch, yaw)."""
     links = []
     for name in UR_JOINTS:
@@ -80,7 +85,9 @@ def ur_yaml_chain(kinematics: dict) -> JointChain:
     return JointChain(tuple(links), tool)
 
 
-def standard_dh_chain(a, d, alpha, theta) -> JointChain:
+def standard_dh_chain(
+    a: Sequence[float], d: Sequence[float], alpha: Sequence[float], theta: Sequence[float]
+) -> JointChain:
     """The chain of a standard D-H table: F_i = F_{i-1} Rz(θ_i + q_i) Tz(d_i) Tx(a_i) Rx(α_i)."""
     after = [
         _homogeneous(np.eye(3), [0, 0, d[i]])
@@ -94,13 +101,13 @@ def standard_dh_chain(a, d, alpha, theta) -> JointChain:
 
 
 def chain_in_dh_frames(
-    robot, chain: JointChain, nominal: JointChain
+    robot: Robot, chain: JointChain, nominal: JointChain
 ) -> tuple[list[np.ndarray], np.ndarray]:
     """Express a chain in the robot's D-H frames, through the nominal version of the same chain.
 
     The nominal chain fixes the constant transform M_i between D-H frame i and joint frame i
     (both ride on link i with z on axis i). Returns six link transforms and the tool in
-    D-H frame 6, as :meth:`study.robot.Robot.model_with_links` takes them.
+    D-H frame 6, as :meth:`study.kinematics.Robot.model_with_links` takes them.
     """
     dh_links = [[link] for link in robot.link_transforms()]
     dh_frames = [after[-1] for after in chain_frames(dh_links, MATRIX, np.eye(4))]

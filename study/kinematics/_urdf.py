@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import defusedxml.ElementTree as SafeET
 from defusedxml import DefusedXmlException
@@ -18,7 +19,7 @@ from study.errors import RobotError
 MESH_EXTENSIONS = (".stl", ".dae", ".obj")
 
 
-def parse_urdf(path: Path):
+def parse_urdf(path: Path) -> Any:
     """Parse a URDF with entity expansion refused; return the root element."""
     if not path.is_file():
         raise RobotError(f"{path}: URDF file not found")

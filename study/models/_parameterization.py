@@ -139,7 +139,8 @@ class Parameterization:
 
         Args:
             x: n entries (NumPy arrays of a batch shape, or CasADi symbols).
-            cq, sq: 6 entries each, the cosines and sines of the joint angles.
+            cq: 6 entries, the cosines of the joint angles.
+            sq: 6 entries, their sines.
             math: :data:`study.kinematics.NUMPY` or :data:`study.kinematics.CASADI`.
 
         Returns:
