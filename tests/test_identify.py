@@ -8,7 +8,7 @@ import pytest
 from helpers import fresh_rms_mm, simulate
 
 from study.calibration import CalibrationSettings, GASettings, calibrate
-from study.calibration._calibrate import _fitness_function
+from study.calibration._fitness import _fitness_function
 from study.errors import IdentificationError
 from study.export import load_calibration, output_folder, write_calibration
 from study.measurements import Measurements

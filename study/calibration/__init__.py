@@ -1,48 +1,36 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
-from ._calibrate import (
-    CONDITION_LIMIT,
-    FITNESSES,
-    GA_LM_STALL,
-    LOSSES,
-    MAD_TO_SIGMA,
-    METHODS,
-    PAPER_MIN_COORDINATE_M,
-    REFERENCE_POSES,
-    CalibrationResult,
-    CalibrationSettings,
-    calibrate,
-    check_identifiable,
-    effective_sigma,
-    fit_subspace,
-    residual_stats_mm,
-    split_rows,
-    stacked_jacobian,
-)
-from ._crossval import (
-    FAST_SETTINGS,
-    MODEL_CHOICES,
-    RULES,
-    choice_summary,
-    choose_model,
-    fit,
-    fold_indices,
-    holdout_check,
-    kfold_residuals,
-    model_for,
-    noise_per_axis_mm,
-    repeated_kfold,
-)
+from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate
+from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
+from ._fitness import PAPER_MIN_COORDINATE_M
 from ._ga import CROSSOVERS, DEAP_RANDOM_MODULES, INVALID_FITNESS, GAResult, GASettings, run_ga
 from ._identifiability import (
     COEFFICIENT_TOL,
     RANK_RTOL,
+    REFERENCE_POSES,
     TIE_RTOL,
     IdentifiabilityReport,
     analyse,
+    check_identifiable,
+    effective_sigma,
     pivot_order,
+    stacked_jacobian,
 )
-from ._lsq import DAMPING_START, GRAM_RCOND, MESSAGES, LeastSquaresResult, least_squares
+from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
+from ._result import CalibrationResult
+from ._robust import MAD_TO_SIGMA, fit_subspace
+from ._selection import (
+    MODEL_CHOICES,
+    RULES,
+    choice_summary,
+    choose_model,
+    holdout_check,
+    model_for,
+    noise_per_axis_mm,
+)
+from ._settings import FITNESSES, METHODS, CalibrationSettings
+from ._split import fold_indices, split_rows
+from ._stats import error_stats_mm, noise_sigma, norm_stats_mm, parameter_std, rms_standard_error
 
 __all__ = [
     "COEFFICIENT_TOL",
@@ -77,6 +65,7 @@ __all__ = [
     "choice_summary",
     "choose_model",
     "effective_sigma",
+    "error_stats_mm",
     "fit",
     "fit_subspace",
     "fold_indices",
@@ -85,9 +74,12 @@ __all__ = [
     "least_squares",
     "model_for",
     "noise_per_axis_mm",
+    "noise_sigma",
+    "norm_stats_mm",
+    "parameter_std",
     "pivot_order",
     "repeated_kfold",
-    "residual_stats_mm",
+    "rms_standard_error",
     "run_ga",
     "split_rows",
     "stacked_jacobian",

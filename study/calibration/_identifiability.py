@@ -22,14 +22,20 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from study.errors import IdentificationError
 
 RANK_RTOL = 1e-9
 COEFFICIENT_TOL = 1e-6
 #: Column norms this close (relative) count as equal in the pivot order.
 TIE_RTOL = 1e-9
+#: The rank a pose set must reach is that of this many random poses.
+REFERENCE_POSES = 100
 
 
 @dataclass(frozen=True)
@@ -189,3 +195,79 @@ def analyse(
     return IdentifiabilityReport(
         tuple(names), rank, singular, condition, identifiable, fixed, tuple(combos)
     )
+
+
+def stacked_jacobian(model: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The identification Jacobian of a parameterization, its poses' rows stacked.
+
+    Args:
+        model: a parameterization (``jacobians(q, x)`` of shape (N, c, n), ``n``).
+        q: shape (N, 6), joint angles in rad.
+        x: shape (n,), the parameters where it is taken (SI units).
+
+    Returns:
+        Shape (N·c, n): d(measured coordinates)/d(parameters).
+    """
+    return model.jacobians(q, x).reshape(-1, model.n)
+
+
+def check_identifiable(
+    model: Any, q: np.ndarray, where: str, jacobian: np.ndarray | None = None
+) -> IdentifiabilityReport:
+    """Analyse the poses; refuse too few rows or a rank below what random poses give.
+
+    Args:
+        model: the parameterization to fit (with its ``robot``, ``names`` and ``n``).
+        q: shape (N, 6), the training poses' joint angles in rad.
+        where: what the poses are, for the error message (e.g. the file).
+        jacobian: the stacked Jacobian of ``q`` at zero, if the caller has it already.
+
+    Returns:
+        The :class:`IdentifiabilityReport` of ``q`` at zero.
+
+    Raises:
+        IdentificationError: fewer rows than the reference rank needs, or a lower rank
+            than :data:`REFERENCE_POSES` random poses give.
+    """
+    reference_q = model.robot.sample_configurations(REFERENCE_POSES, np.random.default_rng(0))
+    reference = analyse(stacked_jacobian(model, reference_q, np.zeros(model.n)), model.names)
+    needed = math.ceil(reference.rank / 3)
+    if len(q) < needed:
+        raise IdentificationError(
+            f"{where}: {len(q)} training rows; the {reference.rank} identifiable parameters need at least {needed} rows"
+        )
+    if jacobian is None:
+        jacobian = stacked_jacobian(model, q, np.zeros(model.n))
+    report = analyse(jacobian, model.names)
+    if report.rank < reference.rank:
+        unseen = [name for name in report.unidentifiable if name not in reference.unidentifiable]
+        raise IdentificationError(
+            f"{where}: the poses leave the identification rank-deficient (rank {report.rank} of "
+            f"{reference.rank}); they cannot see {', '.join(unseen)}: measure more varied configurations"
+        )
+    return report
+
+
+def effective_sigma(jacobian: np.ndarray, index: np.ndarray, prior: np.ndarray) -> np.ndarray:
+    """The prior sigma of each fitted parameter once the unfitted ones are folded into it.
+
+    Holding a parameter at zero moves what the data see onto the fitted ones: the fitted
+    values that reproduce a robot are x_I + A·x_F, with A = −J_I⁺·J_F. Their prior
+    covariance is Σ_I + A·Σ_F·Aᵀ. The GA searches, and least squares scales, in these
+    sigmas (e.g. on a UR5 ``d_a_m[5]`` takes up 0.0823 m × ``d_theta_rad[4]``, which is
+    held at zero; the other way round θ5 would have to take up several times its prior).
+
+    Args:
+        jacobian: shape (M, n), the stacked identification Jacobian.
+        index: the fitted parameters.
+        prior: shape (n,), the prior sigmas.
+
+    Returns:
+        Shape (n,): the prior with the fitted entries replaced.
+    """
+    fixed = np.setdiff1d(np.arange(jacobian.shape[1]), index)
+    out = prior.copy()
+    if fixed.size:
+        a = -np.linalg.lstsq(jacobian[:, index], jacobian[:, fixed], rcond=None)[0]
+        out[index] = np.sqrt(prior[index] ** 2 + (a**2) @ prior[fixed] ** 2)
+    return out

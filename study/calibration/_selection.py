@@ -1,0 +1,288 @@
+"""Choosing how much of the kinematics a data set can carry, by cross-validation.
+
+:func:`choose_model` runs :func:`study.calibration.repeated_kfold` for several candidate
+parameterizations on the training rows only and keeps the best (by default the
+simplest one within one standard error of the lowest CV RMS), so that the held-out rows
+of a final check (:func:`holdout_check`) stay unseen. :func:`model_for` is what
+``study calibrate --model`` fits. The standard candidates
+(:data:`study.models.CANDIDATES`):
+
+``nominal``: the nominal arm and tool, the frame by Kabsch alignment (nothing fitted);
+``frame+tool``: the measurement frame and the measured point, the arm held at nominal;
+``theta+frame+tool``: plus the six joint zero offsets Δθ (those the data can see);
+``dh+frame+tool``: plus every identifiable modified-D-H offset;
+``complete+frame+tool``: the complete model (a 6-D error on every link), identifiable part.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from study.errors import IdentificationError
+from study.models import CANDIDATES, build_model
+
+from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
+from ._settings import CalibrationSettings
+from ._split import split_rows
+from ._stats import error_stats_mm, noise_sigma
+
+#: The selection rules: the simplest candidate within one standard error of the best
+#: (the default), or the best.
+RULES = ("one_se", "min")
+#: What ``study calibrate --model`` takes.
+MODEL_CHOICES = ("dh", "complete", "frame+tool", "theta+frame+tool", "auto")
+
+Candidates = dict[str, ModelFactory] | Iterable[str] | None
+
+
+def _select(table: list[dict[str, Any]], rule: str) -> dict[str, Any]:
+    feasible = [row for row in table if math.isfinite(row["cv_rms_mm"])]
+    if not feasible:
+        raise IdentificationError(
+            "model choice: no candidate could be fitted on every fold; measure more poses"
+        )
+    best = min(feasible, key=lambda row: row["cv_rms_mm"])
+    if rule == "min":
+        return best
+    limit = best["cv_rms_mm"] + best["cv_rms_se_mm"]
+    within = [row for row in feasible if row["cv_rms_mm"] <= limit]
+    return min(within, key=lambda row: (row["n_fitted"], row["cv_rms_mm"]))
+
+
+def _factories(candidates: Candidates) -> dict[str, ModelFactory]:
+    """Candidate names and factories: a dict as given, else names of CANDIDATES (None: all)."""
+    if candidates is None:
+        return dict(CANDIDATES)
+    if isinstance(candidates, dict):
+        return candidates
+    unknown = [name for name in candidates if name not in CANDIDATES]
+    if unknown:
+        raise IdentificationError(
+            f"model candidates {unknown}: expected names among {', '.join(CANDIDATES)}"
+        )
+    return {name: CANDIDATES[name] for name in candidates}
+
+
+def _table_row(name: str, cv: dict[str, Any]) -> dict[str, Any]:
+    """One candidate's line of the choice table, from its :func:`repeated_kfold` result."""
+    fitted = [n for run in cv["runs"] for n in run["n_fitted"]]
+    train = [t for run in cv["runs"] for t in run["fold_train_rms_mm"]]
+    return {
+        "name": name,
+        "n_parameters": cv["runs"][0]["n_parameters"],
+        "n_fitted": int(np.median(fitted)) if fitted else 0,
+        "cv_rms_mm": cv["rms_mm"],
+        "cv_rms_se_mm": cv["rms_se_mm"],
+        "cv_max_mm": cv["max_mm"],
+        "train_rms_mm": float(np.mean(train)) if train and not cv["failed"] else math.inf,
+        "failed": cv["failed"],
+    }
+
+
+def choose_model(
+    robot: Any,
+    measurements: Any,
+    candidates: Candidates = None,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    k: int = 5,
+    seed: int = 0,
+    rule: str = "one_se",
+    repeats: int = 1,
+) -> dict[str, Any]:
+    """Compare candidate parameterizations by k-fold CV on ``measurements`` and pick one.
+
+    Give it the training rows only: the rows of a final check must stay unseen.
+
+    Args:
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: the training rows (:class:`study.measurements.Measurements`).
+        candidates: a dict name -> ``model_factory(robot, measurements)``, or a list of
+            names of :data:`study.models.CANDIDATES` (default: all of them).
+        settings: calibration settings of every fit.
+        k: folds (``len(measurements)``: leave-one-out).
+        seed: the fold assignment.
+        rule: ``"one_se"`` (default): the candidate with the fewest fitted parameters
+            whose CV RMS is within one standard error of the lowest; ``"min"``: the lowest.
+        repeats: fold assignments averaged (:func:`study.calibration.repeated_kfold`).
+
+    Returns:
+        A dict: ``chosen`` (name), ``factory`` (its model factory), ``model`` and ``x``
+        (the chosen model calibrated on all of ``measurements``), ``train_rms_mm``,
+        ``noise_mm_per_axis`` (dof-corrected, from the chosen fit's residuals), ``rule``,
+        ``k``, ``seed``, ``repeats``, and ``table``: one dict per candidate with ``name``,
+        ``n_parameters`` (in the model), ``n_fitted`` (identifiable, fitted, median over
+        folds), ``cv_rms_mm``, ``cv_rms_se_mm``, ``cv_max_mm``, ``train_rms_mm`` (mean
+        over folds) and ``failed``.
+    """
+    if rule not in RULES:
+        raise IdentificationError(f"model choice rule {rule!r}: expected one of {', '.join(RULES)}")
+    factories = _factories(candidates)
+    table = [
+        _table_row(name, repeated_kfold(robot, measurements, settings, factory, k, seed, repeats))
+        for name, factory in factories.items()
+    ]
+    chosen = _select(table, rule)["name"]
+    factory = factories[chosen]
+    model = factory(robot, measurements)
+    x, fitted, train_rms = fit(robot, measurements, settings, model)
+    return {
+        "chosen": chosen,
+        "factory": factory,
+        "model": model,
+        "x": x,
+        "n_fitted": fitted,
+        "train_rms_mm": train_rms,
+        "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, fitted),
+        "rule": rule,
+        "k": k,
+        "seed": seed,
+        "repeats": repeats,
+        "table": table,
+    }
+
+
+def choice_summary(choice: dict[str, Any]) -> dict[str, Any]:
+    """The JSON-ready part of a :func:`choose_model` result (no model objects), for ``report.json``.
+
+    Args:
+        choice: a :func:`choose_model` result.
+
+    Returns:
+        The result without ``factory``, ``model`` and ``x``, and with ``parameters``:
+        name -> fitted value.
+    """
+    out = {key: value for key, value in choice.items() if key not in ("factory", "model", "x")}
+    out["parameters"] = dict(
+        zip(choice["model"].names, (float(v) for v in choice["x"]), strict=True)
+    )
+    return out
+
+
+def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: int) -> float:
+    """The per-axis noise sigma from a fit's residuals, dof-corrected: sqrt(RSS / (3N - p)), mm.
+
+    Args:
+        model: the parameterization; x: shape (n,), its fitted parameters.
+        measurements: the rows it was fitted on.
+        n_fitted: p, the number of parameters fitted.
+
+    Returns:
+        σ per axis, mm.
+    """
+    residual = (model.positions(measurements.q, x) - measurements.positions_m).ravel()
+    return noise_sigma(residual, n_fitted) * 1e3
+
+
+def _holdout_row(
+    robot: Any,
+    training: Any,
+    factory: ModelFactory,
+    held_q: np.ndarray,
+    held_m: np.ndarray,
+    settings: CalibrationSettings,
+) -> dict[str, Any]:
+    """One candidate fitted on the training rows and judged on held-out ``(q, positions m)``."""
+    model = factory(robot, training)
+    try:
+        x, fitted, train_rms = fit(robot, training, settings, model)
+    except IdentificationError as error:
+        return {"failed": str(error)}
+    held_rms = error_stats_mm(model.positions(held_q, x) - held_m)["rms_mm"]
+    return {"train_rms_mm": train_rms, "holdout_rms_mm": held_rms, "n_fitted": fitted}
+
+
+def holdout_check(
+    robot: Any,
+    measurements: Any,
+    seed: int,
+    holdout: float = 7 / 23,
+    candidates: Candidates = None,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    k: int = 5,
+    rule: str = "one_se",
+    repeats: int = 1,
+) -> dict[str, Any]:
+    """Choose a model by CV on a seeded training split, then judge it on the held-out rows.
+
+    The split is :func:`study.calibration.split_rows(len(measurements), holdout, seed)`;
+    the CV folds use the same seed. Every candidate is also fitted on the training rows
+    and judged on the held-out ones, for comparison (not used by the choice).
+
+    Args:
+        robot, measurements: as for :func:`choose_model` (all the rows).
+        seed: seeds the split and the folds.
+        holdout: the share of rows held out.
+        candidates, settings, k, rule, repeats: as for :func:`choose_model`.
+
+    Returns:
+        A dict: ``seed``, ``train_rows``, ``holdout_rows`` (0-based indices), ``chosen``,
+        ``holdout_rms_mm`` and ``train_rms_mm`` of the chosen model, ``choice`` (the
+        :func:`choose_model` result, without the model objects), and ``candidates``: name ->
+        ``{"train_rms_mm", "holdout_rms_mm", "n_fitted"}``.
+    """
+    train, held = split_rows(len(measurements), holdout, seed)
+    training = measurements.subset(train)
+    choice = choose_model(robot, training, candidates, settings, k, seed, rule, repeats)
+    factories = candidates if isinstance(candidates, dict) else CANDIDATES
+    held_q, held_m = measurements.q[held], measurements.positions_m[held]
+    per = {
+        row["name"]: _holdout_row(robot, training, factories[row["name"]], held_q, held_m, settings)
+        for row in choice["table"]
+    }
+    chosen = choice["chosen"]
+    return {
+        "seed": seed,
+        "train_rows": train.tolist(),
+        "holdout_rows": held.tolist(),
+        "chosen": chosen,
+        "holdout_rms_mm": per[chosen]["holdout_rms_mm"],
+        "train_rms_mm": per[chosen]["train_rms_mm"],
+        "choice": choice_summary(choice),
+        "candidates": per,
+    }
+
+
+def model_for(
+    robot: Any,
+    measurements: Any,
+    name: str,
+    measurement_frame: str = "known",
+    tool_point: str = "known",
+    train: np.ndarray | None = None,
+    seed: int = 0,
+    repeats: int = 1,
+) -> tuple[Any, dict[str, Any] | None]:
+    """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
+
+    Args:
+        robot, measurements: as for :func:`study.calibration.calibrate`.
+        name: one of :data:`MODEL_CHOICES`. ``frame+tool`` and ``theta+frame+tool`` imply
+            an unknown measurement frame and tool point.
+        measurement_frame, tool_point: ``"known"`` or ``"unknown"`` (``dh``, ``complete``
+            and the candidates of ``auto`` when the frame is known).
+        train: the training row indices (``auto`` chooses on these rows only).
+        seed, repeats: the folds of ``auto``'s cross-validation.
+
+    Returns:
+        ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
+    """
+    if name in ("dh", "complete"):
+        return build_model(robot, measurements, name, measurement_frame, tool_point), None
+    if name in CANDIDATES:
+        return CANDIDATES[name](robot, measurements), None
+    if name != "auto":
+        raise IdentificationError(f"model {name!r}: expected one of {', '.join(MODEL_CHOICES)}")
+    if measurement_frame == "unknown":
+        candidates: dict[str, ModelFactory] = dict(CANDIDATES)
+    else:
+        candidates = {
+            kind: (lambda r, m, kind=kind: build_model(r, m, kind, measurement_frame, tool_point))
+            for kind in ("dh", "complete")
+        }
+    rows = measurements if train is None else measurements.subset(train)
+    choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
+    return choice["factory"](robot, measurements), choice
