@@ -189,6 +189,18 @@ def test_unknown_crossover():
         GASettings(crossover="uniform")
 
 
+@pytest.mark.parametrize(
+    "sigma", [(0.0, 0.005), (0.5, -1.0), (0.5, float("nan")), (0.5,), (0.5, 0.1, 0.01), 0.5]
+)
+def test_mutation_sigma_must_be_two_positive_numbers(sigma):
+    with pytest.raises(ValueError, match="mutation_sigma"):
+        GASettings(mutation_sigma=sigma)
+
+
+def test_mutation_sigma_may_be_a_list():
+    assert GASettings(mutation_sigma=[1.0, 0.5]).mutation_sigma == [1.0, 0.5]
+
+
 def test_times_are_recorded():
     result = run_ga(sphere, 3, GASettings(population=20, generations=5, seed=0), progress=False)
     assert 0.0 <= result.fitness_s <= result.elapsed_s

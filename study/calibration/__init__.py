@@ -2,8 +2,9 @@
 
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
+from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
 from ._fitness import PAPER_MIN_COORDINATE_M
-from ._ga import CROSSOVERS, DEAP_RANDOM_MODULES, INVALID_FITNESS, GAResult, GASettings, run_ga
+from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
 from ._identifiability import (
     COEFFICIENT_TOL,
     RANK_RTOL,

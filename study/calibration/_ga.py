@@ -42,20 +42,23 @@ Example:
 
 from __future__ import annotations
 
-import importlib
-import random
-import threading
+import math
+import time
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-INVALID_FITNESS = 1e30
+from ._deap import (
+    _apply_flat,
+    _creator,
+    _deap_random,
+    _Evaluator,
+    _Population,
+)
+
 CROSSOVERS = ("blend", "sbx")
-#: DEAP's operator modules, which draw from the module ``random`` (see :func:`_deap_random`).
-DEAP_RANDOM_MODULES = ("deap.tools.selection", "deap.tools.crossover", "deap.tools.mutation")
-_DEAP_RANDOM_LOCK = threading.RLock()
 
 
 @dataclass(frozen=True)
@@ -97,10 +100,20 @@ class GASettings:
     crossover: str = "blend"
     blend_alpha: float = 0.5
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
+        """Refuse an unknown crossover or a mutation sigma that is not two positive numbers."""
         if self.crossover not in CROSSOVERS:
             raise ValueError(
                 f"crossover {self.crossover!r}: expected one of {', '.join(CROSSOVERS)}"
+            )
+        sigma = self.mutation_sigma
+        if not (
+            isinstance(sigma, tuple | list)
+            and len(sigma) == 2
+            and all(isinstance(s, int | float) and math.isfinite(s) and s > 0 for s in sigma)
+        ):
+            raise ValueError(
+                f"mutation_sigma {sigma!r}: expected (start, end), two finite numbers > 0"
             )
 
 
@@ -123,7 +136,7 @@ class GAResult:
     best_fitness: float
     generations: int
     evaluations: int
-    logbook: object
+    logbook: Any
     stopped_by: str
     fitness_s: float = 0.0
     elapsed_s: float = 0.0
@@ -139,96 +152,6 @@ class GAResult:
                 )
             )
         return "\n".join(lines) + "\n"
-
-
-def _creator():
-    from deap import base, creator
-
-    if not hasattr(creator, "StudyFitness"):
-        creator.create("StudyFitness", base.Fitness, weights=(-1.0,))
-        creator.create("StudyIndividual", np.ndarray, fitness=creator.StudyFitness)
-    return creator
-
-
-@contextmanager
-def _deap_random(seed: int):
-    """Give DEAP's operators a ``random.Random(seed)`` stream of their own while the GA runs.
-
-    They call the module ``random`` directly; a stream shared with the rest of the process
-    breaks the seeded determinism as soon as another thread draws from it (a Dask worker's
-    event loop does, between our calls). GA runs in one process take turns here.
-    """
-    modules = [importlib.import_module(name) for name in DEAP_RANDOM_MODULES]
-    with _DEAP_RANDOM_LOCK:
-        saved = [module.random for module in modules]
-        stream = random.Random(seed)
-        for module in modules:
-            module.random = stream
-        try:
-            yield stream
-        finally:
-            for module, original in zip(modules, saved, strict=True):
-                module.random = original
-
-
-class _Population:
-    """P individuals backed by one (P, n) array: ``individuals[i]`` is a view of row i."""
-
-    def __init__(self, creator, genes: np.ndarray):
-        self.genes = np.ascontiguousarray(genes, dtype=float)
-        self.weight = creator.StudyFitness.weights[0]
-        self.values = np.full(len(self.genes), INVALID_FITNESS)
-        self.individuals = []
-        for slot in range(len(self.genes)):
-            individual = self.genes[slot].view(creator.StudyIndividual)
-            individual.fitness = creator.StudyFitness()
-            individual.slot = slot
-            self.individuals.append(individual)
-
-    def set(self, genes: np.ndarray, values: np.ndarray) -> None:
-        """Overwrite every row and fitness (the views see the new rows).
-
-        The fitness is stored as DEAP keeps it, ``wvalues`` (value x weight): what
-        ``fitness.values = (value,)`` stores, without its checks, 200 times a generation.
-        The same weighted value is also the plain float ``weighted`` that tournaments
-        compare (one attribute lookup, not two and a tuple).
-        """
-        self.genes[...] = genes
-        self.values[...] = values
-        weighted = (self.values * self.weight).tolist()
-        for individual, value in zip(self.individuals, weighted, strict=True):
-            individual.fitness.wvalues = (value,)
-            individual.weighted = value
-
-
-class _Evaluator:
-    """Calls ``fitness_batch`` on a (k, n) block; non-finite values become INVALID_FITNESS."""
-
-    def __init__(self, fitness_batch):
-        import time
-
-        self.fitness_batch, self.clock = fitness_batch, time.perf_counter
-        self.evaluations, self.seconds = 0, 0.0
-
-    def __call__(self, genes: np.ndarray) -> np.ndarray:
-        if len(genes) == 0:
-            return np.zeros(0)
-        start = self.clock()
-        values = np.asarray(self.fitness_batch(genes), dtype=float).reshape(-1)
-        self.seconds += self.clock() - start
-        if values.shape[0] != genes.shape[0]:
-            raise ValueError(
-                f"fitness_batch returned {values.shape[0]} values for {genes.shape[0]} individuals"
-            )
-        self.evaluations += len(genes)
-        return np.where(np.isfinite(values), values, INVALID_FITNESS)
-
-
-def _apply_flat(operator, rows: np.ndarray, *others: np.ndarray, **kwargs) -> list[np.ndarray]:
-    """Apply a gene-wise DEAP operator once to the concatenated genes of ``rows``, ``others``."""
-    flats = [block.ravel().tolist() for block in (rows, *others)]
-    operator(*flats, **kwargs)
-    return [np.array(flat).reshape(rows.shape) for flat in flats]
 
 
 def run_ga(
@@ -255,18 +178,11 @@ def run_ga(
         return _run(fitness_batch, n_genes, settings, initial, progress)
 
 
-def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
-    import time
-
+def _toolbox(settings: GASettings) -> Any:
+    """DEAP's toolbox: tournament selection, the crossover asked for, Gaussian mutation."""
     from deap import base, tools
-    from tqdm import tqdm
 
-    started = time.perf_counter()
-    creator = _creator()
-    rng = np.random.default_rng(settings.seed)
     b = settings.bound
-    size = settings.population
-    elite = min(max(settings.elite, 0), size)
     toolbox = base.Toolbox()
     # Tournaments compare the fitnesses' weighted values, as DEAP's Fitness comparisons do,
     # as floats (in C) rather than through Fitness.__gt__ and __le__ (in Python).
@@ -278,27 +194,25 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
     else:
         toolbox.register("mate", tools.cxBlend, alpha=settings.blend_alpha)
     # Which genes mutate (each with probability indpb, as mutGaussian draws it) is drawn
-    # below with NumPy; DEAP's mutGaussian then adds the Gaussian to exactly those.
-    indpb = min(1.0, 2.0 / n_genes)
+    # in _offspring with NumPy; DEAP's mutGaussian then adds the Gaussian to exactly those.
     toolbox.register("mutate", tools.mutGaussian, mu=0.0, indpb=1.0)
-    evaluate = _Evaluator(fitness_batch)
+    return toolbox
 
-    start = np.clip(rng.normal(0.0, 1.0, (size, n_genes)), -b, b)
-    if initial is not None:
-        start[0] = np.clip(initial, -b, b)
-    population = _Population(creator, start)
-    population.set(start, evaluate(start))
-    hall = tools.HallOfFame(max(settings.elite, 1), similar=np.array_equal)
-    hall.update(population.individuals)
-    logbook = tools.Logbook()
-    logbook.header = ["gen", "nevals", "min", "median", "max"]
 
-    middle = (size - 1) // 2, size // 2
+class _Log:
+    """DEAP's Logbook of a run: gen, nevals, min, median, max of each generation."""
 
-    def record(gen, nevals):
-        ordered = np.sort(population.values)  # min, median (as np.median) and max at once
-        median = (ordered[middle[0]] + ordered[middle[1]]) / 2
-        logbook.record(
+    def __init__(self, size: int):
+        from deap import tools
+
+        self.logbook = tools.Logbook()
+        self.logbook.header = ["gen", "nevals", "min", "median", "max"]
+        self.middle = (size - 1) // 2, size // 2
+
+    def record(self, gen: int, nevals: int, values: np.ndarray) -> None:
+        ordered = np.sort(values)  # min, median (as np.median) and max at once
+        median = (ordered[self.middle[0]] + ordered[self.middle[1]]) / 2
+        self.logbook.record(
             gen=gen,
             nevals=nevals,
             min=float(ordered[0]),
@@ -306,11 +220,88 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
             max=float(ordered[-1]),
         )
 
-    record(0, evaluate.evaluations)
-    sigma_start, sigma_end = settings.mutation_sigma
+
+def _first_generation(
+    rng: np.random.Generator,
+    settings: GASettings,
+    n_genes: int,
+    initial: np.ndarray | None,
+    evaluate: _Evaluator,
+) -> _Population:
+    """P individuals drawn from N(0, 1) clipped to the box (the first one ``initial``)."""
+    b = settings.bound
+    start = np.clip(rng.normal(0.0, 1.0, (settings.population, n_genes)), -b, b)
+    if initial is not None:
+        start[0] = np.clip(initial, -b, b)
+    population = _Population(_creator(), start)
+    population.set(start, evaluate(start))
+    return population
+
+
+def _offspring(
+    toolbox: Any,
+    population: _Population,
+    rng: np.random.Generator,
+    settings: GASettings,
+    sigma: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Select, mate and mutate: the offspring's genes, their inherited values, which changed."""
+    size, n_genes = population.genes.shape
+    chosen = toolbox.select(population.individuals, size)
+    index = np.fromiter((individual.slot for individual in chosen), dtype=np.intp, count=size)
+    genes, values = population.genes[index], population.values[index]
+    changed = np.zeros(size, bool)
     pairs = np.arange(size // 2)
-    stopped_by = "generations"
-    generation = 0
+    mates = pairs[rng.random(pairs.size) < settings.crossover_probability]
+    if mates.size:
+        first, second = 2 * mates, 2 * mates + 1
+        genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
+        changed[first] = changed[second] = True
+    mutants = np.flatnonzero(rng.random(size) < settings.mutation_probability)
+    indpb = min(1.0, 2.0 / n_genes)
+    rows, columns = np.nonzero(rng.random((mutants.size, n_genes)) < indpb)
+    if rows.size:
+        rows = mutants[rows]
+        (genes[rows, columns],) = _apply_flat(toolbox.mutate, genes[rows, columns], sigma=sigma)
+        changed[rows] = True
+    np.clip(genes, -settings.bound, settings.bound, out=genes)
+    return genes, values, changed
+
+
+def _replace(
+    population: _Population, hall: Any, genes: np.ndarray, values: np.ndarray, elite: int
+) -> None:
+    """The next generation: the elite replace the worst offspring; the hall takes the best."""
+    members = hall[:elite]
+    if members:
+        worst = np.argsort(values, kind="stable")[len(values) - len(members) :]
+        genes[worst] = np.array(members)
+        values[worst] = [member.fitness.values[0] for member in members]
+    population.set(genes, values)
+    # Only individuals better than the worst of a full hall can enter it.
+    if len(hall) < hall.maxsize:
+        hall.update(population.individuals)
+    else:
+        better = np.flatnonzero(values < hall[-1].fitness.values[0])
+        hall.update([population.individuals[i] for i in better])
+
+
+def _evolve(
+    population: _Population,
+    hall: Any,
+    log: _Log,
+    rng: np.random.Generator,
+    evaluate: _Evaluator,
+    settings: GASettings,
+    progress: bool,
+) -> tuple[int, str]:
+    """Run generations until a stop: ``(generations run, stopped_by)``."""
+    from tqdm import tqdm
+
+    toolbox = _toolbox(settings)
+    elite = min(max(settings.elite, 0), settings.population)
+    sigma_start, sigma_end = settings.mutation_sigma
+    stopped_by, generation = "generations", 0
     bar = tqdm(total=settings.generations, desc="GA", unit="gen", disable=not progress, leave=False)
     best_so_far, improved_at = hall[0].fitness.values[0], 0
     while generation < settings.generations:
@@ -326,49 +317,42 @@ def _run(fitness_batch, n_genes, settings, initial, progress) -> GAResult:
         generation += 1
         fraction = generation / max(settings.generations, 1)
         sigma = sigma_start * (sigma_end / sigma_start) ** fraction
-
-        chosen = toolbox.select(population.individuals, size)
-        index = np.fromiter((individual.slot for individual in chosen), dtype=np.intp, count=size)
-        genes, values = population.genes[index], population.values[index]
-        changed = np.zeros(size, bool)
-        mates = pairs[rng.random(pairs.size) < settings.crossover_probability]
-        if mates.size:
-            first, second = 2 * mates, 2 * mates + 1
-            genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
-            changed[first] = changed[second] = True
-        mutants = np.flatnonzero(rng.random(size) < settings.mutation_probability)
-        rows, columns = np.nonzero(rng.random((mutants.size, n_genes)) < indpb)
-        if rows.size:
-            rows = mutants[rows]
-            (genes[rows, columns],) = _apply_flat(toolbox.mutate, genes[rows, columns], sigma=sigma)
-            changed[rows] = True
-        np.clip(genes, -b, b, out=genes)
+        genes, values, changed = _offspring(toolbox, population, rng, settings, sigma)
         nevals = int(changed.sum())
         values[changed] = evaluate(genes[changed])
-
-        members = hall[:elite]
-        if members:  # the elite replace the worst offspring
-            worst = np.argsort(values, kind="stable")[size - len(members) :]
-            genes[worst] = np.array(members)
-            values[worst] = [member.fitness.values[0] for member in members]
-        population.set(genes, values)
-        # Only individuals better than the worst of a full hall can enter it.
-        if len(hall) < hall.maxsize:
-            hall.update(population.individuals)
-        else:
-            better = np.flatnonzero(values < hall[-1].fitness.values[0])
-            hall.update([population.individuals[i] for i in better])
-        record(generation, nevals)
+        _replace(population, hall, genes, values, elite)
+        log.record(generation, nevals, population.values)
         bar.update(1)
         if progress:
             bar.set_postfix(best=f"{hall[0].fitness.values[0]:.4g}", refresh=False)
     bar.close()
+    return generation, stopped_by
+
+
+def _run(
+    fitness_batch: Callable[[np.ndarray], np.ndarray],
+    n_genes: int,
+    settings: GASettings,
+    initial: np.ndarray | None,
+    progress: bool,
+) -> GAResult:
+    from deap import tools
+
+    started = time.perf_counter()
+    rng = np.random.default_rng(settings.seed)
+    evaluate = _Evaluator(fitness_batch)
+    population = _first_generation(rng, settings, n_genes, initial, evaluate)
+    hall = tools.HallOfFame(max(settings.elite, 1), similar=np.array_equal)
+    hall.update(population.individuals)
+    log = _Log(settings.population)
+    log.record(0, evaluate.evaluations, population.values)
+    generation, stopped_by = _evolve(population, hall, log, rng, evaluate, settings, progress)
     return GAResult(
         np.array(hall[0]),
         float(hall[0].fitness.values[0]),
         generation,
         evaluate.evaluations,
-        logbook,
+        log.logbook,
         stopped_by,
         fitness_s=evaluate.seconds,
         elapsed_s=time.perf_counter() - started,

@@ -17,7 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from study.calibration import CalibrationSettings, GASettings, calibrate, fit_subspace
+from study.calibration import (
+    CalibrationSettings,
+    GASettings,
+    calibrate,
+    fit_subspace,
+    norm_stats_mm,
+)
 from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
 from study.export import calibration_report, study_markdown, write_calibration, write_json
 from study.measurements import Measurements
@@ -51,9 +57,10 @@ def calibration_settings(config: StudyConfig) -> CalibrationSettings:
 
 def _stats(values_mm) -> dict:
     values_mm = np.asarray(values_mm, dtype=float)
+    stats = norm_stats_mm(values_mm)
     return {
-        "mean_mm": float(values_mm.mean()),
-        "max_mm": float(values_mm.max()),
+        "mean_mm": stats["mean_mm"],
+        "max_mm": stats["max_mm"],
         "trimmed_mean_mm": trimmed_mean(values_mm),
     }
 
@@ -238,7 +245,7 @@ class Study:
                     * 1e3
                     for n, c in other_cmd.items()
                 },
-                "workspace_rms_mm": float(np.sqrt(np.mean(other_after**2))),
+                "workspace_rms_mm": norm_stats_mm(other_after)["rms_mm"],
                 "training_rms_mm": other_result.residuals["train"]["after"]["rms_mm"],
                 "identifiable": other_result.identifiability.rank,
             }
@@ -276,16 +283,8 @@ class Study:
             },
             "workspace": {
                 "poses": int(len(before)),
-                "before": {
-                    "rms_mm": float(np.sqrt(np.mean(before**2))),
-                    "mean_mm": float(before.mean()),
-                    "max_mm": float(before.max()),
-                },
-                "after": {
-                    "rms_mm": float(np.sqrt(np.mean(after**2))),
-                    "mean_mm": float(after.mean()),
-                    "max_mm": float(after.max()),
-                },
+                "before": norm_stats_mm(before),
+                "after": norm_stats_mm(after),
             },
             "model_comparison": comparison,
             "simulated_outlier_rows": [int(measured.rows[i]) for i in outliers],
