@@ -70,6 +70,18 @@ def _fit_targets(model: Any, measurements: Any, settings: CalibrationSettings) -
     return fit_model, fit_model.targets(measurements.positions_m, measurements.quaternions)
 
 
+def _prepare(
+    model: Any, fit_model: Any, q: np.ndarray, where: str, settings: CalibrationSettings
+) -> tuple[IdentifiabilityReport, np.ndarray]:
+    """What the training poses see at zero, and the search sigmas (n,) of the fitted ones."""
+    jacobian_at_zero = stacked_jacobian(fit_model, q, np.zeros(model.n))
+    report = check_identifiable(fit_model, q, where, jacobian_at_zero)
+    prior = model.prior_sigma(
+        settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg)
+    )
+    return report, effective_sigma(jacobian_at_zero, report.identifiable, prior)
+
+
 def _ga_stage(
     fit_model: Any,
     q: np.ndarray,
@@ -119,8 +131,8 @@ def _lm_refined(
             fit_model, q, targets, stage.x, refined.identifiable, sigma, settings, rows
         )
         if np.all(again.std[added] < sigma[added]):
-            again.record["added_at_fit"] = [fit_model.names[i] for i in added]
-            return again, refined
+            record = {**(again.record or {}), "added_at_fit": [fit_model.names[i] for i in added]}
+            return again._replace(record=record), refined
     return stage, report
 
 
@@ -139,6 +151,40 @@ def _residual_table(
             "after": error_stats_mm(model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))),
         }
     return residuals
+
+
+def _result(
+    model: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    report: IdentifiabilityReport,
+    stage: StageFit,
+    ga_result: GAResult | None,
+    split: tuple[np.ndarray, np.ndarray],
+    timing: dict[str, float],
+) -> CalibrationResult:
+    """The record of a fit, with its error statistics on the training and holdout rows."""
+    train, holdout = split
+    splits = {"train": train, "holdout": holdout}
+    residuals = _residual_table(model, measurements.q, measurements.positions_m, stage.x, splits)
+    identified = np.zeros(model.n, bool)
+    identified[report.identifiable] = True
+    return CalibrationResult(
+        model,
+        stage.x,
+        stage.std,
+        identified,
+        report,
+        residuals,
+        stage.noise * 1e3,
+        stage.outliers,
+        ga_result,
+        stage.record,
+        train,
+        holdout,
+        settings,
+        timing,
+    )
 
 
 def calibrate(
@@ -165,15 +211,9 @@ def calibrate(
     train, holdout = split_rows(len(measurements.q), settings.holdout, settings.seed)
     fit_model, targets = _fit_targets(model, measurements, settings)
     q, targets = measurements.q[train], targets[train]
-    timing, clock = {}, time.perf_counter()
-    jacobian_at_zero = stacked_jacobian(fit_model, q, np.zeros(model.n))
-    report = check_identifiable(fit_model, q, str(measurements.source), jacobian_at_zero)
-    prior = model.prior_sigma(
-        settings.prior_length_mm * 1e-3, math.radians(settings.prior_angle_deg)
-    )
-    sigma = effective_sigma(jacobian_at_zero, report.identifiable, prior)
-    timing["identifiability_s"] = time.perf_counter() - clock
-
+    clock = time.perf_counter()
+    report, sigma = _prepare(model, fit_model, q, str(measurements.source), settings)
+    timing = {"identifiability_s": time.perf_counter() - clock}
     x, ga_result = np.zeros(model.n), None
     if "ga" in settings.method:
         clock = time.perf_counter()
@@ -185,30 +225,11 @@ def calibrate(
         clock = time.perf_counter()
         rows = measurements.rows[train]
         stage, report = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows)
-        x, std, outliers, noise, lm_record = stage
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measurements.positions_m[train]).ravel()
         noise = noise_sigma(residual, len(report.identifiable))
-        std, outliers, lm_record = np.full(model.n, np.nan), [], None
-
-    splits = {"train": train, "holdout": holdout}
-    residuals = _residual_table(model, measurements.q, measurements.positions_m, x, splits)
-    identified = np.zeros(model.n, bool)
-    identified[report.identifiable] = True
-    return CalibrationResult(
-        model,
-        x,
-        std,
-        identified,
-        report,
-        residuals,
-        noise * 1e3,
-        outliers,
-        ga_result,
-        lm_record,
-        train,
-        holdout,
-        settings,
-        timing,
+        stage = StageFit(x, np.full(model.n, np.nan), [], noise, None)
+    return _result(
+        model, measurements, settings, report, stage, ga_result, (train, holdout), timing
     )

@@ -75,6 +75,37 @@ def fit(
     return x, fitted, rms
 
 
+def _predict_fold(
+    robot: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    model_factory: ModelFactory,
+    fold: np.ndarray,
+    errors: np.ndarray,
+    out: dict[str, Any],
+) -> bool:
+    """Fit on the rows outside ``fold``, predict it: its |errors| mm into ``errors[fold]``.
+
+    Appends the fold's figures to ``out``'s lists; returns False (with ``out["failed"]``
+    set) if the fit fails.
+    """
+    training = measurements.subset(np.setdiff1d(np.arange(len(measurements)), fold))
+    model = model_factory(robot, training)
+    out["n_parameters"] = model.n
+    try:
+        x, fitted, train_rms = fit(robot, training, settings, model)
+    except IdentificationError as error:
+        out["failed"] = f"fold of rows {fold.tolist()}: {error}"
+        return False
+    predicted = model.positions(measurements.q[fold], x)
+    errors[fold] = np.linalg.norm(predicted - measurements.positions_m[fold], axis=1) * 1e3
+    out["fold_rows"].append(fold.tolist())
+    out["fold_rms_mm"].append(norm_stats_mm(errors[fold])["rms_mm"])
+    out["fold_train_rms_mm"].append(train_rms)
+    out["n_fitted"].append(fitted)
+    return True
+
+
 def kfold_residuals(
     robot: Any,
     measurements: Any,
@@ -108,7 +139,7 @@ def kfold_residuals(
     """
     n = len(measurements)
     folds = fold_indices(n, k, seed)
-    errors = np.full(n, np.nan)
+    errors = np.full(n, np.nan)  # per row, filled fold by fold
     out: dict[str, Any] = {
         "k": k,
         "seed": seed,
@@ -122,20 +153,8 @@ def kfold_residuals(
         "failed": None,
     }
     for fold in folds:
-        training = measurements.subset(np.setdiff1d(np.arange(n), fold))
-        model = model_factory(robot, training)
-        out["n_parameters"] = model.n
-        try:
-            x, fitted, train_rms = fit(robot, training, settings, model)
-        except IdentificationError as error:
-            out["failed"] = f"fold of rows {fold.tolist()}: {error}"
+        if not _predict_fold(robot, measurements, settings, model_factory, fold, errors, out):
             break
-        predicted = model.positions(measurements.q[fold], x)
-        errors[fold] = np.linalg.norm(predicted - measurements.positions_m[fold], axis=1) * 1e3
-        out["fold_rows"].append(fold.tolist())
-        out["fold_rms_mm"].append(norm_stats_mm(errors[fold])["rms_mm"])
-        out["fold_train_rms_mm"].append(train_rms)
-        out["n_fitted"].append(fitted)
     if out["failed"]:
         infinite = dict(rms_mm=math.inf, mean_mm=math.inf, max_mm=math.inf, rms_se_mm=math.inf)
         return out | infinite | {"errors_mm": None}
@@ -158,8 +177,12 @@ def repeated_kfold(
     lowers the part of the CV figure's spread that comes from how the rows fell into folds.
 
     Args:
-        robot, measurements, settings, model_factory, k, seed: as for
-            :func:`kfold_residuals`.
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: a :class:`study.measurements.Measurements`.
+        settings: calibration settings (``holdout`` is ignored).
+        model_factory: ``(robot, measurements) -> parameterization``.
+        k: number of folds.
+        seed: the first fold assignment's seed.
         repeats: the number of fold assignments (>= 1).
 
     Returns:

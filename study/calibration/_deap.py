@@ -45,7 +45,7 @@ def _deap_random(seed: int) -> Iterator[random.Random]:
     breaks the seeded determinism as soon as another thread draws from it (a Dask worker's
     event loop does, between our calls). GA runs in one process take turns here.
     """
-    modules = [importlib.import_module(name) for name in DEAP_RANDOM_MODULES]
+    modules: list[Any] = [importlib.import_module(name) for name in DEAP_RANDOM_MODULES]
     with _DEAP_RANDOM_LOCK:
         saved = [module.random for module in modules]
         stream = random.Random(seed)

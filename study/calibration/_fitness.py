@@ -33,7 +33,8 @@ def _fitness_function(
 
     Args:
         model: the parameterization fitted (its ``batch(q)``).
-        q: shape (N, 6), the GA's poses; measured: their targets (N, c) in m.
+        q: shape (N, 6), the GA's poses (rad).
+        measured: shape (N, c), their targets in m.
         settings: gives the fitness, ``absolute`` (mm) or ``paper``.
         sigma: shape (n,), the search sigmas (SI units): x = z · sigma on ``index``.
         index: shape (r,), the parameters fitted.

@@ -1,5 +1,6 @@
-"""The paper's genetic algorithm, with DEAP: tournament selection, crossover (blend or
-SBX), Gaussian mutation, a hall of fame, and a whole population evaluated as one batch.
+"""The paper's genetic algorithm, with DEAP, a whole population evaluated as one batch.
+
+Tournament selection, crossover (blend or SBX), Gaussian mutation and a hall of fame.
 
 The search runs in normalised coordinates ``z = x / sigma`` inside the box
 ``[-bound, bound]``, so that metres and radians mutate alike. DEAP's ``creator``

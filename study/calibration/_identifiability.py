@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -64,6 +64,7 @@ class IdentifiabilityReport:
 
     @property
     def n_parameters(self) -> int:
+        """The number of parameters, n."""
         return len(self.names)
 
     def describe_null(self) -> list[str]:
@@ -112,6 +113,11 @@ def _null_basis_rref(null: np.ndarray) -> np.ndarray:
     return basis[:row]
 
 
+def _triangular(matrix: np.ndarray) -> np.ndarray:
+    """R of the QR factorisation of ``matrix`` (M, n): shape (min(M, n), n)."""
+    return cast(np.ndarray, np.linalg.qr(matrix, mode="r"))
+
+
 def pivot_order(matrix: np.ndarray) -> np.ndarray:
     """The column order of QR with column pivoting (Businger-Golub), as LAPACK's ``geqp3``.
 
@@ -131,7 +137,7 @@ def pivot_order(matrix: np.ndarray) -> np.ndarray:
     Returns:
         Shape (n,): column indices, the chosen order.
     """
-    work = np.linalg.qr(np.asarray(matrix, dtype=float), mode="r")
+    work = _triangular(np.asarray(matrix, dtype=float))
     rows, n = work.shape
     order = np.arange(n)
     for k in range(min(rows, n)):
@@ -173,7 +179,7 @@ def analyse(
     scaled = np.where(live, jacobian / scale, 0.0)
     # The triangular factor (n, n) has the Jacobian's singular values and right singular
     # vectors: the SVD runs on it, not on the (M, n) Jacobian (M can be 30 000).
-    triangular = np.linalg.qr(scaled, mode="r")
+    triangular = _triangular(scaled)
     _, singular, vt = np.linalg.svd(triangular)
     singular = np.concatenate([singular, np.zeros(n - singular.size)])
     s_max = singular[0] if singular.size else 0.0

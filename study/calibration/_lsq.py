@@ -81,6 +81,7 @@ class LeastSquaresResult:
 
     @property
     def success(self) -> bool:
+        """Whether a tolerance stopped it (not the evaluation limit)."""
         return self.status > 0
 
 
@@ -117,6 +118,90 @@ def _curvature(weighted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s2, vt
 
 
+Weights = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass
+class _Iterate:
+    """The solver's point and its state: x, residuals, cost, loss weights, damping."""
+
+    x: np.ndarray
+    r: np.ndarray
+    cost: float
+    weights: Weights
+    nfev: int = 1
+    damping: float = -1.0  # below 0: not yet set (the first step sets it)
+    grow: float = 2.0
+
+    def accept(self, x: np.ndarray, r: np.ndarray, cost: float, weights: Weights) -> None:
+        self.x, self.r, self.cost, self.weights = x, r, cost, weights
+
+
+def _robust_cost(
+    residual: Callable[[np.ndarray], np.ndarray], loss: str, c2: float
+) -> Callable[[np.ndarray], tuple[np.ndarray, float, Weights | None]]:
+    """The cost function: x -> (residuals, robust cost, (ρ', curvature weights)).
+
+    A non-finite residual gives an infinite cost and no weights (None).
+    """
+
+    def evaluate(x: np.ndarray) -> tuple[np.ndarray, float, Weights | None]:
+        r = np.asarray(residual(x), dtype=float)
+        if not np.all(np.isfinite(r)):
+            return r, np.inf, None
+        rho, d1, curvature = _loss(loss, r * r / c2)
+        return r, 0.5 * c2 * float(np.sum(rho)), (d1, curvature)
+
+    return evaluate
+
+
+def _damped_step(
+    state: _Iterate,
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, float, Weights | None]],
+    scale: np.ndarray,
+    curvature: tuple[np.ndarray, np.ndarray, np.ndarray],
+    tolerances: tuple[float, float, int],
+) -> int:
+    """Damp until a step is accepted (0) or a stop: 2 (ftol), 3 (xtol), 0 at max_nfev too.
+
+    The first call sets the damping: DAMPING_START times the largest curvature.
+
+    ``curvature`` is ``(s2, vt, projected)``: AᵀA's eigenvalues, its eigenvectors (rows)
+    and the gradient in that basis; ``tolerances`` is ``(ftol, xtol, max_nfev)``.
+    """
+    s2, vt, projected = curvature
+    ftol, xtol, max_nfev = tolerances
+    if state.damping < 0:
+        state.damping = DAMPING_START * max(float(s2[0]) if s2.size else 0.0, 1e-300)
+    u_norm = float(np.linalg.norm(state.x / scale))
+    while state.nfev < max_nfev:
+        # In the eigenbasis (vt is orthogonal, n x n) the damped step is diagonal:
+        # step = -vtᵀ c, and the model's decrease is Σ p·c − ½ Σ s²·c².
+        coefficients = projected / (s2 + state.damping)
+        step = -(vt.T @ coefficients)
+        predicted = float(projected @ coefficients - 0.5 * np.sum(s2 * coefficients**2))
+        step_norm = float(np.linalg.norm(coefficients))
+        if step_norm <= xtol * (xtol + u_norm):
+            return 3
+        trial = state.x + step * scale
+        r_trial, cost_trial, weights_trial = evaluate(trial)
+        state.nfev += 1
+        actual = state.cost - cost_trial
+        if weights_trial is not None and abs(actual) <= ftol * state.cost:
+            if actual >= 0:  # no change left to make: the step is kept if it is no worse
+                state.accept(trial, r_trial, cost_trial, weights_trial)
+            return 2
+        ratio = actual / predicted if predicted > 0 else -1.0
+        if weights_trial is not None and ratio > 0:
+            state.accept(trial, r_trial, cost_trial, weights_trial)
+            state.damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            state.grow = 2.0
+            return 0
+        state.damping *= state.grow
+        state.grow *= 2.0
+    return 0
+
+
 def least_squares(
     residual: Callable[[np.ndarray], np.ndarray],
     jacobian: Callable[[np.ndarray], np.ndarray],
@@ -150,63 +235,28 @@ def least_squares(
     """
     x = np.array(x0, dtype=float)
     scale = np.ones_like(x) if x_scale is None else np.asarray(x_scale, dtype=float)
-    c2 = float(f_scale) ** 2
-
-    def evaluate(x):
-        r = np.asarray(residual(x), dtype=float)
-        if not np.all(np.isfinite(r)):
-            return r, np.inf, None
-        rho, d1, curvature = _loss(loss, r * r / c2)
-        return r, 0.5 * c2 * float(np.sum(rho)), (d1, curvature)
-
+    evaluate = _robust_cost(residual, loss, float(f_scale) ** 2)
     r, cost, weights = evaluate(x)
-    nfev, njev = 1, 0
     if weights is None:
         raise ValueError("the residuals at the start are not finite")
-    damping, grow, first = None, 2.0, None
-    status = 0
-    while nfev < max_nfev:
-        d1, curvature = weights
-        j = np.asarray(jacobian(x), dtype=float) * scale  # d r / d u
+    state = _Iterate(x, r, cost, weights)
+    njev, first, status = 0, None, 0
+    while state.nfev < max_nfev:
+        d1, curvature = state.weights
+        j = np.asarray(jacobian(state.x), dtype=float) * scale  # d r / d u
         njev += 1
-        gradient = j.T @ (d1 * r)  # of the cost in u
+        gradient = j.T @ (d1 * state.r)  # of the cost in u
         largest = float(np.max(np.abs(gradient), initial=0.0))
         first = largest if first is None else first
         if largest <= gtol * first:
             status = 1
             break
         s2, vt = _curvature(j * np.sqrt(curvature)[:, None])
-        projected = vt @ gradient
-        if damping is None:
-            damping = DAMPING_START * max(float(s2[0]) if s2.size else 0.0, 1e-300)
-        u_norm = float(np.linalg.norm(x / scale))
-        while nfev < max_nfev:
-            # In the eigenbasis (vt is orthogonal, n x n) the damped step is diagonal:
-            # step = -vtᵀ c, and the model's decrease is Σ p·c − ½ Σ s²·c².
-            coefficients = projected / (s2 + damping)
-            step = -(vt.T @ coefficients)
-            predicted = float(projected @ coefficients - 0.5 * np.sum(s2 * coefficients**2))
-            step_norm = float(np.linalg.norm(coefficients))
-            if step_norm <= xtol * (xtol + u_norm):
-                status = 3
-                break
-            trial = x + step * scale
-            r_trial, cost_trial, weights_trial = evaluate(trial)
-            nfev += 1
-            actual = cost - cost_trial
-            if weights_trial is not None and abs(actual) <= ftol * cost:
-                status = 2  # no change left to make (the step is kept if it is no worse)
-                if actual >= 0:
-                    x, r, cost, weights = trial, r_trial, cost_trial, weights_trial
-                break
-            ratio = actual / predicted if predicted > 0 else -1.0
-            if weights_trial is not None and ratio > 0:
-                x, r, cost, weights = trial, r_trial, cost_trial, weights_trial
-                damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
-                grow = 2.0
-                break
-            damping *= grow
-            grow *= 2.0
+        status = _damped_step(
+            state, evaluate, scale, (s2, vt, vt @ gradient), (ftol, xtol, max_nfev)
+        )
         if status:
             break
-    return LeastSquaresResult(x, cost, r, nfev, njev, status, MESSAGES[status])
+    return LeastSquaresResult(
+        state.x, state.cost, state.r, state.nfev, njev, status, MESSAGES[status]
+    )

@@ -33,14 +33,15 @@ class StageFit(NamedTuple):
         std: shape (n,), their standard deviations (NaN where not fitted).
         outliers: file line numbers of the rows left out of the final fit.
         noise: the per-axis noise sigma of the final fit's position residuals, m.
-        record: the stage's JSON-ready record (loss, robust scale, nfev, status, message).
+        record: the stage's JSON-ready record (loss, robust scale, nfev, status, message);
+            None where no least squares ran.
     """
 
     x: np.ndarray
     std: np.ndarray
     outliers: list[int]
     noise: float
-    record: dict[str, Any]
+    record: dict[str, Any] | None
 
 
 def fit_rows(
@@ -57,11 +58,13 @@ def fit_rows(
 
     Args:
         model: the parameterization (``at(q)`` with ``positions`` and ``jacobians``).
-        q: shape (N, 6), joint angles in rad; measured: shape (N, c), the targets in m.
+        q: shape (N, 6), joint angles in rad.
+        measured: shape (N, c), the targets in m.
         x0: shape (n,), the start (SI units).
         index: the parameters fitted.
         sigma: shape (n,), their typical sizes (the steps' scale).
-        loss: ``linear``, ``soft_l1`` or ``huber``; f_scale: where it bends, m.
+        loss: ``linear``, ``soft_l1`` or ``huber``.
+        f_scale: where the robust loss bends, m.
 
     Returns:
         ``(x, result)``: the parameters (n,) and the solver's result.
@@ -138,10 +141,12 @@ def lm_stage(
     """Least squares, robust if ``settings.loss`` asks, with its noise and outliers.
 
     Args:
-        model: the parameterization fitted; q, measured: the training rows (as
-            :func:`fit_rows`).
+        model: the parameterization fitted.
+        q: shape (N, 6), the training rows' joint angles in rad.
+        measured: shape (N, c), their targets in m.
         x0: shape (n,), the start (zero, or the GA's best).
-        index: the parameters fitted; sigma: shape (n,), their scales.
+        index: the parameters fitted.
+        sigma: shape (n,), their scales (SI units).
         settings: gives ``loss`` and ``outlier_sigma``.
         rows: shape (N,), the rows' file line numbers (to name the outliers).
 
@@ -176,7 +181,9 @@ def fit_subspace(
     Used to find what a perfect calibration would give (noise-free data, many poses).
 
     Args:
-        model: the parameterization; q: shape (N, 6) in rad; measured: (N, 3) in m.
+        model: the parameterization.
+        q: shape (N, 6), joint angles in rad.
+        measured: shape (N, 3), tool positions in m.
         identified: shape (n,) bool, the parameters fitted.
         prior_sigma: shape (n,), their scales (SI units).
 

@@ -126,12 +126,11 @@ def choose_model(
         for name, factory in factories.items()
     ]
     chosen = _select(table, rule)["name"]
-    factory = factories[chosen]
-    model = factory(robot, measurements)
+    model = factories[chosen](robot, measurements)
     x, fitted, train_rms = fit(robot, measurements, settings, model)
     return {
         "chosen": chosen,
-        "factory": factory,
+        "factory": factories[chosen],
         "model": model,
         "x": x,
         "n_fitted": fitted,
@@ -166,7 +165,8 @@ def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: in
     """The per-axis noise sigma from a fit's residuals, dof-corrected: sqrt(RSS / (3N - p)), mm.
 
     Args:
-        model: the parameterization; x: shape (n,), its fitted parameters.
+        model: the parameterization.
+        x: shape (n,), its fitted parameters.
         measurements: the rows it was fitted on.
         n_fitted: p, the number of parameters fitted.
 
@@ -213,10 +213,15 @@ def holdout_check(
     and judged on the held-out ones, for comparison (not used by the choice).
 
     Args:
-        robot, measurements: as for :func:`choose_model` (all the rows).
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: all the rows (:class:`study.measurements.Measurements`).
         seed: seeds the split and the folds.
         holdout: the share of rows held out.
-        candidates, settings, k, rule, repeats: as for :func:`choose_model`.
+        candidates: as for :func:`choose_model`.
+        settings: calibration settings of every fit.
+        k: CV folds.
+        rule: the selection rule (:data:`RULES`).
+        repeats: CV fold assignments averaged.
 
     Returns:
         A dict: ``seed``, ``train_rows``, ``holdout_rows`` (0-based indices), ``chosen``,
@@ -246,6 +251,15 @@ def holdout_check(
     }
 
 
+def _known_frame(kind: str, measurement_frame: str, tool_point: str) -> ModelFactory:
+    """The factory of a ``dh`` or ``complete`` model with the frame and tool as given."""
+
+    def factory(robot: Any, measurements: Any) -> Any:
+        return build_model(robot, measurements, kind, measurement_frame, tool_point)
+
+    return factory
+
+
 def model_for(
     robot: Any,
     measurements: Any,
@@ -259,13 +273,16 @@ def model_for(
     """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
     Args:
-        robot, measurements: as for :func:`study.calibration.calibrate`.
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: a :class:`study.measurements.Measurements`.
         name: one of :data:`MODEL_CHOICES`. ``frame+tool`` and ``theta+frame+tool`` imply
             an unknown measurement frame and tool point.
-        measurement_frame, tool_point: ``"known"`` or ``"unknown"`` (``dh``, ``complete``
-            and the candidates of ``auto`` when the frame is known).
+        measurement_frame: ``"known"`` or ``"unknown"`` (``dh``, ``complete`` and the
+            candidates of ``auto`` when the frame is known).
+        tool_point: ``"known"`` or ``"unknown"``, likewise.
         train: the training row indices (``auto`` chooses on these rows only).
-        seed, repeats: the folds of ``auto``'s cross-validation.
+        seed: seeds the folds of ``auto``'s cross-validation.
+        repeats: its fold assignments averaged.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -280,8 +297,7 @@ def model_for(
         candidates: dict[str, ModelFactory] = dict(CANDIDATES)
     else:
         candidates = {
-            kind: (lambda r, m, kind=kind: build_model(r, m, kind, measurement_frame, tool_point))
-            for kind in ("dh", "complete")
+            kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
         }
     rows = measurements if train is None else measurements.subset(train)
     choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)

@@ -57,7 +57,8 @@ class CalibrationSettings:
     orientation_weight_mm_per_deg: float = 0.0
     seed: int = 0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
+        """Refuse a setting out of its list or range (IdentificationError naming it)."""
         checks = [
             (
                 self.method in METHODS,

@@ -18,11 +18,12 @@ Example:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 
-def norm_stats_mm(norms_mm: np.ndarray) -> dict[str, float]:
+def norm_stats_mm(norms_mm: np.ndarray) -> dict[str, Any]:
     """RMS, mean and max of error magnitudes.
 
     Args:
@@ -38,7 +39,7 @@ def norm_stats_mm(norms_mm: np.ndarray) -> dict[str, float]:
     }
 
 
-def error_stats_mm(errors_m: np.ndarray) -> dict[str, int | float | None]:
+def error_stats_mm(errors_m: np.ndarray) -> dict[str, Any]:
     """The row count and :func:`norm_stats_mm` of per-row position errors.
 
     Args:
