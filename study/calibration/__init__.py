@@ -1,56 +1,48 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
-from ._calibrate import (
-    CONDITION_LIMIT,
-    FITNESSES,
-    GA_LM_STALL,
-    LOSSES,
-    MAD_TO_SIGMA,
-    METHODS,
-    PAPER_MIN_COORDINATE_M,
+from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate
+from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
+from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
+from ._fitness import PAPER_MIN_COORDINATE_M
+from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
+from ._identifiability import (
+    COEFFICIENT_TOL,
+    RANK_RTOL,
     REFERENCE_POSES,
-    CalibrationResult,
-    CalibrationSettings,
-    calibrate,
+    TIE_RTOL,
+    IdentifiabilityReport,
+    analyse,
     check_identifiable,
     effective_sigma,
-    fit_subspace,
-    residual_stats_mm,
-    split_rows,
+    pivot_order,
     stacked_jacobian,
 )
-from ._crossval import (
-    FAST_SETTINGS,
+from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
+from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
+from ._result import CalibrationResult
+from ._robust import MAD_TO_SIGMA, fit_subspace
+from ._selection import (
     MODEL_CHOICES,
     RULES,
     choice_summary,
     choose_model,
-    fit,
-    fold_indices,
     holdout_check,
-    kfold_residuals,
     model_for,
     noise_per_axis_mm,
-    repeated_kfold,
 )
-from ._ga import CROSSOVERS, DEAP_RANDOM_MODULES, INVALID_FITNESS, GAResult, GASettings, run_ga
-from ._identifiability import (
-    COEFFICIENT_TOL,
-    RANK_RTOL,
-    TIE_RTOL,
-    IdentifiabilityReport,
-    analyse,
-    pivot_order,
-)
-from ._lsq import DAMPING_START, GRAM_RCOND, MESSAGES, LeastSquaresResult, least_squares
-from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
+from ._settings import FITNESSES, METHODS, CalibrationSettings
+from ._split import fold_indices, split_rows
+from ._stats import error_stats_mm, noise_sigma, norm_stats_mm, parameter_std, rms_standard_error
 
 __all__ = [
+    "CALIBRATION_KEYS",
+    "GA_KEYS",
+    "MODEL_KEYS",
+    "calibration_settings_from",
     "COEFFICIENT_TOL",
     "CONDITION_LIMIT",
     "CROSSOVERS",
     "CalibrationResult",
-    "CALIBRATION_KEYS",
     "CalibrationSettings",
     "DAMPING_START",
     "DEAP_RANDOM_MODULES",
@@ -58,7 +50,6 @@ __all__ = [
     "FITNESSES",
     "GAResult",
     "GASettings",
-    "GA_KEYS",
     "GA_LM_STALL",
     "GRAM_RCOND",
     "INVALID_FITNESS",
@@ -68,7 +59,6 @@ __all__ = [
     "MAD_TO_SIGMA",
     "MESSAGES",
     "METHODS",
-    "MODEL_KEYS",
     "MODEL_CHOICES",
     "PAPER_MIN_COORDINATE_M",
     "RANK_RTOL",
@@ -77,11 +67,11 @@ __all__ = [
     "TIE_RTOL",
     "analyse",
     "calibrate",
-    "calibration_settings_from",
     "check_identifiable",
     "choice_summary",
     "choose_model",
     "effective_sigma",
+    "error_stats_mm",
     "fit",
     "fit_subspace",
     "fold_indices",
@@ -90,9 +80,12 @@ __all__ = [
     "least_squares",
     "model_for",
     "noise_per_axis_mm",
+    "noise_sigma",
+    "norm_stats_mm",
+    "parameter_std",
     "pivot_order",
     "repeated_kfold",
-    "residual_stats_mm",
+    "rms_standard_error",
     "run_ga",
     "split_rows",
     "stacked_jacobian",

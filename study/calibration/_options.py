@@ -16,9 +16,10 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
-from ._calibrate import CalibrationSettings
 from ._ga import GASettings
+from ._settings import CalibrationSettings
 
 #: The options that are :class:`CalibrationSettings` fields (``ga`` aside).
 CALIBRATION_KEYS = (
@@ -65,11 +66,11 @@ def calibration_settings_from(
     Raises:
         ValueError: a key that is not a setting, or a value the settings refuse.
     """
-    ga = dict(ga or {})
+    ga_options: dict[str, Any] = dict(ga or {})
     unknown = sorted(set(options) - set(CALIBRATION_KEYS) - set(MODEL_KEYS))
-    unknown += sorted(f"ga.{k}" for k in set(ga) - set(GA_KEYS))
+    unknown += sorted(f"ga.{k}" for k in set(ga_options) - set(GA_KEYS))
     if unknown:
         raise ValueError(f"not calibration settings: {', '.join(unknown)}")
-    chosen = {k: options[k] for k in CALIBRATION_KEYS if k in options}
+    chosen: dict[str, Any] = {k: options[k] for k in CALIBRATION_KEYS if k in options}
     seed = chosen.get("seed", CalibrationSettings.seed)
-    return CalibrationSettings(**chosen, ga=GASettings(**ga, seed=seed))
+    return CalibrationSettings(**chosen, ga=GASettings(**ga_options, seed=seed))
