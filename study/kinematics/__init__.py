@@ -26,6 +26,7 @@ from ._fastfk import (
     default_kernel,
     find_compiler,
 )
+from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._ur import (
     UR5_DEFAULT_KINEMATICS,
@@ -39,6 +40,11 @@ from ._ur import (
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
 
 __all__ = [
+    "Box",
+    "FeasibilityChecker",
+    "FeasibilityReport",
+    "sample_feasible",
+    "srdf_path",
     "BACKENDS",
     "BACKEND_ENV",
     "BatchedFK",
