@@ -1,0 +1,34 @@
+"""Planning the measurement: feasible poses chosen for the accuracy they buy at the targets."""
+
+from ._criteria import CRITERIA, PAPER_TARGETS_M, DesignSpace, default_targets_q
+from ._ga import GAResult, GASettings, run_ga
+from ._greedy import costs_if_added, exchange, greedy, random_design
+from ._order import distances, measuring_order, nearest_neighbour, path_length, two_opt
+from ._plan import METHODS, Plan, criterion_key, plan
+from ._write import plan_csv, plan_summary, write_plan
+
+__all__ = [
+    "CRITERIA",
+    "DesignSpace",
+    "GAResult",
+    "GASettings",
+    "METHODS",
+    "Plan",
+    "PAPER_TARGETS_M",
+    "costs_if_added",
+    "criterion_key",
+    "default_targets_q",
+    "distances",
+    "measuring_order",
+    "nearest_neighbour",
+    "path_length",
+    "plan",
+    "plan_csv",
+    "plan_summary",
+    "run_ga",
+    "two_opt",
+    "write_plan",
+    "exchange",
+    "greedy",
+    "random_design",
+]

@@ -1,0 +1,181 @@
+"""Plan a measurement: N feasible poses chosen for the accuracy they buy at the targets.
+
+:func:`plan` draws feasible candidates (:func:`study.kinematics.sample_feasible`), reduces
+the model to what they can identify (:class:`DesignSpace`), and chooses N of them four
+ways: at random (the median of 21 draws), greedily, greedily then by Fedorov exchange, and
+by the GA (seeded with those and with two exchanges from random starts; it then runs
+NSGA-II for a front of accuracy against measuring time). Every method's set is put in a
+measuring order and judged by every criterion, prior-free.
+
+Example:
+    >>> from study.kinematics import load_robot
+    >>> result = plan(load_robot("ur5"), 12, candidates=300, seed=0, ga=GASettings(population=8, accuracy_generations=2, front_generations=2))
+    >>> result.q.shape, sorted(result.methods)
+    ((12, 6), ['ga', 'greedy', 'greedy+exchange', 'random'])
+    >>> m = result.methods
+    >>> bool(m["ga"]["targets_mm"] <= m["greedy+exchange"]["targets_mm"] <= m["greedy"]["targets_mm"] < m["random"]["targets_mm"])
+    True
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from study.errors import ConfigError
+from study.kinematics import FeasibilityChecker, sample_feasible
+from study.models import Parameterization
+
+from ._criteria import CRITERIA, NOISE_M, PAPER_TARGETS_M, DesignSpace, default_targets_q
+from ._ga import GASettings, run_ga
+from ._greedy import RANDOM_DRAWS, exchange, greedy, random_design
+from ._order import measuring_order, path_length
+
+METHODS = ("ga", "greedy+exchange", "greedy", "random")
+#: Exchanges from random starts added to the GA's seeds (diverse local optima to cross).
+RANDOM_START_EXCHANGES = 2
+RANDOM_START_SHORTLIST = 64
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned measurement.
+
+    Attributes:
+        q: shape (N, 6), rad: the GA's poses, in measuring order.
+        criterion: what was optimised (one of :data:`CRITERIA`).
+        targets_m: target name -> (3,) position in the base frame, m.
+        methods: method -> {criterion values, ``sigma_mm`` {target: mm}, ``path_rad``}.
+        q_by_method: method -> (N, 6) rad, in measuring order.
+        front_value: shape (F,), the Pareto front's criterion values (prior-free).
+        front_path_rad: shape (F,), their measuring-order path lengths, rad.
+        rank: parameters the candidates identify.
+        candidates: how many candidates were chosen from.
+        timing_s: seconds per stage.
+    """
+
+    q: np.ndarray
+    criterion: str
+    targets_m: dict
+    methods: dict
+    q_by_method: dict
+    front_value: np.ndarray
+    front_path_rad: np.ndarray
+    rank: int
+    candidates: int
+    timing_s: dict = field(default_factory=dict)
+
+
+def criterion_key(criterion: str) -> str:
+    """The key of :meth:`DesignSpace.criteria` holding a criterion's value."""
+    return {"targets": "targets_mm", "d-optimal": "d_optimal", "o1": "o1_mm", "o3": "o3_mm"}[
+        criterion
+    ]
+
+
+def _judge(space, indices, names) -> tuple[dict, np.ndarray]:
+    """Every criterion of a set, its predicted σ per target, and its poses in measuring order."""
+    q = space.candidates_q[np.asarray(indices, int)]
+    ordered = q[measuring_order(q)]
+    values = space.criteria(indices)
+    values["sigma_mm"] = dict(zip(names, values["sigma_mm"], strict=True))
+    values["path_rad"] = path_length(ordered)
+    return values, ordered
+
+
+def _choose(space, n: int, seed: int, ga: GASettings, timing: dict) -> tuple[dict, object]:
+    """The four methods' index sets (and the GA's result)."""
+    clock = time.perf_counter()
+    rng = np.random.default_rng([seed, 1])
+    chosen = {"random": random_design(space, n, rng, RANDOM_DRAWS)}
+    chosen["greedy"] = greedy(space, n)
+    timing["greedy_s"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    chosen["greedy+exchange"] = exchange(space, chosen["greedy"])
+    timing["exchange_s"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    starts = [
+        exchange(
+            space,
+            rng.choice(space.n_candidates, n, replace=False),
+            shortlist=RANDOM_START_SHORTLIST,
+        )
+        for _ in range(RANDOM_START_EXCHANGES)
+    ]
+    seeds = [chosen["greedy"], chosen["greedy+exchange"], *starts]
+    result = run_ga(space, n, seeds, GASettings(**{**ga.__dict__, "seed": seed}))
+    chosen["ga"] = result.best
+    timing["ga_s"] = time.perf_counter() - clock
+    return chosen, result
+
+
+def plan(
+    robot,
+    n_poses: int,
+    targets_m: dict | None = None,
+    criterion: str = "targets",
+    model="complete",
+    candidates: int = 5000,
+    tracker_m=None,
+    seed: int = 0,
+    noise_m: float = NOISE_M,
+    ga: GASettings | None = None,
+) -> Plan:
+    """Choose n_poses feasible poses for the accuracy they buy at the targets.
+
+    Args:
+        robot: a :class:`study.kinematics.Robot`.
+        n_poses: N, the poses to measure.
+        targets_m: name -> (3,) base-frame position, m, tool pointing down (default A, B).
+        criterion: one of :data:`CRITERIA`.
+        model: ``"complete"``, ``"dh"``, or a parameterization.
+        candidates: feasible candidates drawn to choose from.
+        tracker_m: (3,) tracker position, base frame, m (None: no line-of-sight tests).
+        seed: feeds the candidates, the random baseline and the GA.
+        noise_m: measurement noise per axis, m.
+        ga: the GA's settings (default :class:`GASettings`; its seed is replaced by ``seed``).
+
+    Returns:
+        A :class:`Plan`.
+    """
+    if criterion not in CRITERIA:
+        raise ConfigError(f"criterion {criterion!r}: expected one of {', '.join(CRITERIA)}")
+    if not 1 <= n_poses <= candidates:
+        raise ConfigError(f"poses {n_poses}: expected between 1 and the {candidates} candidates")
+    targets_m = dict(PAPER_TARGETS_M if targets_m is None else targets_m)
+    model = Parameterization(robot, model) if isinstance(model, str) else model
+    timing = {}
+    clock = time.perf_counter()
+    checker = FeasibilityChecker(robot, tracker_m=tracker_m)
+    candidates_q = sample_feasible(robot, candidates, np.random.default_rng([seed, 0]), checker)
+    timing["candidates_s"] = time.perf_counter() - clock
+    clock = time.perf_counter()
+    space = DesignSpace(
+        model, candidates_q, default_targets_q(robot, targets_m), noise_m, criterion
+    )
+    timing["design_space_s"] = time.perf_counter() - clock
+    if 3 * n_poses < space.rank:
+        raise ConfigError(
+            f"poses {n_poses}: the {space.rank} identifiable parameters need at least "
+            f"{-(-space.rank // 3)} poses (3 coordinates each)"
+        )
+    chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
+    methods, ordered = {}, {}
+    for name in METHODS:
+        methods[name], ordered[name] = _judge(space, chosen[name], list(targets_m))
+    key = criterion_key(criterion)
+    front = [_judge(space, s, list(targets_m))[0] for s in result.front]
+    return Plan(
+        q=ordered["ga"],
+        criterion=criterion,
+        targets_m={k: tuple(map(float, v)) for k, v in targets_m.items()},
+        methods=methods,
+        q_by_method=ordered,
+        front_value=np.array([f[key] for f in front]),
+        front_path_rad=np.array([f["path_rad"] for f in front]),
+        rank=space.rank,
+        candidates=candidates,
+        timing_s=timing,
+    )

@@ -1,0 +1,61 @@
+"""The plan's files: ``plan.csv`` (the poses, in measuring order) and ``plan.json`` beside it.
+
+``plan.csv`` has a header ``q1,...,q6`` and one row per pose, joint angles in rad written
+with ``repr`` (they read back bit for bit). ``plan.json`` holds what was asked, each
+method's criteria (``targets_mm``, ``d_optimal``, ``o1_mm``, ``o3_mm``), its predicted σ
+per target in mm and its path length in rad, and the GA's Pareto front. Both are written
+atomically (:func:`study.export.output_file`): either both are there, whole, or neither
+is new.
+
+Example:
+    >>> import tempfile, pathlib
+    >>> from study.kinematics import load_robot
+    >>> from study.planning import GASettings, plan
+    >>> result = plan(load_robot("ur5"), 10, candidates=200, ga=GASettings(population=4, accuracy_generations=1, front_generations=1))
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> csv_path, json_path = write_plan(result, folder / "plan.csv")
+    >>> csv_path.read_text().splitlines()[0], len(csv_path.read_text().splitlines())
+    ('q1,q2,q3,q4,q5,q6', 11)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from study.export import output_file, write_json
+
+
+def plan_csv(q: np.ndarray) -> str:
+    """The text of ``plan.csv`` for poses q (N, 6), rad."""
+    lines = [",".join(f"q{j + 1}" for j in range(q.shape[1]))]
+    lines += [",".join(repr(float(v)) for v in row) for row in np.asarray(q, float)]
+    return "\n".join(lines) + "\n"
+
+
+def plan_summary(plan) -> dict:
+    """The JSON-ready content of ``plan.json``."""
+    return {
+        "criterion": plan.criterion,
+        "poses": int(len(plan.q)),
+        "candidates": int(plan.candidates),
+        "identifiable_parameters": int(plan.rank),
+        "targets_mm": {k: [v * 1e3 for v in p] for k, p in plan.targets_m.items()},
+        "methods": plan.methods,
+        "front": {"value": plan.front_value, "path_rad": plan.front_path_rad},
+    }
+
+
+def write_plan(plan, path: Path | str, force: bool = False) -> tuple[Path, Path]:
+    """Write ``plan.csv`` at ``path`` and ``plan.json`` beside it (same stem).
+
+    Returns:
+        The two paths written.
+    """
+    csv_path = Path(path)
+    json_path = csv_path.with_suffix(".json")
+    with output_file(csv_path, force) as csv_tmp, output_file(json_path, force) as json_tmp:
+        Path(csv_tmp).write_text(plan_csv(plan.q), encoding="utf-8")
+        write_json(Path(json_tmp), plan_summary(plan))
+    return csv_path, json_path
