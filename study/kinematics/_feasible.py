@@ -211,7 +211,10 @@ class FeasibilityChecker:
             if g.parentJoint == 2:  # in joint 2's frame: drop the shoulder housing
                 vertices = vertices[np.linalg.norm(vertices, axis=1) > HOUSING_RADIUS_M]
             out[g.parentJoint] = np.vstack([out.get(g.parentJoint, np.zeros((0, 3))), vertices])
-        return out
+        # The lowest point of a point set is on its convex hull: keep the hull's vertices.
+        from scipy.spatial import ConvexHull
+
+        return {joint: v[ConvexHull(v).vertices] for joint, v in out.items()}
 
     def _lowest_z(self) -> float:
         """The lowest plane-tested vertex in the base frame, after forward kinematics, m."""

@@ -1,0 +1,176 @@
+"""Planning: criteria checked against independent formulas, the searches, the order, the files,
+and the predicted σ at A and B checked against a Monte-Carlo of actual calibrations."""
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from study.calibration import CalibrationSettings, calibrate
+from study.errors import ConfigError
+from study.kinematics import load_robot, sample_feasible
+from study.measurements import Measurements
+from study.models import Parameterization
+from study.planning import (
+    DesignSpace,
+    GASettings,
+    costs_if_added,
+    default_targets_q,
+    distances,
+    exchange,
+    greedy,
+    measuring_order,
+    nearest_neighbour,
+    path_length,
+    plan,
+    random_design,
+    run_ga,
+    write_plan,
+)
+from study.simulation import MeasuringDevice, make_truth
+
+NOISE_M = 2e-5
+SMALL_GA = GASettings(population=12, accuracy_generations=4, front_generations=4)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("ur5")
+
+
+@pytest.fixture(scope="module")
+def model(robot):
+    return Parameterization(robot, "complete")
+
+
+@pytest.fixture(scope="module")
+def space(robot, model):
+    q = sample_feasible(robot, 600, np.random.default_rng(10))
+    return DesignSpace(model, q, default_targets_q(robot), NOISE_M)
+
+
+def test_targets_on_the_tool(robot, space):
+    tool = robot.tool_pose(space.targets_q)
+    assert np.allclose(tool[:, :3, 3], [[0.5155, 0.0, 0.1325], [0.4323, 0.2567, 0.1325]], atol=1e-9)
+    assert np.allclose(tool[:, :3, 2], [0.0, 0.0, -1.0], atol=1e-9)
+
+
+def test_predicted_sigma_against_plain_least_squares(model, space):
+    """σ_t² = trace(J_t (J_IᵀJ_I)⁻¹ J_tᵀ) σ², on the unscaled Jacobian, by a QR solve."""
+    chosen = np.arange(20)
+    j = model.jacobians(space.candidates_q[chosen], np.zeros(model.n))[:, :, space.index]
+    _, r = np.linalg.qr(j.reshape(-1, space.rank))
+    jt = model.jacobians(space.targets_q, np.zeros(model.n))[:, :, space.index]
+    half = np.linalg.solve(r.T, np.swapaxes(jt, 1, 2))  # R⁻ᵀ J_tᵀ, (T, r, 3)
+    expected = NOISE_M * np.sqrt(np.sum(half**2, axis=(1, 2)))
+    assert np.allclose(space.predicted_sigma_m(chosen), expected, rtol=1e-6)
+
+
+def test_rank_deficient_set(space):
+    values = space.criteria(np.arange(5))  # 15 rows for 25 parameters
+    assert values["targets_mm"] == np.inf and values["o3_mm"] == 0.0
+    assert values["d_optimal"] == -np.inf
+
+
+def test_prior_cost_close_to_prior_free(space):
+    """With a prior of 1 mm / 0.1° against 0.02 mm noise the prior barely moves the cost."""
+    chosen = np.arange(30)
+    exact = space.criteria(chosen)["targets_mm"] * 1e-3
+    assert np.sqrt(space.cost(chosen)) == pytest.approx(exact, rel=1e-3)
+
+
+@pytest.mark.parametrize("criterion", ["targets", "d-optimal", "o3"])
+def test_rank_three_update_matches_recomputing(model, space, criterion):
+    s = DesignSpace(model, space.candidates_q, space.targets_q, NOISE_M, criterion)
+    chosen = np.arange(12)
+    pool = np.arange(12, 40)
+    fast = costs_if_added(s, s.information_of(chosen), pool)
+    slow = s.cost(np.column_stack([np.tile(chosen, (len(pool), 1)), pool]))
+    assert np.allclose(fast, slow, rtol=1e-9, atol=1e-12 * np.max(np.abs(slow)))
+
+
+def test_searches_improve_in_order(space):
+    n = 15
+    chosen = greedy(space, n)
+    better = exchange(space, chosen)
+    rand = random_design(space, n, np.random.default_rng(0), 21)
+    assert len(set(better.tolist())) == n
+    assert space.cost(better) <= space.cost(chosen) < space.cost(rand)
+
+
+def test_ga_at_least_as_good_as_its_seed(space):
+    seed = exchange(space, greedy(space, 15))
+    result = run_ga(space, 15, [seed], SMALL_GA)
+    assert space.cost(result.best) <= space.cost(seed)
+    assert all(len(set(s.tolist())) == 15 for s in result.front)
+    assert np.all(np.diff(result.front_cost) >= 0) and np.all(np.diff(result.front_path_rad) <= 0)
+    again = run_ga(space, 15, [seed], SMALL_GA)
+    assert np.array_equal(result.front, again.front)
+
+
+def test_measuring_order_against_brute_force():
+    q = np.random.default_rng(2).uniform(-np.pi, np.pi, (7, 6))
+    distance = distances(q)
+    order = measuring_order(q)
+    assert sorted(order.tolist()) == list(range(7))
+    shortest = min(path_length(q[list(p)]) for p in itertools.permutations(range(7)))
+    nearest = min(path_length(q[nearest_neighbour(distance, s)]) for s in range(7))
+    assert shortest - 1e-12 <= path_length(q[order]) <= nearest + 1e-12
+
+
+def test_plan_and_its_files(robot, tmp_path):
+    result = plan(robot, 12, candidates=400, seed=3, ga=SMALL_GA)
+    m = result.methods
+    assert m["ga"]["targets_mm"] <= m["greedy+exchange"]["targets_mm"] <= m["greedy"]["targets_mm"]
+    assert sorted(m["ga"]["sigma_mm"]) == ["A", "B"]
+    csv_path, json_path = write_plan(result, tmp_path / "plan.csv")
+    rows = csv_path.read_text().splitlines()
+    assert rows[0] == "q1,q2,q3,q4,q5,q6"
+    assert np.array_equal(np.array([[float(v) for v in r.split(",")] for r in rows[1:]]), result.q)
+    summary = json.loads(json_path.read_text())
+    assert summary["methods"]["ga"]["sigma_mm"]["A"] == m["ga"]["sigma_mm"]["A"]
+    again = plan(robot, 12, candidates=400, seed=3, ga=SMALL_GA)
+    paths = write_plan(again, tmp_path / "again.csv")
+    assert paths[0].read_bytes() == csv_path.read_bytes()
+    assert paths[1].read_bytes() == json_path.read_bytes()
+
+
+def test_plan_refuses(robot):
+    with pytest.raises(ConfigError, match="criterion"):
+        plan(robot, 12, criterion="a-optimal", candidates=50)
+    with pytest.raises(ConfigError, match="at least 9 poses"):
+        plan(robot, 5, candidates=100)
+
+
+def test_planned_beats_fifty_random(space):
+    """The issue's first-order check: 15 planned poses at least as good at A and B as 50 random."""
+    planned = exchange(space, greedy(space, 15))
+    rng = np.random.default_rng(1)
+    random50 = [
+        space.criteria(rng.choice(space.n_candidates, 50, replace=False))["targets_mm"]
+        for _ in range(21)
+    ]
+    assert space.criteria(planned)["targets_mm"] <= np.median(random50)
+
+
+def test_predicted_sigma_matches_monte_carlo(robot, model, space):
+    """Calibrations at the planned poses: E[|e|²/σ²] at A and B is 1 within 4 standard errors."""
+    planned = exchange(space, greedy(space, 15))
+    q = space.candidates_q[planned]
+    sigma = space.predicted_sigma_m(planned)  # (T,)
+    truth = make_truth(robot, "offsets", np.random.default_rng(20))
+    device = MeasuringDevice(noise_m=NOISE_M)
+    settings = CalibrationSettings(method="lm", loss="linear")
+    ratios = []
+    for run in range(12):
+        positions, _, _ = device.measure(truth.tool_pose(q), np.random.default_rng(100 + run))
+        result = calibrate(
+            robot, Measurements.from_arrays(q, positions), settings, model, progress=False
+        )
+        error = model.positions(space.targets_q, result.x) - truth.tool_position(space.targets_q)
+        ratios.append(np.sum(error**2, axis=1) / sigma**2)
+    ratio = np.mean(ratios, axis=1)  # per run, mean over the targets
+    standard_error = np.std(ratio, ddof=1) / np.sqrt(len(ratio))
+    assert abs(np.mean(ratio) - 1.0) < 4 * standard_error
+    assert np.max(np.sqrt(ratios)) < 5.0
