@@ -1,5 +1,6 @@
 """Figures: matplotlib plots and the meshcat scene."""
 
+from ._plan_plot import plan_plot
 from ._plots import (
     convergence_plot,
     offsets_plot,
@@ -38,6 +39,7 @@ from ._scene import (
 from ._study import calibration_figures, study_figures, study_scene
 
 __all__ = [
+    "plan_plot",
     "AXIS_COLORS",
     "CAMERA_AZIMUTH_DEG",
     "CAMERA_ELEVATION_DEG",
