@@ -115,3 +115,13 @@ def test_sample_feasible(robot, checker):
     hopeless = FeasibilityChecker(robot, plane_margin_m=2.0)
     with pytest.raises(ConfigError, match="feasible configurations"):
         sample_feasible(robot, 2, np.random.default_rng(0), hopeless)
+
+
+def test_batched_joint_frames_match_pinocchio(robot, checker):
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, (20, 6))
+    frames = checker.joint_frames(q)
+    data = robot.model.createData()
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(robot.model, data, qk)
+        for i in range(6):
+            assert np.allclose(frames[k, i], data.oMi[i + 1].homogeneous, atol=1e-12)

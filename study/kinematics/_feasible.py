@@ -131,6 +131,16 @@ def srdf_path(robot) -> Path:
     )
 
 
+def _joint_axis(joint) -> np.ndarray:
+    """The unit axis (3,) of a revolute joint, in its own frame."""
+    name = joint.shortname()
+    if name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+        return np.eye(3)["XYZ".index(name[-1])]
+    if name == "JointModelRevoluteUnaligned":
+        return np.asarray(joint.extract().axis, float)
+    raise RobotError(f"joint {name}: the feasibility checker handles revolute joints only")
+
+
 def _transform(placement: pin.SE3) -> coal.Transform3s:
     return coal.Transform3s(placement.rotation, placement.translation)
 
@@ -189,6 +199,8 @@ class FeasibilityChecker:
             i for i, g in enumerate(geom.geometryObjects) if hasattr(g.geometry, "vertices")
         ]
         self._vertices = self._plane_vertices()
+        self._placements = [model.jointPlacements[i].homogeneous for i in range(1, N_JOINTS + 1)]
+        self._axes = [_joint_axis(model.joints[i]) for i in range(1, N_JOINTS + 1)]
         world_in_base = np.linalg.inv(robot.base_in_world)
         self._z_row = world_in_base[2]
         self._obstacle = None
@@ -216,14 +228,34 @@ class FeasibilityChecker:
 
         return {joint: v[ConvexHull(v).vertices] for joint, v in out.items()}
 
-    def _lowest_z(self) -> float:
-        """The lowest plane-tested vertex in the base frame, after forward kinematics, m."""
-        low = np.inf
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """Shape (N, 6, 4, 4): the joint frames in the world for q (N, 6), in one NumPy batch.
+
+        Each joint frame is its parent's, times its URDF placement, times the rotation q_i
+        about the joint's axis (Rodrigues). ``tests/test_feasible.py`` checks it against
+        Pinocchio's ``oMi``.
+        """
+        n = len(q)
+        frames = np.empty((n, N_JOINTS, 4, 4))
+        parent = np.broadcast_to(np.eye(4), (n, 4, 4))
+        for i in range(N_JOINTS):
+            axis = self._axes[i]
+            c, s = np.cos(q[:, i])[:, None, None], np.sin(q[:, i])[:, None, None]
+            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            turn = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+            turn[:, :3, :3] = np.eye(3) + s * k + (1 - c) * (k @ k)
+            frames[:, i] = parent @ self._placements[i] @ turn
+            parent = frames[:, i]
+        return frames
+
+    def lowest_z(self, q: np.ndarray) -> np.ndarray:
+        """Shape (N,): the lowest plane-tested vertex over the base's z = 0, for q (N, 6), m."""
+        frames = self.joint_frames(q)
+        low = np.full(len(q), np.inf)
         for joint, vertices in self._vertices.items():
-            placement = self.data.oMi[joint]
-            z_world = self._z_row[:3] @ placement.rotation
-            height = vertices @ z_world + (self._z_row[:3] @ placement.translation)
-            low = min(low, float(height.min()) + float(self._z_row[3]))
+            z_local = np.einsum("k,nkj->nj", self._z_row[:3], frames[:, joint - 1, :3, :3])
+            offset = frames[:, joint - 1, :3, 3] @ self._z_row[:3] + self._z_row[3]
+            low = np.minimum(low, np.min(z_local @ vertices.T, axis=1) + offset)
         return low
 
     def _hits(self, shape, transform: coal.Transform3s, skip_base: bool) -> bool:
@@ -280,16 +312,14 @@ class FeasibilityChecker:
             raise ConfigError(f"configurations: expected shape (N, {N_JOINTS}), found {q.shape}")
         n = len(q)
         in_limits = np.all((q >= self.lower_rad) & (q <= self.upper_rad), axis=1)
-        collide, low, obstacle, blocked = (np.zeros(n, bool) for _ in range(4))
+        collide, obstacle, blocked = (np.zeros(n, bool) for _ in range(3))
         incidence = np.full(n, np.nan)
         model, data, geom, gdata = self.robot.model, self.data, self.geometry, self.geometry_data
+        low = self.lowest_z(q) < self.plane_margin_m
         for k, qk in enumerate(q):
-            if short_circuit and not in_limits[k]:
+            if short_circuit and (not in_limits[k] or low[k]):
                 continue
             pin.forwardKinematics(model, data, qk)
-            low[k] = self._lowest_z() < self.plane_margin_m
-            if short_circuit and low[k]:
-                continue
             pin.updateGeometryPlacements(model, data, geom, gdata)
             collide[k] = pin.computeCollisions(geom, gdata, True)
             if short_circuit and collide[k]:

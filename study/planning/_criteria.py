@@ -114,17 +114,26 @@ class DesignSpace:
         _, s, vt = np.linalg.svd(a, full_matrices=True)
         return np.concatenate([s, np.zeros(self.rank - s.size)]), vt
 
-    def target_covariances(self, indices) -> np.ndarray:
-        """Shape (T, 3, 3), m²: the predicted covariance of each target's position error."""
+    def target_covariances(self, indices, q: np.ndarray | None = None) -> np.ndarray:
+        """Shape (T, 3, 3), m²: the predicted covariance of each target's position error.
+
+        Args:
+            indices: the set of candidates measured (N,).
+            q: other poses (T, 6) to predict at, rad (default: the targets).
+        """
+        b = self.b
+        if q is not None:
+            zero = np.zeros(self.model.n)
+            b = self.model.jacobians(np.atleast_2d(q), zero)[:, :, self.index] * self.scale
         s, vt = self._svd(indices)
         if not s[-1] > RANK_RTOL * s[0]:
-            return np.full((len(self.b), 3, 3), np.inf)
-        half = (self.b @ vt.T) * (self.noise_m / s)  # B V S⁻¹ σ, (T, 3, r)
+            return np.full((len(b), 3, 3), np.inf)
+        half = (b @ vt.T) * (self.noise_m / s)  # B V S⁻¹ σ, (T, 3, r)
         return half @ np.swapaxes(half, 1, 2)
 
-    def predicted_sigma_m(self, indices) -> np.ndarray:
-        """Shape (T,), m: sqrt(trace) of each target's predicted error covariance."""
-        return np.sqrt(np.trace(self.target_covariances(indices), axis1=1, axis2=2))
+    def predicted_sigma_m(self, indices, q: np.ndarray | None = None) -> np.ndarray:
+        """Shape (T,), m: sqrt(trace) of each target's (or pose q's) predicted error covariance."""
+        return np.sqrt(np.trace(self.target_covariances(indices, q), axis1=1, axis2=2))
 
     def criteria(self, indices) -> dict[str, float]:
         """Every criterion of the set (prior-free), and the predicted σ per target (mm)."""
