@@ -162,6 +162,11 @@ def plan(
             f"{-(-space.rank // 3)} poses (3 coordinates each)"
         )
     chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
+    return _assemble(space, chosen, result, targets_m, criterion, timing)
+
+
+def _assemble(space, chosen: dict, result, targets_m: dict, criterion: str, timing: dict) -> Plan:
+    """The :class:`Plan`: each method's set judged and ordered, the front's values and paths."""
     methods, ordered = {}, {}
     for name in METHODS:
         methods[name], ordered[name] = _judge(space, chosen[name], list(targets_m))
@@ -176,6 +181,6 @@ def plan(
         front_value=np.array([f[key] for f in front]),
         front_path_rad=np.array([f["path_rad"] for f in front]),
         rank=space.rank,
-        candidates=candidates,
+        candidates=space.n_candidates,
         timing_s=timing,
     )
