@@ -23,6 +23,7 @@ from ._fastfk import (
     default_kernel,
     find_compiler,
 )
+from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._transforms import (
@@ -54,6 +55,11 @@ from ._ur import (
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
 
 __all__ = [
+    "Box",
+    "FeasibilityChecker",
+    "FeasibilityReport",
+    "sample_feasible",
+    "srdf_path",
     "BACKENDS",
     "BACKEND_ENV",
     "BatchedFK",

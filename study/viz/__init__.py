@@ -14,6 +14,7 @@ from ._legend import (
 )
 from ._meshes import CREASE_DEG, crease_normals
 from ._page import external_urls
+from ._plan_plot import plan_plot
 from ._plots import (
     convergence_plot,
     offsets_plot,
@@ -27,6 +28,7 @@ from ._screenshot import CHROMIUM_FLAGS, find_chromium, screenshot
 from ._study import calibration_figures, study_figures, study_scene
 
 __all__ = [
+    "plan_plot",
     "AXIS_COLORS",
     "CAMERA_AZIMUTH_DEG",
     "CAMERA_ELEVATION_DEG",
