@@ -32,9 +32,18 @@ from ._selection import (
 )
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
-from ._stats import error_stats_mm, noise_sigma, norm_stats_mm, parameter_std, rms_standard_error
+from ._stats import (
+    COVARIANCE_RCOND,
+    error_stats_mm,
+    noise_sigma,
+    norm_stats_mm,
+    parameter_covariance,
+    parameter_std,
+    rms_standard_error,
+)
 
 __all__ = [
+    "COVARIANCE_RCOND",
     "CALIBRATION_KEYS",
     "GA_KEYS",
     "MODEL_KEYS",
@@ -82,6 +91,7 @@ __all__ = [
     "noise_per_axis_mm",
     "noise_sigma",
     "norm_stats_mm",
+    "parameter_covariance",
     "parameter_std",
     "pivot_order",
     "repeated_kfold",

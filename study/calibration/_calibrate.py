@@ -184,6 +184,7 @@ def _result(
         holdout,
         settings,
         timing,
+        stage.covariance,
     )
 
 

@@ -34,6 +34,8 @@ class CalibrationResult:
         train_index, holdout_index: row indices into the measurements.
         settings: what was asked.
         timing_s: wall seconds of the stages (``identifiability_s``, ``ga_s``, ``lm_s``).
+        covariance: shape (n, n), the parameters' covariance (SI units; zero for those not
+            fitted), from the SVD of the column-scaled Jacobian; None without least squares.
     """
 
     model: KinematicModel
@@ -50,6 +52,7 @@ class CalibrationResult:
     holdout_index: np.ndarray
     settings: CalibrationSettings
     timing_s: dict[str, float] = field(default_factory=dict)
+    covariance: np.ndarray | None = None
 
     def parameters(self) -> list[dict[str, Any]]:
         """One dict per parameter: name, unit, value, std (None if not finite), identified."""

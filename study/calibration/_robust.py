@@ -17,7 +17,7 @@ import numpy as np
 
 from ._lsq import LeastSquaresResult, least_squares
 from ._settings import CalibrationSettings
-from ._stats import noise_sigma, parameter_std
+from ._stats import noise_sigma, parameter_covariance
 
 #: The MAD of normal residuals times this is their sigma.
 MAD_TO_SIGMA = 1.4826
@@ -35,6 +35,8 @@ class StageFit(NamedTuple):
         noise: the per-axis noise sigma of the final fit's position residuals, m.
         record: the stage's JSON-ready record (loss, robust scale, nfev, status, message);
             None where no least squares ran.
+        covariance: shape (n, n), the parameters' covariance (SI units; zero rows and
+            columns for those not fitted); None where no least squares ran.
     """
 
     x: np.ndarray
@@ -42,6 +44,7 @@ class StageFit(NamedTuple):
     outliers: list[int]
     noise: float
     record: dict[str, Any] | None
+    covariance: np.ndarray | None = None
 
 
 def fit_rows(
@@ -162,11 +165,13 @@ def lm_stage(
     residual = (model.positions(q[keep], x) - measured[keep])[:, :3].ravel()
     noise = noise_sigma(residual, len(index))
     jac = model.jacobians(q[keep], x)[:, :, index].reshape(-1, len(index))
+    covariance = np.zeros((model.n, model.n))
+    covariance[np.ix_(index, index)] = parameter_covariance(jac, noise)
     std = np.full(model.n, np.nan)
-    std[index] = parameter_std(jac, noise)
+    std[index] = np.sqrt(np.clip(np.diag(covariance)[index], 0, None))
     record.update(nfev=int(result.nfev), status=int(result.status), message=str(result.message))
     outliers = [int(r) for r in np.asarray(rows)[~keep]]
-    return StageFit(x, std, outliers, noise, record)
+    return StageFit(x, std, outliers, noise, record, covariance)
 
 
 def fit_subspace(

@@ -55,34 +55,63 @@ def error_stats_mm(errors_m: np.ndarray) -> dict[str, Any]:
 
 
 def noise_sigma(residual: np.ndarray, n_fitted: int) -> float:
-    """The dof-corrected noise sigma of a fit's residuals, √(r·r / max(m − p, 1)).
+    """The dof-corrected noise sigma of a fit's residuals, √(r·r / (m − p)).
 
     Args:
         residual: shape (m,), the residuals (any unit; the result has the same).
         n_fitted: p, the number of parameters fitted.
 
     Returns:
-        σ, per residual coordinate.
+        σ, per residual coordinate; NaN when the fit leaves no degree of freedom
+        (m ≤ p): then nothing in the data tells the noise.
     """
-    dof = max(residual.size - n_fitted, 1)
+    dof = residual.size - n_fitted
+    if dof <= 0:
+        return math.nan
     return math.sqrt(float(residual @ residual) / dof)
 
 
-def parameter_std(jacobian: np.ndarray, sigma: float) -> np.ndarray:
-    """The standard deviations of fitted parameters, √diag(σ²·(JᵀJ)⁻¹).
+#: Singular values of the column-scaled Jacobian below this fraction of the largest
+#: count as zero: their directions get no covariance (they are not fitted).
+COVARIANCE_RCOND = 1e-10
+
+
+def parameter_covariance(jacobian: np.ndarray, sigma: float) -> np.ndarray:
+    """The fit's parameter covariance σ²·(JᵀJ)⁻¹, from the SVD of the column-scaled J.
+
+    Metres and radians mix in J, so its columns are scaled to unit norm first
+    (J = Js·D); with Js = U·S·Vᵀ, the covariance is σ²·D⁻¹·V·S⁻²·Vᵀ·D⁻¹. Directions with
+    a singular value below :data:`COVARIANCE_RCOND` of the largest are dropped.
 
     Args:
         jacobian: shape (m, p), d residuals / d parameters at the solution.
         sigma: the residuals' noise sigma (:func:`noise_sigma`).
 
     Returns:
-        Shape (p,), in the parameters' units; all NaN if JᵀJ is singular.
+        Shape (p, p), in the parameters' units; all NaN if σ is NaN.
     """
-    try:
-        covariance = sigma**2 * np.linalg.inv(jacobian.T @ jacobian)
-    except np.linalg.LinAlgError:
-        return np.full(jacobian.shape[1], np.nan)
-    return np.sqrt(np.clip(np.diag(covariance), 0, None))
+    p = jacobian.shape[1]
+    if not math.isfinite(sigma):
+        return np.full((p, p), np.nan)
+    scale = np.linalg.norm(jacobian, axis=0)
+    scale[scale == 0] = 1.0
+    _, s, vt = np.linalg.svd(jacobian / scale, full_matrices=False)
+    kept = s > COVARIANCE_RCOND * (s[0] if s.size else 0.0)
+    v = vt[kept].T / s[kept]
+    return sigma**2 * (v @ v.T) / np.outer(scale, scale)
+
+
+def parameter_std(jacobian: np.ndarray, sigma: float) -> np.ndarray:
+    """The standard deviations of fitted parameters, √diag(:func:`parameter_covariance`).
+
+    Args:
+        jacobian: shape (m, p), d residuals / d parameters at the solution.
+        sigma: the residuals' noise sigma (:func:`noise_sigma`).
+
+    Returns:
+        Shape (p,), in the parameters' units (NaN when σ is).
+    """
+    return np.sqrt(np.clip(np.diag(parameter_covariance(jacobian, sigma)), 0, None))
 
 
 def rms_standard_error(squared: np.ndarray) -> tuple[float, float]:
