@@ -24,9 +24,11 @@ def test_a_rank_deficient_direction_gets_no_covariance_instead_of_a_blow_up():
     jacobian = np.column_stack([a, a[:, 0] + a[:, 1]])  # the third column is the sum
     covariance = parameter_covariance(jacobian, 1.0)
     assert np.all(np.isfinite(covariance))
-    # the null direction (1, 1, -1) carries no variance
-    null = np.array([1.0, 1.0, -1.0]) / math.sqrt(3)
-    assert abs(null @ covariance @ null) < 1e-12 * np.trace(covariance)
+    # a generalised inverse of JᵀJ: C·JᵀJ·C = C, and of rank 2 (the sum's direction dropped)
+    np.testing.assert_allclose(
+        covariance @ jacobian.T @ jacobian @ covariance, covariance, atol=1e-12
+    )
+    assert np.linalg.matrix_rank(covariance, tol=1e-9 * np.abs(covariance).max()) == 2
 
 
 def test_no_degree_of_freedom_gives_a_nan_noise_and_nan_sigmas():
