@@ -2,7 +2,9 @@
 
     python benchmarks/bench_study.py [--seeds 1 2 3]
 
-Prints, for each real UR5 factory calibration as the hidden true robot and each seed,
+Prints, for the factory-like truth (drawn from each seed; the default) and each real UR5
+factory calibration (from $STUDY_SHARED_DATA or ../shared/data) as the hidden true robot
+and each seed,
 Table 1's calibrated and conventional mean / max (mm), the calibrated model's static
 error at A and B, the paper's D-H model's static error on the same data, the pick
 loop's error at the targets, and the wall time of the whole `study run` command
@@ -21,7 +23,7 @@ from pathlib import Path
 
 from study.experiment import Study, load_config
 
-TRUTHS = ("factory:tungkw", "factory:foodbanana", "factory:calibconf")
+TRUTHS = ("factory-like", "factory:tungkw", "factory:foodbanana", "factory:calibconf")
 
 
 def main() -> None:

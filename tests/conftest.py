@@ -1,6 +1,9 @@
-"""Shared fixtures: the UR5 from local files, seeded generators."""
+"""Shared fixtures: the UR5 from local files, seeded generators; the browser marker's rule."""
 
 from __future__ import annotations
+
+import os
+import shutil
 
 import numpy as np
 import pytest
@@ -16,3 +19,17 @@ def robot():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+#: Set to 1 (as .ci/run does) to make a missing chromium fail the browser tests, not skip them.
+REQUIRE_BROWSER_ENV = "STUDY_REQUIRE_BROWSER"
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """Tests marked ``browser`` need Debian's chromium: skipped without it, failed under CI."""
+    if item.get_closest_marker("browser") is None or shutil.which("chromium") is not None:
+        return
+    reason = "needs Debian's chromium (apt-get install chromium)"
+    if os.environ.get(REQUIRE_BROWSER_ENV) == "1":
+        pytest.fail(f"{reason}; {REQUIRE_BROWSER_ENV}=1 forbids skipping it", pytrace=False)
+    pytest.skip(reason)

@@ -7,7 +7,6 @@ import copy
 import dataclasses
 import json
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -231,10 +230,7 @@ def _centre(image: np.ndarray) -> np.ndarray:
     return image[int(0.2 * h) : int(0.85 * h), int(0.3 * w) : int(0.75 * w)]
 
 
-@pytest.mark.browser
-@pytest.mark.skipif(
-    shutil.which("chromium") is None, reason="needs Debian's chromium (apt-get install chromium)"
-)
+@pytest.mark.browser  # skipped without chromium, failed under STUDY_REQUIRE_BROWSER=1 (conftest)
 def test_chromium_draws_the_robot_offline(robot, tmp_path):
     page = write_scene(tmp_path / "scene.html", robot, **demo_scene(robot))
     png, net_log = (

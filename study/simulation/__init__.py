@@ -1,18 +1,40 @@
-"""The simulated cell: a hidden true robot, a measuring device, ISO 9283 metrics."""
+"""The simulated cell: a hidden true robot (drawn, factory-like or real), a measuring device, ISO 9283 metrics."""
 
 from ._device import MeasuringDevice
+from ._factory import (
+    FACTORY_LINK_SIGMA_MM_DEG,
+    chain_from_errors,
+    draw_factory_like,
+    frame_on_axis,
+    link_errors,
+)
 from ._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean
-from ._truth import FACTORY_FILES, TrueRobot, draw_offsets, factory_truth, make_truth
+from ._truth import (
+    FACTORY_FILES,
+    TrueRobot,
+    draw_offsets,
+    factory_chain,
+    factory_like_truth,
+    factory_truth,
+    make_truth,
+)
 
 __all__ = [
     "FACTORY_FILES",
+    "FACTORY_LINK_SIGMA_MM_DEG",
     "MeasuringDevice",
     "REFERENCE_FIT_POSES",
     "RP_PER_SIGMA",
     "TrueRobot",
+    "chain_from_errors",
+    "draw_factory_like",
     "draw_offsets",
+    "factory_chain",
+    "factory_like_truth",
     "factory_truth",
+    "frame_on_axis",
     "iso9283",
+    "link_errors",
     "make_truth",
     "trimmed_mean",
 ]

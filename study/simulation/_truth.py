@@ -1,19 +1,23 @@
 """The simulated cell: a hidden true robot, a measuring device, a pose sampler.
 
-The true robot is either the nominal robot plus D-H offsets drawn with given sigmas,
-or a real factory calibration (``ur_description`` kinematics YAML, or a UR controller's
-``calibration.conf`` D-H deltas) read into a Pinocchio model.
+The true robot is the nominal robot plus D-H offsets drawn with given sigmas, a seeded
+factory-like robot (link errors drawn with the magnitudes of real UR5 factory
+calibrations, see :mod:`study.simulation._factory`), or a real factory calibration
+(``ur_description`` kinematics YAML, or a UR controller's ``calibration.conf`` D-H deltas)
+read into a Pinocchio model.
 
 Truth specs (``--truth``):
+    ``factory-like`` / ``factory-like:seed=7,scale=1``: a drawn factory-like UR5 (from the
+    study's seed unless ``seed`` is given; needs no data files);
     ``offsets`` / ``offsets:length_mm=0.5,angle_deg=0.05``: random D-H offsets;
     ``factory:tungkw``, ``factory:foodbanana``, ``factory:calibconf``: the real UR5
-    calibrations in ``shared/data`` (or ``factory:PATH.yaml``).
+    calibrations in ``$STUDY_SHARED_DATA`` or ``../shared/data`` (or ``factory:PATH.yaml``).
 
 Example:
     >>> import numpy as np
     >>> from study import load_robot
     >>> robot = load_robot("ur5")
-    >>> truth = make_truth(robot, "factory:tungkw", np.random.default_rng(0))
+    >>> truth = make_truth(robot, "factory-like:seed=3", np.random.default_rng(0))
     >>> q = robot.sample_configurations(200, np.random.default_rng(1))
     >>> miss_mm = np.linalg.norm(truth.tool_position(q) - robot.tool_position(q), axis=1) * 1e3
     >>> bool(1.0 < miss_mm.mean() < 3.0)
@@ -44,6 +48,8 @@ from study.kinematics._ur import (  # noqa: F401
     ur_yaml_chain,
 )
 from study.resources import DATA_ENV, find_data_file
+
+from ._factory import draw_factory_like
 
 FACTORY_FILES = {
     "tungkw": "ur_real_calibration_ur5_tungkw.yaml",
@@ -82,8 +88,19 @@ def draw_offsets(length_mm: float, angle_deg: float, rng: np.random.Generator) -
     return DHOffsets.from_vector(rng.normal(0.0, 1.0, 4 * N_JOINTS) * sigma)
 
 
-def factory_truth(robot, name_or_path: str) -> TrueRobot:
-    """A real UR5 factory calibration as the true robot."""
+def factory_chain(robot, name_or_path: str) -> tuple[list[np.ndarray], np.ndarray, Path]:
+    """A real UR5 factory calibration as a chain in the robot's D-H frames.
+
+    Args:
+        robot: the nominal UR5.
+        name_or_path: a name of :data:`FACTORY_FILES` or a ``.yaml`` path.
+
+    Returns:
+        Six (4, 4) links, the (4, 4) tool in D-H frame 6, and the file read.
+
+    Raises:
+        ConfigError: an unknown name, a file not found (naming where it looked), a bad file.
+    """
     if name_or_path.endswith((".yaml", ".yml")):
         path = Path(name_or_path)
         if not path.is_file():
@@ -113,34 +130,80 @@ def factory_truth(robot, name_or_path: str) -> TrueRobot:
     else:
         raise ConfigError(f"{path}: expected a 'kinematics' or a 'mounting' section")
     links, tool = chain_in_dh_frames(robot, chain, nominal)
+    return links, tool, path
+
+
+def factory_truth(robot, name_or_path: str) -> TrueRobot:
+    """A real UR5 factory calibration as the true robot (see :func:`factory_chain`)."""
+    links, tool, path = factory_chain(robot, name_or_path)
     return TrueRobot(robot, robot.model_with_links(links, tool), f"factory calibration {path.name}")
 
 
+def _settings(spec: str, rest: str, defaults: dict[str, float]) -> dict[str, float]:
+    """The ``key=value,...`` settings of a truth spec, checked against ``defaults``' keys."""
+    settings = dict(defaults)
+    for item in filter(None, rest.split(",")):
+        key, _, value = item.partition("=")
+        if key not in settings:
+            raise ConfigError(
+                f"truth {spec!r}: unknown setting {key!r}; expected {' or '.join(defaults)}"
+            )
+        try:
+            settings[key] = float(value)
+        except ValueError:
+            raise ConfigError(f"truth {spec!r}: {key} must be a number, found {value!r}") from None
+        if settings[key] < 0:
+            raise ConfigError(f"truth {spec!r}: {key} must be >= 0, found {value}")
+    return settings
+
+
+def factory_like_truth(robot, spec: str, rest: str, rng: np.random.Generator) -> TrueRobot:
+    """A drawn factory-like UR5 (``factory-like[:seed=N,scale=S]``).
+
+    Args:
+        robot: the nominal robot.
+        spec: the whole spec, for messages.
+        rest: the settings after ``factory-like:``.
+        rng: the draw's source when no ``seed`` is given.
+    """
+    settings = _settings(spec, rest, {"seed": -1.0, "scale": 1.0})
+    seed = settings["seed"]
+    if seed >= 0:
+        if seed != int(seed):
+            raise ConfigError(f"truth {spec!r}: seed must be a whole number, found {seed}")
+        rng = np.random.default_rng(int(seed))
+    links, tool = draw_factory_like(robot, rng, settings["scale"])
+    where = f"seed {int(seed)}" if seed >= 0 else "the study's seed"
+    return TrueRobot(
+        robot,
+        robot.model_with_links(links, tool),
+        f"factory-like UR5 ({where}, scale {settings['scale']:g})",
+    )
+
+
 def make_truth(robot, spec: str, rng: np.random.Generator) -> TrueRobot:
-    """Build the true robot from a spec string (see the module docstring)."""
+    """Build the true robot from a spec string (see the module docstring).
+
+    Args:
+        robot: the nominal robot.
+        spec: ``factory-like[:..]``, ``offsets[:..]`` or ``factory:NAME``.
+        rng: the source of a drawn truth.
+
+    Raises:
+        ConfigError: a spec that names no truth, a bad setting, a file not found.
+    """
     kind, _, rest = spec.partition(":")
     if kind == "factory":
         return factory_truth(robot, rest)
+    if kind == "factory-like":
+        return factory_like_truth(robot, spec, rest, rng)
     if kind == "offsets":
-        settings = {"length_mm": 0.5, "angle_deg": 0.05}
-        for item in filter(None, rest.split(",")):
-            key, _, value = item.partition("=")
-            if key not in settings:
-                raise ConfigError(
-                    f"truth {spec!r}: unknown setting {key!r}; expected length_mm or angle_deg"
-                )
-            try:
-                settings[key] = float(value)
-            except ValueError:
-                raise ConfigError(
-                    f"truth {spec!r}: {key} must be a number, found {value!r}"
-                ) from None
-            if settings[key] < 0:
-                raise ConfigError(f"truth {spec!r}: {key} must be >= 0, found {value}")
+        settings = _settings(spec, rest, {"length_mm": 0.5, "angle_deg": 0.05})
         offsets = draw_offsets(settings["length_mm"], settings["angle_deg"], rng)
         return TrueRobot(
             robot, robot.model_with_offsets(offsets), f"D-H offsets, sigma {settings}", offsets
         )
     raise ConfigError(
-        f"truth {spec!r}: expected 'offsets[:length_mm=..,angle_deg=..]' or 'factory:NAME'"
+        f"truth {spec!r}: expected 'factory-like[:seed=..,scale=..]', "
+        "'offsets[:length_mm=..,angle_deg=..]' or 'factory:NAME'"
     )
