@@ -35,7 +35,7 @@ PAPER_TARGETS_MM = {"A": (515.5, 0.0, 132.5), "B": (432.3, 256.7, 132.5)}
 class TruthSection:
     """The hidden true robot: a :func:`study.cell.make_truth` spec."""
 
-    spec: str = "factory:tungkw"
+    spec: str = "factory-like"
 
 
 @dataclass(frozen=True)

@@ -173,7 +173,7 @@ def factory_like_truth(robot, spec: str, rest: str, rng: np.random.Generator) ->
             raise ConfigError(f"truth {spec!r}: seed must be a whole number, found {seed}")
         rng = np.random.default_rng(int(seed))
     links, tool = draw_factory_like(robot, rng, settings["scale"])
-    where = f"seed {int(seed)}" if seed >= 0 else "the study's seed"
+    where = f"seed {int(seed)}" if seed >= 0 else "the run's seed"
     return TrueRobot(
         robot,
         robot.model_with_links(links, tool),
