@@ -35,7 +35,7 @@ def main() -> None:
     study = Study(base, progress=False)
     measured, exact, _ = study.measure()
     result = study.calibrate(measured, base.calibration.model)
-    q_ref = study.kinematics.sample_configurations(400, np.random.default_rng(5))
+    q_ref = study.robot.sample_configurations(400, np.random.default_rng(5))
     from study.calibration import fit_subspace
 
     x_true = fit_subspace(

@@ -426,10 +426,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--truth",
-        default="factory-like",
-        help="factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors), "
+        default="factory-like:seed=1",
+        help="factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors; "
+        "from --seed unless seed= is given), "
         "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
-        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory-like)",
+        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory-like:seed=1: one robot whatever --seed)",
     )
     p.add_argument(
         "--poses", type=_positive_int, default=50, help="measured configurations (default 50)"
