@@ -19,9 +19,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_robot(p)
     p.add_argument(
         "--truth",
-        default="factory:tungkw",
-        help="offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
-        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory:tungkw)",
+        default="factory-like:seed=1",
+        help="factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors; "
+        "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
+        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory-like:seed=1: one robot whatever --seed)",
     )
     p.add_argument(
         "--poses", type=positive_int, default=50, help="measured configurations (default 50)"
