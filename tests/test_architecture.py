@@ -22,7 +22,7 @@ MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
 #: Top-level modules and subpackages by layer; a module imports its own unit and lower layers.
 LAYERS = {
-    "errors": 0,
+    "errors": -1,  # the exceptions: below everything, validation raises them
     "resources": 0,
     "validation": 0,
     "kinematics": 1,
