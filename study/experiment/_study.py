@@ -154,27 +154,23 @@ class Study:
         after = np.linalg.norm(kinematic - true_positions, axis=1) * 1e3
         return q, before, after
 
-    def run(self) -> tuple[dict, dict]:
-        """Run the study: returns ``(report, artefacts)``; artefacts hold arrays for plots."""
-        from tqdm import tqdm
+    def _static_mm(self, commands: dict) -> dict[str, float]:
+        """|true − target| of the calibrated command at each target, mm."""
+        return {
+            name: float(
+                np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
+            )
+            * 1e3
+            for name, c in commands.items()
+        }
 
-        config = self.config
-        steps = tqdm(total=6, desc=f"study {config.name}", disable=not self.progress, leave=False)
-        start = time.perf_counter()
-        measured, exact, outliers = self.measure()
-        self._clock("simulate_s", start)
-        steps.update(1)
-
-        start = time.perf_counter()
-        result = self.calibrate(measured, config.calibration.model)
-        self._clock("calibrate_s", start)
-        steps.update(1)
-
-        start = time.perf_counter()
-        commands = self.compensated(result, config.experiment.strategy)
-        other = [s for s in STRATEGIES if s != config.experiment.strategy][0]
+    def _strategies(self, result) -> tuple[dict, dict]:
+        """The commands of the configured strategy, and how far the other one lands from them."""
+        used = self.config.experiment.strategy
+        commands = self.compensated(result, used)
+        other = [s for s in STRATEGIES if s != used][0]
         other_commands = self.compensated(result, other)
-        strategy_gap = {
+        gap = {
             name: float(
                 np.linalg.norm(
                     self.truth.tool_position(commands[name]["calibrated"])
@@ -184,13 +180,11 @@ class Study:
             * 1e3
             for name in commands
         }
-        rows, iso, static = self.trials(commands)
-        self._clock("compensate_s", start)
-        steps.update(1)
+        return commands, {"used": used, "other": other, "gap_mm": gap}
 
-        start = time.perf_counter()
-        q_ws, before, after = self.workspace(result)
-        # Error budget: the same fit on noise-free data, and a fit on many noise-free poses.
+    def _error_budget(self, result, exact) -> tuple[dict, np.ndarray]:
+        """The noise-free fit's static errors, and the reference fit on many noise-free poses."""
+        config = self.config
         exact_result = calibrate(
             self.robot,
             exact,
@@ -198,14 +192,7 @@ class Study:
             model=build_model(self.robot, exact, config.calibration.model),
             progress=False,
         )
-        exact_commands = self.compensated(exact_result, config.experiment.strategy)
-        exact_static = {
-            name: float(
-                np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
-            )
-            * 1e3
-            for name, c in exact_commands.items()
-        }
+        exact_static = self._static_mm(self.compensated(exact_result, config.experiment.strategy))
         q_ref = self.robot.sample_configurations(
             REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919)
         )
@@ -216,74 +203,72 @@ class Study:
         x_reference = fit_subspace(
             result.model, q_ref, self.truth.tool_position(q_ref), result.identified, sigma
         )
-        self._clock("analysis_s", start)
-        steps.update(1)
+        return exact_static, x_reference
 
-        start = time.perf_counter()
+    def _comparison(self, measured) -> dict:
+        """The other models of ``compare_models``, calibrated on the same data."""
         comparison = {}
-        for kind in config.calibration.compare_models:
-            if kind == config.calibration.model:
+        for kind in self.config.calibration.compare_models:
+            if kind == self.config.calibration.model:
                 continue
             other_result = self.calibrate(measured, kind)
-            other_cmd = self.compensated(other_result, config.experiment.strategy)
+            other_commands = self.compensated(other_result, self.config.experiment.strategy)
             _, _, other_after = self.workspace(other_result)
             comparison[kind] = {
-                "static_error_mm": {
-                    n: float(
-                        np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
-                    )
-                    * 1e3
-                    for n, c in other_cmd.items()
-                },
+                "static_error_mm": self._static_mm(other_commands),
                 "workspace_rms_mm": norm_stats_mm(other_after)["rms_mm"],
                 "training_rms_mm": other_result.residuals["train"]["after"]["rms_mm"],
                 "identifiable": other_result.identifiability.rank,
             }
-        self._clock("compare_s", start)
-        steps.update(1)
+        return comparison
 
+    def _step(self, steps, name: str, work: Callable, *args):
+        """Run one stage, timed as ``name``, and advance the progress bar."""
         start = time.perf_counter()
-        vision = self.vision(result) if config.camera is not None else None
-        self._clock("vision_s", start)
+        out = work(*args)
+        self._clock(name, start)
         steps.update(1)
-        steps.close()
+        return out
 
-        calibrated = [r["calibrated_mm"] for r in rows]
-        conventional = [r["conventional_mm"] for r in rows]
-        report = {
-            "name": config.name,
-            "seed": config.seed,
-            "truth": self.truth.description,
+    def run(self) -> tuple[dict, dict]:
+        """Run the study: returns ``(report, artefacts)``; artefacts hold arrays for plots."""
+        from tqdm import tqdm
+
+        config = self.config
+        steps = tqdm(total=6, desc=f"study {config.name}", disable=not self.progress, leave=False)
+        measured, exact, outliers = self._step(steps, "simulate_s", self.measure)
+        result = self._step(
+            steps, "calibrate_s", self.calibrate, measured, config.calibration.model
+        )
+
+        def compensation():
+            commands, strategies = self._strategies(result)
+            return commands, strategies, self.trials(commands)
+
+        commands, strategies, (rows, iso, static) = self._step(steps, "compensate_s", compensation)
+
+        def analysis():
+            return self.workspace(result), self._error_budget(result, exact)
+
+        (_, before, after), (exact_static, x_reference) = self._step(steps, "analysis_s", analysis)
+        comparison = self._step(steps, "compare_s", self._comparison, measured)
+        vision = self._step(
+            steps, "vision_s", lambda: self.vision(result) if config.camera is not None else None
+        )
+        steps.close()
+        parts = {
             "table1": rows,
-            "summary": {"calibrated": _stats(calibrated), "conventional": _stats(conventional)},
-            "paper": PAPER_TABLE1,
             "iso9283": iso,
             "static_error_mm": static,
-            "strategies": {
-                "used": config.experiment.strategy,
-                "other": other,
-                "gap_mm": strategy_gap,
-            },
-            "error_budget": {
-                "note": "static_error_mm: calibrated model, no repeatability noise; noise_free_fit: the same poses measured "
-                "without noise (what the model structure leaves); repeatability_sigma_mm: per-axis sigma of the trials.",
-                "static_error_mm": {n: static[n]["calibrated"] for n in static},
-                "noise_free_fit_static_error_mm": exact_static,
-                "repeatability_sigma_mm": config.experiment.repeatability_mm / RP_PER_SIGMA,
-            },
-            "workspace": {
-                "poses": int(len(before)),
-                "before": norm_stats_mm(before),
-                "after": norm_stats_mm(after),
-            },
-            "model_comparison": comparison,
-            "simulated_outlier_rows": [int(measured.rows[i]) for i in outliers],
-            "identification": calibration_report(self.robot, measured, result),
-            "first_order_check": None,
+            "strategies": strategies,
+            "exact_static": exact_static,
+            "before": before,
+            "after": after,
+            "comparison": comparison,
+            "outliers": outliers,
             "vision": vision,
-            "config": config.to_dict(),
         }
-        report["first_order_check"] = report["identification"]["first_order_check"]
+        report = self._report(measured, result, parts)
         artefacts = {
             "result": result,
             "measured": measured,
@@ -294,6 +279,42 @@ class Study:
             "vision": vision,
         }
         return report, artefacts
+
+    def _report(self, measured, result, parts: dict) -> dict:
+        """The study's report.json, from the stages' parts."""
+        config, static = self.config, parts["static_error_mm"]
+        calibrated = [r["calibrated_mm"] for r in parts["table1"]]
+        conventional = [r["conventional_mm"] for r in parts["table1"]]
+        identification = calibration_report(self.robot, measured, result)
+        return {
+            "name": config.name,
+            "seed": config.seed,
+            "truth": self.truth.description,
+            "table1": parts["table1"],
+            "summary": {"calibrated": _stats(calibrated), "conventional": _stats(conventional)},
+            "paper": PAPER_TABLE1,
+            "iso9283": parts["iso9283"],
+            "static_error_mm": static,
+            "strategies": parts["strategies"],
+            "error_budget": {
+                "note": "static_error_mm: calibrated model, no repeatability noise; noise_free_fit: the same poses measured "
+                "without noise (what the model structure leaves); repeatability_sigma_mm: per-axis sigma of the trials.",
+                "static_error_mm": {n: static[n]["calibrated"] for n in static},
+                "noise_free_fit_static_error_mm": parts["exact_static"],
+                "repeatability_sigma_mm": config.experiment.repeatability_mm / RP_PER_SIGMA,
+            },
+            "workspace": {
+                "poses": int(len(parts["before"])),
+                "before": norm_stats_mm(parts["before"]),
+                "after": norm_stats_mm(parts["after"]),
+            },
+            "model_comparison": parts["comparison"],
+            "simulated_outlier_rows": [int(measured.rows[i]) for i in parts["outliers"]],
+            "identification": identification,
+            "first_order_check": identification["first_order_check"],
+            "vision": parts["vision"],
+            "config": config.to_dict(),
+        }
 
     def vision(self, result) -> dict:
         """The vision section of the report: the hand-eye homography and the pick loop."""

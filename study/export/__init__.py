@@ -18,10 +18,10 @@ from ._report import (
     load_calibration,
     markdown,
     parameters_csv,
-    study_markdown,
     verdict,
     write_calibration,
 )
+from ._study_markdown import study_markdown
 from ._urdf import calibrated_urdf_text
 from ._urexport import (
     AXES,

@@ -20,6 +20,7 @@ from study.models import linearisation_check
 
 from ._atomic import clean, write_json
 from ._urdf import calibrated_urdf_text
+from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
 
 #: The first-order check of a calibration runs on at most this many of its training poses.
 LINEARISATION_POSES = 500
@@ -181,7 +182,6 @@ def write_calibration(
         extra: more report sections, e.g. ``model_choice`` (a
             :func:`study.crossval.choose_model` result) and ``cross_validation``.
     """
-    model = result.model
     report = calibration_report(robot, measurements, result)
     for key, value in (extra or {}).items():
         if key == "model_choice":
@@ -190,6 +190,20 @@ def write_calibration(
             value = choice_summary(value)
         report[key] = clean(value)
     write_json(folder / "report.json", report)
+    _write_parameters(folder, robot, result)
+    _write_models(folder, robot, result)
+    if result.ga is not None:
+        (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
+    if figures is not None:
+        figures(folder, result)
+    has_plot = figures is not None and result.ga is not None
+    (folder / "report.md").write_text(markdown(report, has_plot), encoding="utf-8")
+    return report
+
+
+def _write_parameters(folder: Path, robot, result) -> None:
+    """parameters.json and .csv, timing.json and measurement_frame.json."""
+    model = result.model
     write_json(
         folder / "parameters.json",
         {
@@ -209,6 +223,11 @@ def write_calibration(
             "identified": model.measurement_frame == "unknown",
         },
     )
+
+
+def _write_models(folder: Path, robot, result) -> None:
+    """calibrated.urdf, and for a UR its controller's calibration.yaml."""
+    model = result.model
     pin_model = model.pinocchio_model(result.x)
     _, tool = model.links(result.x)
     tool_in_joint6 = None
@@ -220,18 +239,9 @@ def write_calibration(
     (folder / "calibrated.urdf").write_text(
         calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8"
     )
-    from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
-
     if robot.name in DEFAULT_KINEMATICS:  # a UR: also its controller's kinematics format
         yaml = ur_calibration_yaml(robot, model, result.x)
         (folder / "calibration.yaml").write_text(yaml, encoding="utf-8")
-    if result.ga is not None:
-        (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
-    if figures is not None:
-        figures(folder, result)
-    has_plot = figures is not None and result.ga is not None
-    (folder / "report.md").write_text(markdown(report, has_plot), encoding="utf-8")
-    return report
 
 
 def load_calibration(folder: Path | str):
@@ -265,116 +275,3 @@ def load_calibration(folder: Path | str):
     if tuple(names) != model.names:
         raise ConfigError(f"{path}: parameter names do not match a {described['kind']} model")
     return robot, model, x
-
-
-def _row(label, stats, paper=None):
-    cells = (
-        [
-            label,
-            f"{stats['mean_mm']:.3f}",
-            f"{stats['max_mm']:.3f}",
-            f"{stats['trimmed_mean_mm']:.3f}",
-        ]
-        if "trimmed_mean_mm" in stats
-        else [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", "–"]
-    )
-    if paper:
-        cells += [f"{paper['mean_mm']:.1f}", f"{paper['max_mm']:.1f}"]
-    return "| " + " | ".join(cells) + " |"
-
-
-def study_markdown(report: dict) -> str:
-    """The human-readable report of a study: Table 1 beside the paper's numbers."""
-    s, paper = report["summary"], report["paper"]
-    lines = [
-        f"# Study `{report['name']}` (seed {report['seed']})",
-        "",
-        f"True robot: {report['truth']}. Model: {report['identification']['model']['kind']}, method "
-        f"{report['identification']['method']}, {report['identification']['measurements']['rows']} poses.",
-        "",
-        "## Table 1: absolute position deviation, mm",
-        "",
-        "| trial | point | target (mm) | calibrated | conventional |",
-        "|---|---|---|---|---|",
-    ]
-    for r in report["table1"]:
-        t = ", ".join(f"{v:.1f}" for v in r["target_mm"])
-        lines.append(
-            f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
-        )
-    lines += [
-        "",
-        "| | mean | max | trimmed mean | paper mean | paper max |",
-        "|---|---|---|---|---|---|",
-        _row("calibrated", s["calibrated"], paper["calibrated"]),
-        _row("conventional", s["conventional"], paper["conventional"]),
-        "",
-        "## ISO 9283 at the targets, mm",
-        "",
-        "| point | model | AP | RP |",
-        "|---|---|---|---|",
-    ]
-    for point, per in report["iso9283"].items():
-        for model, v in per.items():
-            lines.append(f"| {point} | {model} | {v['AP_mm']:.3f} | {v['RP_mm']:.3f} |")
-    budget = report["error_budget"]
-    ws = report["workspace"]
-    lines += [
-        "",
-        "## Where the remaining error comes from",
-        "",
-        "- static error of the calibrated model at the targets (no repeatability): "
-        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["static_error_mm"].items()),
-        "- the same fit on noise-free measurements (what the model structure leaves): "
-        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["noise_free_fit_static_error_mm"].items()),
-        f"- robot repeatability per trial: sigma {budget['repeatability_sigma_mm']:.4f} mm per axis",
-        f"- over {ws['poses']} random configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
-        f"{ws['after']['rms_mm']:.4f} mm after",
-    ]
-    for kind, c in report["model_comparison"].items():
-        lines.append(
-            f"- the `{kind}` model on the same data: static error "
-            + ", ".join(f"{k} {v:.3f} mm" for k, v in c["static_error_mm"].items())
-            + f", workspace RMS {c['workspace_rms_mm']:.3f} mm"
-        )
-    gap = report["strategies"]
-    lines.append(
-        f"- strategies `{gap['used']}` and `{gap['other']}` end up "
-        + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items())
-        + " apart"
-    )
-    vision = report.get("vision")
-    if vision:
-        lines += [
-            "",
-            "## Vision chain: pick loop through the hand-eye homography, mm",
-            "",
-            "| trial | point | calibrated | conventional |",
-            "|---|---|---|---|",
-        ]
-        for r in vision["table"]:
-            lines.append(
-                f"| {r['trial']} | {r['point']} | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
-            )
-        lines += [
-            "",
-            "| | mean (all picks) | max (all picks) | mean at targets | H reprojection RMS px | H back-projection RMS mm |",
-            "|---|---|---|---|---|---|",
-        ]
-        for key in ("calibrated", "conventional"):
-            v, h = vision["summary"][key], vision["homography"][key]
-            lines.append(
-                f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |"
-            )
-        lines.append(f"\nPixel-noise floor of a pick: {vision['noise_floor_mm']:.3f} mm mean.")
-    lines += [
-        "",
-        "![trials](trials.png) ![workspace](workspace.png)",
-        "",
-        "![offsets](offsets.png)",
-    ]
-    if report["identification"]["ga"]:
-        lines.append("![GA convergence](convergence.png)")
-    if vision:
-        lines.append("![vision](vision.png)")
-    return "\n".join(lines) + "\n"

@@ -80,17 +80,24 @@ def screenshot(
             page.as_uri(),
         ]
         png.unlink(missing_ok=True)
-        try:
-            result = subprocess.run(
-                command, capture_output=True, text=True, timeout=timeout_s, check=False
-            )
-        except subprocess.TimeoutExpired:
-            raise OutputError(f"{png}: chromium did not finish within {timeout_s:g} s") from None
-        except OSError as error:
-            raise OutputError(f"{png}: cannot run {browser}: {error.strerror}") from None
+        result = _run_browser(command, png, browser, timeout_s)
     if not png.is_file():
         tail = " ".join(result.stderr.strip().splitlines()[-3:])
         raise OutputError(
             f"{png}: chromium wrote no screenshot (exit status {result.returncode}): {tail}"
         )
     return png
+
+
+def _run_browser(
+    command: list[str], png: Path, browser: str, timeout_s: float
+) -> subprocess.CompletedProcess:
+    """Run chromium; its failures to start or finish as one-line OutputErrors."""
+    try:
+        return subprocess.run(
+            command, capture_output=True, text=True, timeout=timeout_s, check=False
+        )
+    except subprocess.TimeoutExpired:
+        raise OutputError(f"{png}: chromium did not finish within {timeout_s:g} s") from None
+    except OSError as error:
+        raise OutputError(f"{png}: cannot run {browser}: {error.strerror}") from None

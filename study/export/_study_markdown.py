@@ -1,0 +1,128 @@
+"""The human-readable report of a study run: Table 1 beside the paper's numbers."""
+
+from __future__ import annotations
+
+
+def _row(label, stats, paper=None):
+    cells = (
+        [
+            label,
+            f"{stats['mean_mm']:.3f}",
+            f"{stats['max_mm']:.3f}",
+            f"{stats['trimmed_mean_mm']:.3f}",
+        ]
+        if "trimmed_mean_mm" in stats
+        else [label, f"{stats['mean_mm']:.3f}", f"{stats['max_mm']:.3f}", "–"]
+    )
+    if paper:
+        cells += [f"{paper['mean_mm']:.1f}", f"{paper['max_mm']:.1f}"]
+    return "| " + " | ".join(cells) + " |"
+
+
+def study_markdown(report: dict) -> str:
+    """The human-readable report of a study: Table 1 beside the paper's numbers."""
+    s, paper = report["summary"], report["paper"]
+    lines = [
+        f"# Study `{report['name']}` (seed {report['seed']})",
+        "",
+        f"True robot: {report['truth']}. Model: {report['identification']['model']['kind']}, method "
+        f"{report['identification']['method']}, {report['identification']['measurements']['rows']} poses.",
+        "",
+        "## Table 1: absolute position deviation, mm",
+        "",
+        "| trial | point | target (mm) | calibrated | conventional |",
+        "|---|---|---|---|---|",
+    ]
+    for r in report["table1"]:
+        t = ", ".join(f"{v:.1f}" for v in r["target_mm"])
+        lines.append(
+            f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+        )
+    lines += [
+        "",
+        "| | mean | max | trimmed mean | paper mean | paper max |",
+        "|---|---|---|---|---|---|",
+        _row("calibrated", s["calibrated"], paper["calibrated"]),
+        _row("conventional", s["conventional"], paper["conventional"]),
+        "",
+        "## ISO 9283 at the targets, mm",
+        "",
+        "| point | model | AP | RP |",
+        "|---|---|---|---|",
+    ]
+    for point, per in report["iso9283"].items():
+        for model, v in per.items():
+            lines.append(f"| {point} | {model} | {v['AP_mm']:.3f} | {v['RP_mm']:.3f} |")
+    lines += _budget_lines(report)
+    lines += _vision_lines(report.get("vision"))
+    lines += [
+        "",
+        "![trials](trials.png) ![workspace](workspace.png)",
+        "",
+        "![offsets](offsets.png)",
+    ]
+    if report["identification"]["ga"]:
+        lines.append("![GA convergence](convergence.png)")
+    if report.get("vision"):
+        lines.append("![vision](vision.png)")
+    return "\n".join(lines) + "\n"
+
+
+def _budget_lines(report: dict) -> list[str]:
+    """Where the remaining error comes from: static error, noise-free fit, models, strategies."""
+    budget = report["error_budget"]
+    ws = report["workspace"]
+    lines = [
+        "",
+        "## Where the remaining error comes from",
+        "",
+        "- static error of the calibrated model at the targets (no repeatability): "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["static_error_mm"].items()),
+        "- the same fit on noise-free measurements (what the model structure leaves): "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["noise_free_fit_static_error_mm"].items()),
+        f"- robot repeatability per trial: sigma {budget['repeatability_sigma_mm']:.4f} mm per axis",
+        f"- over {ws['poses']} random configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
+        f"{ws['after']['rms_mm']:.4f} mm after",
+    ]
+    for kind, c in report["model_comparison"].items():
+        lines.append(
+            f"- the `{kind}` model on the same data: static error "
+            + ", ".join(f"{k} {v:.3f} mm" for k, v in c["static_error_mm"].items())
+            + f", workspace RMS {c['workspace_rms_mm']:.3f} mm"
+        )
+    gap = report["strategies"]
+    lines.append(
+        f"- strategies `{gap['used']}` and `{gap['other']}` end up "
+        + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items())
+        + " apart"
+    )
+    return lines
+
+
+def _vision_lines(vision: dict | None) -> list[str]:
+    """The pick loop's table and summary, if the study had a camera."""
+    lines: list[str] = []
+    if vision:
+        lines += [
+            "",
+            "## Vision chain: pick loop through the hand-eye homography, mm",
+            "",
+            "| trial | point | calibrated | conventional |",
+            "|---|---|---|---|",
+        ]
+        for r in vision["table"]:
+            lines.append(
+                f"| {r['trial']} | {r['point']} | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+            )
+        lines += [
+            "",
+            "| | mean (all picks) | max (all picks) | mean at targets | H reprojection RMS px | H back-projection RMS mm |",
+            "|---|---|---|---|---|---|",
+        ]
+        for key in ("calibrated", "conventional"):
+            v, h = vision["summary"][key], vision["homography"][key]
+            lines.append(
+                f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |"
+            )
+        lines.append(f"\nPixel-noise floor of a pick: {vision['noise_floor_mm']:.3f} mm mean.")
+    return lines
