@@ -184,12 +184,12 @@ def main(argv: list[str] | None = None) -> None:
             [
                 sys.executable,
                 "-c",
-                "import study.cli, study.identify, study.measurements, "
-                "study.report, study.ga, deap.tools, tqdm",
+                "import study.cli, study.calibration, study.measurements, "
+                "study.export, deap.tools, tqdm",
             ],
             ROOT,
         )
-        times["imports alone (study.cli, identify, ...)"] = [seconds]
+        times["imports alone (study.cli, calibration, ...)"] = [seconds]
 
     print(f"\n{'command':<40} {'wall time':<34} first line of output")
     for name, values in times.items():
