@@ -13,7 +13,8 @@ class StudyError(Exception):
 
     exit_code = 2
 
-    def __str__(self) -> str:  # one line, always
+    def __str__(self) -> str:
+        """The message on one line, always."""
         return " ".join(super().__str__().split())
 
 

@@ -113,6 +113,7 @@ def compensate(
         parameterization: the calibrated model's :class:`study.parameterization.Parameterization`.
         x: its identified parameters (n,).
         tool_in_base: (4, 4) the commanded tool pose, m, base frame.
+        label: how error messages name the target.
         strategy: ``"ik"`` or ``"first-order"``.
 
     Returns:

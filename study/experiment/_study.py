@@ -331,6 +331,10 @@ def write_study(
     """Write a study's files into ``folder`` (a temporary folder, renamed by the caller).
 
     Args:
+        folder: the (empty) folder to write into.
+        report: the study's report (:meth:`Study.run`).
+        artefacts: the arrays of :meth:`Study.run`, for the calibration folder and figures.
+        study: the study that ran (its robot and timing).
         figures: called as ``figures(folder, report, artefacts, study)`` to draw the
             plots and the scene (:func:`study.viz.study_figures`); None draws none.
     """

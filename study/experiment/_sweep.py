@@ -46,7 +46,6 @@ def run_study(
         figures: draws the plots and scene into the folder,
             ``figures(folder, report, artefacts, study)``: :func:`study.viz.study_figures`.
     """
-
     start = time.perf_counter()
     with output_folder(out, force) as folder:
         study = Study(config, progress=progress)

@@ -11,7 +11,7 @@ from study.measurements._reader import JOINT_KEYS, POSITION_KEYS, QUATERNION_KEY
 
 
 def format_measurements(measurements: Measurements) -> str:
-    """The project-format CSV text of ``measurements`` (``repr`` floats, ``\\n`` endings)."""
+    r"""The project-format CSV text of ``measurements`` (``repr`` floats, ``\\n`` endings)."""
     header = JOINT_KEYS + POSITION_KEYS
     blocks = [measurements.q, measurements.positions_m]
     if measurements.quaternions is not None:
@@ -24,7 +24,7 @@ def format_measurements(measurements: Measurements) -> str:
 
 
 def write_measurements(path, measurements: Measurements) -> None:
-    """Write measurements in the project's format, deterministically.
+    r"""Write measurements in the project's format, deterministically.
 
     Same data, same bytes: header ``q1..q6,x,y,z`` (``,qw,qx,qy,qz`` when there are
     quaternions), positions in m, shortest round-trip floats (``repr``), ``\\n`` endings,

@@ -177,6 +177,10 @@ def write_calibration(
     """Write every calibration file into ``folder``; return the report.
 
     Args:
+        folder: the (empty) folder to write into.
+        robot: the :class:`study.kinematics.Robot` calibrated.
+        measurements: the :class:`study.measurements.Measurements` fitted.
+        result: the :class:`study.calibration.CalibrationResult`.
         figures: called as ``figures(folder, result)`` to draw the figures (e.g.
             :func:`study.viz.calibration_figures`); None writes none.
         extra: more report sections, e.g. ``model_choice`` (a

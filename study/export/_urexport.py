@@ -165,6 +165,7 @@ def kinematics_from_links(
     """Joint origins of a chain in the robot's D-H frames (as :meth:`study.robot.Robot.model_with_links` takes it).
 
     Args:
+        robot: the :class:`study.kinematics.Robot` whose D-H frames the links are in.
         links: six (4, 4) link transforms, D-H frame i-1 to D-H frame i at q = 0.
         tool: (4, 4) the tool frame in D-H frame 6.
 

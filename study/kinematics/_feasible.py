@@ -303,6 +303,7 @@ class FeasibilityChecker:
         """Test configurations q (N, 6), rad: a :class:`FeasibilityReport`.
 
         Args:
+            q: shape (N, 6), the configurations, rad.
             short_circuit: skip the later tests of a configuration that failed one (the
                 report then flags only its first failure: limits, plane, self-collision,
                 obstacle, sight). Three times faster on uniform draws.

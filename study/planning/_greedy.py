@@ -34,7 +34,7 @@ RANDOM_DRAWS = 21
 
 
 def random_design(space, n: int, rng: np.random.Generator, draws: int = 1) -> np.ndarray:
-    """n distinct candidate indices at random; of ``draws`` such sets, the one of median cost."""
+    """N distinct candidate indices at random; of ``draws`` such sets, the one of median cost."""
     sets = np.array([rng.choice(space.n_candidates, size=n, replace=False) for _ in range(draws)])
     return sets[np.argsort(space.cost(sets))[len(sets) // 2]]
 
