@@ -330,5 +330,11 @@ def load_robot(name_or_path: str | Path = "ur5") -> Robot:
     spec_path = _resolve_spec_path(name_or_path).resolve()
     key = str(spec_path)
     if key not in _CACHE:
-        _CACHE[key] = Robot(read_spec(spec_path))
+        from ._serial import SerialRobot, is_serial_description, read_serial_spec
+
+        if is_serial_description(spec_path):  # a [chain] table: any serial arm (no D-H)
+            raw = tomllib.loads(spec_path.read_text(encoding="utf-8"))
+            _CACHE[key] = SerialRobot(read_serial_spec(spec_path, raw))  # type: ignore[assignment]
+        else:
+            _CACHE[key] = Robot(read_spec(spec_path))
     return _CACHE[key]
