@@ -9,6 +9,7 @@ A robot description with a ``[chain]`` table instead of a ``[dh]`` table::
     [chain]
     joints = ["torso_lift_joint", "arm_1_joint", ...]   # the measured chain, base to tool
     locked = { head_1_joint = 0.0 }                     # other joints: these values, else neutral
+    limit_margin = 0.005                                # widen the URDF joint limits (rad or m)
     [limits]                                            # optional: sampling limits (rad or m)
     lower = [...]
     upper = [...]
@@ -63,6 +64,7 @@ class SerialSpec:
     lower: np.ndarray | None
     upper: np.ndarray | None
     source: Path
+    limit_margin: float = 0.0
 
 
 def _limits(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -94,7 +96,10 @@ def read_serial_spec(path: Path, raw: dict) -> SerialSpec:
     table = raw.get("chain")
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: [chain] must be a table with joints = [...]")
-    check_keys(table, {"joints", "locked"}, f"{where} [chain]")
+    check_keys(table, {"joints", "locked", "limit_margin"}, f"{where} [chain]")
+    margin = table.get("limit_margin", 0.0)
+    if not isinstance(margin, (int, float)) or isinstance(margin, bool) or not 0 <= margin < 0.1:
+        raise ConfigError(f"{where} [chain]: key 'limit_margin' must be a number in [0, 0.1)")
     joints = table.get("joints")
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise ConfigError(f"{where} [chain]: key 'joints' must be a non-empty list of joint names")
@@ -116,6 +121,7 @@ def read_serial_spec(path: Path, raw: dict) -> SerialSpec:
         lower,
         upper,
         path,
+        float(margin),
     )
 
 
@@ -148,7 +154,11 @@ def _reduced_model(spec: SerialSpec) -> pin.Model:
             raise RobotError(f"{spec.source}: locked joint {joint!r} has nq != 1")
         q_lock[full.joints[jid].idx_q] = value
     lock = [i for i in range(1, full.njoints) if names[i] not in spec.joints]
-    return pin.buildReducedModel(full, lock, q_lock)
+    reduced = pin.buildReducedModel(full, lock, q_lock)
+    # Real encoders read a little past the URDF limits: widen them by the margin asked.
+    reduced.lowerPositionLimit = reduced.lowerPositionLimit - spec.limit_margin
+    reduced.upperPositionLimit = reduced.upperPositionLimit + spec.limit_margin
+    return reduced
 
 
 def _axis_and_kind(model: pin.Model, i: int, where: str) -> tuple[np.ndarray, str]:

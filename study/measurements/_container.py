@@ -22,13 +22,16 @@ def _find_duplicates(q: np.ndarray, rows: np.ndarray) -> tuple[tuple[int, int], 
     return tuple(pairs)
 
 
-def _frozen_array(value: ArrayLike, width: int, name: str, source: str) -> np.ndarray:
+def _frozen_array(value: ArrayLike, width: int | None, name: str, source: str) -> np.ndarray:
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise MeasurementError(f"{source}: {name} is not an array of numbers") from None
+    if array.ndim == 2 and width is None and array.shape[1] >= 1:
+        width = array.shape[1]  # joint angles: as many columns as the robot has joints
     if array.ndim != 2 or array.shape[1] != width:
-        raise MeasurementError(f"{source}: {name} has shape {array.shape}; expected (N, {width})")
+        expected = "N, n joints" if width is None else f"N, {width}"
+        raise MeasurementError(f"{source}: {name} has shape {array.shape}; expected ({expected})")
     if not np.all(np.isfinite(array)):
         raise MeasurementError(f"{source}: {name} holds NaN or inf; expected finite numbers")
     array.setflags(write=False)
@@ -42,7 +45,7 @@ class Measurements:
     Arrays are read-only copies.
 
     Attributes:
-        q: shape (N, 6), joint angles, rad.
+        q: shape (N, n), joint angles, rad (m for a prismatic joint); n = 6 for a UR.
         positions_m: shape (N, 3), measured tool points, m (base or device frame).
         quaternions: shape (N, 4), measured tool orientations (w, x, y, z), norm within
             ``QUATERNION_NORM_TOL`` of 1 as read (not renormalised), or None.
@@ -62,7 +65,7 @@ class Measurements:
 
     def __post_init__(self) -> None:
         source = str(self.source)
-        q = _frozen_array(self.q, 6, "q", source)
+        q = _frozen_array(self.q, None, "q", source)
         n = q.shape[0]
         positions = _frozen_array(self.positions_m, 3, "positions_m", source)
         if positions.shape[0] != n:

@@ -34,6 +34,18 @@ UNIT_TO_M = {"m": 1.0, "mm": 1e-3}
 IGNORE_ALL = "*"
 
 _NAME = re.compile(r"[A-Za-z0-9_.-]+")
+#: Joint keys beyond q6, for arms of more joints (q7, q8, ...: the robot says how many).
+_EXTRA_JOINT = re.compile(r"q([7-9]|[1-9][0-9])")
+
+
+def is_column_key(key: object) -> bool:
+    """Whether ``key`` is a project column key: one of :data:`COLUMN_KEYS`, or q7, q8, ..."""
+    return isinstance(key, str) and (key in COLUMN_KEYS or bool(_EXTRA_JOINT.fullmatch(key)))
+
+
+def joint_keys(n: int) -> tuple[str, ...]:
+    """The joint column keys of an arm of ``n`` joints: ``q1..qn``."""
+    return tuple(f"q{i + 1}" for i in range(n))
 
 
 @dataclass(frozen=True)
@@ -41,7 +53,8 @@ class Mapping:
     """How a CSV file's columns map onto the project's names, with its units.
 
     Attributes:
-        columns: project key -> file column name, for any of ``q1..q6``, ``x, y, z``,
+        columns: project key -> file column name, for any of ``q1..q6`` (``q7``... for
+            longer arms), ``x, y, z``,
             ``qw, qx, qy, qz``, ``roll, pitch, yaw`` (rad) and ``rx, ry, rz`` (rotation
             vector, rad). A key not given reads the column of its own name.
         unit: the unit of the position columns, ``"m"`` or ``"mm"`` (declared, never guessed).
@@ -66,7 +79,7 @@ class Mapping:
         if not isinstance(self.columns, dict):
             raise MeasurementError(f"{where}: 'columns' must be a table of key = column name")
         for key, name in self.columns.items():
-            if key not in COLUMN_KEYS:
+            if not is_column_key(key):
                 raise MeasurementError(
                     f"{where}: unknown key {key!r}{did_you_mean(key, COLUMN_KEYS + OPTION_KEYS)}; "
                     f"expected a column key: {', '.join(COLUMN_KEYS)}"
@@ -134,7 +147,9 @@ class Mapping:
 
     def as_cli_string(self) -> str:
         """The ``"key=value,..."`` form of this mapping (``read_mapping`` reads it back)."""
+        extra = sorted((k for k in self.columns if k not in COLUMN_KEYS), key=lambda k: int(k[1:]))
         items = [f"{key}={self.columns[key]}" for key in COLUMN_KEYS if key in self.columns]
+        items += [f"{key}={self.columns[key]}" for key in extra]
         items.append(f"unit={self.unit}")
         if self.orientation != "auto":
             items.append(f"orientation={self.orientation}")
@@ -180,12 +195,12 @@ def _mapping_from_table(table: dict, source: str) -> Mapping:
     allowed = COLUMN_KEYS + OPTION_KEYS + ("columns", "description")
     columns: dict[str, str] = {}
     for key, value in table.items():
-        if not isinstance(key, str) or key not in allowed:
+        if not isinstance(key, str) or (key not in allowed and not is_column_key(key)):
             raise MeasurementError(
                 f"{where}: unknown key {_short(key)}{did_you_mean(str(key), allowed)}; "
                 f"expected one of {', '.join(allowed)}"
             )
-        if key in COLUMN_KEYS:
+        if is_column_key(key):
             columns[key] = value
     nested = table.get("columns", {})
     if not isinstance(nested, dict):
@@ -217,7 +232,7 @@ def _mapping_from_cli(text: str) -> Mapping:
                 f"{where}: item {number} {_short(item.strip())} is not key=value; "
                 "expected e.g. 'x=x1,y=y1,z=z1,unit=mm'"
             )
-        if key not in COLUMN_KEYS + OPTION_KEYS:
+        if key not in OPTION_KEYS and not is_column_key(key):
             raise MeasurementError(
                 f"{where}: item {number}: unknown key {key!r}"
                 f"{did_you_mean(key, COLUMN_KEYS + OPTION_KEYS)}; "

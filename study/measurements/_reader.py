@@ -63,6 +63,7 @@ from ._mapping import (
     RPY_CONVENTIONS,
     RPY_KEYS,
     Mapping,
+    joint_keys,
     read_mapping,
 )
 from ._tokens import (
@@ -122,8 +123,9 @@ def _find_column(
     where: str,
 ) -> _Column:
     name = mapping.column(key)
-    if key in JOINT_KEYS and key not in mapping.columns and name not in index and robot is not None:
-        urdf_name = robot.joint_names[JOINT_KEYS.index(key)]
+    joint = key[0] == "q" and key[1:].isdigit()
+    if joint and key not in mapping.columns and name not in index and robot is not None:
+        urdf_name = robot.joint_names[int(key[1:]) - 1]
         if urdf_name in index:
             name = urdf_name
     if name in index:
@@ -145,7 +147,8 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
     def find(keys):
         return [_find_column(k, header, index, mapping, robot, line, where) for k in keys]
 
-    joints, positions = find(JOINT_KEYS), find(POSITION_KEYS)
+    n_joints = getattr(robot, "n_joints", len(JOINT_KEYS))  # a SerialRobot: any number
+    joints, positions = find(joint_keys(n_joints)), find(POSITION_KEYS)
     kind = mapping.orientation
     if kind == "auto":
         present = [k for k in QUATERNION_KEYS if mapping.column(k) in index]
@@ -173,7 +176,7 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
 
 
 def _units(kind: str, mapping: Mapping) -> dict[str, str]:
-    units = dict.fromkeys(JOINT_KEYS, "rad") | dict.fromkeys(POSITION_KEYS, mapping.unit)
+    units = dict.fromkeys(joint_keys(99), "rad") | dict.fromkeys(POSITION_KEYS, mapping.unit)
     units |= dict.fromkeys(QUATERNION_KEYS, "")
     return units | dict.fromkeys(RPY_KEYS + ROTVEC_KEYS, "rad")
 
@@ -267,13 +270,14 @@ def read_measurements(
     joints, positions, orientation, kind = _layout(header, header_line, mapping, robot, where)
     columns = joints + positions + orientation
     values, rows = _parse_rows(lines, len(header), columns, _units(kind, mapping), where)
-    q, p = values[:, :6], values[:, 6:9] * mapping.scale_to_m
+    nq = len(joints)
+    q, p = values[:, :nq], values[:, nq : nq + 3] * mapping.scale_to_m
     quats = None
     if kind == "quaternion":
-        quats = values[:, 9:13]
+        quats = values[:, nq + 3 : nq + 7]
         _check_quaternions(quats, rows, orientation, where)
     elif kind in ("rpy", "rotvec"):
-        quats = _to_quaternions(kind, values[:, 9:12], mapping)
+        quats = _to_quaternions(kind, values[:, nq + 3 : nq + 6], mapping)
     if robot is not None:
         _joint_limit_check(q, rows, joints, robot, where)
         _position_check(p, rows, robot, frame, mapping, where)
