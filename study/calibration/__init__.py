@@ -21,6 +21,8 @@ from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResul
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
+from ._map import MAP_NOISE_M, map_stage
+from ._serial_choice import SERIAL_CHOICES, serial_model_for
 from ._selection import (
     MODEL_CHOICES,
     RULES,
@@ -43,6 +45,8 @@ from ._stats import (
 )
 
 __all__ = [
+    "MAP_NOISE_M",
+    "SERIAL_CHOICES",
     "COVARIANCE_RCOND",
     "CALIBRATION_KEYS",
     "GA_KEYS",
@@ -87,6 +91,7 @@ __all__ = [
     "holdout_check",
     "kfold_residuals",
     "least_squares",
+    "map_stage",
     "model_for",
     "noise_per_axis_mm",
     "noise_sigma",
@@ -97,6 +102,7 @@ __all__ = [
     "repeated_kfold",
     "rms_standard_error",
     "run_ga",
+    "serial_model_for",
     "split_rows",
     "stacked_jacobian",
 ]

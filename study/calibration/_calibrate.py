@@ -210,6 +210,15 @@ def calibrate(
     """
     model = model or Parameterization(robot, "dh")
     train, holdout = split_rows(len(measurements.q), settings.holdout, settings.seed)
+    if getattr(model, "map_sigma", lambda: None)() is not None:  # a prior: the MAP fit
+        from ._map import map_stage
+
+        clock = time.perf_counter()
+        stage, report = map_stage(model, measurements.q[train], measurements.positions_m[train])
+        report = replace(report, identifiable=np.arange(model.n))
+        timing = {"map_s": time.perf_counter() - clock}
+        split = (train, holdout)
+        return _result(model, measurements, settings, report, stage, None, split, timing)
     fit_model, targets = _fit_targets(model, measurements, settings)
     q, targets = measurements.q[train], targets[train]
     clock = time.perf_counter()

@@ -287,6 +287,11 @@ def model_for(
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
     """
+    if getattr(robot, "is_serial", False):  # any serial arm from its URDF: its own models
+        from ._serial_choice import serial_model_for
+
+        frames = (measurement_frame, tool_point)
+        return serial_model_for(robot, measurements, name, *frames, train, seed, repeats)
     if name in ("dh", "complete"):
         return build_model(robot, measurements, name, measurement_frame, tool_point), None
     if name in CANDIDATES:

@@ -72,12 +72,14 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--model",
-        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
+        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "registration", "offsets", "auto"),
         default="dh",
         help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these by k-fold "
-        "cross-validation on the training rows",
+        "cross-validation on the training rows. A serial arm ([chain] robot, e.g. tiago) "
+        "takes registration (= frame+tool), offsets (= theta+frame+tool), complete (FIGAROH's "
+        "full_params selection) and auto (these and the complete model under priors)",
     )
     p.add_argument(
         "--orientation-weight-mm-per-deg",
@@ -209,7 +211,7 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     robot = load_robot(args.robot)
-    if args.model in ("frame+tool", "theta+frame+tool"):
+    if args.model in ("frame+tool", "theta+frame+tool", "registration", "offsets"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
     measurements = read_measurements(

@@ -26,6 +26,7 @@ from ._fastfk import (
 from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
+from ._serial import SerialRobot, SerialSpec, read_serial_spec
 from ._transforms import (
     CASADI,
     MATRIX,
@@ -55,6 +56,9 @@ from ._ur import (
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
 
 __all__ = [
+    "SerialRobot",
+    "SerialSpec",
+    "read_serial_spec",
     "Box",
     "FeasibilityChecker",
     "FeasibilityReport",

@@ -17,6 +17,14 @@ from ._parameterization import (
 )
 from ._protocol import MEMBERS, AtPoses, KinematicModel
 from ._registry import CANDIDATES, build_model, model_from_description
+from ._serial_model import MAP_UNIT, SerialParameterization, build_serial_model
+from ._serial_registry import (
+    MAP_SCALES,
+    SERIAL_CANDIDATES,
+    SERIAL_MODELS,
+    serial_model,
+    structural_free,
+)
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
@@ -26,17 +34,25 @@ __all__ = [
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
     "KinematicModel",
+    "MAP_SCALES",
+    "MAP_UNIT",
     "MEMBERS",
     "Parameterization",
+    "SERIAL_CANDIDATES",
+    "SERIAL_MODELS",
+    "SerialParameterization",
     "SubsetParameterization",
     "SymbolicModel",
     "TOOL_POINT_SIGMA_M",
     "WithOrientation",
     "build_model",
+    "build_serial_model",
     "first_order_check",
     "frame_and_tool_only",
     "kabsch",
     "linearisation_check",
     "measured_points_by_pinocchio",
     "model_from_description",
+    "serial_model",
+    "structural_free",
 ]

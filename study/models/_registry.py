@@ -96,13 +96,20 @@ def model_from_description(
     A plain :class:`~study.models.Parameterization`, or a
     :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
     """
-    base = Parameterization(
-        robot,
-        described["kind"],
-        base_in_measurement,
-        described["measurement_frame"],
-        described["tool_point"],
-    )
+    if described["kind"] == "serial":  # a serial arm of any length (SerialParameterization)
+        from ._serial_model import SerialParameterization
+
+        frames = (described["measurement_frame"], described["tool_point"])
+        scale = described.get("map_scale")
+        base: Any = SerialParameterization(robot, *frames, base_in_measurement, scale)
+    else:
+        base = Parameterization(
+            robot,
+            described["kind"],
+            base_in_measurement,
+            described["measurement_frame"],
+            described["tool_point"],
+        )
     if "free_parameters" not in described:
         return base
     return SubsetParameterization(

@@ -1,0 +1,79 @@
+"""A maximum-a-posteriori fit: least squares with a Gaussian prior on the parameters.
+
+A model that offers ``map_sigma()`` (shape (n,), the prior σ of each parameter; inf for
+a flat prior, as for a measurement frame or a marker) is fitted by minimising
+
+    Σ |P(q_i, x) − p_i|² / σ_n²  +  Σ_j (x_j / σ_j)²,
+
+every parameter at once: the prior, not a column selection, keeps the directions the
+data hardly see near zero. σ_n is :data:`MAP_NOISE_M` (1 mm per axis): only the ratio
+σ_j / σ_n matters, and the model's prior scale (chosen by cross-validation on the
+training rows) sets it. The covariance is the posterior's, (JᵀJ/σ_n² + Σ⁻¹)⁻¹, scaled
+by the residuals' noise estimate; the noise's degrees of freedom are those left by the
+effective number of parameters, trace of the hat matrix.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from ._identifiability import analyse, stacked_jacobian
+from ._robust import StageFit
+
+#: The assumed per-axis measurement noise the prior is weighed against, m.
+MAP_NOISE_M = 1e-3
+
+
+def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit, Any]:
+    """The MAP fit of every parameter of ``model`` from zero: ``(stage, report)``.
+
+    Args:
+        model: a model with ``map_sigma()`` (e.g. ``SerialParameterization(map_scale=s)``).
+        q: shape (N, n_joints), the training poses.
+        measured: shape (N, 3), the measured points, m.
+
+    Returns:
+        The :class:`StageFit` (x, std, no outliers, noise m, record, covariance) and the
+        identifiability report of the likelihood alone at the solution.
+    """
+    sigma = np.asarray(model.map_sigma(), float)
+    prior = np.isfinite(sigma)
+    at_poses = model.at(q)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        fit = (at_poses.positions(x) - measured).ravel() / MAP_NOISE_M
+        return np.concatenate([fit, x[prior] / sigma[prior]])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        fit = at_poses.jacobians(x).reshape(-1, model.n) / MAP_NOISE_M
+        return np.vstack([fit, np.eye(model.n)[prior] / sigma[prior, None]])
+
+    scale = model.prior_sigma(1e-3, 1e-3)
+    result = scipy.optimize.least_squares(
+        residual, np.zeros(model.n), jacobian, x_scale=scale, xtol=1e-12, ftol=1e-12,
+        gtol=1e-12, max_nfev=200, method="trf",
+    )
+    x = result.x
+    data_jacobian = at_poses.jacobians(x).reshape(-1, model.n)
+    information = data_jacobian.T @ data_jacobian / MAP_NOISE_M**2
+    information[prior, prior] += 1.0 / sigma[prior] ** 2
+    posterior = np.linalg.pinv(information)
+    effective = float(np.trace(posterior @ (data_jacobian.T @ data_jacobian)) / MAP_NOISE_M**2)
+    r = (at_poses.positions(x) - measured).ravel()
+    dof = r.size - effective
+    noise = math.sqrt(float(r @ r) / dof) if dof > 0 else math.nan
+    covariance = posterior * (noise / MAP_NOISE_M) ** 2
+    record = {
+        "loss": "map",
+        "map_noise_m": MAP_NOISE_M,
+        "effective_parameters": round(effective, 6),
+        "nfev": int(result.nfev),
+        "status": int(result.status),
+        "message": str(result.message),
+    }
+    stage = StageFit(x, np.sqrt(np.diag(covariance)), [], noise, record, covariance)
+    return stage, analyse(stacked_jacobian(model, q, x), model.names)
