@@ -18,11 +18,10 @@ from ._identifiability import (
     stacked_jacobian,
 )
 from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
+from ._map import MAP_NOISE_M, map_stage
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
-from ._map import MAP_NOISE_M, map_stage
-from ._serial_choice import SERIAL_CHOICES, serial_model_for
 from ._selection import (
     MODEL_CHOICES,
     RULES,
@@ -32,6 +31,7 @@ from ._selection import (
     model_for,
     noise_per_axis_mm,
 )
+from ._serial_choice import SERIAL_CHOICES, serial_model_for
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
 from ._stats import (

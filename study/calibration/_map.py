@@ -54,8 +54,15 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
 
     scale = model.prior_sigma(1e-3, 1e-3)
     result = scipy.optimize.least_squares(
-        residual, np.zeros(model.n), jacobian, x_scale=scale, xtol=1e-12, ftol=1e-12,
-        gtol=1e-12, max_nfev=200, method="trf",
+        residual,
+        np.zeros(model.n),
+        jacobian,
+        x_scale=scale,
+        xtol=1e-12,
+        ftol=1e-12,
+        gtol=1e-12,
+        max_nfev=200,
+        method="trf",
     )
     x = result.x
     data_jacobian = at_poses.jacobians(x).reshape(-1, model.n)

@@ -291,7 +291,9 @@ def model_for(
         from ._serial_choice import serial_model_for
 
         frames = (measurement_frame, tool_point)
-        return serial_model_for(robot, measurements, name, *frames, train, seed, repeats)
+        return serial_model_for(
+            robot, measurements, name, *frames, train, seed, repeats, choose_model
+        )
     if name in ("dh", "complete"):
         return build_model(robot, measurements, name, measurement_frame, tool_point), None
     if name in CANDIDATES:

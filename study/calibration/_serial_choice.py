@@ -16,8 +16,6 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import SERIAL_CANDIDATES, SERIAL_MODELS, serial_model
 
-from ._selection import choose_model
-
 #: Names of the D-H models' CLI choices and the serial model each stands for.
 ALIASES = {"frame+tool": "registration", "theta+frame+tool": "offsets"}
 SERIAL_CHOICES = (*SERIAL_MODELS, "auto")
@@ -32,6 +30,7 @@ def serial_model_for(
     train: np.ndarray | None = None,
     seed: int = 0,
     repeats: int = 1,
+    choose: Any = None,
 ) -> tuple[Any, dict[str, Any] | None]:
     """The serial model ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -44,6 +43,7 @@ def serial_model_for(
         train: the training row indices (``auto`` chooses on these rows only).
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
+        choose: :func:`study.calibration.choose_model` (given by its caller, ``model_for``).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -61,7 +61,7 @@ def serial_model_for(
         label: _with_frames(factory, measurement_frame, tool_point)
         for label, factory in SERIAL_CANDIDATES.items()
     }
-    choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
+    choice = choose(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
     return choice["factory"](robot, measurements), choice
 
 

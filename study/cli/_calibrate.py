@@ -31,6 +31,16 @@ from ._parser import (
 #: Above this many training rows the k-fold residuals are left out of the report: held-out
 #: rows and the noise estimate say enough, and k more fits would double the run time.
 CV_MAX_ROWS = 1000
+#: What ``--model`` takes (registration and offsets: a serial arm's names).
+MODEL_NAMES = (
+    "dh",
+    "complete",
+    "frame+tool",
+    "theta+frame+tool",
+    "registration",
+    "offsets",
+    "auto",
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -72,14 +82,13 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--model",
-        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "registration", "offsets", "auto"),
+        choices=MODEL_NAMES,
         default="dh",
         help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these by k-fold "
-        "cross-validation on the training rows. A serial arm ([chain] robot, e.g. tiago) "
-        "takes registration (= frame+tool), offsets (= theta+frame+tool), complete (FIGAROH's "
-        "full_params selection) and auto (these and the complete model under priors)",
+        "cross-validation on the training rows; registration, offsets: a serial arm's "
+        "frame+tool and theta+frame+tool (robots with [chain], e.g. tiago)",
     )
     p.add_argument(
         "--orientation-weight-mm-per-deg",

@@ -36,6 +36,7 @@ import tomllib
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -85,10 +86,11 @@ def _limits(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarra
     return out[0], out[1]
 
 
-def read_serial_spec(path: Path, raw: dict) -> SerialSpec:
-    """Validate the TOML table ``raw`` of ``path`` (a description with ``[chain]``)."""
-    from ._robot import _urdf_location
+def read_serial_spec(path: Path, raw: dict, locate: Any) -> SerialSpec:
+    """Validate the TOML table ``raw`` of ``path`` (a description with ``[chain]``).
 
+    ``locate(urdf_value, path)`` gives the URDF's path and package folders.
+    """
     where = str(path)
     check_keys(raw, _SPEC_KEYS, where)
     for key in ("name", "urdf", "base_frame", "tool_frame"):
@@ -109,7 +111,7 @@ def read_serial_spec(path: Path, raw: dict) -> SerialSpec:
     ):
         raise ConfigError(f"{where} [chain]: key 'locked' must be a table of joint = value")
     lower, upper = _limits(raw, where, len(joints))
-    urdf_path, package_dirs = _urdf_location(raw["urdf"], path)
+    urdf_path, package_dirs = locate(raw["urdf"], path)
     return SerialSpec(
         raw["name"],
         urdf_path,
@@ -232,7 +234,10 @@ class SerialRobot:
         for key in ("base_frame", "tool_frame"):
             if not model.existFrame(getattr(spec, key)):
                 raise RobotError(f"{where}: key {key!r}: frame {getattr(spec, key)!r} not found")
-        base_id, self.tool_frame_id = (model.getFrameId(spec.base_frame), model.getFrameId(spec.tool_frame))
+        base_id, self.tool_frame_id = (
+            model.getFrameId(spec.base_frame),
+            model.getFrameId(spec.tool_frame),
+        )
         if model.frames[base_id].parentJoint != 0:
             raise RobotError(f"{where}: base frame {spec.base_frame!r} moves with a chain joint")
         self.n_joints = model.njoints - 1
@@ -248,12 +253,8 @@ class SerialRobot:
         align = [_aligning_rotation(axis) for axis, _ in axes]
         self.dh_to_joint = [np.linalg.inv(r) for r in align]
         self.tool_in_flange = align[-1].T @ model.frames[self.tool_frame_id].placement.homogeneous
-        self.lower_rad = (
-            np.array(model.lowerPositionLimit) if spec.lower is None else spec.lower
-        )
-        self.upper_rad = (
-            np.array(model.upperPositionLimit) if spec.upper is None else spec.upper
-        )
+        self.lower_rad = np.array(model.lowerPositionLimit) if spec.lower is None else spec.lower
+        self.upper_rad = np.array(model.upperPositionLimit) if spec.upper is None else spec.upper
 
     @cached_property
     def nominal_links(self) -> list[np.ndarray]:

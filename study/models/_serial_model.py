@@ -149,9 +149,7 @@ class SerialParameterization:
             out = jacobian_map()(columns, np.asarray(x, float)).full()
             return out.reshape(3, q.shape[0], self.n).transpose(1, 0, 2)
 
-        return AtPoses(
-            lambda x: position_map()(columns, np.asarray(x, float)).full().T, jacobians
-        )
+        return AtPoses(lambda x: position_map()(columns, np.asarray(x, float)).full().T, jacobians)
 
     def batch(self, q: np.ndarray) -> Batch:
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA."""
@@ -185,7 +183,10 @@ class SerialParameterization:
         if self.map_scale is None:
             return None
         sigma = np.where(self.is_angle, MAP_UNIT[1], MAP_UNIT[0]) * self.map_scale
-        offsets = {f"{j}_{_AXIS_OFFSET[k]}" for j, k in zip(self.robot.joint_names, self.robot.joint_kinds, strict=True)}
+        offsets = {
+            f"{j}_{_AXIS_OFFSET[k]}"
+            for j, k in zip(self.robot.joint_names, self.robot.joint_kinds, strict=True)
+        }
         flat = [name.startswith(("tool_", "frame_")) or name in offsets for name in self.names]
         return np.where(flat, np.inf, sigma)
 
