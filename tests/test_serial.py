@@ -8,7 +8,7 @@ import pytest
 from helpers import data_file
 
 from study import load_robot
-from study.calibration import CalibrationSettings, calibrate, serial_model_for
+from study.calibration import CalibrationSettings, calibrate, model_for
 from study.measurements import Measurements, read_measurements
 from study.models import KinematicModel, serial_model
 
@@ -69,7 +69,7 @@ def test_simulated_offsets_and_marker_are_recovered(tiago):
     noise = 1e-5
     points = truth.positions(q, x_true) + rng.normal(0, noise, (60, 3))
     data = Measurements.from_arrays(q, points)
-    model, _ = serial_model_for(tiago, data, "offsets", "known", "unknown")
+    model, _ = model_for(tiago, data, "offsets", "known", "unknown")
     result = calibrate(tiago, data, LM, model=model, progress=False)
     after_m = result.residuals["train"]["after"]["rms_mm"] * 1e-3
     assert after_m < 2 * noise * np.sqrt(3)  # |error| at the noise floor, sigma·√3
@@ -96,7 +96,7 @@ def test_figaroh_levels_on_the_frozen_protocol(tiago, name, train_mm, validation
     validation = read_measurements(
         data_file(VALIDATION), mapping="figaroh_tiago", robot=tiago, frame="device"
     )
-    model, _ = serial_model_for(tiago, training, name)
+    model, _ = model_for(tiago, training, name, "unknown", "unknown")
     result = calibrate(tiago, training, LM, model=model, progress=False)
 
     def rms(d):

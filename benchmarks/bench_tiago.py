@@ -1,0 +1,78 @@
+"""FIGAROH's frozen TIAGo protocol: each model on the training and validation files.
+
+    python benchmarks/bench_tiago.py
+
+Fits on the training file only (37 postures, 2021-11-30), predicts the validation file
+(62 postures, 2021-11-26); the confirmation set in ``reserved/`` is never read. Prints the
+norm RMSE (mm) of each model beside FIGAROH's published numbers, and per posture group as
+FIGAROH reports them: repeated (every joint within 0.01 of a training posture), new
+(inside the training joint ranges ± 0.05), out of range. ``auto`` is the model
+cross-validation on the training rows chooses.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from study import load_robot
+from study.calibration import CalibrationSettings, calibrate, model_for
+from study.measurements import read_measurements
+from study.resources import data_dir
+
+TRAINING = "figaroh_tiago_mocap_training_2021-11-30.csv"
+VALIDATION = "figaroh_tiago_mocap_validation_2021-11-26.csv"
+#: FIGAROH's published norm RMSE, mm: training, validation.
+FIGAROH = {"registration": (3.37, 4.87), "offsets": (2.88, 4.23), "complete": (1.64, 3.07)}
+LM = CalibrationSettings(method="lm", loss="linear")
+
+
+def posture_groups(q_train: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Per row of q: ``repeated``, ``new`` or ``out of range`` relative to the training postures."""
+    repeated = np.array([np.any(np.all(np.abs(q_train - row) <= 0.01, axis=1)) for row in q])
+    low, high = q_train.min(axis=0) - 0.05, q_train.max(axis=0) + 0.05
+    inside = np.all((q >= low) & (q <= high), axis=1)
+    return np.where(repeated, "repeated", np.where(inside, "new", "out of range"))
+
+
+def main() -> int:
+    """Print the table; exit 0 (skipping, with a message, when the files are absent)."""
+    folder = data_dir()
+    if folder is None or not (folder / TRAINING).is_file():
+        print(f"skipped: {TRAINING} not found (set $STUDY_SHARED_DATA to the shared data folder)")
+        return 0
+    robot = load_robot("tiago")
+
+    def read(name):
+        return read_measurements(
+            folder / name, mapping="figaroh_tiago", robot=robot, frame="device"
+        )
+
+    training, validation = read(TRAINING), read(VALIDATION)
+    groups = posture_groups(training.q, validation.q)
+    labels = ("repeated", "new", "out of range")
+    counts = " / ".join(f"{label} {int(np.sum(groups == label))}" for label in labels)
+    print(f"validation posture groups: {counts}")
+    print(f"{'model':<22}{'n':>4}{'train':>8}{'valid':>8}   FIGAROH   " + "  ".join(labels))
+    for name in ("registration", "offsets", "complete", "auto"):
+        model, choice = model_for(robot, training, name, "unknown", "unknown", repeats=3)
+        result = calibrate(robot, training, LM, model=model, progress=False)
+        errors = {
+            label: np.linalg.norm(model.positions(d.q, result.x) - d.positions_m, axis=1) * 1e3
+            for label, d in (("train", training), ("valid", validation))
+        }
+        rms = {k: float(np.sqrt(np.mean(v**2))) for k, v in errors.items()}
+        by_group = [np.sqrt(np.mean(errors["valid"][groups == g] ** 2)) for g in labels]
+        label = name if choice is None else f"auto: {choice['chosen']}"
+        peer = FIGAROH.get(name)
+        peer_text = f"{peer[0]:.2f}/{peer[1]:.2f}" if peer else "   -     "
+        print(
+            f"{label:<22}{int(result.identified.sum()):>4}{rms['train']:>8.2f}{rms['valid']:>8.2f}"
+            f"   {peer_text}   " + "  ".join(f"{v:.2f}" for v in by_group)
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
