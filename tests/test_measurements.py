@@ -414,7 +414,7 @@ def test_bad_mapping_strings(text, tokens):
 
 BAD_MAPPING_FILES = [
     ('unit = "mm"\nuint = 3\n', ["'uint'", "did you mean 'unit'"]),
-    ('[columns]\nq7 = "a"\n', ["'q7'", "expected a column key"]),
+    ('[columns]\nq0 = "a"\n', ["'q0'", "expected a column key"]),  # q7.. name longer arms' joints
     ('x = "a"\n[columns]\nx = "b"\n', ["'x'", "twice"]),
     ("unit = \n", ["not valid TOML", "line 1"]),
     ('columns = "x"\n', ["'columns'"]),
