@@ -31,6 +31,16 @@ from ._parser import (
 #: Above this many training rows the k-fold residuals are left out of the report: held-out
 #: rows and the noise estimate say enough, and k more fits would double the run time.
 CV_MAX_ROWS = 1000
+#: What ``--model`` takes (registration and offsets: a serial arm's names).
+MODEL_NAMES = (
+    "dh",
+    "complete",
+    "frame+tool",
+    "theta+frame+tool",
+    "registration",
+    "offsets",
+    "auto",
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -72,12 +82,13 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--model",
-        choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
+        choices=MODEL_NAMES,
         default="dh",
         help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these by k-fold "
-        "cross-validation on the training rows",
+        "cross-validation on the training rows; registration, offsets: a serial arm's "
+        "frame+tool and theta+frame+tool (robots with [chain], e.g. tiago)",
     )
     p.add_argument(
         "--orientation-weight-mm-per-deg",
@@ -209,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     robot = load_robot(args.robot)
-    if args.model in ("frame+tool", "theta+frame+tool"):
+    if args.model in ("frame+tool", "theta+frame+tool", "registration", "offsets"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
     measurements = read_measurements(
