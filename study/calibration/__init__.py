@@ -1,6 +1,7 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
-from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate
+from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
+from ._compliant import MAX_CLIPS, calibrate_compliant, compliance_summary
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
 from ._fitness import PAPER_MIN_COORDINATE_M
@@ -64,6 +65,7 @@ __all__ = [
     "INVALID_FITNESS",
     "IdentifiabilityReport",
     "LOSSES",
+    "MAX_CLIPS",
     "LeastSquaresResult",
     "MAD_TO_SIGMA",
     "MESSAGES",
@@ -76,9 +78,11 @@ __all__ = [
     "TIE_RTOL",
     "analyse",
     "calibrate",
+    "calibrate_compliant",
     "check_identifiable",
     "choice_summary",
     "choose_model",
+    "compliance_summary",
     "effective_sigma",
     "error_stats_mm",
     "fit",
@@ -88,6 +92,7 @@ __all__ = [
     "kfold_residuals",
     "least_squares",
     "model_for",
+    "model_inputs",
     "noise_per_axis_mm",
     "noise_sigma",
     "norm_stats_mm",

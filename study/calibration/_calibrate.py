@@ -49,6 +49,16 @@ CONDITION_LIMIT = 1e4
 GA_LM_STALL = 30
 
 
+def model_inputs(model: Any, measurements: Any) -> np.ndarray:
+    """The poses the model takes: the joint angles (N, 6), or with the payloads (N, 7).
+
+    A model with an ``inputs(q, payload_kg)`` method (a compliance model, which needs
+    each row's payload) gets what it makes of them; any other the joint angles.
+    """
+    inputs = getattr(model, "inputs", None)
+    return measurements.q if inputs is None else inputs(measurements.q, measurements.payload_kg)
+
+
 def _fit_targets(model: Any, measurements: Any, settings: CalibrationSettings) -> tuple[Any, Any]:
     """The model the fit sees and what it fits: positions, or positions and orientations."""
     if settings.orientation_weight_mm_per_deg == 0:
@@ -156,6 +166,7 @@ def _residual_table(
 def _result(
     model: Any,
     measurements: Any,
+    poses: np.ndarray,
     settings: CalibrationSettings,
     report: IdentifiabilityReport,
     stage: StageFit,
@@ -166,7 +177,7 @@ def _result(
     """The record of a fit, with its error statistics on the training and holdout rows."""
     train, holdout = split
     splits = {"train": train, "holdout": holdout}
-    residuals = _residual_table(model, measurements.q, measurements.positions_m, stage.x, splits)
+    residuals = _residual_table(model, poses, measurements.positions_m, stage.x, splits)
     identified = np.zeros(model.n, bool)
     identified[report.identifiable] = True
     return CalibrationResult(
@@ -211,7 +222,8 @@ def calibrate(
     model = model or Parameterization(robot, "dh")
     train, holdout = split_rows(len(measurements.q), settings.holdout, settings.seed)
     fit_model, targets = _fit_targets(model, measurements, settings)
-    q, targets = measurements.q[train], targets[train]
+    poses = model_inputs(model, measurements)
+    q, targets = poses[train], targets[train]
     clock = time.perf_counter()
     report, sigma = _prepare(model, fit_model, q, str(measurements.source), settings)
     timing = {"identifiability_s": time.perf_counter() - clock}
@@ -232,5 +244,5 @@ def calibrate(
         noise = noise_sigma(residual, len(report.identifiable))
         stage = StageFit(x, np.full(model.n, np.nan), [], noise, None)
     return _result(
-        model, measurements, settings, report, stage, ga_result, (train, holdout), timing
+        model, measurements, poses, settings, report, stage, ga_result, (train, holdout), timing
     )

@@ -37,7 +37,7 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import CANDIDATES
 
-from ._calibrate import calibrate
+from ._calibrate import calibrate, model_inputs
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, norm_stats_mm, rms_standard_error
@@ -71,7 +71,8 @@ def fit(
         whole = settings if settings.holdout == 0 else replace(settings, holdout=0.0)
         result = calibrate(robot, measurements, whole, model=model, progress=False)
         x, fitted = result.x, int(result.identified.sum())
-    rms = error_stats_mm(model.positions(measurements.q, x) - measurements.positions_m)["rms_mm"]
+    poses = model_inputs(model, measurements)
+    rms = error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]
     return x, fitted, rms
 
 
@@ -97,7 +98,7 @@ def _predict_fold(
     except IdentificationError as error:
         out["failed"] = f"fold of rows {fold.tolist()}: {error}"
         return False
-    predicted = model.positions(measurements.q[fold], x)
+    predicted = model.positions(model_inputs(model, measurements)[fold], x)
     errors[fold] = np.linalg.norm(predicted - measurements.positions_m[fold], axis=1) * 1e3
     out["fold_rows"].append(fold.tolist())
     out["fold_rms_mm"].append(norm_stats_mm(errors[fold])["rms_mm"])

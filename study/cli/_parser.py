@@ -116,3 +116,20 @@ def add_force(parser: argparse.ArgumentParser, what: str) -> None:
 def add_quiet(parser: argparse.ArgumentParser) -> None:
     """``--quiet``: no progress bars."""
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def add_payload_com(parser: argparse.ArgumentParser) -> None:
+    """``--payload-com-mm``: the payload's centre of mass in the tool frame."""
+    parser.add_argument(
+        "--payload-com-mm",
+        type=floats_type(3, "--payload-com-mm"),
+        help="the payload's centre of mass in the tool frame, x,y,z mm (default: the robot "
+        "file's [payload] com_in_tool_mm, else the tool frame's origin)",
+    )
+
+
+def payload_com_m(args: argparse.Namespace, robot=None) -> np.ndarray | None:
+    """The payload's centre of mass (3,), m: ``--payload-com-mm``, else the robot file's."""
+    if getattr(args, "payload_com_mm", None) is not None:
+        return np.asarray(args.payload_com_mm, float) * 1e-3
+    return None if robot is None else robot.spec.payload_com_in_tool_m

@@ -6,7 +6,15 @@ import argparse
 
 import numpy as np
 
-from ._parser import add_force, add_robot, floats_type, fraction, non_negative, positive_int
+from ._parser import (
+    add_force,
+    add_payload_com,
+    add_robot,
+    floats_type,
+    fraction,
+    non_negative,
+    positive_int,
+)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -55,7 +63,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="measured point in the tool frame, mm",
     )
     p.add_argument(
-        "--seed", type=int, default=0, help="seeds the truth, poses and noise (default 0)"
+        "--truth-compliance",
+        type=floats_type(6, "--truth-compliance"),
+        help="joint compliances of the true robot, rad/Nm, c1..c6 (e.g. 0,1e-5,2e-5,1e-4,1e-4,1e-4): "
+        "its joints twist under gravity and payload (default: rigid)",
+    )
+    p.add_argument(
+        "--payload-kg",
+        help="the mass at the tool, kg: a value (2) or a range low:high (0:5) drawn per pose; "
+        "written as the payload_kg column (default: none)",
+    )
+    add_payload_com(p)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the truth, poses, noise and payloads (default 0)"
     )
     p.add_argument("--out", required=True, help="the measurement CSV to write")
     add_force(p, "file")
@@ -83,19 +103,26 @@ def run(args: argparse.Namespace) -> int:
     from study.export import output_file, write_measurements
     from study.kinematics import load_robot
     from study.measurements import Measurements
-    from study.simulation import MeasuringDevice, make_truth
+    from study.simulation import MeasuringDevice, draw_payloads, make_truth, payload_range
+
+    from ._parser import payload_com_m
 
     robot = load_robot(args.robot)
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(3)]
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)]
     truth = make_truth(robot, args.truth, streams[0])
+    if args.truth_compliance is not None:
+        truth = truth.with_compliance(args.truth_compliance, payload_com_m(args, robot))
     q = robot.sample_configurations(args.poses, streams[1])
+    payload = None
+    if args.payload_kg is not None:
+        payload = draw_payloads(payload_range(args.payload_kg), args.poses, streams[3])
     device = MeasuringDevice(
         noise_m=args.noise_mm * 1e-3,
         orientation_noise_rad=np.deg2rad(args.orientation_noise_deg or 0.0),
         outlier_fraction=args.outliers,
         outlier_m=args.outlier_mm * 1e-3,
     )
-    measured = _measured_frame(args, truth.tool_pose(q))
+    measured = _measured_frame(args, truth.tool_pose(q, 0.0 if payload is None else payload))
     positions, rotations, outliers = device.measure(measured, streams[2])
     quaternions = None
     if args.orientation_noise_deg is not None:
@@ -104,9 +131,12 @@ def run(args: argparse.Namespace) -> int:
         xyzw = Rotation.from_matrix(rotations).as_quat()
         quaternions = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
     with output_file(args.out, args.force) as temporary:
-        write_measurements(temporary, Measurements.from_arrays(q, positions, quaternions))
+        write_measurements(
+            temporary, Measurements.from_arrays(q, positions, quaternions, payload_kg=payload)
+        )
     print(
         f"wrote {args.out}: {args.poses} poses of {truth.description}, noise {args.noise_mm} mm"
+        + (f", payloads {args.payload_kg} kg" if payload is not None else "")
         + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
     )
     return 0

@@ -7,7 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from study.errors import OutputError
-from study.measurements._reader import JOINT_KEYS, POSITION_KEYS, QUATERNION_KEYS, Measurements  # noqa: F401
+from study.measurements import (
+    JOINT_KEYS,
+    PAYLOAD_KEY,
+    POSITION_KEYS,
+    QUATERNION_KEYS,
+    Measurements,
+)
 
 
 def format_measurements(measurements: Measurements) -> str:
@@ -17,6 +23,9 @@ def format_measurements(measurements: Measurements) -> str:
     if measurements.quaternions is not None:
         header += QUATERNION_KEYS
         blocks.append(measurements.quaternions)
+    if measurements.has_payload:
+        header += (PAYLOAD_KEY,)
+        blocks.append(measurements.payload_kg[:, None])
     data = np.hstack(blocks).reshape(len(measurements), len(header))
     lines = [",".join(header)]
     lines += [",".join(repr(float(v)) for v in row) for row in data.tolist()]
@@ -27,7 +36,7 @@ def write_measurements(path, measurements: Measurements) -> None:
     """Write measurements in the project's format, deterministically.
 
     Same data, same bytes: header ``q1..q6,x,y,z`` (``,qw,qx,qy,qz`` when there are
-    quaternions), positions in m, shortest round-trip floats (``repr``), ``\\n`` endings,
+    quaternions, ``,payload_kg`` when a row carries a payload), positions in m, shortest round-trip floats (``repr``), ``\\n`` endings,
     UTF-8 without byte-order mark. An existing file is replaced.
 
     Args:

@@ -24,6 +24,7 @@ from ._fastfk import (
     find_compiler,
 )
 from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
+from ._gravity import DEFLECTION_ITERATIONS, MIN_ARM_MASS_KG, GravityModel, payload_inertia
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._transforms import (
@@ -65,6 +66,9 @@ __all__ = [
     "BatchedFK",
     "CACHE_ENV",
     "CASADI",
+    "DEFLECTION_ITERATIONS",
+    "GravityModel",
+    "MIN_ARM_MASS_KG",
     "CHAIN_TOL_M",
     "Kernel",
     "DHOffsets",
@@ -108,6 +112,7 @@ __all__ = [
     "parameter_is_angle",
     "parameter_names",
     "parse_urdf",
+    "payload_inertia",
     "read_spec",
     "resolve_mesh",
     "rot_x",

@@ -14,6 +14,8 @@ A robot description is a TOML file in ``robots/`` (or anywhere, by path)::
     a_m = [...]
     theta_rad = [...]
     d_m = [...]
+    [payload]                           # optional: where a carried product's mass sits
+    com_in_tool_mm = [0.0, 0.0, 50.0]   # its centre of mass in the tool frame (default origin)
 
 Loading finds, once, the constant transform between each D-H frame and its URDF joint
 frame (``dh_to_joint``), and checks that the D-H chain reproduces the URDF's tool frame.
@@ -62,9 +64,30 @@ class RobotSpec:
     upper_rad: np.ndarray
     dh: DHTable
     source: Path
+    payload_com_in_tool_m: np.ndarray | None = None
 
 
-_SPEC_KEYS = {"name", "urdf", "base_frame", "tool_frame", "limits", "dh", "description"}
+_SPEC_KEYS = {
+    "name",
+    "urdf",
+    "base_frame",
+    "tool_frame",
+    "limits",
+    "dh",
+    "description",
+    "payload",
+}
+
+
+def _payload_com(raw: dict, path: Path) -> np.ndarray | None:
+    """The optional ``[payload] com_in_tool_mm = [x, y, z]``, as (3,) m."""
+    payload = raw.get("payload")
+    if payload is None:
+        return None
+    if not isinstance(payload, dict):
+        raise ConfigError(f"{path}: key 'payload' must be a table [payload]")
+    check_keys(payload, {"com_in_tool_mm"}, f"{path} [payload]")
+    return _floats(payload, "com_in_tool_mm", f"{path} [payload]", 3) * 1e-3
 
 
 def available_robots() -> list[str]:
@@ -146,6 +169,7 @@ def read_spec(name_or_path: str | Path) -> RobotSpec:
         upper,
         table,
         path,
+        _payload_com(raw, path),
     )
 
 

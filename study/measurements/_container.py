@@ -35,6 +35,29 @@ def _frozen_array(value: ArrayLike, width: int, name: str, source: str) -> np.nd
     return array
 
 
+def _payload(value: ArrayLike | None, n: int, rows: np.ndarray, source: str) -> np.ndarray:
+    """Shape (N,) read-only payloads, kg: zeros for None; finite and >= 0, else an error."""
+    if value is None:
+        payload = np.zeros(n)
+    else:
+        payload = _frozen_array(
+            np.reshape(np.asarray(value, float), (-1, 1)), 1, "payload_kg", source
+        )[:, 0].copy()
+        if payload.shape != (n,):
+            raise MeasurementError(
+                f"{source}: payload_kg has {payload.shape[0]} rows; expected {n} (as q)"
+            )
+        negative = np.flatnonzero(payload < 0)
+        if negative.size:
+            k = int(negative[0])
+            raise MeasurementError(
+                f"{source}: line {int(rows[k])}, column 'payload_kg': found {payload[k]:g}; "
+                "expected a mass >= 0 kg"
+            )
+    payload.setflags(write=False)
+    return payload
+
+
 @dataclass(frozen=True, eq=False)
 class Measurements:
     """Measured poses: joint angles and tool points, with where each came from.
@@ -51,6 +74,8 @@ class Measurements:
         source: the file path as given (or a label such as ``"<memory>"``).
         duplicates: pairs (first line, later line) of rows with identical ``q``; reported,
             not dropped. Default (None): computed from ``q``.
+        payload_kg: shape (N,), the mass at the tool when each pose was measured, kg,
+            >= 0. Default (None): zeros (no payload).
     """
 
     q: np.ndarray
@@ -59,6 +84,7 @@ class Measurements:
     rows: np.ndarray | None = None
     source: str = "<memory>"
     duplicates: tuple[tuple[int, int], ...] | None = None
+    payload_kg: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         source = str(self.source)
@@ -90,7 +116,9 @@ class Measurements:
             if duplicates is None
             else tuple((int(a), int(b)) for a, b in duplicates)
         )
+        payload = _payload(self.payload_kg, n, rows, source)
         for name, value in (
+            ("payload_kg", payload),
             ("q", q),
             ("positions_m", positions),
             ("quaternions", quats),
@@ -107,9 +135,16 @@ class Measurements:
         positions_m: ArrayLike,
         quaternions: ArrayLike | None = None,
         source: str = "<memory>",
+        payload_kg: ArrayLike | None = None,
     ) -> Measurements:
-        """Measurements from arrays (q (N, 6) rad, positions (N, 3) m, quaternions (N, 4))."""
-        return cls(q, positions_m, quaternions, None, source, None)
+        """Measurements from arrays (q (N, 6) rad, positions (N, 3) m, quaternions (N, 4),
+        payloads (N,) kg)."""
+        return cls(q, positions_m, quaternions, None, source, None, payload_kg)
+
+    @property
+    def has_payload(self) -> bool:
+        """Whether any row carries a payload (the CSV then has a ``payload_kg`` column)."""
+        return bool(np.any(self.payload_kg))
 
     def __len__(self) -> int:
         return self.q.shape[0]
@@ -145,4 +180,12 @@ class Measurements:
                 f"is out of range; expected -{n} <= index < {n}"
             )
         quats = None if self.quaternions is None else self.quaternions[idx]
-        return Measurements(self.q[idx], self.positions_m[idx], quats, self.rows[idx], self.source)
+        return Measurements(
+            self.q[idx],
+            self.positions_m[idx],
+            quats,
+            self.rows[idx],
+            self.source,
+            None,
+            self.payload_kg[idx],
+        )

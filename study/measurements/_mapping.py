@@ -24,8 +24,9 @@ POSITION_KEYS = ("x", "y", "z")
 QUATERNION_KEYS = ("qw", "qx", "qy", "qz")
 RPY_KEYS = ("roll", "pitch", "yaw")
 ROTVEC_KEYS = ("rx", "ry", "rz")
+PAYLOAD_KEY = "payload_kg"  # optional: the mass at the tool, kg
 ORIENTATION_COLUMNS = {"quaternion": QUATERNION_KEYS, "rpy": RPY_KEYS, "rotvec": ROTVEC_KEYS}
-COLUMN_KEYS = JOINT_KEYS + POSITION_KEYS + QUATERNION_KEYS + RPY_KEYS + ROTVEC_KEYS
+COLUMN_KEYS = JOINT_KEYS + POSITION_KEYS + QUATERNION_KEYS + RPY_KEYS + ROTVEC_KEYS + (PAYLOAD_KEY,)
 OPTION_KEYS = ("unit", "orientation", "rpy_convention", "ignore")
 ORIENTATIONS = ("auto", "none", "quaternion", "rpy", "rotvec")
 # Both names give R = Rz(yaw) Ry(pitch) Rx(roll); SciPy's sequence for it is extrinsic "xyz".
@@ -43,7 +44,8 @@ class Mapping:
     Attributes:
         columns: project key -> file column name, for any of ``q1..q6``, ``x, y, z``,
             ``qw, qx, qy, qz``, ``roll, pitch, yaw`` (rad) and ``rx, ry, rz`` (rotation
-            vector, rad). A key not given reads the column of its own name.
+            vector, rad) and ``payload_kg`` (the mass at the tool, kg; optional). A key
+            not given reads the column of its own name.
         unit: the unit of the position columns, ``"m"`` or ``"mm"`` (declared, never guessed).
         orientation: ``"auto"`` (quaternion if its columns are there, else none), ``"none"``,
             ``"quaternion"``, ``"rpy"`` or ``"rotvec"``. Mapping any roll/pitch/yaw (or

@@ -2,11 +2,12 @@
 
 A measurement file has a header row, then one row per measured pose::
 
-    q1,q2,q3,q4,q5,q6,x,y,z[,qw,qx,qy,qz]
+    q1,q2,q3,q4,q5,q6,x,y,z[,qw,qx,qy,qz][,payload_kg]
 
 ``q1..q6`` are joint angles in rad, ``x,y,z`` the measured tool point in m (in the robot's
-base frame, or in a measurement-device frame), and the optional ``qw,qx,qy,qz`` the measured
-tool orientation as a unit quaternion. A UTF-8 byte-order mark and CRLF line endings are
+base frame, or in a measurement-device frame), the optional ``qw,qx,qy,qz`` the measured
+tool orientation as a unit quaternion, and the optional ``payload_kg`` the mass at the tool
+when the pose was measured (>= 0 kg, in every row or none; without the column, 0). A UTF-8 byte-order mark and CRLF line endings are
 accepted; blank lines are skipped (line numbers still count them).
 
 Files from elsewhere are read through a column :class:`Mapping` (a TOML file, a dict, or a
@@ -57,6 +58,7 @@ from ._mapping import (
     IGNORE_ALL,
     JOINT_KEYS,
     ORIENTATION_COLUMNS,
+    PAYLOAD_KEY,
     POSITION_KEYS,
     QUATERNION_KEYS,
     ROTVEC_KEYS,
@@ -139,7 +141,7 @@ def _find_column(
 
 
 def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
-    """The used columns: joints (6), positions (3), orientation (0, 3 or 4) and its kind."""
+    """The used columns: joints (6), positions (3), orientation (0, 3 or 4), its kind, payload."""
     index = {name: i for i, name in enumerate(header)}
 
     def find(keys):
@@ -151,8 +153,9 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
         present = [k for k in QUATERNION_KEYS if mapping.column(k) in index]
         kind = "quaternion" if present else "none"
     orientation = [] if kind == "none" else find(ORIENTATION_COLUMNS[kind])
+    payload = find((PAYLOAD_KEY,)) if mapping.column(PAYLOAD_KEY) in index else []
     used: dict[int, str] = {}
-    for c in joints + positions + orientation:
+    for c in joints + positions + orientation + payload:
         if c.index in used:
             raise MeasurementError(
                 f"{where}: line {line}, column {c.index + 1}: column {c.name!r} would be read "
@@ -169,12 +172,12 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
                     f"{did_you_mean(name, COLUMN_KEYS)}; expected {_expected_header()}; "
                     "to skip it, list it under 'ignore' in a column mapping"
                 )
-    return joints, positions, orientation, kind
+    return joints, positions, orientation, kind, (payload[0] if payload else None)
 
 
 def _units(kind: str, mapping: Mapping) -> dict[str, str]:
     units = dict.fromkeys(JOINT_KEYS, "rad") | dict.fromkeys(POSITION_KEYS, mapping.unit)
-    units |= dict.fromkeys(QUATERNION_KEYS, "")
+    units |= dict.fromkeys(QUATERNION_KEYS, "") | {PAYLOAD_KEY: "kg"}
     return units | dict.fromkeys(RPY_KEYS + ROTVEC_KEYS, "rad")
 
 
@@ -202,6 +205,26 @@ def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, wher
     return np.array(values, dtype=float).reshape(len(lines), len(columns)), np.array(
         lines, dtype=np.int64
     )
+
+
+def _check_payload_cells(rows: list, payload: _Column | None, where: str) -> list:
+    """The rows, after checking that the payload column is filled in every row or in none."""
+    if payload is None:
+        return rows
+    empty = [
+        number
+        for number, fields in rows
+        if payload.index < len(fields) and not fields[payload.index]
+    ]
+    if empty and len(empty) < len(rows):
+        raise MeasurementError(
+            f"{where}: line {empty[0]}, {payload.label()}: empty, while other rows give a "
+            f"payload; expected {PAYLOAD_KEY} in every row (0 for none) or the column left out"
+        )
+    if empty:  # an empty column: no payload anywhere
+        for _, fields in rows:
+            fields[payload.index] = "0"
+    return rows
 
 
 def _to_quaternions(kind: str, values: np.ndarray, mapping: Mapping) -> np.ndarray:
@@ -264,10 +287,14 @@ def read_measurements(
         )
     header_line, header = first
     _check_header(header, header_line, where)
-    joints, positions, orientation, kind = _layout(header, header_line, mapping, robot, where)
-    columns = joints + positions + orientation
-    values, rows = _parse_rows(lines, len(header), columns, _units(kind, mapping), where)
+    joints, positions, orientation, kind, payload = _layout(
+        header, header_line, mapping, robot, where
+    )
+    columns = joints + positions + orientation + ([payload] if payload else [])
+    data = _check_payload_cells(list(lines), payload, where)
+    values, rows = _parse_rows(data, len(header), columns, _units(kind, mapping), where)
     q, p = values[:, :6], values[:, 6:9] * mapping.scale_to_m
+    mass = values[:, -1] if payload else None
     quats = None
     if kind == "quaternion":
         quats = values[:, 9:13]
@@ -277,4 +304,4 @@ def read_measurements(
     if robot is not None:
         _joint_limit_check(q, rows, joints, robot, where)
         _position_check(p, rows, robot, frame, mapping, where)
-    return Measurements(q, p, quats, rows, where, _find_duplicates(q, rows))
+    return Measurements(q, p, quats, rows, where, _find_duplicates(q, rows), mass)

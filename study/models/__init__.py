@@ -1,5 +1,13 @@
 """Calibration models: parameterizations of the robot's error and the symbolic error model."""
 
+from ._compliance import (
+    COMPLIANCE_NAMES,
+    COMPLIANCE_PRIOR,
+    COMPLIANCE_UNIT,
+    CompliantModel,
+    split_payload,
+    with_payload,
+)
 from ._errormodel import (
     SymbolicModel,
     first_order_check,
@@ -22,6 +30,10 @@ from ._subset import SubsetParameterization, frame_and_tool_only
 __all__ = [
     "AtPoses",
     "CANDIDATES",
+    "COMPLIANCE_NAMES",
+    "COMPLIANCE_PRIOR",
+    "COMPLIANCE_UNIT",
+    "CompliantModel",
     "ERROR_AXES",
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
@@ -39,4 +51,6 @@ __all__ = [
     "linearisation_check",
     "measured_points_by_pinocchio",
     "model_from_description",
+    "split_payload",
+    "with_payload",
 ]

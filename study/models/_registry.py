@@ -24,6 +24,7 @@ import numpy as np
 
 from study.kinematics import Robot
 
+from ._compliance import CompliantModel
 from ._parameterization import Parameterization, kabsch
 from ._protocol import KinematicModel
 from ._subset import SubsetParameterization, frame_and_tool_only
@@ -94,8 +95,17 @@ def model_from_description(
     """The parameterization a ``describe()`` dict names (as ``parameters.json`` stores it).
 
     A plain :class:`~study.models.Parameterization`, or a
-    :class:`SubsetParameterization` of one when the dict lists ``free_parameters``.
+    :class:`SubsetParameterization` of one when the dict lists ``free_parameters``;
+    either wrapped in a :class:`~study.models.CompliantModel` when it has ``compliance``.
     """
+    if "compliance" in described:
+        rest = {k: v for k, v in described.items() if k != "compliance"}
+        compliance = described["compliance"]
+        return CompliantModel(
+            model_from_description(robot, rest, base_in_measurement),
+            compliance["payload_com_in_tool_m"],
+            compliance["fixed_joints"],
+        )
     base = Parameterization(
         robot,
         described["kind"],

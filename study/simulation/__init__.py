@@ -9,6 +9,7 @@ from ._factory import (
     link_errors,
 )
 from ._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean
+from ._payload import draw_payloads, payload_range
 from ._truth import (
     FACTORY_FILES,
     TrueRobot,
@@ -29,6 +30,7 @@ __all__ = [
     "chain_from_errors",
     "draw_factory_like",
     "draw_offsets",
+    "draw_payloads",
     "factory_chain",
     "factory_like_truth",
     "factory_truth",
@@ -36,5 +38,6 @@ __all__ = [
     "iso9283",
     "link_errors",
     "make_truth",
+    "payload_range",
     "trimmed_mean",
 ]

@@ -26,7 +26,7 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -67,19 +67,60 @@ class TrueRobot:
         model: a Pinocchio model realising the truth.
         description: what it is (for reports).
         offsets: the D-H offsets, when the truth is D-H offsets; else None.
+        compliance: (6,) joint compliances, rad/Nm, or None (a rigid robot): the links
+            then sit at q − C·g(q_link, payload) (:class:`study.kinematics.GravityModel`
+            on the model's inertias).
+        payload_com_in_tool_m: (3,) the payload's centre of mass in the tool frame, m
+            (None: the tool frame's origin).
     """
 
     robot: object
     model: pin.Model
     description: str
     offsets: DHOffsets | None = None
+    compliance: np.ndarray | None = None
+    payload_com_in_tool_m: np.ndarray | None = None
 
-    def tool_pose(self, q: np.ndarray) -> np.ndarray:
-        return self.robot.tool_pose(q, model=self.model)
+    def with_compliance(
+        self, compliance: np.ndarray, payload_com_in_tool_m: np.ndarray | None = None
+    ) -> TrueRobot:
+        """The same robot with joint compliances (6,), rad/Nm (>= 0)."""
+        compliance = np.asarray(compliance, float)
+        if compliance.shape != (N_JOINTS,) or np.any(compliance < 0):
+            raise ConfigError(
+                f"truth compliance {compliance.tolist()}: expected 6 compliances >= 0, rad/Nm"
+            )
+        text = ",".join(f"{c:g}" for c in compliance)
+        return replace(
+            self,
+            description=f"{self.description}, compliances {text} rad/Nm",
+            compliance=compliance,
+            payload_com_in_tool_m=payload_com_in_tool_m,
+        )
 
-    def tool_position(self, q: np.ndarray) -> np.ndarray:
+    def link_angles(self, q: np.ndarray, payload_kg: np.ndarray | float = 0.0) -> np.ndarray:
+        """Shape (N, 6): where the links are for encoder angles q (N, 6) and payloads (N,)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        if self.compliance is None or not np.any(self.compliance):
+            return q
+        from study.kinematics import GravityModel
+
+        gravity = GravityModel(
+            self.model, self.robot.tool_frame_id, self.payload_com_in_tool_m, "the true robot"
+        )
+        mass = np.broadcast_to(np.asarray(payload_kg, float), (q.shape[0],))
+        return gravity.link_angles(q, mass, self.compliance)
+
+    def tool_pose(self, q: np.ndarray, payload_kg: np.ndarray | float = 0.0) -> np.ndarray:
+        """Shape (N, 4, 4) or (4, 4): the real tool's pose in the base frame, m."""
+        if self.compliance is None:
+            return self.robot.tool_pose(q, model=self.model)
+        poses = self.robot.tool_pose(self.link_angles(q, payload_kg), model=self.model)
+        return poses[0] if np.ndim(q) == 1 else poses
+
+    def tool_position(self, q: np.ndarray, payload_kg: np.ndarray | float = 0.0) -> np.ndarray:
         """Shape (N, 3) or (3,): where the real tool is, in the base frame, m."""
-        return self.robot.tool_position(q, model=self.model)
+        return self.tool_pose(q, payload_kg)[..., :3, 3]
 
 
 def draw_offsets(length_mm: float, angle_deg: float, rng: np.random.Generator) -> DHOffsets:

@@ -1,0 +1,97 @@
+"""Calibrating joint compliances with the geometry: the bound c >= 0, and what the fit says.
+
+:func:`calibrate_compliant` fits a :class:`study.models.CompliantModel` with
+:func:`calibrate`; the compliances are bounded below by zero by clipping: a compliance
+fitted below zero is held at zero (its joint fixed in the model) and the fit redone,
+until none is negative. (A negative compliance is a joint that stiffens under load:
+unphysical; it is noise on a joint that gravity barely loads.) Which compliances the
+data determine is the identifiability analysis' call, as for every parameter: a joint
+that gravity never loads (joint 1, about the vertical; joint 6 with the payload on its
+axis) has a zero Jacobian column and stays at zero.
+
+:func:`compliance_summary` is the record: per joint the compliance (rad/Nm), its
+standard deviation, the stiffness (Nm/rad) and whether it was fitted, not identifiable
+or clipped.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ._calibrate import calibrate
+from ._result import CalibrationResult
+from ._settings import CalibrationSettings
+
+#: A clipped fit is redone at most this many times (once per joint).
+MAX_CLIPS = 6
+
+
+def calibrate_compliant(
+    robot: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    model: Any,
+    progress: bool = True,
+) -> CalibrationResult:
+    """Calibrate a compliant model, holding at zero any compliance fitted below zero.
+
+    Args:
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: :class:`study.measurements.Measurements` (with ``payload_kg``).
+        settings: :class:`CalibrationSettings`.
+        model: a :class:`study.models.CompliantModel`.
+        progress: show progress bars.
+
+    Returns:
+        The :class:`CalibrationResult` of the last fit; its model lists the clipped joints
+        in ``fixed``.
+    """
+    result = calibrate(robot, measurements, settings, model=model, progress=progress)
+    for _ in range(MAX_CLIPS):
+        compliance = result.model.compliance(result.x)
+        negative = [j + 1 for j in range(len(compliance)) if compliance[j] < 0]
+        if not negative:
+            break
+        model = result.model.with_fixed(negative)
+        result = calibrate(robot, measurements, settings, model=model, progress=progress)
+    return result
+
+
+def compliance_summary(result: CalibrationResult) -> dict[str, Any]:
+    """The fitted compliances, joint by joint, as ``compliance.json`` stores them.
+
+    Returns:
+        ``{"payload_com_in_tool_m": [...], "joints": [{"joint", "name", "compliance_rad_per_nm",
+        "std_rad_per_nm", "stiffness_nm_per_rad", "status"}, ...]}``; status is
+        ``"fitted"``, ``"not identifiable"`` (the data do not load it: held at 0) or
+        ``"clipped"`` (fitted below zero: held at 0).
+    """
+    model: Any = result.model
+    compliance = model.compliance(result.x)
+    joints = []
+    for j, value in enumerate(compliance):
+        i = model.n_base + j
+        if j + 1 in model.fixed:
+            status = "clipped"
+        elif result.identified[i]:
+            status = "fitted"
+        else:
+            status = "not identifiable"
+        std = float(result.std[i]) if status == "fitted" and math.isfinite(result.std[i]) else None
+        joints.append(
+            {
+                "joint": j + 1,
+                "name": model.robot.joint_names[j],
+                "compliance_rad_per_nm": float(value),
+                "std_rad_per_nm": std,
+                "stiffness_nm_per_rad": float(1.0 / value) if value > 0 else None,
+                "status": status,
+            }
+        )
+    return {
+        "payload_com_in_tool_m": np.asarray(model.com_in_tool_m, float).tolist(),
+        "joints": joints,
+    }
