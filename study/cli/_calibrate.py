@@ -18,6 +18,7 @@ import time
 
 from ._parser import (
     add_force,
+    add_payload_com,
     add_quiet,
     add_robot,
     fraction,
@@ -71,10 +72,18 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         "ga+lm: the GA finds the basin, least squares finishes (default)",
     )
     p.add_argument(
+        "--compliance",
+        action="store_true",
+        help="fit joint compliances (rad/Nm) with the geometry: the joints twist under "
+        "gravity and the payload (the payload_kg column), the URDF's inertias giving the "
+        "torques; the model is then complete unless --model says otherwise",
+    )
+    add_payload_com(p)
+    p.add_argument(
         "--model",
         choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
-        default="dh",
-        help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
+        default=None,
+        help="dh: the paper's 24 D-H offsets (default; complete with --compliance); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these by k-fold "
         "cross-validation on the training rows",
@@ -209,6 +218,8 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     robot = load_robot(args.robot)
+    if args.model is None:
+        args.model = "complete" if args.compliance else "dh"
     if args.model in ("frame+tool", "theta+frame+tool"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
@@ -226,14 +237,27 @@ def run(args: argparse.Namespace) -> int:
 
 def _fit(args: argparse.Namespace, robot, measurements, settings):
     """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
-    from study.calibration import FAST_SETTINGS, calibrate, kfold_residuals, model_for, split_rows
+    from study.calibration import (
+        FAST_SETTINGS,
+        calibrate,
+        calibrate_compliant,
+        kfold_residuals,
+        model_for,
+        split_rows,
+    )
 
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
         robot, measurements, args.model, frame, tool, train, args.seed, args.cv_repeats
     )
-    result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+    wrap = _compliant_wrapper(args, robot)
+    if wrap is None:
+        result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+    else:
+        result = calibrate_compliant(
+            robot, measurements, settings, wrap(model), progress=not args.quiet
+        )
     extra = {}
     if choice is not None:
         extra["model_choice"] = choice
@@ -243,6 +267,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             if choice is None
             else choice["factory"]
         )
+        if wrap is not None:
+            factory = _wrapped(factory, wrap)
         extra["cross_validation"] = kfold_residuals(
             robot,
             measurements.subset(train),
@@ -252,6 +278,29 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             seed=args.seed,
         )
     return result, extra
+
+
+def _compliant_wrapper(args: argparse.Namespace, robot):
+    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
+
+    Raises:
+        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
+    """
+    if not args.compliance:
+        return None
+    from study.kinematics import GravityModel
+    from study.models import CompliantModel
+
+    from ._parser import payload_com_m
+
+    com = payload_com_m(args, robot)
+    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {robot.spec.urdf_path}")
+    return lambda model: CompliantModel(model, com)
+
+
+def _wrapped(factory, wrap):
+    """A model factory whose models are wrapped by ``wrap``."""
+    return lambda robot, measurements: wrap(factory(robot, measurements))
 
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
@@ -274,5 +323,12 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
             f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
             f"{report['cross_validation']['rows']} training rows: {report['cross_validation']['rms_mm']:.4f} mm"
         )
+    for joint in report.get("compliance", {}).get("joints", []):
+        if joint["status"] == "fitted":
+            std = joint["std_rad_per_nm"]
+            print(
+                f"  compliance of joint {joint['joint']}: {joint['compliance_rad_per_nm']:.4g} rad/Nm"
+                + (f" ± {std:.2g}" if std is not None else "")
+            )
     for note in report["notes"]:
         print(f"  note: {note}")

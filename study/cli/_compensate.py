@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from ._parser import add_calibration, floats_type
+from ._parser import add_calibration, floats_type, non_negative
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -39,6 +39,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         default="ik",
         help="ik: inverse kinematics of the calibrated model (default); first-order: nominal IK "
         "corrected by the error model",
+    )
+    p.add_argument(
+        "--payload-kg",
+        type=non_negative,
+        default=0.0,
+        help="the mass at the tool, kg: a calibration with compliances (study calibrate "
+        "--compliance) then commands the joints to where they twist onto the target (default 0)",
     )
     p.set_defaults(func=run)
     return p
@@ -77,13 +84,15 @@ def run(args: argparse.Namespace) -> int:
     pose, rpy = _target_pose(args, robot.reach_m)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     q_nominal = solve_ik(robot, robot.model, pose, label=label)
-    q_calibrated = compensate(robot, model, x, pose, args.strategy, label)
+    q_calibrated = compensate(robot, model, x, pose, args.strategy, label, args.payload_kg)
     print(
         json.dumps(
             {
                 "target_m": pose[:3, 3].tolist(),
                 "rpy_deg": np.rad2deg(rpy).tolist(),
                 "strategy": args.strategy,
+                "payload_kg": args.payload_kg,
+                "compliance": hasattr(model, "compliance"),
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,

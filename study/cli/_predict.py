@@ -16,7 +16,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_calibration(p)
     p.add_argument(
-        "--measurements", required=True, help="a measurement CSV (its x,y,z are compared)"
+        "--measurements",
+        required=True,
+        help="a measurement CSV (its x,y,z are compared; its payload_kg column, if any, "
+        "loads a calibration with compliances)",
     )
     p.add_argument("--mapping", help="column mapping, as for 'study calibrate'")
     p.add_argument(
@@ -29,6 +32,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Predict each row's point, write ``line,x,y,z,error_mm`` atomically, print the RMS."""
+    from study.calibration import model_inputs
     from study.export import load_calibration, output_file
     from study.measurements import read_measurements
 
@@ -37,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     measurements = read_measurements(
         args.measurements, mapping=args.mapping, robot=robot, frame=frame
     )
-    predicted = model.positions(measurements.q, x)
+    predicted = model.positions(model_inputs(model, measurements), x)
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
     with output_file(args.out, args.force) as temporary:
         lines = ["line,x,y,z,error_mm"]

@@ -105,8 +105,15 @@ def compensate(
     tool_in_base: np.ndarray,
     strategy: str = "ik",
     label: str = "target",
+    payload_kg: float = 0.0,
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
+
+    A compliant model (:class:`study.models.CompliantModel`) is compensated in two steps:
+    the link angles q_link that put its geometry on target (by ``strategy``), then the
+    encoder angles q = q_link + C·g(q_link, payload) at which the joints, twisting under
+    gravity and the payload, put the links there (exact: it is the deflection's own
+    equation q_link = q − C·g(q_link)).
 
     Args:
         robot: the :class:`study.robot.Robot`.
@@ -114,12 +121,19 @@ def compensate(
         x: its identified parameters (n,).
         tool_in_base: (4, 4) the commanded tool pose, m, base frame.
         strategy: ``"ik"`` or ``"first-order"``.
+        label: the target's name in messages.
+        payload_kg: the mass at the tool, kg (a compliant model only).
 
     Returns:
         q, shape (6,), rad.
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
+    if hasattr(parameterization, "compliance"):
+        geometry = parameterization.base, parameterization.geometric(x)
+        q_link = compensate(robot, *geometry, tool_in_base, strategy, label)
+        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
+        return q_link + parameterization.compliance(x) * torque
     seed = solve_ik(robot, robot.model, tool_in_base, label=label)
     if strategy == "ik":
         return solve_ik(robot, parameterization.pinocchio_model(x), tool_in_base, seed, label)

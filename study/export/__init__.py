@@ -10,6 +10,12 @@ from ._atomic import (
     save_figure,
     write_json,
 )
+from ._compliance import (
+    COMPLIANCE_NAMESPACE,
+    add_compliance_elements,
+    read_urdf_compliance,
+    write_compliance,
+)
 from ._measurements import format_measurements, write_measurements
 from ._report import (
     LINEARISATION_POSES,
@@ -43,6 +49,10 @@ from ._urexport import (
 
 __all__ = [
     "AXES",
+    "COMPLIANCE_NAMESPACE",
+    "add_compliance_elements",
+    "read_urdf_compliance",
+    "write_compliance",
     "DEFAULT_KINEMATICS",
     "HASH_DIGITS_MODULUS",
     "LINEARISATION_POSES",

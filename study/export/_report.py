@@ -2,7 +2,8 @@
 
 Files (see ``docs/cli.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
 ``report.json`` (same seed, same bytes), ``timing.json`` (wall times, kept apart),
-``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran).
+``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran), and
+``compliance.json`` for a compliant model (:mod:`study.export._compliance`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from study.models import linearisation_check
 
 from ._atomic import clean, write_json
+from ._compliance import write_compliance
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
 
@@ -73,9 +75,7 @@ def calibration_report(robot, measurements, result) -> dict:
     """The JSON-ready report of one calibration (no wall times)."""
     settings = result.settings
     # Pinocchio, pose by pose: the first LINEARISATION_POSES training poses are plenty
-    check = linearisation_check(
-        result.model, result.x, measurements.q[result.train_index[:LINEARISATION_POSES]]
-    )
+    check = _linearisation(result, measurements.q[result.train_index[:LINEARISATION_POSES]])
     ga = result.ga
     return clean(
         {
@@ -107,9 +107,42 @@ def calibration_report(robot, measurements, result) -> dict:
             "outlier_rows": result.outlier_rows,
             "first_order_check": check,
             "measurement_frame": result.model.measurement_frame_pose(result.x),
-            "notes": verdict(result),
+            "notes": verdict(result) + _compliance_notes(_compliance(result)),
+            **({"compliance": _compliance(result)} if _compliance(result) else {}),
         }
     )
+
+
+def _compliance(result) -> dict | None:
+    """The compliance summary of a compliant model's fit, else None."""
+    if not hasattr(result.model, "compliance"):
+        return None
+    from study.calibration import compliance_summary
+
+    return compliance_summary(result)
+
+
+def _compliance_notes(summary: dict | None) -> list[str]:
+    """What the report says of the compliances held at zero."""
+    if summary is None:
+        return []
+    notes = []
+    for status, why in (
+        ("not identifiable", "the data do not determine them (gravity does not load these joints)"),
+        ("clipped", "fitted below zero (unphysical), then fixed"),
+    ):
+        joints = [str(j["joint"]) for j in summary["joints"] if j["status"] == status]
+        if joints:
+            notes.append(f"compliance of joint(s) {', '.join(joints)} held at 0: {why}.")
+    return notes
+
+
+def _linearisation(result, q: np.ndarray) -> dict:
+    """The first-order check of the geometry (a compliant model's rigid part)."""
+    model, x = result.model, result.x
+    if hasattr(model, "geometric"):
+        model, x = model.base, model.geometric(x)
+    return linearisation_check(model, x, q)
 
 
 def parameters_csv(result) -> str:
@@ -192,6 +225,8 @@ def write_calibration(
     write_json(folder / "report.json", report)
     _write_parameters(folder, robot, result)
     _write_models(folder, robot, result)
+    if report.get("compliance"):
+        write_compliance(folder, report["compliance"])
     if result.ga is not None:
         (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
     if figures is not None:
@@ -237,7 +272,8 @@ def _write_models(folder: Path, robot, result) -> None:
         point = (np.linalg.inv(nominal_tool) @ tool)[:3, 3]
         tool_in_joint6 = robot.model.frames[robot.tool_frame_id].placement.homogeneous
     (folder / "calibrated.urdf").write_text(
-        calibrated_urdf_text(robot, pin_model, point, tool_in_joint6), encoding="utf-8"
+        calibrated_urdf_text(robot, pin_model, point, tool_in_joint6, _compliance(result)),
+        encoding="utf-8",
     )
     if robot.name in DEFAULT_KINEMATICS:  # a UR: also its controller's kinematics format
         yaml = ur_calibration_yaml(robot, model, result.x)

@@ -28,6 +28,7 @@ def calibrated_urdf_text(
     model,
     measured_point_in_tool: np.ndarray | None = None,
     tool_in_joint6: np.ndarray | None = None,
+    compliance: dict | None = None,
 ) -> str:
     """The robot's URDF with the joint origins of a calibrated Pinocchio model.
 
@@ -42,6 +43,9 @@ def calibrated_urdf_text(
             a link ``measured_point`` fixed to the tool frame (default: its origin).
         tool_in_joint6: (4, 4) the calibrated tool frame relative to joint 6 (default:
             the one of ``model``).
+        compliance: a :func:`study.calibration.compliance_summary`: each joint's
+            compliance in a ``<study:compliance>`` element (see
+            :mod:`study.export._compliance`); None writes none.
     """
     root = parse_urdf(robot.spec.urdf_path)
     joints = {j.get("name"): j for j in root.findall("joint")}
@@ -72,5 +76,9 @@ def calibrated_urdf_text(
             "filename",
             str(resolve_mesh(mesh.get("filename"), robot.spec.urdf_path, robot.spec.package_dirs)),
         )
+    if compliance is not None:
+        from ._compliance import add_compliance_elements
+
+        add_compliance_elements(root, compliance)
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
