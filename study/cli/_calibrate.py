@@ -47,6 +47,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--out", required=True, help="the output folder (refused if it exists)")
     _add_model_options(p)
+    p.add_argument(
+        "--compliance",
+        action="store_true",
+        help="fit joint compliances (rad/Nm) with the geometry: the joints twist under "
+        "gravity and the payload (the payload_kg column), the URDF's inertias giving the "
+        "torques; the model is then complete unless --model says otherwise",
+    )
+    add_payload_com(p)
     _add_fit_options(p)
     _add_ga_options(p)
     p.add_argument(
@@ -71,14 +79,6 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         help="ga: the paper's genetic algorithm; lm: least squares from the nominal model; "
         "ga+lm: the GA finds the basin, least squares finishes (default)",
     )
-    p.add_argument(
-        "--compliance",
-        action="store_true",
-        help="fit joint compliances (rad/Nm) with the geometry: the joints twist under "
-        "gravity and the payload (the payload_kg column), the URDF's inertias giving the "
-        "torques; the model is then complete unless --model says otherwise",
-    )
-    add_payload_com(p)
     p.add_argument(
         "--model",
         choices=("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),

@@ -62,6 +62,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         type=floats_type(3, "--marker-mm"),
         help="measured point in the tool frame, mm",
     )
+    _add_payload_options(p)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the truth, poses, noise and payloads (default 0)"
+    )
+    p.add_argument("--out", required=True, help="the measurement CSV to write")
+    add_force(p, "file")
+    p.set_defaults(func=run)
+    return p
+
+
+def _add_payload_options(p: argparse.ArgumentParser) -> None:
+    """``--truth-compliance``, ``--payload-kg``, ``--payload-com-mm``."""
     p.add_argument(
         "--truth-compliance",
         type=floats_type(6, "--truth-compliance"),
@@ -74,13 +86,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "written as the payload_kg column (default: none)",
     )
     add_payload_com(p)
-    p.add_argument(
-        "--seed", type=int, default=0, help="seeds the truth, poses, noise and payloads (default 0)"
-    )
-    p.add_argument("--out", required=True, help="the measurement CSV to write")
-    add_force(p, "file")
-    p.set_defaults(func=run)
-    return p
 
 
 def _measured_frame(args: argparse.Namespace, tool_in_base: np.ndarray) -> np.ndarray:

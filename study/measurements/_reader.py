@@ -242,6 +242,19 @@ def _to_quaternions(kind: str, values: np.ndarray, mapping: Mapping) -> np.ndarr
     return np.where(wxyz[:, :1] < 0.0, -wxyz, wxyz)
 
 
+def _orientations(
+    kind: str, values: np.ndarray, rows: np.ndarray, orientation: list, mapping: Mapping, where: str
+):
+    """Shape (N, 4) quaternions (w, x, y, z) from the orientation columns, or None."""
+    if kind == "quaternion":
+        quats = values[:, 9:13]
+        _check_quaternions(quats, rows, orientation, where)
+        return quats
+    if kind in ("rpy", "rotvec"):
+        return _to_quaternions(kind, values[:, 9:12], mapping)
+    return None
+
+
 def read_measurements(
     path: str | os.PathLike,
     *,
@@ -295,12 +308,7 @@ def read_measurements(
     values, rows = _parse_rows(data, len(header), columns, _units(kind, mapping), where)
     q, p = values[:, :6], values[:, 6:9] * mapping.scale_to_m
     mass = values[:, -1] if payload else None
-    quats = None
-    if kind == "quaternion":
-        quats = values[:, 9:13]
-        _check_quaternions(quats, rows, orientation, where)
-    elif kind in ("rpy", "rotvec"):
-        quats = _to_quaternions(kind, values[:, 9:12], mapping)
+    quats = _orientations(kind, values, rows, orientation, mapping, where)
     if robot is not None:
         _joint_limit_check(q, rows, joints, robot, where)
         _position_check(p, rows, robot, frame, mapping, where)
