@@ -118,7 +118,10 @@ def main() -> None:
     ratio = means[names[3]][0] / means[names[2]][0]
     print(f"\nrigid truths: compliant fit / rigid fit held-out RMS = {ratio:.3f}")
     largest = np.max(np.array(fitted_on_rigid), axis=0)
-    print("rigid truths: largest fitted compliance per joint, rad/Nm: " + ", ".join(f"{v:.2g}" for v in largest))
+    print(
+        "rigid truths: largest fitted compliance per joint, rad/Nm: "
+        + ", ".join(f"{v:.2g}" for v in largest)
+    )
     if args.figure:
         figure(args.figure, results)
 

@@ -51,11 +51,12 @@ def calibrate_compliant(
     """
     result = calibrate(robot, measurements, settings, model=model, progress=progress)
     for _ in range(MAX_CLIPS):
-        compliance = result.model.compliance(result.x)
+        fitted: Any = result.model
+        compliance = fitted.compliance(result.x)
         negative = [j + 1 for j in range(len(compliance)) if compliance[j] < 0]
         if not negative:
             break
-        model = result.model.with_fixed(negative)
+        model = fitted.with_fixed(negative)
         result = calibrate(robot, measurements, settings, model=model, progress=progress)
     return result
 
