@@ -79,7 +79,7 @@ def figure(path, results):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.2))
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
     labels = ["held-out RMS", "A, 5 kg", "B, 5 kg"]
     width = 0.2
     for k, (name, rows) in enumerate(results.items()):
@@ -87,7 +87,7 @@ def figure(path, results):
     ax.set_xticks(np.arange(3), labels)
     ax.set_yscale("log")
     ax.set_ylabel("error, mm (mean of seeds)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     fig.tight_layout()
     fig.savefig(path, dpi=120, metadata={"Software": None})
 
