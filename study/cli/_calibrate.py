@@ -18,6 +18,7 @@ import time
 
 from ._parser import (
     add_force,
+    add_payload_com,
     add_quiet,
     add_robot,
     fraction,
@@ -56,6 +57,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--out", required=True, help="the output folder (refused if it exists)")
     _add_model_options(p)
+    p.add_argument(
+        "--compliance",
+        action="store_true",
+        help="fit joint compliances (rad/Nm) with the geometry: the joints twist under "
+        "gravity and the payload (the payload_kg column), the URDF's inertias giving the "
+        "torques; the model is then complete unless --model says otherwise",
+    )
+    add_payload_com(p)
     _add_fit_options(p)
     _add_ga_options(p)
     p.add_argument(
@@ -83,8 +92,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model",
         choices=MODEL_NAMES,
-        default="dh",
-        help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
+        default=None,
+        help="dh: the paper's 24 D-H offsets (default; complete with --compliance); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these by k-fold "
         "cross-validation on the training rows; registration, offsets: a serial arm's "
@@ -220,6 +229,8 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     robot = load_robot(args.robot)
+    if args.model is None:
+        args.model = "complete" if args.compliance else "dh"
     if args.model in ("frame+tool", "theta+frame+tool", "registration", "offsets"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"
@@ -237,14 +248,27 @@ def run(args: argparse.Namespace) -> int:
 
 def _fit(args: argparse.Namespace, robot, measurements, settings):
     """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
-    from study.calibration import FAST_SETTINGS, calibrate, kfold_residuals, model_for, split_rows
+    from study.calibration import (
+        FAST_SETTINGS,
+        calibrate,
+        calibrate_compliant,
+        kfold_residuals,
+        model_for,
+        split_rows,
+    )
 
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
         robot, measurements, args.model, frame, tool, train, args.seed, args.cv_repeats
     )
-    result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+    wrap = _compliant_wrapper(args, robot)
+    if wrap is None:
+        result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
+    else:
+        result = calibrate_compliant(
+            robot, measurements, settings, wrap(model), progress=not args.quiet
+        )
     extra = {}
     if choice is not None:
         extra["model_choice"] = choice
@@ -254,6 +278,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             if choice is None
             else choice["factory"]
         )
+        if wrap is not None:
+            factory = _wrapped(factory, wrap)
         extra["cross_validation"] = kfold_residuals(
             robot,
             measurements.subset(train),
@@ -263,6 +289,29 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             seed=args.seed,
         )
     return result, extra
+
+
+def _compliant_wrapper(args: argparse.Namespace, robot):
+    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
+
+    Raises:
+        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
+    """
+    if not args.compliance:
+        return None
+    from study.kinematics import GravityModel
+    from study.models import CompliantModel
+
+    from ._parser import payload_com_m
+
+    com = payload_com_m(args, robot)
+    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {robot.spec.urdf_path}")
+    return lambda model: CompliantModel(model, com)
+
+
+def _wrapped(factory, wrap):
+    """A model factory whose models are wrapped by ``wrap``."""
+    return lambda robot, measurements: wrap(factory(robot, measurements))
 
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
@@ -285,5 +334,12 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
             f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
             f"{report['cross_validation']['rows']} training rows: {report['cross_validation']['rms_mm']:.4f} mm"
         )
+    for joint in report.get("compliance", {}).get("joints", []):
+        if joint["status"] == "fitted":
+            std = joint["std_rad_per_nm"]
+            print(
+                f"  compliance of joint {joint['joint']}: {joint['compliance_rad_per_nm']:.4g} rad/Nm"
+                + (f" ± {std:.2g}" if std is not None else "")
+            )
     for note in report["notes"]:
         print(f"  note: {note}")

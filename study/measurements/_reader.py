@@ -2,11 +2,12 @@
 
 A measurement file has a header row, then one row per measured pose::
 
-    q1,q2,q3,q4,q5,q6,x,y,z[,qw,qx,qy,qz]
+    q1,q2,q3,q4,q5,q6,x,y,z[,qw,qx,qy,qz][,payload_kg]
 
 ``q1..q6`` are joint angles in rad, ``x,y,z`` the measured tool point in m (in the robot's
-base frame, or in a measurement-device frame), and the optional ``qw,qx,qy,qz`` the measured
-tool orientation as a unit quaternion. A UTF-8 byte-order mark and CRLF line endings are
+base frame, or in a measurement-device frame), the optional ``qw,qx,qy,qz`` the measured
+tool orientation as a unit quaternion, and the optional ``payload_kg`` the mass at the tool
+when the pose was measured (>= 0 kg, in every row or none; without the column, 0). A UTF-8 byte-order mark and CRLF line endings are
 accepted; blank lines are skipped (line numbers still count them).
 
 Files from elsewhere are read through a column :class:`Mapping` (a TOML file, a dict, or a
@@ -57,6 +58,7 @@ from ._mapping import (
     IGNORE_ALL,
     JOINT_KEYS,
     ORIENTATION_COLUMNS,
+    PAYLOAD_KEY,
     POSITION_KEYS,
     QUATERNION_KEYS,
     ROTVEC_KEYS,
@@ -141,7 +143,7 @@ def _find_column(
 
 
 def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
-    """The used columns: joints (6), positions (3), orientation (0, 3 or 4) and its kind."""
+    """The used columns: joints (6), positions (3), orientation (0, 3 or 4), its kind, payload."""
     index = {name: i for i, name in enumerate(header)}
 
     def find(keys):
@@ -154,8 +156,9 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
         present = [k for k in QUATERNION_KEYS if mapping.column(k) in index]
         kind = "quaternion" if present else "none"
     orientation = [] if kind == "none" else find(ORIENTATION_COLUMNS[kind])
+    payload = find((PAYLOAD_KEY,)) if mapping.column(PAYLOAD_KEY) in index else []
     used: dict[int, str] = {}
-    for c in joints + positions + orientation:
+    for c in joints + positions + orientation + payload:
         if c.index in used:
             raise MeasurementError(
                 f"{where}: line {line}, column {c.index + 1}: column {c.name!r} would be read "
@@ -172,12 +175,12 @@ def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
                     f"{did_you_mean(name, COLUMN_KEYS)}; expected {_expected_header()}; "
                     "to skip it, list it under 'ignore' in a column mapping"
                 )
-    return joints, positions, orientation, kind
+    return joints, positions, orientation, kind, (payload[0] if payload else None)
 
 
 def _units(kind: str, mapping: Mapping) -> dict[str, str]:
     units = dict.fromkeys(joint_keys(99), "rad") | dict.fromkeys(POSITION_KEYS, mapping.unit)
-    units |= dict.fromkeys(QUATERNION_KEYS, "")
+    units |= dict.fromkeys(QUATERNION_KEYS, "") | {PAYLOAD_KEY: "kg"}
     return units | dict.fromkeys(RPY_KEYS + ROTVEC_KEYS, "rad")
 
 
@@ -207,6 +210,26 @@ def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, wher
     )
 
 
+def _check_payload_cells(rows: list, payload: _Column | None, where: str) -> list:
+    """The rows, after checking that the payload column is filled in every row or in none."""
+    if payload is None:
+        return rows
+    empty = [
+        number
+        for number, fields in rows
+        if payload.index < len(fields) and not fields[payload.index]
+    ]
+    if empty and len(empty) < len(rows):
+        raise MeasurementError(
+            f"{where}: line {empty[0]}, {payload.label()}: empty, while other rows give a "
+            f"payload; expected {PAYLOAD_KEY} in every row (0 for none) or the column left out"
+        )
+    if empty:  # an empty column: no payload anywhere
+        for _, fields in rows:
+            fields[payload.index] = "0"
+    return rows
+
+
 def _to_quaternions(kind: str, values: np.ndarray, mapping: Mapping) -> np.ndarray:
     """Shape (N, 4) unit quaternions (w, x, y, z), w >= 0, from RPY or rotation vectors."""
     if len(values) == 0:
@@ -220,6 +243,22 @@ def _to_quaternions(kind: str, values: np.ndarray, mapping: Mapping) -> np.ndarr
     xyzw = np.atleast_2d(rotation.as_quat()).reshape(len(values), 4)
     wxyz = xyzw[:, [3, 0, 1, 2]]
     return np.where(wxyz[:, :1] < 0.0, -wxyz, wxyz)
+
+
+def _orientations(
+    kind: str, values: np.ndarray, rows: np.ndarray, orientation: list, mapping: Mapping, where: str
+):
+    """Shape (N, 4) quaternions (w, x, y, z) from the orientation columns, or None.
+
+    ``values`` holds the columns after the joints and the position, orientation first.
+    """
+    if kind == "quaternion":
+        quats = values[:, :4]
+        _check_quaternions(quats, rows, orientation, where)
+        return quats
+    if kind in ("rpy", "rotvec"):
+        return _to_quaternions(kind, values[:, :3], mapping)
+    return None
 
 
 def read_measurements(
@@ -267,18 +306,17 @@ def read_measurements(
         )
     header_line, header = first
     _check_header(header, header_line, where)
-    joints, positions, orientation, kind = _layout(header, header_line, mapping, robot, where)
-    columns = joints + positions + orientation
-    values, rows = _parse_rows(lines, len(header), columns, _units(kind, mapping), where)
+    joints, positions, orientation, kind, payload = _layout(
+        header, header_line, mapping, robot, where
+    )
+    columns = joints + positions + orientation + ([payload] if payload else [])
+    data = _check_payload_cells(list(lines), payload, where)
+    values, rows = _parse_rows(data, len(header), columns, _units(kind, mapping), where)
     nq = len(joints)
     q, p = values[:, :nq], values[:, nq : nq + 3] * mapping.scale_to_m
-    quats = None
-    if kind == "quaternion":
-        quats = values[:, nq + 3 : nq + 7]
-        _check_quaternions(quats, rows, orientation, where)
-    elif kind in ("rpy", "rotvec"):
-        quats = _to_quaternions(kind, values[:, nq + 3 : nq + 6], mapping)
+    mass = values[:, -1] if payload else None
+    quats = _orientations(kind, values[:, nq + 3 :], rows, orientation, mapping, where)
     if robot is not None:
         _joint_limit_check(q, rows, joints, robot, where)
         _position_check(p, rows, robot, frame, mapping, where)
-    return Measurements(q, p, quats, rows, where, _find_duplicates(q, rows))
+    return Measurements(q, p, quats, rows, where, _find_duplicates(q, rows), mass)
