@@ -138,11 +138,13 @@ class _Iterate:
 
 
 def _robust_cost(
-    residual: Callable[[np.ndarray], np.ndarray], loss: str, c2: float
+    residual: Callable[[np.ndarray], np.ndarray], loss: str, c2: float | np.ndarray
 ) -> Callable[[np.ndarray], tuple[np.ndarray, float, Weights | None]]:
     """The cost function: x -> (residuals, robust cost, (ρ', curvature weights)).
 
-    A non-finite residual gives an infinite cost and no weights (None).
+    ``c2`` is f_scale², one for all residuals or one per residual (shape (m,)): the
+    cost is then ½ Σ_i c2_i ρ(r_i² / c2_i). A non-finite residual gives an infinite
+    cost and no weights (None).
     """
 
     def evaluate(x: np.ndarray) -> tuple[np.ndarray, float, Weights | None]:
@@ -150,6 +152,8 @@ def _robust_cost(
         if not np.all(np.isfinite(r)):
             return r, np.inf, None
         rho, d1, curvature = _loss(loss, r * r / c2)
+        if np.ndim(c2):
+            return r, 0.5 * float(np.sum(c2 * rho)), (d1, curvature)
         return r, 0.5 * c2 * float(np.sum(rho)), (d1, curvature)
 
     return evaluate
@@ -208,7 +212,7 @@ def least_squares(
     x0: np.ndarray,
     x_scale: np.ndarray | None = None,
     loss: str = "linear",
-    f_scale: float = 1.0,
+    f_scale: float | np.ndarray = 1.0,
     ftol: float = 1e-12,
     xtol: float = 1e-12,
     gtol: float = 1e-12,
@@ -223,7 +227,8 @@ def least_squares(
         x_scale: shape (n,), the typical size of each variable (default ones); the
             steps are taken in ``x / x_scale``.
         loss: ``"linear"``, ``"soft_l1"`` or ``"huber"``.
-        f_scale: the residual size where the robust loss bends, in the residuals' unit.
+        f_scale: the residual size where the robust loss bends, in the residuals' unit:
+            one number, or shape (m,), one per residual (residuals of mixed kinds).
         ftol: stop when a step lowers the cost by less than ``ftol`` of it.
         xtol: stop when the scaled step is below ``xtol · (xtol + |x / x_scale|)``.
         gtol: stop when the largest entry of the scaled gradient is below ``gtol`` of its
@@ -235,7 +240,8 @@ def least_squares(
     """
     x = np.array(x0, dtype=float)
     scale = np.ones_like(x) if x_scale is None else np.asarray(x_scale, dtype=float)
-    evaluate = _robust_cost(residual, loss, float(f_scale) ** 2)
+    c2 = float(f_scale) ** 2 if np.ndim(f_scale) == 0 else np.asarray(f_scale, float) ** 2
+    evaluate = _robust_cost(residual, loss, c2)
     r, cost, weights = evaluate(x)
     if weights is None:
         raise ValueError("the residuals at the start are not finite")

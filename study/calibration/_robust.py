@@ -1,11 +1,22 @@
 """The least-squares stage: a fit of some parameters, robust if asked, and its outliers.
 
-With a robust loss (``soft_l1`` or ``huber``) the stage runs three fits: a linear one
-gives the residuals' robust scale (the MAD, as a sigma), a robust fit with that
-``f_scale`` finds the model the bulk of the rows agree on, and rows whose |residual|
-exceeds ``outlier_sigma`` robust sigmas (per axis, so × √3 for the norm) are listed as
-outliers and left out of a final linear fit. The noise and the parameters' standard
-deviations come from that last fit's rows (:mod:`study.calibration._stats`).
+With a robust loss (``soft_l1`` or ``huber``) the robust fit only finds the outliers;
+a plain least-squares fit of the rows kept always gives the answer, so that on clean
+data the default loss costs nothing against ``--loss linear``. The steps:
+
+1. a linear fit, and the residuals' robust sigma of each kind (the MAD as a sigma,
+   :data:`MAD_TO_SIGMA`): one for the position columns, one for the weighted rotation
+   entries when orientations are fitted (their units and noise differ);
+2. the robust fit with its loss bending at :data:`ROBUST_SCALE_SIGMAS` of those sigmas,
+   per column; the sigmas are re-estimated from its residuals and the fit repeated
+   until they change by less than :data:`SCALE_SETTLED` (at most :data:`ROBUST_ROUNDS`
+   fits);
+3. rows whose residual norm of a kind exceeds ``outlier_sigma`` sigmas of that kind
+   (times √(its columns): the norm's RMS for normal noise) are outliers;
+4. a linear fit of the other rows, from the robust solution: the answer.
+
+The noise and the parameters' standard deviations come from that last fit's rows
+(:mod:`study.calibration._stats`).
 """
 
 from __future__ import annotations
@@ -23,6 +34,20 @@ from ._stats import noise_sigma, parameter_covariance
 MAD_TO_SIGMA = 1.4826
 #: The robust scale never falls below this (m), so that a perfect fit keeps a scale.
 MIN_ROBUST_SCALE_M = 1e-7
+#: The robust loss bends at this many robust sigmas. At 3σ soft-L1 treats 99.7% of normal
+#: residuals almost quadratically (its weight ρ' is above 0.95 inside 1σ and 0.75 at 2σ),
+#: so the inliers pull as in least squares, while a gross error of k sigmas pulls with
+#: about 3σ instead of kσ (a 5 mm error at 0.02 mm noise: 3σ against 250σ).
+ROBUST_SCALE_SIGMAS = 3.0
+#: The robust fit is repeated with re-estimated sigmas until they change by less than this.
+SCALE_SETTLED = 0.01
+#: ... or at most this many robust fits.
+ROBUST_ROUNDS = 5
+#: The least-squares evaluation limit of each fit.
+MAX_NFEV = 200
+#: Residual columns per pose that are positions (m); any further ones (9 weighted rotation
+#: entries of :class:`study.models.WithOrientation`) are of a second kind.
+POSITION_COLUMNS = 3
 
 
 class StageFit(NamedTuple):
@@ -55,7 +80,7 @@ def fit_rows(
     index: np.ndarray,
     sigma: np.ndarray,
     loss: str = "linear",
-    f_scale: float = 1.0,
+    f_scale: float | np.ndarray = 1.0,
 ) -> tuple[np.ndarray, LeastSquaresResult]:
     """Least squares of the parameters ``index`` from ``x0``, the others held.
 
@@ -67,7 +92,8 @@ def fit_rows(
         index: the parameters fitted.
         sigma: shape (n,), their typical sizes (the steps' scale).
         loss: ``linear``, ``soft_l1`` or ``huber``.
-        f_scale: where the robust loss bends, m.
+        f_scale: where the robust loss bends, m: one number, or shape (c,), one per
+            target column.
 
     Returns:
         ``(x, result)``: the parameters (n,) and the solver's result.
@@ -89,20 +115,59 @@ def fit_rows(
         x0[index],
         x_scale=sigma[index],
         loss=loss,
-        f_scale=f_scale,
+        f_scale=f_scale if np.ndim(f_scale) == 0 else np.resize(f_scale, measured.size),
         xtol=1e-12,
         ftol=1e-12,
         gtol=1e-12,
-        max_nfev=200,
+        max_nfev=MAX_NFEV,
     )
     x = x0.copy()
     x[index] = result.x
     return x, result
 
 
-def _robust_sigma(residuals: np.ndarray) -> float:
-    """The residuals' robust per-coordinate sigma, MAD_TO_SIGMA · median |r| (m)."""
-    return max(MAD_TO_SIGMA * float(np.median(np.abs(residuals))), MIN_ROBUST_SCALE_M)
+def _kinds(columns: int) -> np.ndarray:
+    """Shape (columns,): the residual kind of each target column, 0 position, 1 rotation."""
+    return (np.arange(columns) >= POSITION_COLUMNS).astype(int)
+
+
+def kind_sigmas(residuals: np.ndarray) -> np.ndarray:
+    """The robust per-coordinate sigma of each residual kind, MAD_TO_SIGMA · median |r|.
+
+    Args:
+        residuals: shape (N, c), the fit's residuals (m; weighted rotation entries
+            after the first :data:`POSITION_COLUMNS` columns).
+
+    Returns:
+        Shape (c,): each column's sigma, that of its kind (m), at least
+        :data:`MIN_ROBUST_SCALE_M`.
+    """
+    kinds = _kinds(residuals.shape[1])
+    sigmas = np.empty(residuals.shape[1])
+    for kind in np.unique(kinds):
+        median = float(np.median(np.abs(residuals[:, kinds == kind])))
+        sigmas[kinds == kind] = max(MAD_TO_SIGMA * median, MIN_ROBUST_SCALE_M)
+    return sigmas
+
+
+def inlier_rows(residuals: np.ndarray, sigmas: np.ndarray, outlier_sigma: float) -> np.ndarray:
+    """Shape (N,) bool: rows whose residual norm of each kind is within ``outlier_sigma``.
+
+    A kind of d columns with per-coordinate sigma σ has a norm of RMS σ·√d under normal
+    noise; a row is kept while every kind's norm is at most ``outlier_sigma``·σ·√d.
+
+    Args:
+        residuals: shape (N, c), m.
+        sigmas: shape (c,), :func:`kind_sigmas`.
+        outlier_sigma: the threshold in sigmas.
+    """
+    kinds = _kinds(residuals.shape[1])
+    keep = np.ones(len(residuals), bool)
+    for kind in np.unique(kinds):
+        columns = kinds == kind
+        limit = outlier_sigma * sigmas[columns][0] * math.sqrt(columns.sum())
+        keep &= np.linalg.norm(residuals[:, columns], axis=1) <= limit
+    return keep
 
 
 def _robust_fit(
@@ -115,19 +180,24 @@ def _robust_fit(
     settings: CalibrationSettings,
     record: dict[str, Any],
 ) -> tuple[np.ndarray, LeastSquaresResult, np.ndarray]:
-    """The robust fit and its outlier test: ``(x, result, keep)``, keep (N,) bool."""
+    """The robust outlier search, then the plain refit: ``(x, result, keep)``, keep (N,) bool."""
     x, _ = fit_rows(model, q, measured, x0, index, sigma)
-    scale = _robust_sigma(model.positions(q, x) - measured)
-    x, result = fit_rows(model, q, measured, x, index, sigma, settings.loss, scale)
-    axis_residuals = model.positions(q, x) - measured
-    scale = _robust_sigma(axis_residuals)
-    norms = np.linalg.norm(axis_residuals[:, :3], axis=1)
-    keep = norms <= settings.outlier_sigma * scale * math.sqrt(3)
-    record["robust_scale_mm"] = scale * 1e3
-    if keep.sum() * 3 < len(index) + 1:
+    scales = kind_sigmas(model.positions(q, x) - measured)
+    for rounds in range(1, ROBUST_ROUNDS + 1):
+        f_scale = ROBUST_SCALE_SIGMAS * scales
+        x, _ = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale)
+        residuals = model.positions(q, x) - measured
+        previous, scales = scales, kind_sigmas(residuals)
+        if np.max(np.abs(scales - previous) / previous) < SCALE_SETTLED:
+            break
+    keep = inlier_rows(residuals, scales, settings.outlier_sigma)
+    record["robust_scale_mm"] = float(scales[0]) * 1e3
+    if residuals.shape[1] > POSITION_COLUMNS:
+        record["robust_scale_rotation_mm"] = float(scales[-1]) * 1e3
+    record["robust_rounds"] = rounds
+    if keep.sum() * POSITION_COLUMNS < len(index) + 1:
         keep[:] = True
-    if not keep.all():
-        x, result = fit_rows(model, q[keep], measured[keep], x, index, sigma)
+    x, result = fit_rows(model, q[keep], measured[keep], x, index, sigma)
     return x, result, keep
 
 

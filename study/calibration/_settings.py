@@ -35,8 +35,9 @@ class CalibrationSettings:
         ga_poses: the GA uses at most this many training poses (all of them go to
             least squares).
         loss: least-squares loss, ``linear``, ``soft_l1`` or ``huber``.
-        outlier_sigma: with a robust loss, rows whose residual exceeds this many
-            sigmas are listed as outliers and left out of a final linear refit.
+        outlier_sigma: with a robust loss, rows whose residual norm exceeds this many
+            robust sigmas (per residual kind, see :mod:`study.calibration._robust`) are
+            outliers; the final plain least-squares fit leaves them out.
         holdout: fraction of rows held out for judging (0 to < 1).
         orientation_weight_mm_per_deg: above 0, measured orientations enter the fit and
             the GA's fitness: a rotation error of 1° counts about as much as √2 × this many
