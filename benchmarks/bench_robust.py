@@ -146,9 +146,7 @@ def _print_rows(spec: str, cells: list[dict[str, float]]) -> None:
     for key, against in pairs:
         values = np.array([c[key] for c in cells])
         ratio = values / np.array([c[against] for c in cells])
-        print(
-            f"{spec:<20}{key:<22}{values.mean():>12.4f}{ratio.mean():>10.3f}{ratio.max():>8.3f}"
-        )
+        print(f"{spec:<20}{key:<22}{values.mean():>12.4f}{ratio.mean():>10.3f}{ratio.max():>8.3f}")
 
 
 if __name__ == "__main__":

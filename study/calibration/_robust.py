@@ -183,13 +183,14 @@ def _robust_fit(
     """The robust outlier search, then the plain refit: ``(x, result, keep)``, keep (N,) bool."""
     x, _ = fit_rows(model, q, measured, x0, index, sigma)
     scales = kind_sigmas(model.positions(q, x) - measured)
-    for rounds in range(1, ROBUST_ROUNDS + 1):
+    rounds, settled = 0, False
+    while rounds < ROBUST_ROUNDS and not settled:
         f_scale = ROBUST_SCALE_SIGMAS * scales
         x, _ = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale)
         residuals = model.positions(q, x) - measured
         previous, scales = scales, kind_sigmas(residuals)
-        if np.max(np.abs(scales - previous) / previous) < SCALE_SETTLED:
-            break
+        settled = bool(np.max(np.abs(scales - previous) / previous) < SCALE_SETTLED)
+        rounds += 1
     keep = inlier_rows(residuals, scales, settings.outlier_sigma)
     record["robust_scale_mm"] = float(scales[0]) * 1e3
     if residuals.shape[1] > POSITION_COLUMNS:
