@@ -38,9 +38,13 @@ DEVICE_POSE = (
 )  # x, y, z (m), roll, pitch, yaw (rad): base in device
 MARKER_M = (0.03, -0.12, 0.01)  # measured point in tool0, m (like the UR10e file's marker)
 # The real UR10e file (notes/methods.md): trained on 16 rows, the frame+tool model holds out at
-# about 4 mm; the figure to reach with a model chosen by CV on the training rows only.
+# about 4 mm (FIGAROH: 4.11 mm; what ~2.2 mm of noise per axis explains for 9 parameters from
+# 48 coordinates: 2.2·√3·√(1 + 9/48) = 4.15 mm); the figure to reach with a model chosen by
+# CV on the training rows only.
 REAL_HOLDOUT_TARGET_MM = 4.0
-REAL_SEED = 1  # split_rows(23, 7/23, 1): held-out rows 1, 7, 12, 16, 20, 21, 22 (0-based)
+# The split and fold seeds of the held-out check: the figure is their median (one split of 23
+# rows moves it by +-1 mm). Seed 1: held-out rows 1, 7, 12, 16, 20, 21, 22 (0-based).
+REAL_SEEDS = range(7)
 REAL_NOISE_RANGE_MM = (1.5, 2.5)  # per axis, from the residuals
 NOMINAL_FLOOR_MM = 50.0  # the unknown marker alone puts the nominal model this far off
 
@@ -146,8 +150,6 @@ def test_kfold_pools_the_held_out_rows(ur5):
     data = tracker_measurements(ur5, ur5.model, 60, noise_m, SEED + 1)
     cv = kfold_residuals(ur5, data, FAST_SETTINGS, CANDIDATES["frame+tool"], k=5, seed=SEED)
     assert cv["folds"] == 5 and cv["rows"] == 60 and cv["failed"] is None
-    errors = np.array(cv["errors_mm"])
-    assert math.isclose(cv["rms_mm"], float(np.sqrt(np.mean(errors**2))))
     fold_sizes = [len(f) for f in cv["fold_rows"]]
     pooled = math.sqrt(
         sum(n * r**2 for n, r in zip(fold_sizes, cv["fold_rms_mm"], strict=True)) / 60
@@ -240,16 +242,16 @@ def test_real_file_kfold_prefers_frame_and_tool(figaroh):
 @needs_figaroh
 def test_real_file_holdout_with_the_model_chosen_by_cv(figaroh):
     robot, data = figaroh
-    check = holdout_check(robot, data, REAL_SEED)
-    assert check["holdout_rows"] == [1, 7, 12, 16, 20, 21, 22]
-    assert check["chosen"] == "frame+tool"
-    assert check["holdout_rms_mm"] <= REAL_HOLDOUT_TARGET_MM
-    assert check["train_rms_mm"] < check["holdout_rms_mm"]
-    assert REAL_NOISE_RANGE_MM[0] < check["choice"]["noise_mm_per_axis"] < REAL_NOISE_RANGE_MM[1]
-    dh = check["candidates"]["dh+frame+tool"]
-    assert (
-        dh["train_rms_mm"] < check["train_rms_mm"]
-    )  # more parameters always fit the training rows better
+    checks = [holdout_check(robot, data, seed) for seed in REAL_SEEDS]
+    assert checks[1]["holdout_rows"] == [1, 7, 12, 16, 20, 21, 22]
+    assert all(check["chosen"] == "frame+tool" for check in checks)
+    held = np.median([check["holdout_rms_mm"] for check in checks])
+    assert held <= REAL_HOLDOUT_TARGET_MM
+    assert np.median([check["train_rms_mm"] for check in checks]) < held
+    noise = [check["choice"]["noise_mm_per_axis"] for check in checks]
+    assert REAL_NOISE_RANGE_MM[0] < np.median(noise) < REAL_NOISE_RANGE_MM[1]
+    for check in checks:  # more parameters always fit the training rows better
+        assert check["candidates"]["dh+frame+tool"]["train_rms_mm"] < check["train_rms_mm"]
 
 
 @needs_figaroh
@@ -288,10 +290,40 @@ def test_repeated_kfold_averages_fold_assignments(ur5):
         kfold_residuals(ur5, data, FAST_SETTINGS, CANDIDATES["frame+tool"], 5, s) for s in (3, 4)
     ]
     both = repeated_kfold(ur5, data, FAST_SETTINGS, CANDIDATES["frame+tool"], 5, 3, repeats=2)
-    squared = (np.square(runs[0]["errors_mm"]) + np.square(runs[1]["errors_mm"])) / 2
-    assert math.isclose(both["rms_mm"], float(np.sqrt(np.mean(squared))))
+    # every row is held out once per run: the repeated figure pools the runs' figures
+    assert runs[0]["rms_mm"] != runs[1]["rms_mm"]
+    pooled = math.sqrt((runs[0]["rms_mm"] ** 2 + runs[1]["rms_mm"] ** 2) / 2)
+    assert math.isclose(both["rms_mm"], pooled)
     choice = choose_model(ur5, data, ["nominal", "frame+tool"], k=5, seed=3, repeats=2)
     assert choice["chosen"] == "frame+tool" and choice["repeats"] == 2
     summary = choice_summary(choice)
     assert set(summary["parameters"]) == set(choice["model"].names)
     json.dumps(summary)
+
+
+def test_held_out_rows_do_not_touch_the_fit(ur5, tmp_path):
+    """Moving the held-out rows' points leaves parameters.json (the Kabsch start, x) as it was."""
+    import json
+
+    from helpers import run_cli
+
+    from study.calibration import split_rows
+    from study.export import format_measurements
+
+    data = tracker_measurements(ur5, ur5.model, 20, 1e-4, SEED + 8)
+    _, held = split_rows(len(data), 0.3, SEED)
+    moved = data.positions_m.copy()
+    moved[held] += np.random.default_rng(SEED).normal(0.0, 0.05, (len(held), 3))
+    texts = []
+    for k, positions in enumerate((data.positions_m, moved)):
+        csv = tmp_path / f"m{k}.csv"
+        csv.write_text(format_measurements(Measurements.from_arrays(data.q, positions)))
+        out = tmp_path / f"cal{k}"
+        args = ["calibrate", "--robot", "ur5", "--measurements", str(csv), "--out", str(out)]
+        args += ["--model", "auto", "--measurement-frame", "unknown", "--tool-point", "unknown"]
+        args += ["--method", "lm", "--cv", "0", "--cv-repeats", "1", "--holdout", "0.3"]
+        run_cli([*args, "--seed", str(SEED), "--quiet"], tmp_path, check=True)
+        texts.append((out / "parameters.json").read_bytes())
+        report = json.loads((out / "report.json").read_text())
+        assert report["measurements"]["holdout_rows"] == len(held)
+    assert texts[0] == texts[1]

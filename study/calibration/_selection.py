@@ -280,17 +280,19 @@ def model_for(
         measurement_frame: ``"known"`` or ``"unknown"`` (``dh``, ``complete`` and the
             candidates of ``auto`` when the frame is known).
         tool_point: ``"known"`` or ``"unknown"``, likewise.
-        train: the training row indices (``auto`` chooses on these rows only).
+        train: the training row indices: the model is built from these rows only (an
+            unknown frame's Kabsch start), and ``auto`` chooses on them; None: all rows.
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
     """
+    rows = measurements if train is None else measurements.subset(train)
     if name in ("dh", "complete"):
-        return build_model(robot, measurements, name, measurement_frame, tool_point), None
+        return build_model(robot, rows, name, measurement_frame, tool_point), None
     if name in CANDIDATES:
-        return CANDIDATES[name](robot, measurements), None
+        return CANDIDATES[name](robot, rows), None
     if name != "auto":
         raise IdentificationError(f"model {name!r}: expected one of {', '.join(MODEL_CHOICES)}")
     if measurement_frame == "unknown":
@@ -299,6 +301,5 @@ def model_for(
         candidates = {
             kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
         }
-    rows = measurements if train is None else measurements.subset(train)
     choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
-    return choice["factory"](robot, measurements), choice
+    return choice["factory"](robot, rows), choice
