@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import has_data
 
-from study.compensation import compensate, solve_ik, tool_down_pose
+from study.compensation import IK_MAX_STEP_RAD, compensate, ik_step, solve_ik, tool_down_pose
 from study.errors import CompensationError
 from study.models import Parameterization
 from study.simulation import make_truth
@@ -27,7 +28,9 @@ def test_ik_on_the_true_model_reaches_the_target(robot, known_truth, point):
     assert np.linalg.norm(truth.tool_position(q) - pose[:3, 3]) < POSITION_TOL_M
     q_nominal = solve_ik(robot, robot.model, pose)
     assert np.linalg.norm(truth.tool_position(q_nominal) - pose[:3, 3]) > 1e-4
-    assert np.all(np.abs(q) <= np.pi)
+    low, high = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    assert np.all((low <= q) & (q <= high))
+    assert np.all(np.abs(q - q_nominal) < 0.1)  # the nominal solution's branch
 
 
 @pytest.mark.parametrize("point", ["A", "B"])
@@ -38,6 +41,9 @@ def test_first_order_strategy_reaches_the_target(robot, known_truth, point):
     assert np.linalg.norm(truth.tool_position(q) - pose[:3, 3]) < FIRST_ORDER_TOL_M
 
 
+@pytest.mark.skipif(
+    not has_data("ur_real_calibration_ur5_foodbanana.yaml"), reason="no real UR5 calibration"
+)
 def test_complete_model_compensation_on_a_factory_truth(robot):
     from study.calibration import fit_subspace
     from study.simulation import factory_truth
@@ -78,3 +84,54 @@ def test_unknown_strategy(robot, known_truth):
     _, model, x = known_truth
     with pytest.raises(CompensationError, match="strategy"):
         compensate(robot, model, x, tool_down_pose(TARGETS_M["A"]), "magic")
+
+
+#: Wrist angles q5 at and near the singularity (joints 4 and 6 aligned), and away from it.
+WRIST_Q5 = (0.0, 1e-3, None)
+SEED_SPREAD_RAD = 0.2  # the seed is this far (sigma per joint) from the configuration
+
+
+@pytest.mark.parametrize("q5", WRIST_Q5)
+def test_ik_near_the_wrist_singularity_converges_on_the_seed_branch(robot, q5):
+    rng = np.random.default_rng(5)
+    for q in robot.sample_configurations(40, rng):
+        if q5 is not None:
+            q[4] = q5
+        pose = robot.tool_pose(q[None])[0]
+        seed = q + rng.normal(0.0, SEED_SPREAD_RAD, 6)
+        solved = solve_ik(robot, robot.model, pose, seed)
+        reached = robot.tool_pose(solved[None])[0]
+        assert np.linalg.norm(reached[:3, 3] - pose[:3, 3]) < POSITION_TOL_M
+        # a joint 2π from where it started would be the same pose on another branch
+        assert np.all(np.abs(solved - seed) < np.pi)
+
+
+def test_ik_step_is_damped_and_limited_at_a_singular_jacobian():
+    jacobian = np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 0.0])  # one direction the joints cannot move
+    error = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1e-3])
+    step = ik_step(jacobian, error)
+    assert np.all(np.isfinite(step)) and np.linalg.norm(step) == 0.0
+    rng = np.random.default_rng(0)
+    for scale in (1e-6, 1e-3, 1.0):  # nearly singular to regular, errors small to large
+        u, _, vt = np.linalg.svd(rng.normal(size=(6, 6)))
+        nearly = u @ np.diag([1.0, 1.0, 0.5, 0.5, 1e-4, 1e-9]) @ vt
+        assert np.linalg.norm(ik_step(nearly, rng.normal(0.0, scale, 6))) <= IK_MAX_STEP_RAD * (
+            1 + 1e-12
+        )
+    # the limit binds: an error the damping alone would turn into a 0.5 rad step
+    assert np.linalg.norm(ik_step(1e-3 * np.eye(6), np.full(6, 1e-3 / 6**0.5))) == pytest.approx(
+        IK_MAX_STEP_RAD
+    )
+    near = np.full(6, 1e-7)  # close to the solution: Gauss-Newton's step
+    np.testing.assert_allclose(ik_step(np.eye(6), near), near, rtol=1e-11)
+
+
+def test_wrapping_keeps_the_seed_branch_on_two_pi_joints(robot):
+    from study.compensation import wrap_near
+
+    low, high = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    seed = np.array([3.0, -1.8, 1.9, -1.67, 4.5, -5.0])  # joints 5 and 6 beyond ±π
+    q = seed + 0.01 - np.array([0, 0, 0, 0, 2 * np.pi, -2 * np.pi])  # their 2π twins
+    np.testing.assert_allclose(wrap_near(q, seed, low, high), seed + 0.01, atol=1e-12)
+    beyond = np.array([0.0, 0.0, 3.2, 0.0, 0.0, 0.0])  # elbow limited to ±π: wrapped inside
+    assert -np.pi <= wrap_near(beyond, np.zeros(6), low, high)[2] <= np.pi

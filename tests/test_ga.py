@@ -1,7 +1,8 @@
 """study.ga: the DEAP genetic algorithm on NumPy-backed individuals.
 
 Seeded determinism, the three stops, non-finite fitness values, elitism, and sanity on
-the sphere and Rosenbrock functions. Nothing here depends on time.
+the sphere and Rosenbrock functions. Nothing here depends on time (the timing test runs
+on a fake clock).
 """
 
 from __future__ import annotations
@@ -201,16 +202,39 @@ def test_mutation_sigma_may_be_a_list():
     assert GASettings(mutation_sigma=[1.0, 0.5]).mutation_sigma == [1.0, 0.5]
 
 
-def test_times_are_recorded():
-    result = run_ga(sphere, 3, GASettings(population=20, generations=5, seed=0), progress=False)
-    assert 0.0 <= result.fitness_s <= result.elapsed_s
+def test_times_are_recorded(monkeypatch):
+    """On a fake clock: every fitness batch takes 1 s, every other step 1 µs."""
+    import time
+
+    now = [0.0]
+
+    def clock():
+        now[0] += 1e-6
+        return now[0]
+
+    def slow_sphere(z):
+        now[0] += 1.0
+        return sphere(z)
+
+    monkeypatch.setattr(time, "perf_counter", clock)
+    result = run_ga(
+        slow_sphere, 3, GASettings(population=20, generations=5, seed=0), progress=False
+    )
+    batches = result.generations + 1  # the first population, then one per generation
+    assert result.fitness_s == pytest.approx(batches, abs=1e-3)
+    assert batches < result.elapsed_s < batches + 0.1  # the GA's own work is the rest
 
 
 @pytest.mark.parametrize(("population", "elite"), [(2, 2), (3, 5), (10, 0)])
 def test_small_populations_and_elites(population, elite):
     settings = GASettings(population=population, generations=5, elite=elite, seed=0)
     result = run_ga(sphere, 2, settings, progress=False)
-    assert result.generations == 5 and np.isfinite(result.best_fitness)
+    assert result.generations == 5 and len(result.logbook) == 6
+    # the best is one that was evaluated, and no worse than the first population's
+    assert result.best_fitness == pytest.approx(float(sphere(result.best[None])[0]))
+    assert result.best_fitness <= result.logbook[0]["min"]
+    if elite:  # elitism keeps the best: the last generation holds it
+        assert result.logbook[-1]["min"] == result.best_fitness
 
 
 def test_other_threads_drawing_from_random_do_not_change_the_result():

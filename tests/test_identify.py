@@ -1,13 +1,14 @@
 """Identification: recovery in the identifiable subspace, fitness functions, outliers, outputs."""
 
 import json
+import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from helpers import fresh_rms_mm, simulate
 
-from study.calibration import CalibrationSettings, GASettings, calibrate
+from study.calibration import CalibrationSettings, calibrate
 from study.calibration._fitness import _fitness_function
 from study.errors import IdentificationError
 from study.export import load_calibration, output_folder, write_calibration
@@ -16,6 +17,28 @@ from study.models import Parameterization, build_model
 
 NOISE_M = 2e-5
 POSITION_TOL_M = 1e-9
+#: A converged least-squares fit's fresh-configuration RMS over its noise floor. The
+#: estimation error of p parameters is normal, so the squared RMS over fresh poses drawn
+#: like the training ones is about the floor² · χ²_p / p: below 1.5² with probability
+#: 0.999 for p = 19 (χ²_19's 0.999 quantile is 43.8 = 2.31·19) and more for p = 25 (52.6).
+CONVERGED_RATIO = 1.5
+#: A training RMS over its expectation σ·√(3 − p/n): χ²_(3n−p) concentrates; for 3n − p >=
+#: 100 coordinates, its 0.999 quantile is below 1.25² times its mean.
+TRAIN_RATIO = 1.25
+
+
+def floor_mm(p, n, sigma_m=NOISE_M):
+    """The fresh-configuration RMS |error| of p parameters fitted on n poses, mm.
+
+    σ·√(p/3n) per axis (the parameters' estimation error seen through the poses), so
+    √3 times that for the 3-D error: σ·√(p/n).
+    """
+    return math.sqrt(3) * sigma_m * math.sqrt(p / (3 * n)) * 1e3
+
+
+def train_rms_mm(p, n, sigma_m=NOISE_M):
+    """The expected training RMS |residual| of p parameters fitted on n poses, mm."""
+    return sigma_m * math.sqrt(3 - p / n) * 1e3
 
 
 def lm(**kw):
@@ -36,21 +59,32 @@ def test_lm_recovers_offsets_in_the_identifiable_subspace(robot):
     assert np.all(result.x[~result.identified] == 0)
 
 
-@pytest.mark.parametrize("method", ["ga+lm", "lm"])
-def test_noisy_fit_reaches_the_noise_floor(robot, method):
+def test_noisy_fit_reaches_the_noise_floor_and_ga_lm_the_lm_minimum(robot):
     measurements, truth, _ = simulate(robot, poses=50, noise_m=NOISE_M, seed=3)
-    result = calibrate(
-        robot, measurements, CalibrationSettings(method=method, holdout=0.2), progress=False
+    lm_only, ga_lm = (
+        calibrate(robot, measurements, CalibrationSettings(method=m, holdout=0.2), progress=False)
+        for m in ("lm", "ga+lm")
     )
-    assert fresh_rms_mm(robot, truth, result) < 0.03
-    assert result.residuals["train"]["before"]["rms_mm"] > 1.0
-    assert result.noise_mm == pytest.approx(NOISE_M * 1e3, rel=0.35)
+    rows = len(lm_only.train_index)
+    floor = floor_mm(lm_only.identifiability.rank, rows)
+    assert fresh_rms_mm(robot, truth, lm_only) < CONVERGED_RATIO * floor
+    assert lm_only.residuals["train"]["before"]["rms_mm"] > 1.0
+    assert lm_only.noise_mm == pytest.approx(NOISE_M * 1e3, rel=0.35)
+    # the GA ran, handed over at the basin, and least squares ended at the same minimum
+    assert ga_lm.ga is not None and ga_lm.ga.best_fitness < ga_lm.settings.basin_mm
+    fitted = lm_only.identified
+    np.testing.assert_allclose(
+        ga_lm.x[fitted], lm_only.x[fitted], rtol=0, atol=1e-3 * np.min(lm_only.std[fitted])
+    )
 
 
-def test_ga_alone_gets_below_a_tenth_of_a_millimetre(robot):
+def test_ga_alone_reaches_the_noise_floor(robot):
     measurements, truth, _ = simulate(robot, poses=50, noise_m=NOISE_M, seed=4)
     result = calibrate(robot, measurements, CalibrationSettings(method="ga"), progress=False)
-    assert fresh_rms_mm(robot, truth, result) < 0.1
+    # 300 generations end within a small part of the floor of the least-squares minimum
+    # (0.82-0.96x the floor on seeds 4, 14, 24), so the converged fit's bound applies
+    floor = floor_mm(result.identifiability.rank, len(measurements))
+    assert fresh_rms_mm(robot, truth, result) < CONVERGED_RATIO * floor
     assert result.ga.generations <= 300 and result.lm is None
 
 
@@ -67,8 +101,10 @@ def test_complete_model_reaches_noise_floor_on_a_real_ur5(robot):
         progress=False,
     )
     assert complete.identifiability.rank == 25
-    assert fresh_rms_mm(robot, truth, complete) < 0.03
-    assert fresh_rms_mm(robot, truth, dh) > 0.2  # joints 2-4 tilt: no small D-H offsets express it
+    floor = floor_mm(25, len(measurements))
+    assert fresh_rms_mm(robot, truth, complete) < CONVERGED_RATIO * floor
+    # joints 2-4 tilt: no small D-H offsets express it
+    assert fresh_rms_mm(robot, truth, dh) > 10 * floor
 
 
 def test_unknown_measurement_frame_and_marker(robot):
@@ -87,14 +123,15 @@ def test_unknown_measurement_frame_and_marker(robot):
     device = Measurements.from_arrays(q, seen, source="<device>")
     model = build_model(robot, device, "complete", "unknown", "unknown")
     result = calibrate(robot, device, lm(), model=model, progress=False)
-    assert result.residuals["train"]["after"]["rms_mm"] < 0.05
+    p, n = result.identifiability.rank, len(device)
+    assert result.residuals["train"]["after"]["rms_mm"] < TRAIN_RATIO * train_rms_mm(p, n)
     # the frame alone is not identifiable (joint 1's error moves the same way), the points are
     fresh = robot.sample_configurations(200, np.random.default_rng(1))
     expected = (truth.tool_pose(fresh)[:, :3, :3] @ marker + truth.tool_position(fresh)) @ frame[
         :3, :3
     ].T + frame[:3, 3]
     error_mm = np.linalg.norm(model.positions(fresh, result.x) - expected, axis=1) * 1e3
-    assert np.sqrt(np.mean(error_mm**2)) < 0.03
+    assert np.sqrt(np.mean(error_mm**2)) < CONVERGED_RATIO * floor_mm(p, n)
     assert any(name.startswith("frame_") for name in result.identifiability.unidentifiable)
 
 
@@ -106,7 +143,9 @@ def test_robust_loss_lists_the_outliers(robot):
     robust = calibrate(robot, measurements, lm(), model=model, progress=False)
     plain = calibrate(robot, measurements, lm(loss="linear"), model=model, progress=False)
     assert sorted(robust.outlier_rows) == sorted(measurements.rows[outliers].tolist())
-    assert fresh_rms_mm(robot, truth, robust) < 0.03 < fresh_rms_mm(robot, truth, plain)
+    floor = floor_mm(robust.identifiability.rank, len(measurements) - len(outliers))
+    assert fresh_rms_mm(robot, truth, robust) < CONVERGED_RATIO * floor
+    assert fresh_rms_mm(robot, truth, plain) > 10 * floor
 
 
 def test_paper_fitness_is_relative_and_refuses_zero_coordinates(robot):
@@ -151,19 +190,31 @@ def test_paper_fitness_is_relative_and_refuses_zero_coordinates(robot):
         * 1e3
     )
     assert absolute(z)[0] == pytest.approx(rms, rel=1e-9)
-    zero_y = measurements.positions_m.copy()
-    zero_y[3, 1] = 0.0
-    with pytest.raises(IdentificationError, match="divides by measured coordinates"):
-        _fitness_function(
-            model, measurements.q, zero_y, CalibrationSettings(fitness="paper"), sigma, index
-        )
+    for tiny in (0.0, 1e-7):  # 1e-7 m: a millionth of the cell's coordinates, so refused
+        zero_y = measurements.positions_m.copy()
+        zero_y[3, 1] = tiny
+        with pytest.raises(IdentificationError, match="divides by measured coordinates"):
+            _fitness_function(
+                model, measurements.q, zero_y, CalibrationSettings(fitness="paper"), sigma, index
+            )
+    # the guard is relative: the same cell in a thousandth of the size is accepted
+    small_cell = measurements.positions_m * 1e-3
+    settings = CalibrationSettings(fitness="paper")
+    assert _fitness_function(model, measurements.q, small_cell, settings, sigma, index)(z)[0] > 0
 
 
-def test_ga_with_paper_fitness_runs(robot):
+def test_ga_with_paper_fitness_gets_near_the_fitness_of_the_truth(robot):
     measurements, truth, _ = simulate(robot, poses=30, noise_m=NOISE_M, seed=9)
-    settings = CalibrationSettings(method="ga", fitness="paper", ga=GASettings(generations=60))
+    settings = CalibrationSettings(method="ga", fitness="paper")
     result = calibrate(robot, measurements, settings, progress=False)
-    assert fresh_rms_mm(robot, truth, result) < result.residuals["train"]["before"]["rms_mm"]
+    # the floor of eq. 6: its value at the true robot, where only the noise is left. The
+    # fitness is a sum of norms, not squares, and the GA does not converge on it in 300
+    # generations (1.22-1.45x the truth's on seeds 9, 19, 29; 3-6x after 60 generations)
+    relative = (truth.tool_position(measurements.q) - measurements.positions_m) / (
+        measurements.positions_m
+    )
+    at_truth = float(np.sum(np.linalg.norm(relative, axis=1)))
+    assert result.ga.best_fitness < 2.0 * at_truth
 
 
 def test_same_seed_same_parameters_json(robot, tmp_path):
@@ -237,7 +288,10 @@ def test_singular_configurations_do_not_produce_nan(robot):
     for method in ("lm", "ga+lm"):
         result = calibrate(robot, data, CalibrationSettings(method=method), progress=False)
         assert np.all(np.isfinite(result.x))
-        assert fresh_rms_mm(robot, truth, result) < 0.05
+        # 25 of the 40 poses are singular and see fewer directions: the floor of 40
+        # poses is optimistic for them (up to 1.48x it on seeds 20-29), hence 2x
+        floor = floor_mm(result.identifiability.rank, len(data))
+        assert fresh_rms_mm(robot, truth, result) < 2.0 * floor
 
 
 def test_orientations_make_the_tool_rotation_identifiable(robot, tmp_path):
@@ -294,3 +348,88 @@ def make_truth_for(robot):
     from study.simulation import factory_truth
 
     return factory_truth(robot, "tungkw")
+
+
+def test_kabsch_refuses_points_that_do_not_fix_a_rotation(robot):
+    from study.models import kabsch
+
+    points = np.random.default_rng(0).normal(size=(10, 3))
+    line = np.outer(np.linspace(0.0, 1.0, 10), [0.3, -0.2, 0.5])
+    for bad, what in (
+        (points[[0, 1, 0, 1]], "are only 2 distinct points"),
+        (line, "lie on one line"),
+    ):
+        with pytest.raises(IdentificationError, match=what):
+            kabsch(bad, points[: len(bad)])
+        with pytest.raises(IdentificationError, match=f"measured points {what}"):
+            kabsch(points[: len(bad)], bad)
+    measurements, _, _ = simulate(robot, poses=2, noise_m=NOISE_M, seed=14)
+    twice = Measurements.from_arrays(
+        np.repeat(measurements.q, 5, axis=0), np.repeat(measurements.positions_m, 5, axis=0)
+    )
+    with pytest.raises(IdentificationError, match="<memory>: .*Kabsch"):
+        build_model(robot, twice, "dh", "unknown", "unknown")
+
+
+def test_no_degree_of_freedom_reports_nan_noise(robot, tmp_path):
+    """frame+tool (9 parameters) on 3 rows: 9 coordinates, the fit exact, the noise unknown."""
+    from study.models import CANDIDATES
+
+    measurements, _, _ = simulate(robot, poses=3, noise_m=1e-4, seed=15)
+    model = CANDIDATES["frame+tool"](robot, measurements)
+    result = calibrate(robot, measurements, lm(), model=model, progress=False)
+    assert result.identifiability.rank == 9 and math.isnan(result.noise_mm)
+    assert np.all(np.isnan(result.std))
+    with output_folder(tmp_path / "cal") as folder:
+        report = write_calibration(folder, robot, measurements, result)
+    assert report["noise_mm_per_axis_estimated"] is None
+    assert any("no degree of freedom" in note for note in report["notes"])
+    assert all(p["std"] is None for p in report_parameters(tmp_path / "cal"))
+    assert "estimated device noise NaN" in (tmp_path / "cal" / "report.md").read_text()
+
+
+def report_parameters(folder):
+    return json.loads((folder / "parameters.json").read_text())["parameters"]
+
+
+def test_least_squares_at_its_evaluation_limit_says_so(robot, tmp_path, monkeypatch, capsys):
+    from study.calibration import _robust
+    from study.cli import main
+
+    measurements, _, _ = simulate(robot, poses=30, noise_m=NOISE_M, seed=16)
+    data = tmp_path / "m.csv"
+    from study.export import format_measurements
+
+    data.write_text(format_measurements(measurements))
+    monkeypatch.setattr(_robust, "MAX_NFEV", 2)
+    out = tmp_path / "cal"
+    args = ["calibrate", "--robot", "ur5", "--measurements", str(data), "--out", str(out)]
+    assert main([*args, "--method", "lm", "--cv", "0", "--quiet"]) == 0
+    warning = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert warning == [
+        "study calibrate: warning: least squares stopped at its limit of 2 evaluations "
+        "before converging (see report.md)"
+    ]
+    report = json.loads((out / "report.json").read_text())
+    assert report["least_squares"]["status"] == 0
+    assert any("stopped at its limit of 2 evaluations" in note for note in report["notes"])
+
+
+def test_outliers_are_judged_per_residual_kind_with_orientations(robot):
+    """Rotation entries 100x quieter than the points: one MAD over both would flag every row."""
+    from study.simulation import MeasuringDevice, make_truth
+
+    rng = np.random.default_rng(17)
+    truth = make_truth(robot, "factory-like", rng)
+    q = robot.sample_configurations(60, rng)
+    device = MeasuringDevice(noise_m=NOISE_M, orientation_noise_rad=math.radians(2e-4))
+    positions, rotations, _ = device.measure(truth.tool_pose(q), rng)
+    positions[[0, 1, 2]] += 5e-3  # gross position errors
+    for k in (3, 4, 5):  # gross rotation errors of 0.5 degree about x
+        rotations[k] = rotations[k] @ pin.exp3(np.array([math.radians(0.5), 0.0, 0.0]))
+    quaternions = np.array([pin.Quaternion(r).coeffs()[[3, 0, 1, 2]] for r in rotations])
+    data = Measurements.from_arrays(q, positions, quaternions)
+    model = build_model(robot, data, "complete")
+    result = calibrate(robot, data, lm(orientation_weight_mm_per_deg=1.0), model=model)
+    assert sorted(result.outlier_rows) == data.rows[:6].tolist()
+    assert result.lm["robust_scale_rotation_mm"] < 0.1 * result.lm["robust_scale_mm"]

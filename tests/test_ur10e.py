@@ -23,9 +23,10 @@ UR10E_STANDARD_DH = {
     "alpha": (np.pi / 2, 0, 0, np.pi / 2, -np.pi / 2, 0),
     "theta": (0, 0, 0, 0, 0, 0),
 }
-# The UR10e's published mass, kg, and how far the URDF's link masses may be from it.
-UR10E_MASS_KG = 33.5
-MASS_TOL_KG = 1.0
+# The masses of the UR10e's six moving links, kg, as UR publishes them with its D-H
+# parameters ("DH parameters for calculations of kinematics and dynamics", UR10e).
+UR10E_LINK_MASSES_KG = (7.369, 13.051, 3.989, 2.1, 1.98, 0.615)
+MASS_TOL_KG = 1e-9  # the URDF copies the published figures
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 needs_figaroh = pytest.mark.skipif(
@@ -99,11 +100,18 @@ def test_joint_limits_and_inertias(ur10e):
     np.testing.assert_allclose(model.upperPositionLimit, expected, atol=1e-9)
     np.testing.assert_allclose(model.lowerPositionLimit, -expected, atol=1e-9)
     masses = [inertia.mass for inertia in model.inertias[1:]]
-    assert all(m > 0 for m in masses)
+    np.testing.assert_allclose(masses, UR10E_LINK_MASSES_KG, atol=MASS_TOL_KG)
     for inertia in model.inertias[1:]:
         assert np.all(np.linalg.eigvalsh(inertia.inertia) > 0)
-    base_mass = 4.0
-    assert abs(sum(masses) + base_mass - UR10E_MASS_KG) < MASS_TOL_KG
+    # Pinocchio puts the fixed base link's mass on the universe: nothing is lost on loading
+    import xml.etree.ElementTree as ET
+
+    in_file = [
+        float(mass.get("value")) for mass in ET.parse(ur10e.spec.urdf_path).getroot().iter("mass")
+    ]
+    total = sum(inertia.mass for inertia in model.inertias)
+    assert total == pytest.approx(sum(in_file), abs=MASS_TOL_KG)
+    assert model.inertias[0].mass > 0  # the base link's
 
 
 @needs_figaroh

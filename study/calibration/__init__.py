@@ -3,7 +3,7 @@
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
-from ._fitness import PAPER_MIN_COORDINATE_M
+from ._fitness import PAPER_MIN_RELATIVE_COORDINATE
 from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
 from ._identifiability import (
     COEFFICIENT_TOL,
@@ -69,7 +69,7 @@ __all__ = [
     "MESSAGES",
     "METHODS",
     "MODEL_CHOICES",
-    "PAPER_MIN_COORDINATE_M",
+    "PAPER_MIN_RELATIVE_COORDINATE",
     "RANK_RTOL",
     "REFERENCE_POSES",
     "RULES",

@@ -3,7 +3,9 @@
 Two fitnesses (``CalibrationSettings.fitness``):
     ``absolute`` (default): the RMS position error over the poses, mm;
     ``paper``: eq. 6 as printed, the sum over poses of the root of squared *relative*
-    coordinate differences. It divides by measured coordinates, which can be zero.
+    coordinate differences. It divides by measured coordinates, which can be zero. It
+    has eq. 6's position terms only: :class:`CalibrationSettings` refuses it with
+    measured orientations.
 """
 
 from __future__ import annotations
@@ -17,8 +19,10 @@ from study.errors import IdentificationError
 
 from ._settings import CalibrationSettings
 
-#: ``paper`` refuses measured coordinates smaller than this (m): it divides by them.
-PAPER_MIN_COORDINATE_M = 1e-9
+#: ``paper`` refuses measured coordinates smaller than this fraction of the median
+#: |coordinate|: it divides by them, and one such coordinate would outweigh all the others
+#: (relative, so that the guard means the same in a 0.5 m cell and a 5 m one).
+PAPER_MIN_RELATIVE_COORDINATE = 1e-6
 
 
 def _fitness_function(
@@ -41,12 +45,14 @@ def _fitness_function(
     """
     positions_of = model.batch(q)
     if settings.fitness == "paper":
-        small = np.argwhere(np.abs(measured) < PAPER_MIN_COORDINATE_M)
-        if small.size:
-            row, axis = small[0]
+        typical = float(np.median(np.abs(measured)))
+        small = np.argwhere(np.abs(measured) < PAPER_MIN_RELATIVE_COORDINATE * typical)
+        if small.size or typical == 0:
+            row, axis = small[0] if small.size else (0, 0)
             raise IdentificationError(
                 f"fitness 'paper' (eq. 6) divides by measured coordinates: pose {row} has "
-                f"{'xyz'[axis]} = {measured[row, axis]:g} m; use fitness 'absolute'"
+                f"{'xyz'[axis]} = {measured[row, axis]:g} m, below {PAPER_MIN_RELATIVE_COORDINATE:g} "
+                f"of the median |coordinate| {typical:g} m; use fitness 'absolute'"
             )
 
     def fitness(z: np.ndarray) -> np.ndarray:

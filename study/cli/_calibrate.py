@@ -14,6 +14,7 @@ if TYPE_CHECKING:
     from study.calibration import CalibrationSettings
 
 import argparse
+import sys
 import time
 
 from ._parser import (
@@ -221,6 +222,12 @@ def run(args: argparse.Namespace) -> int:
         result.timing_s["total_s"] = time.perf_counter() - start
         report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
     _print_summary(args, robot, measurements, report)
+    if (result.lm or {}).get("status") == 0:
+        print(
+            f"study calibrate: warning: least squares stopped at its limit of {result.lm['nfev']} "
+            "evaluations before converging (see report.md)",
+            file=sys.stderr,
+        )
     return 0
 
 

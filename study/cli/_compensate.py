@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
@@ -72,12 +73,16 @@ def run(args: argparse.Namespace) -> int:
     """Solve the nominal and the compensated joint angles; print them as JSON."""
     from study.compensation import compensate, solve_ik
     from study.export import load_calibration
+    from study.models import frame_notes
 
     robot, model, x = load_calibration(args.calibration)
     pose, rpy = _target_pose(args, robot.reach_m)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     q_nominal = solve_ik(robot, robot.model, pose, label=label)
     q_calibrated = compensate(robot, model, x, pose, args.strategy, label)
+    notes = frame_notes(model)
+    for note in notes:
+        print(f"study compensate: warning: {note}", file=sys.stderr)
     print(
         json.dumps(
             {
@@ -87,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,
+                "notes": notes,
             },
             indent=2,
         )

@@ -5,11 +5,14 @@ from ._compensate import (
     FIRST_ORDER_ITERATIONS,
     IK_DAMPING,
     IK_ITERATIONS,
+    IK_MAX_STEP_RAD,
     IK_TOL,
     STRATEGIES,
     compensate,
+    ik_step,
     solve_ik,
     tool_down_pose,
+    wrap_near,
 )
 
 __all__ = [
@@ -17,9 +20,12 @@ __all__ = [
     "FIRST_ORDER_ITERATIONS",
     "IK_DAMPING",
     "IK_ITERATIONS",
+    "IK_MAX_STEP_RAD",
     "IK_TOL",
     "STRATEGIES",
     "compensate",
+    "ik_step",
     "solve_ik",
     "tool_down_pose",
+    "wrap_near",
 ]

@@ -29,7 +29,15 @@ from study.errors import CompensationError
 
 IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
 IK_ITERATIONS = 200
-IK_DAMPING = 1e-8
+#: The damping of a step is λ² = IK_DAMPING + |error|² (Sugihara's Levenberg-Marquardt IK,
+#: 2011): far from the target, or near a singularity where the error cannot be closed
+#: quickly, it is large and the step short; at the solution it vanishes, and the last steps
+#: are Gauss-Newton's. At the wrist singularity (q5 = 0) joints 4 and 6 turn about one axis,
+#: and an undamped step along their difference is unbounded.
+IK_DAMPING = 1e-12
+#: No step moves the joints by more than this (rad, norm over the six): Gauss-Newton's
+#: linear model holds for small steps only.
+IK_MAX_STEP_RAD = 0.25
 FIRST_ORDER_ITERATIONS = 4
 STRATEGIES = ("ik", "first-order")
 #: A seed with the tool pointing down, elbow up, wrist down; joint 1 turns towards the target.
@@ -52,6 +60,42 @@ def _seed_towards(position_m: np.ndarray) -> np.ndarray:
     return seed
 
 
+def ik_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """The damped Gauss-Newton step (6,) rad that reduces a pose error, limited in size.
+
+    Damping λ² = :data:`IK_DAMPING` + |error|², then the step is scaled down to at most
+    :data:`IK_MAX_STEP_RAD`.
+
+    Args:
+        jacobian: shape (6, 6), d error / d q (m and rad per rad).
+        error: shape (6,), the pose error (m, rad).
+    """
+    damping = IK_DAMPING + float(error @ error)
+    step = np.linalg.solve(jacobian.T @ jacobian + damping * np.eye(6), jacobian.T @ error)
+    size = float(np.linalg.norm(step))
+    return step if size <= IK_MAX_STEP_RAD else step * (IK_MAX_STEP_RAD / size)
+
+
+def wrap_near(
+    q: np.ndarray, reference: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> np.ndarray:
+    """The joint angles equivalent to ``q`` (mod 2π) nearest ``reference``, kept in the limits.
+
+    Joints with a range of ±2π have two angles for one pose: the one on the reference's
+    branch is kept. Where it is outside the limits, the equivalent 2π away is taken if
+    that one is inside.
+
+    Args:
+        q, reference, low, high: shape (6,), rad.
+    """
+    near = reference + np.mod(q - reference + np.pi, 2 * np.pi) - np.pi
+    for shift in (2 * np.pi, -2 * np.pi):
+        outside = (near < low - 1e-9) | (near > high + 1e-9)
+        moved = near + shift
+        near = np.where(outside & (moved >= low - 1e-9) & (moved <= high + 1e-9), moved, near)
+    return near
+
+
 def solve_ik(
     robot,
     model: pin.Model,
@@ -60,6 +104,10 @@ def solve_ik(
     label: str = "target",
 ) -> np.ndarray:
     """Joint angles (6,) at which ``model`` puts the tool frame at ``tool_in_base`` (4, 4).
+
+    Damped Gauss-Newton steps (:func:`ik_step`) from ``q_seed``; the answer is the
+    solution's angles on the seed's branch (:func:`wrap_near`), or in [-π, π) without a
+    seed.
 
     Raises:
         CompensationError: no solution within the tolerance, or outside the joint limits.
@@ -78,8 +126,7 @@ def solve_ik(
             break
         jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
         jacobian = pin.Jlog6(current.actInv(target_in_world)) @ jacobian
-        step = np.linalg.solve(jacobian.T @ jacobian + IK_DAMPING * np.eye(6), jacobian.T @ error)
-        q = q + step
+        q = q + ik_step(jacobian, error)
     position = tool_in_base[:3, 3] * 1e3
     if not error_norm < 1e-8:
         raise CompensationError(
@@ -87,8 +134,8 @@ def solve_ik(
             f"(IK pose error {error_norm:.3g}, m and rad, after {IK_ITERATIONS} iterations); expected a pose inside the "
             f"workspace (within {robot.reach_m:.2f} m of the base)"
         )
-    q = (q + np.pi) % (2 * np.pi) - np.pi  # the same pose, angles in [-pi, pi)
     low, high = model.lowerPositionLimit, model.upperPositionLimit
+    q = wrap_near(q, np.zeros(6) if q_seed is None else np.asarray(q_seed, float), low, high)
     if np.any(q < low - 1e-9) or np.any(q > high + 1e-9):
         joint = int(np.argmax((q < low) | (q > high)))
         raise CompensationError(

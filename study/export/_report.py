@@ -1,6 +1,6 @@
 """What a calibration writes: parameters, an honest report, a calibrated URDF, plots.
 
-Files (see ``docs/cli.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
+Files (see ``docs/cli/README.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
 ``report.json`` (same seed, same bytes), ``timing.json`` (wall times, kept apart),
 ``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran).
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.models import linearisation_check
+from study.models import frame_notes, linearisation_check
 
 from ._atomic import clean, write_json
 from ._urdf import calibrated_urdf_text
@@ -41,15 +41,12 @@ def verdict(result) -> list[str]:
     train = result.residuals["train"]["after"]
     rows = train["rows"] or 0
     n_fit = int(np.sum(result.identified))
-    if rows and 3 * rows < 3 * n_fit:
+    if rows < n_fit and math.isfinite(result.noise_mm):
         notes.append(
             f"only {3 * rows} coordinates for {n_fit} parameters: the fit is not over-determined enough to trust."
         )
     floor = result.noise_mm * math.sqrt(3)
-    notes.append(
-        f"estimated device noise {result.noise_mm:.4g} mm per axis (|error| floor about {floor:.4g} mm); "
-        f"training RMS after calibration {train['rms_mm']:.4g} mm."
-    )
+    notes += _fit_notes(result, rows - len(result.outlier_rows), n_fit)
     held = result.residuals["holdout"]["after"]
     if held["rows"]:
         # what held-out rows should show if the model is right: the noise plus the
@@ -64,6 +61,29 @@ def verdict(result) -> list[str]:
     if result.outlier_rows:
         notes.append(
             f"{len(result.outlier_rows)} rows flagged as outliers and left out of the final fit: lines {result.outlier_rows}."
+        )
+    return notes + frame_notes(result.model)
+
+
+def _fit_notes(result, rows: int, n_fit: int) -> list[str]:
+    """The noise estimate (or why there is none), and a least-squares stop at its limit."""
+    train = result.residuals["train"]["after"]
+    if math.isfinite(result.noise_mm):
+        floor = result.noise_mm * math.sqrt(3)
+        notes = [
+            f"estimated device noise {result.noise_mm:.4g} mm per axis (|error| floor about {floor:.4g} mm); "
+            f"training RMS after calibration {train['rms_mm']:.4g} mm."
+        ]
+    else:
+        notes = [
+            f"estimated device noise NaN: {3 * rows} coordinates for {n_fit} parameters leave no degree of "
+            f"freedom, so nothing tells the noise, and the parameters' standard deviations are NaN "
+            f"(null in the files); training RMS after calibration {train['rms_mm']:.4g} mm. Measure more poses."
+        ]
+    if (result.lm or {}).get("status") == 0:
+        notes.append(
+            f"least squares stopped at its limit of {result.lm['nfev']} evaluations before converging: the "
+            "parameters may not be the best fit; check the data (outliers, the unit, the frame)."
         )
     return notes
 

@@ -16,7 +16,7 @@ from ._parameterization import (
     kabsch,
 )
 from ._protocol import MEMBERS, AtPoses, KinematicModel
-from ._registry import CANDIDATES, build_model, model_from_description
+from ._registry import CANDIDATES, build_model, frame_notes, model_from_description
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
@@ -35,6 +35,7 @@ __all__ = [
     "build_model",
     "first_order_check",
     "frame_and_tool_only",
+    "frame_notes",
     "kabsch",
     "linearisation_check",
     "measured_points_by_pinocchio",

@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from study.errors import ConfigError
+from study.errors import ConfigError, IdentificationError
 from study.kinematics import (
     CASADI,
     KINDS,
@@ -364,8 +364,27 @@ def _numeric_dh(alpha: float, a: float, theta: float, d: float) -> np.ndarray:
     return link_transform(float(alpha), float(a), float(theta), float(d))
 
 
+#: Kabsch refuses point sets whose second-largest spread is below this fraction of the
+#: largest (m/m): the points then lie on a line, about which any rotation fits.
+KABSCH_MIN_SPREAD = 1e-6
+
+
 def kabsch(points_from: np.ndarray, points_to: np.ndarray) -> np.ndarray:
-    """(4, 4) rigid transform T minimising |T · points_from − points_to| (both (N, 3))."""
+    """(4, 4) rigid transform T minimising |T · points_from − points_to| (both (N, 3)).
+
+    Raises:
+        IdentificationError: fewer than 3 distinct points, or points on one line (in
+            either set): the rotation is then not fixed.
+    """
+    for label, points in (("nominal tool", points_from), ("measured", points_to)):
+        distinct = len(np.unique(np.round(points, 12), axis=0))
+        spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+        if distinct < 3 or spread[1] <= KABSCH_MIN_SPREAD * spread[0]:
+            shape = f"are only {distinct} distinct points" if distinct < 3 else "lie on one line"
+            raise IdentificationError(
+                f"the measurement frame's start (a Kabsch alignment) needs at least 3 points not on "
+                f"one line; the {label} points {shape}: measure more varied configurations"
+            )
     mean_from, mean_to = points_from.mean(axis=0), points_to.mean(axis=0)
     h = (points_from - mean_from).T @ (points_to - mean_to)
     u, _, vt = np.linalg.svd(h)

@@ -11,6 +11,7 @@ frame starts from a Kabsch alignment of the nominal tool points to the measured 
 ``dh+frame+tool``: plus every identifiable modified-D-H offset;
 ``complete+frame+tool``: the complete model (a 6-D error on every link), identifiable part.
 
+:func:`frame_notes` says what a calibration with an unknown frame or tool cannot promise.
 :func:`model_from_description` rebuilds a model from the ``describe()`` dict that
 ``parameters.json`` stores.
 """
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from study.errors import IdentificationError
 from study.kinematics import Robot
 
 from ._parameterization import Parameterization, kabsch
@@ -47,10 +49,19 @@ def build_model(
 
     Returns:
         The parameterization.
+
+    Raises:
+        IdentificationError: an unknown frame with points too few or on one line for
+            the Kabsch start (naming the file).
     """
     base_in_measurement = None
     if measurement_frame == "unknown":
-        base_in_measurement = kabsch(robot.tool_position(measurements.q), measurements.positions_m)
+        try:
+            base_in_measurement = kabsch(
+                robot.tool_position(measurements.q), measurements.positions_m
+            )
+        except IdentificationError as error:
+            raise IdentificationError(f"{measurements.source}: {error}") from None
     return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
 
 
@@ -86,6 +97,36 @@ CANDIDATES: dict[str, Callable[[Robot, Any], KinematicModel]] = {
     "dh+frame+tool": _dh_frame_tool,
     "complete+frame+tool": _complete_frame_tool,
 }
+
+
+def frame_notes(parameterization: Any) -> list[str]:
+    """What a compensation with this calibration can and cannot promise, one line each.
+
+    An unknown measurement frame is fitted together with the arm, and the data cannot
+    tell its rotation about (and shift along) joint 1's axis from joint 1's own offsets
+    (with the complete model, more of joint 1's placement): those stay at their prior,
+    so the calibrated base frame is fixed only up to them. An
+    unknown tool point is a marker: the point put on the target is the marker, and the
+    tool's rotation about it is not identified. Empty for a known frame and tool.
+
+    Args:
+        parameterization: the calibrated model (its ``measurement_frame``, ``tool_point``).
+    """
+    notes = []
+    if parameterization.measurement_frame == "unknown":
+        notes.append(
+            "the calibration's measurement frame was unknown: its base frame is fixed only up to "
+            "the part of joint 1's placement the data cannot tell from the frame's (the rotation "
+            "about joint 1's axis and the shift along it; with the complete model, more), so a "
+            "target given in the base frame is reached up to that; calibrate with a known frame "
+            "(--measurement-frame known) to compensate in the base frame"
+        )
+    if parameterization.tool_point == "unknown":
+        notes.append(
+            "the calibration's tool point was unknown: the point put on the target is the fitted "
+            "marker, not the tool frame's origin, and the tool's rotation about it is not identified"
+        )
+    return notes
 
 
 def model_from_description(
