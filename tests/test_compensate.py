@@ -135,3 +135,32 @@ def test_wrapping_keeps_the_seed_branch_on_two_pi_joints(robot):
     np.testing.assert_allclose(wrap_near(q, seed, low, high), seed + 0.01, atol=1e-12)
     beyond = np.array([0.0, 0.0, 3.2, 0.0, 0.0, 0.0])  # elbow limited to ±π: wrapped inside
     assert -np.pi <= wrap_near(beyond, np.zeros(6), low, high)[2] <= np.pi
+
+
+@pytest.mark.parametrize("unknown", [False, True])
+def test_compensating_with_an_unknown_frame_and_tool_warns(robot, tmp_path, capsys, unknown):
+    import json
+
+    from helpers import simulate
+
+    from study.calibration import CalibrationSettings, calibrate
+    from study.cli import main
+    from study.export import output_folder, write_calibration
+    from study.models import build_model
+
+    measurements, _, _ = simulate(robot, poses=30, noise_m=2e-5, seed=31)
+    how = ("unknown", "unknown") if unknown else ("known", "known")
+    model = build_model(robot, measurements, "dh", *how)
+    result = calibrate(robot, measurements, CalibrationSettings(method="lm"), model, False)
+    with output_folder(tmp_path / "cal") as folder:
+        report = write_calibration(folder, robot, measurements, result)
+    capsys.readouterr()
+    target = ",".join(str(v) for v in TARGETS_M["A"])
+    assert main(["compensate", "--calibration", str(tmp_path / "cal"), "--target", target]) == 0
+    out, err = capsys.readouterr()
+    warnings = [line for line in err.splitlines() if line.startswith("study compensate: warning:")]
+    notes = json.loads(out)["notes"]
+    assert len(warnings) == len(notes) == (2 if unknown else 0)
+    assert all(note in report["notes"] for note in notes)
+    if unknown:
+        assert "joint 1" in notes[0] and "marker" in notes[1]

@@ -140,3 +140,33 @@ def test_limits_and_bad_input():
         least_squares(lambda x: np.array([np.nan]), lambda x: np.ones((1, 1)), np.zeros(1))
     with pytest.raises(ValueError, match="loss 'cauchy'"):
         least_squares(residual, jacobian, np.zeros(2), loss="cauchy")
+
+
+def test_one_scale_per_residual_is_the_minimiser_of_its_cost():
+    """f_scale per residual: ½ Σ c_i² ρ(r_i² / c_i²), against SciPy's BFGS on that cost."""
+    t = np.linspace(0.0, 2.0, 40)
+    rng = np.random.default_rng(3)
+    y = 2.0 * np.exp(-1.5 * t) + rng.normal(0.0, 0.01, t.size)
+    y[[5, 17, 30]] += 0.5  # gross errors
+    scales = np.where(np.arange(t.size) % 2 == 0, 0.02, 0.2)  # two kinds of residual
+
+    def residual(x):
+        return x[0] * np.exp(-x[1] * t) - y
+
+    def jacobian(x):
+        e = np.exp(-x[1] * t)
+        return np.stack([e, -x[0] * t * e], axis=1)
+
+    def cost(x):
+        z = residual(x) ** 2 / scales**2
+        return 0.5 * np.sum(scales**2 * 2.0 * (np.sqrt(1.0 + z) - 1.0))
+
+    ours = least_squares(residual, jacobian, np.array([1.0, 1.0]), loss="soft_l1", f_scale=scales)
+    reference = scipy.optimize.minimize(cost, np.array([1.0, 1.0]), method="BFGS", tol=1e-14)
+    np.testing.assert_allclose(ours.x, reference.x, rtol=1e-6)
+    assert ours.cost == pytest.approx(cost(ours.x), rel=1e-12)
+    same = least_squares(residual, jacobian, np.array([1.0, 1.0]), loss="soft_l1", f_scale=0.2)
+    every = least_squares(
+        residual, jacobian, np.array([1.0, 1.0]), loss="soft_l1", f_scale=np.full(t.size, 0.2)
+    )
+    np.testing.assert_allclose(every.x, same.x, rtol=1e-12)

@@ -154,7 +154,7 @@ def _robust_cost(
         rho, d1, curvature = _loss(loss, r * r / c2)
         if np.ndim(c2):
             return r, 0.5 * float(np.sum(c2 * rho)), (d1, curvature)
-        return r, 0.5 * c2 * float(np.sum(rho)), (d1, curvature)
+        return r, 0.5 * float(c2) * float(np.sum(rho)), (d1, curvature)
 
     return evaluate
 

@@ -86,7 +86,10 @@ def wrap_near(
     that one is inside.
 
     Args:
-        q, reference, low, high: shape (6,), rad.
+        q: shape (6,), the solution, rad.
+        reference: shape (6,), the seed whose branch is kept, rad.
+        low: shape (6,), the lower joint limits, rad.
+        high: shape (6,), the upper joint limits, rad.
     """
     near = reference + np.mod(q - reference + np.pi, 2 * np.pi) - np.pi
     for shift in (2 * np.pi, -2 * np.pi):
@@ -161,6 +164,7 @@ def compensate(
         x: its identified parameters (n,).
         tool_in_base: (4, 4) the commanded tool pose, m, base frame.
         strategy: ``"ik"`` or ``"first-order"``.
+        label: names the target in an error message.
 
     Returns:
         q, shape (6,), rad.

@@ -104,8 +104,8 @@ def frame_notes(parameterization: Any) -> list[str]:
 
     An unknown measurement frame is fitted together with the arm, and the data cannot
     tell its rotation about (and shift along) joint 1's axis from joint 1's own offsets
-    (with the complete model, more of joint 1's placement): those stay at their prior,
-    so the calibrated base frame is fixed only up to them. An
+    (with the complete model, more of joint 1's placement): those rest on their nominal
+    (prior) value, so the calibrated base frame is fixed only up to joint 1's true error. An
     unknown tool point is a marker: the point put on the target is the marker, and the
     tool's rotation about it is not identified. Empty for a known frame and tool.
 
@@ -115,10 +115,10 @@ def frame_notes(parameterization: Any) -> list[str]:
     notes = []
     if parameterization.measurement_frame == "unknown":
         notes.append(
-            "the calibration's measurement frame was unknown: its base frame is fixed only up to "
-            "the part of joint 1's placement the data cannot tell from the frame's (the rotation "
-            "about joint 1's axis and the shift along it; with the complete model, more), so a "
-            "target given in the base frame is reached up to that; calibrate with a known frame "
+            "the calibration's measurement frame was unknown: the data cannot tell the frame's "
+            "rotation about joint 1's axis (and shift along it) from joint 1's own zero, so the "
+            "base frame rests there on the nominal joint 1, and a target given in the base frame "
+            "is reached only up to joint 1's true zero error; calibrate with a known frame "
             "(--measurement-frame known) to compensate in the base frame"
         )
     if parameterization.tool_point == "unknown":
