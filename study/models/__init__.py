@@ -24,7 +24,7 @@ from ._parameterization import (
     kabsch,
 )
 from ._protocol import MEMBERS, AtPoses, KinematicModel
-from ._registry import CANDIDATES, build_model, model_from_description
+from ._registry import CANDIDATES, build_model, frame_notes, model_from_description
 from ._serial_model import MAP_UNIT, SerialParameterization, build_serial_model
 from ._serial_registry import (
     MAP_SCALES,
@@ -61,6 +61,7 @@ __all__ = [
     "build_serial_model",
     "first_order_check",
     "frame_and_tool_only",
+    "frame_notes",
     "kabsch",
     "linearisation_check",
     "measured_points_by_pinocchio",
