@@ -433,3 +433,37 @@ def test_outliers_are_judged_per_residual_kind_with_orientations(robot):
     result = calibrate(robot, data, lm(orientation_weight_mm_per_deg=1.0), model=model)
     assert sorted(result.outlier_rows) == data.rows[:6].tolist()
     assert result.lm["robust_scale_rotation_mm"] < 0.1 * result.lm["robust_scale_mm"]
+
+
+def _half_turn_cell(robot, seed):
+    """Measurements of a UR5 whose joint-1 zero is off by 180° (a motor re-zeroed wrong)."""
+    from study.kinematics import DHOffsets
+    from study.simulation import MeasuringDevice, TrueRobot
+
+    vector = np.zeros(24)
+    vector[12] = math.pi  # d_theta_rad[0]
+    offsets = DHOffsets.from_vector(vector)
+    truth = TrueRobot(robot, robot.model_with_offsets(offsets), "joint 1 off by 180°", offsets)
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(50, rng)
+    positions, _, _ = MeasuringDevice(noise_m=NOISE_M).measure(truth.tool_pose(q), rng)
+    return Measurements.from_arrays(q, positions), truth
+
+
+def test_the_ga_finds_the_half_turn_that_least_squares_from_nominal_misses(robot):
+    """The GA's job in ga+lm (benchmarks/bench_basin.py): a joint zero off by 180°.
+
+    Least squares from nominal sits on the saddle of the half turn and stays there for
+    some draws; the GA, searching joint zeros over ±π, hands it the right basin.
+    """
+    lm_ratios, ga_lm_ratios = [], []
+    for seed in range(3):
+        data, truth = _half_turn_cell(robot, seed)
+        model = build_model(robot, data, "complete")
+        for method, ratios in (("lm", lm_ratios), ("ga+lm", ga_lm_ratios)):
+            settings = CalibrationSettings(method=method, loss="linear", seed=seed)
+            result = calibrate(robot, data, settings, model=model, progress=False)
+            floor = floor_mm(int(result.identified.sum()), 50)
+            ratios.append(fresh_rms_mm(robot, truth, result) / floor)
+    assert max(lm_ratios) > 100, lm_ratios  # the case is hard: lm from nominal fails in one
+    assert max(ga_lm_ratios) <= CONVERGED_RATIO, ga_lm_ratios

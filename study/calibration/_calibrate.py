@@ -17,7 +17,9 @@ while the fit looks good.
 from __future__ import annotations
 
 import math
+import re
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -92,6 +94,30 @@ def _prepare(
     return report, effective_sigma(jacobian_at_zero, report.identifiable, prior)
 
 
+#: Parameters whose error can be a large angle: a joint's zero (a motor swapped and
+#: re-zeroed wrong) and the tracker frame's rotation. Least squares from nominal cannot
+#: leave a wrong half-turn of these (``benchmarks/bench_basin.py``: it fails at 180°), so
+#: the GA of ``ga+lm`` searches them over ±π; the others over ±bound prior sigmas.
+GLOBAL_ANGLE = re.compile(r"^(d_theta_rad\[\d+\]|joint\d+_rz_rad|frame_r[xyz]_rad)$")
+
+
+def search_sigma(names: Sequence[str], sigma: np.ndarray, bound: float) -> np.ndarray:
+    """The GA's search sigmas (n,): ``sigma``, widened to π/bound on the global angles.
+
+    Args:
+        names: the model's parameter names.
+        sigma: shape (n,), the prior sigmas of the fitted parameters (SI units).
+        bound: the GA's box half-width in sigmas.
+
+    Returns:
+        Shape (n,): the box is then ±π on :data:`GLOBAL_ANGLE` parameters.
+    """
+    wide = np.array([bool(GLOBAL_ANGLE.match(name)) for name in names])
+    out = sigma.copy()
+    out[wide] = np.maximum(sigma[wide], math.pi / bound)
+    return out
+
+
 def _ga_stage(
     fit_model: Any,
     q: np.ndarray,
@@ -101,16 +127,25 @@ def _ga_stage(
     index: np.ndarray,
     progress: bool,
 ) -> tuple[np.ndarray, GAResult]:
-    """The GA on a seeded subset of the training poses: ``(x, result)``."""
+    """The GA on a seeded subset of the training poses: ``(x, result)``.
+
+    With ``ga+lm`` it searches the global angles over ±π (:func:`search_sigma`), the
+    nominal robot seeded into its first generation; ``ga`` alone is the paper's search,
+    ±bound prior sigmas around nominal.
+    """
     rng = np.random.default_rng(settings.seed)
     subset = np.sort(rng.choice(len(q), size=min(settings.ga_poses, len(q)), replace=False))
     ga_settings = replace(settings.ga, seed=settings.seed)
-    if settings.method == "ga+lm" and ga_settings.threshold == 0 and settings.fitness == "absolute":
-        ga_settings = replace(ga_settings, threshold=settings.basin_mm)
-    if settings.method == "ga+lm" and ga_settings.stall == 0:
-        ga_settings = replace(ga_settings, stall=GA_LM_STALL)
+    initial = None
+    if settings.method == "ga+lm":
+        sigma = search_sigma(fit_model.names, sigma, ga_settings.bound)
+        initial = np.zeros(len(index))
+        if ga_settings.threshold == 0 and settings.fitness == "absolute":
+            ga_settings = replace(ga_settings, threshold=settings.basin_mm)
+        if ga_settings.stall == 0:
+            ga_settings = replace(ga_settings, stall=GA_LM_STALL)
     fitness = _fitness_function(fit_model, q[subset], targets[subset], settings, sigma, index)
-    result = run_ga(fitness, len(index), ga_settings, progress=progress)
+    result = run_ga(fitness, len(index), ga_settings, initial=initial, progress=progress)
     x = np.zeros(fit_model.n)
     x[index] = result.best * sigma[index]
     return x, result
@@ -161,6 +196,30 @@ def _residual_table(
             "after": error_stats_mm(model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))),
         }
     return residuals
+
+
+def _lm_from(
+    fit_model: Any,
+    q: np.ndarray,
+    targets: np.ndarray,
+    x: np.ndarray,
+    report: IdentifiabilityReport,
+    sigma: np.ndarray,
+    settings: CalibrationSettings,
+    rows: np.ndarray,
+) -> tuple[StageFit, IdentifiabilityReport]:
+    """Least squares from the GA's best ``x``; for ``ga+lm`` also from nominal, the lower wins.
+
+    Starting from nominal as well costs one more least-squares stage and makes ``ga+lm``
+    never worse than ``lm``: the GA's start is kept only if its fit ends with the lower
+    residual noise.
+    """
+    stage = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows)
+    if settings.method == "ga+lm" and np.any(x):
+        plain = _lm_refined(fit_model, q, targets, np.zeros(x.size), report, sigma, settings, rows)
+        if plain[0].noise < stage[0].noise:
+            return plain
+    return stage
 
 
 def _result(
@@ -246,8 +305,9 @@ def calibrate(
         timing["ga_s"] = time.perf_counter() - clock
     if "lm" in settings.method:
         clock = time.perf_counter()
-        rows = measurements.rows[train]
-        stage, report = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows)
+        stage, report = _lm_from(
+            fit_model, q, targets, x, report, sigma, settings, measurements.rows[train]
+        )
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measurements.positions_m[train]).ravel()
