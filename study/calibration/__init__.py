@@ -41,8 +41,22 @@ from ._stats import (
     parameter_std,
     rms_standard_error,
 )
+from ._uncertainty import (
+    CHI2_95_3DOF,
+    axis_sigma_mm,
+    ellipsoid_axes,
+    point_covariance,
+    sigma_mm,
+    sigma_mm_from_covariance,
+)
 
 __all__ = [
+    "CHI2_95_3DOF",
+    "axis_sigma_mm",
+    "ellipsoid_axes",
+    "point_covariance",
+    "sigma_mm",
+    "sigma_mm_from_covariance",
     "COVARIANCE_RCOND",
     "CALIBRATION_KEYS",
     "GA_KEYS",

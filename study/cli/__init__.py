@@ -6,6 +6,7 @@ from ._check import run as cmd_check
 from ._compensate import run as cmd_compensate
 from ._main import build_parser, main
 from ._parser import OneLineParser
+from ._plan import run as cmd_plan
 from ._predict import run as cmd_predict
 from ._run import run as cmd_run
 from ._simulate import run as cmd_simulate
@@ -18,6 +19,7 @@ __all__ = [
     "cmd_calibrate",
     "cmd_check",
     "cmd_compensate",
+    "cmd_plan",
     "cmd_predict",
     "cmd_run",
     "cmd_simulate",

@@ -68,12 +68,26 @@ def _target_pose(args: argparse.Namespace, reach_m: float) -> tuple[np.ndarray, 
     return pose, rpy
 
 
+def _sigma(model, x, covariance, q: np.ndarray) -> dict:
+    """The predicted uncertainty at the compensated pose: σ and its axes in mm (None: no covariance)."""
+    if covariance is None:
+        return {"predicted_sigma_mm": None, "predicted_sigma_axes_mm": None}
+    from study.calibration import axis_sigma_mm, point_covariance, sigma_mm_from_covariance
+
+    point = point_covariance(model, x, covariance, q)
+    return {
+        "predicted_sigma_mm": float(sigma_mm_from_covariance(point)[0]),
+        "predicted_sigma_axes_mm": axis_sigma_mm(point)[0].tolist(),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve the nominal and the compensated joint angles; print them as JSON."""
     from study.compensation import compensate, solve_ik
-    from study.export import load_calibration
+    from study.export import load_calibration, load_covariance
 
     robot, model, x = load_calibration(args.calibration)
+    covariance = load_covariance(args.calibration, model.names)
     pose, rpy = _target_pose(args, robot.reach_m)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     q_nominal = solve_ik(robot, robot.model, pose, label=label)
@@ -87,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,
+                **_sigma(model, x, covariance, q_calibrated),
             },
             indent=2,
         )

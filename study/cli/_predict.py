@@ -20,15 +20,32 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--mapping", help="column mapping, as for 'study calibrate'")
     p.add_argument(
-        "--out", required=True, help="the CSV to write: line, predicted x,y,z (m), error_mm"
+        "--out",
+        required=True,
+        help="the CSV to write: line, predicted x,y,z (m), error_mm, and the predicted "
+        "uncertainty sigma_mm, sx_mm, sy_mm, sz_mm (when the folder has covariance.json)",
     )
     add_force(p, "file")
     p.set_defaults(func=run)
     return p
 
 
+def _sigma_columns(folder, model, x, q) -> tuple[list[str], np.ndarray | None]:
+    """The predicted-uncertainty columns' names and values (N, 4), mm, or none for old folders."""
+    from study.calibration import axis_sigma_mm, point_covariance, sigma_mm_from_covariance
+    from study.export import COVARIANCE_FILE, load_covariance
+
+    covariance = load_covariance(folder, model.names)
+    if covariance is None:
+        print(f"note: {folder} has no {COVARIANCE_FILE} (an older calibration): no sigma columns")
+        return [], None
+    point = point_covariance(model, x, covariance, q)
+    values = np.column_stack([sigma_mm_from_covariance(point), axis_sigma_mm(point)])
+    return ["sigma_mm", "sx_mm", "sy_mm", "sz_mm"], values
+
+
 def run(args: argparse.Namespace) -> int:
-    """Predict each row's point, write ``line,x,y,z,error_mm`` atomically, print the RMS."""
+    """Predict each row's point, write ``line,x,y,z,error_mm[,sigma_mm,..]`` atomically, print the RMS."""
     from study.export import load_calibration, output_file
     from study.measurements import read_measurements
 
@@ -39,12 +56,17 @@ def run(args: argparse.Namespace) -> int:
     )
     predicted = model.positions(measurements.q, x)
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
+    names, sigma = _sigma_columns(args.calibration, model, x, measurements.q)
     with output_file(args.out, args.force) as temporary:
-        lines = ["line,x,y,z,error_mm"]
-        for row, p, e in zip(measurements.rows, predicted, error_mm, strict=True):
-            lines.append(",".join([str(int(row)), *(repr(float(v)) for v in p), repr(float(e))]))
+        lines = [",".join(["line", "x", "y", "z", "error_mm", *names])]
+        for i, (row, p, e) in enumerate(zip(measurements.rows, predicted, error_mm, strict=True)):
+            cells = [str(int(row)), *(repr(float(v)) for v in p), repr(float(e))]
+            cells += [] if sigma is None else [repr(float(v)) for v in sigma[i]]
+            lines.append(",".join(cells))
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    summary = "" if sigma is None else f", predicted sigma RMS {np.sqrt(np.mean(sigma[:, 0] ** 2)):.4f} mm"
     print(
-        f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, max {error_mm.max():.4f} mm"
+        f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, "
+        f"max {error_mm.max():.4f} mm{summary}"
     )
     return 0

@@ -10,6 +10,7 @@ from ._atomic import (
     save_figure,
     write_json,
 )
+from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
 from ._report import (
     LINEARISATION_POSES,
@@ -43,6 +44,7 @@ from ._urexport import (
 
 __all__ = [
     "AXES",
+    "COVARIANCE_FILE",
     "DEFAULT_KINEMATICS",
     "HASH_DIGITS_MODULUS",
     "LINEARISATION_POSES",
@@ -60,6 +62,7 @@ __all__ = [
     "interrupt_requested",
     "kinematics_from_links",
     "load_calibration",
+    "load_covariance",
     "markdown",
     "note_interrupt",
     "output_file",
@@ -75,6 +78,7 @@ __all__ = [
     "ur_kinematics",
     "verdict",
     "write_calibration",
+    "write_covariance",
     "write_json",
     "write_measurements",
 ]

@@ -1,7 +1,8 @@
 """What a calibration writes: parameters, an honest report, a calibrated URDF, plots.
 
 Files (see ``docs/cli.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
-``report.json`` (same seed, same bytes), ``timing.json`` (wall times, kept apart),
+``covariance.json`` (the parameters' covariance, :mod:`._covariance`), ``report.json``
+(same seed, same bytes), ``timing.json`` (wall times, kept apart),
 ``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran).
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 from study.models import linearisation_check
 
 from ._atomic import clean, write_json
+from ._covariance import write_covariance
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
 
@@ -202,7 +204,7 @@ def write_calibration(
 
 
 def _write_parameters(folder: Path, robot, result) -> None:
-    """parameters.json and .csv, timing.json and measurement_frame.json."""
+    """parameters.json and .csv, covariance.json, timing.json and measurement_frame.json."""
     model = result.model
     write_json(
         folder / "parameters.json",
@@ -215,6 +217,7 @@ def _write_parameters(folder: Path, robot, result) -> None:
         },
     )
     (folder / "parameters.csv").write_text(parameters_csv(result), encoding="utf-8")
+    write_covariance(folder, model.names, result.covariance, result.noise_mm)
     write_json(folder / "timing.json", {k: round(v, 6) for k, v in result.timing_s.items()})
     write_json(
         folder / "measurement_frame.json",

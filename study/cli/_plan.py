@@ -1,0 +1,160 @@
+"""``study plan``: N feasible poses chosen for the accuracy they buy at the targets.
+
+Writes ``plan.csv`` (``q1..q6`` in rad, in measuring order), ``plan.json`` beside it
+(each method's criteria and predicted σ per target, the Pareto front) and
+``plan_front.png`` (the GA's front of predicted accuracy against measuring time).
+"""
+
+from __future__ import annotations
+
+import argparse
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from ._parser import add_force, add_robot, floats, floats_type, positive_int
+
+
+def named_point(text: str) -> tuple[str, np.ndarray]:
+    """An argparse type: ``NAME=x,y,z`` (mm), e.g. ``A=515.5,0,132.5``."""
+    name, sep, xyz = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=x,y,z (mm), found {text!r}")
+    return name.strip(), floats(xyz, 3, f"--targets-mm {name.strip()}")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Declare ``study plan`` and its options."""
+    from study.planning import CRITERIA
+
+    p = subparsers.add_parser(
+        "plan", help="choose N feasible poses to measure, for the accuracy at the targets"
+    )
+    add_robot(p)
+    p.add_argument("--poses", type=positive_int, required=True, help="poses to measure, N")
+    p.add_argument("--out", required=True, help="plan.csv to write (plan.json, plan_front.png beside it)")
+    p.add_argument(
+        "--targets-mm",
+        type=named_point,
+        action="append",
+        help="NAME=x,y,z: a target in the base frame, mm, tool pointing down; repeat for "
+        "several (default: the paper's A=515.5,0,132.5 and B=432.3,256.7,132.5)",
+    )
+    p.add_argument(
+        "--criterion",
+        choices=CRITERIA,
+        default="targets",
+        help="targets: predicted RMS error at the targets (default); d-optimal; o1, o3: "
+        "Sun & Hollerbach's observability indices",
+    )
+    p.add_argument(
+        "--model", choices=("complete", "dh"), default="complete", help="the model to be fitted"
+    )
+    p.add_argument(
+        "--candidates",
+        type=positive_int,
+        default=5000,
+        help="feasible candidates drawn to choose from (default 5000)",
+    )
+    p.add_argument(
+        "--tracker-m",
+        type=floats_type(3, "--tracker-m"),
+        help="x,y,z of the tracker in the base frame, m: also test the line of sight and "
+        "the marker's incidence (default: no tracker tests)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seeds candidates, baseline and GA")
+    add_force(p, "plan")
+    p.set_defaults(func=run)
+    return p
+
+
+def _targets_m(args: argparse.Namespace) -> dict | None:
+    """The targets (name -> (3,) m), None for the default; a repeated name is an error."""
+    from study.errors import ConfigError
+
+    if not args.targets_mm:
+        return None
+    out = {}
+    for name, xyz_mm in args.targets_mm:
+        if name in out:
+            raise ConfigError(f"--targets-mm {name}: given twice; expected distinct names")
+        out[name] = tuple(float(v) * 1e-3 for v in xyz_mm)
+    return out
+
+
+def _paths(args: argparse.Namespace) -> tuple[Path, Path, Path]:
+    """plan.csv, plan.json and plan_front.png; refused before any work if one exists."""
+    from study.errors import OutputError
+
+    csv_path = Path(args.out)
+    paths = (
+        csv_path,
+        csv_path.with_suffix(".json"),
+        csv_path.with_name(csv_path.stem + "_front.png"),
+    )
+    if csv_path.suffix != ".csv":
+        raise OutputError(f"--out {csv_path}: expected a .csv file name")
+    for path in paths:
+        if path.exists() and not args.force:
+            raise OutputError(f"{path}: exists already; pass --force to replace it")
+    return paths
+
+
+def _write(paths, result) -> None:
+    """The three files, each atomically (all three only once the plan is made)."""
+    from study.export import output_file, write_json
+    from study.planning import criterion_key, plan_csv, plan_summary
+    from study.viz import plan_plot
+
+    key = criterion_key(result.criterion)
+    methods = {m: (v[key], v["path_rad"]) for m, v in result.methods.items()}
+    figure = plan_plot(result.front_value, result.front_path_rad, methods, key)
+    with ExitStack() as stack:
+        csv_tmp, json_tmp, png_tmp = (
+            stack.enter_context(output_file(path, True)) for path in paths
+        )
+        Path(csv_tmp).write_text(plan_csv(result.q), encoding="utf-8")
+        write_json(Path(json_tmp), plan_summary(result))
+        # as study.export.save_figure, the format named (the temporary name has no suffix)
+        figure.savefig(png_tmp, format="png", dpi=100, metadata={"Software": None})
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan the poses, write the three files, print each method's figures."""
+    from study.errors import ConfigError
+    from study.kinematics import load_robot
+    from study.planning import criterion_key, plan
+
+    paths = _paths(args)
+    targets = _targets_m(args)
+    if args.poses > args.candidates:
+        raise ConfigError(f"--poses {args.poses}: expected at most --candidates {args.candidates}")
+    robot = load_robot(args.robot)
+    try:
+        result = plan(
+            robot,
+            args.poses,
+            targets_m=targets,
+            criterion=args.criterion,
+            model=args.model,
+            candidates=args.candidates,
+            tracker_m=args.tracker_m,
+            seed=args.seed,
+        )
+    except ConfigError as error:  # the planner names its argument; name the option
+        text = str(error)
+        raise ConfigError(f"--{text}" if text.startswith("poses ") else text) from None
+    _write(paths, result)
+    key = criterion_key(args.criterion)
+    print(
+        f"wrote {paths[0]}: {len(result.q)} feasible poses chosen from {result.candidates} "
+        f"({result.rank} parameters identifiable), {paths[1].name}, {paths[2].name}"
+    )
+    for name, values in result.methods.items():
+        sigma = ", ".join(f"{k} {v:.4f}" for k, v in values["sigma_mm"].items())
+        print(
+            f"  {name:>15}: {key} {values[key]:.4g}; predicted sigma {sigma} mm; "
+            f"path {values['path_rad']:.1f} rad"
+        )
+    return 0
