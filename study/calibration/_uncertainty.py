@@ -35,7 +35,9 @@ import numpy as np
 CHI2_95_3DOF = 7.814727903251178
 
 
-def point_covariance(model: Any, x: np.ndarray, covariance: np.ndarray, q: np.ndarray) -> np.ndarray:
+def point_covariance(
+    model: Any, x: np.ndarray, covariance: np.ndarray, q: np.ndarray
+) -> np.ndarray:
     """The covariance of the positions a fit predicts at poses q, J·C·Jᵀ.
 
     Args:

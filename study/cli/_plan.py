@@ -33,7 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_robot(p)
     p.add_argument("--poses", type=positive_int, required=True, help="poses to measure, N")
-    p.add_argument("--out", required=True, help="plan.csv to write (plan.json, plan_front.png beside it)")
+    p.add_argument(
+        "--out", required=True, help="plan.csv to write (plan.json, plan_front.png beside it)"
+    )
     p.add_argument(
         "--targets-mm",
         type=named_point,

@@ -64,7 +64,11 @@ def run(args: argparse.Namespace) -> int:
             cells += [] if sigma is None else [repr(float(v)) for v in sigma[i]]
             lines.append(",".join(cells))
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    summary = "" if sigma is None else f", predicted sigma RMS {np.sqrt(np.mean(sigma[:, 0] ** 2)):.4f} mm"
+    summary = (
+        ""
+        if sigma is None
+        else f", predicted sigma RMS {np.sqrt(np.mean(sigma[:, 0] ** 2)):.4f} mm"
+    )
     print(
         f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, "
         f"max {error_mm.max():.4f} mm{summary}"

@@ -25,7 +25,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory-like:seed=1: one robot whatever --seed)",
     )
     p.add_argument(
-        "--poses", type=positive_int, default=50, help="measured configurations (default 50)"
+        "--poses",
+        type=positive_int,
+        help="measured configurations, drawn feasible: in the joint limits, no self-collision, "
+        "5 cm above the mounting plane (default 50)",
+    )
+    p.add_argument(
+        "--poses-from",
+        help="measure at these poses instead: a plan.csv (header q1..q6, rad) from 'study plan'",
     )
     p.add_argument(
         "--noise-mm",
@@ -78,8 +85,30 @@ def _measured_frame(args: argparse.Namespace, tool_in_base: np.ndarray) -> np.nd
     return tool_in_base
 
 
+def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndarray:
+    """The configurations to measure (N, 6), rad: feasible draws, or a plan's rows."""
+    from study.errors import ConfigError, MeasurementError
+    from study.kinematics import sample_feasible
+
+    if args.poses_from is None:
+        return sample_feasible(robot, 50 if args.poses is None else args.poses, rng)
+    if args.poses is not None:
+        raise ConfigError("--poses and --poses-from: give one (the plan sets the poses)")
+    from study.planning import read_plan
+
+    q = read_plan(args.poses_from)
+    lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    outside = np.flatnonzero(np.any((q < lower) | (q > upper), axis=1))
+    if outside.size:
+        raise MeasurementError(
+            f"{args.poses_from} line {int(outside[0]) + 2}: joint angles outside the "
+            f"{robot.name}'s limits"
+        )
+    return q
+
+
 def run(args: argparse.Namespace) -> int:
-    """Measure a true robot at random poses with a noisy device; write the CSV atomically."""
+    """Measure a true robot at feasible (or planned) poses with a noisy device; write the CSV atomically."""
     from study.export import output_file, write_measurements
     from study.kinematics import load_robot
     from study.measurements import Measurements
@@ -88,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(3)]
     truth = make_truth(robot, args.truth, streams[0])
-    q = robot.sample_configurations(args.poses, streams[1])
+    q = _poses(args, robot, streams[1])
     device = MeasuringDevice(
         noise_m=args.noise_mm * 1e-3,
         orientation_noise_rad=np.deg2rad(args.orientation_noise_deg or 0.0),
@@ -106,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     with output_file(args.out, args.force) as temporary:
         write_measurements(temporary, Measurements.from_arrays(q, positions, quaternions))
     print(
-        f"wrote {args.out}: {args.poses} poses of {truth.description}, noise {args.noise_mm} mm"
+        f"wrote {args.out}: {len(q)} poses of {truth.description}, noise {args.noise_mm} mm"
         + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
     )
     return 0

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from study.calibration import GASettings
 from study.errors import ConfigError, StudyError
+from study.planning import CRITERIA
 from study.resources import configs_dir
 from study.validation import Field, check_value, type_ok, unknown_key
 
@@ -91,6 +92,16 @@ class ExperimentSection:
 
 
 @dataclass(frozen=True)
+class PlanSection:
+    """Planned poses (:func:`study.planning.plan`): ``enabled`` makes the study measure
+    ``[device] poses`` planned poses instead of random feasible ones, and report both."""
+
+    enabled: bool = False
+    criterion: str = "targets"
+    candidates: int = 5000
+
+
+@dataclass(frozen=True)
 class StudyConfig:
     """A whole study."""
 
@@ -103,6 +114,7 @@ class StudyConfig:
     calibration: CalibrationSection = field(default_factory=CalibrationSection)
     ga: GASection = field(default_factory=GASection)
     experiment: ExperimentSection = field(default_factory=ExperimentSection)
+    plan: PlanSection = field(default_factory=PlanSection)
     camera: dict | None = None
     source: str = ""
 
@@ -115,6 +127,7 @@ class StudyConfig:
 SECTIONS = {f.name: f.type for f in dataclasses.fields(StudyConfig)}
 _POSITIVE = {
     "poses",
+    "candidates",
     "population",
     "generations",
     "trials",
@@ -143,6 +156,7 @@ _CHOICES = {
     "fitness": ("absolute", "paper"),
     "loss": ("linear", "soft_l1", "huber"),
     "strategy": ("ik", "first-order"),
+    "criterion": CRITERIA,
 }
 _MINIMUM = {"population": 2}
 #: Beyond these the simulation and the fit overflow or stop meaning anything (1 m of noise, a 180° prior).
@@ -255,6 +269,12 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
             values[key] = value
     config = StudyConfig(**values, source=source)
     _check_targets(config.experiment.targets_mm, f"{source} [experiment]")
+    poses, candidates = config.device.poses, config.plan.candidates
+    if isinstance(poses, int) and isinstance(candidates, int) and candidates < poses:
+        raise ConfigError(
+            f"{source} [plan]: key 'candidates': {candidates} candidates cannot give the "
+            f"{poses} poses of [device]; expected at least {poses}"
+        )
     for model in config.calibration.compare_models:
         if model not in _CHOICES["model"]:
             raise ConfigError(

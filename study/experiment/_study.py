@@ -26,12 +26,14 @@ from study.calibration import (
 )
 from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
 from study.export import calibration_report, study_markdown, write_calibration, write_json
+from study.kinematics import sample_feasible
 from study.measurements import Measurements
 from study.models import build_model
 from study.simulation import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean  # noqa: F401
 from study.vision import vision_section
 
 from ._config import StudyConfig
+from ._planning import planned_poses, planning_section, predicted_sigma_mm
 
 PAPER_TABLE1 = {
     "calibrated": {"mean_mm": 0.8, "max_mm": 1.2},
@@ -59,19 +61,22 @@ class Study:
     """One run of the experiment; :meth:`run` returns the report and writes nothing."""
 
     def __init__(self, config: StudyConfig, progress: bool = True):
-        from study.kinematics import load_robot
+        from study.kinematics import FeasibilityChecker, load_robot
         from study.simulation import MeasuringDevice, make_truth
 
         self.config, self.progress = config, progress
-        streams = np.random.SeedSequence(config.seed).spawn(6)
+        streams = np.random.SeedSequence(config.seed).spawn(7)
         self.rng = dict(
             zip(
-                ("truth", "poses", "noise", "trials", "workspace", "vision"),
+                ("truth", "poses", "noise", "trials", "workspace", "vision", "baseline"),
                 map(np.random.default_rng, streams),
                 strict=True,
             )
         )
         self.robot = load_robot(config.robot)
+        #: Every pose the cell measures or evaluates is feasible (study.kinematics).
+        self.checker = FeasibilityChecker(self.robot)
+        self.plan = None
         self.truth = make_truth(self.robot, config.truth.spec, self.rng["truth"])
         d = config.device
         self.device = MeasuringDevice(
@@ -85,7 +90,13 @@ class Study:
         self.timing[label] = round(time.perf_counter() - start, 6)
 
     def measure(self):
-        q = self.robot.sample_configurations(self.config.device.poses, self.rng["poses"])
+        """The cell's measurements: at planned poses with [plan] enabled, else random feasible."""
+        if self.config.plan.enabled:
+            q, self.plan = planned_poses(self)
+        else:
+            q = sample_feasible(
+                self.robot, self.config.device.poses, self.rng["poses"], self.checker
+            )
         poses = self.truth.tool_pose(q)
         positions, _, outliers = self.device.measure(poses, self.rng["noise"])
         measured = Measurements.from_arrays(
@@ -145,8 +156,8 @@ class Study:
         return rows, iso, static
 
     def workspace(self, result):
-        q = self.robot.sample_configurations(
-            self.config.experiment.workspace_poses, self.rng["workspace"]
+        q = sample_feasible(
+            self.robot, self.config.experiment.workspace_poses, self.rng["workspace"], self.checker
         )
         true_positions = self.truth.tool_position(q)
         kinematic = self.robot.tool_position(q, model=result.model.pinocchio_model(result.x))
@@ -193,8 +204,8 @@ class Study:
             progress=False,
         )
         exact_static = self._static_mm(self.compensated(exact_result, config.experiment.strategy))
-        q_ref = self.robot.sample_configurations(
-            REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919)
+        q_ref = sample_feasible(
+            self.robot, REFERENCE_FIT_POSES, np.random.default_rng(config.seed + 7919), self.checker
         )
         sigma = result.model.prior_sigma(
             config.calibration.prior_length_mm * 1e-3,
@@ -235,7 +246,7 @@ class Study:
         from tqdm import tqdm
 
         config = self.config
-        steps = tqdm(total=6, desc=f"study {config.name}", disable=not self.progress, leave=False)
+        steps = tqdm(total=7, desc=f"study {config.name}", disable=not self.progress, leave=False)
         measured, exact, outliers = self._step(steps, "simulate_s", self.measure)
         result = self._step(
             steps, "calibrate_s", self.calibrate, measured, config.calibration.model
@@ -246,6 +257,11 @@ class Study:
             return commands, strategies, self.trials(commands)
 
         commands, strategies, (rows, iso, static) = self._step(steps, "compensate_s", compensation)
+        planning = self._step(
+            steps,
+            "planning_s",
+            lambda: self.plan and planning_section(self, self.plan, result, commands),
+        )
 
         def analysis():
             return self.workspace(result), self._error_budget(result, exact)
@@ -267,6 +283,8 @@ class Study:
             "comparison": comparison,
             "outliers": outliers,
             "vision": vision,
+            "planning": planning,
+            "predicted_sigma": predicted_sigma_mm(result, commands),
         }
         report = self._report(measured, result, parts)
         artefacts = {
@@ -298,8 +316,10 @@ class Study:
             "strategies": parts["strategies"],
             "error_budget": {
                 "note": "static_error_mm: calibrated model, no repeatability noise; noise_free_fit: the same poses measured "
-                "without noise (what the model structure leaves); repeatability_sigma_mm: per-axis sigma of the trials.",
+                "without noise (what the model structure leaves); predicted_sigma_mm: the fit's predicted uncertainty "
+                "there (its parameter covariance through the Jacobian); repeatability_sigma_mm: per-axis sigma of the trials.",
                 "static_error_mm": {n: static[n]["calibrated"] for n in static},
+                "predicted_sigma_mm": parts["predicted_sigma"],
                 "noise_free_fit_static_error_mm": parts["exact_static"],
                 "repeatability_sigma_mm": config.experiment.repeatability_mm / RP_PER_SIGMA,
             },
@@ -313,6 +333,7 @@ class Study:
             "identification": identification,
             "first_order_check": identification["first_order_check"],
             "vision": parts["vision"],
+            "planning": parts["planning"],
             "config": config.to_dict(),
         }
 

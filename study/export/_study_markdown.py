@@ -54,6 +54,7 @@ def study_markdown(report: dict) -> str:
         for model, v in per.items():
             lines.append(f"| {point} | {model} | {v['AP_mm']:.3f} | {v['RP_mm']:.3f} |")
     lines += _budget_lines(report)
+    lines += _planning_lines(report.get("planning"))
     lines += _vision_lines(report.get("vision"))
     lines += [
         "",
@@ -72,16 +73,20 @@ def _budget_lines(report: dict) -> list[str]:
     """Where the remaining error comes from: static error, noise-free fit, models, strategies."""
     budget = report["error_budget"]
     ws = report["workspace"]
+    sigma = budget.get("predicted_sigma_mm") or {}
     lines = [
         "",
         "## Where the remaining error comes from",
         "",
-        "- static error of the calibrated model at the targets (no repeatability): "
-        + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["static_error_mm"].items()),
+        "- static error of the calibrated model at the targets (no repeatability), beside the "
+        "fit's predicted uncertainty σ there: "
+        + ", ".join(
+            f"{k} {v:.4f} mm (σ {_mm(sigma.get(k))})" for k, v in budget["static_error_mm"].items()
+        ),
         "- the same fit on noise-free measurements (what the model structure leaves): "
         + ", ".join(f"{k} {v:.4f} mm" for k, v in budget["noise_free_fit_static_error_mm"].items()),
         f"- robot repeatability per trial: sigma {budget['repeatability_sigma_mm']:.4f} mm per axis",
-        f"- over {ws['poses']} random configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
+        f"- over {ws['poses']} random feasible configurations: RMS {ws['before']['rms_mm']:.3f} mm before, "
         f"{ws['after']['rms_mm']:.4f} mm after",
     ]
     for kind, c in report["model_comparison"].items():
@@ -95,6 +100,41 @@ def _budget_lines(report: dict) -> list[str]:
         f"- strategies `{gap['used']}` and `{gap['other']}` end up "
         + ", ".join(f"{k} {v:.4f} mm" for k, v in gap["gap_mm"].items())
         + " apart"
+    )
+    return lines
+
+
+def _mm(value) -> str:
+    """A figure in mm, or a dash where there is none."""
+    return "–" if value is None else f"{value:.4f} mm"
+
+
+def _planning_lines(planning: dict | None) -> list[str]:
+    """Planned beside random poses: predicted σ and measured static error at the targets."""
+    if not planning:
+        return []
+    lines = [
+        "",
+        f"## Planned poses ({planning['poses']} of {planning['candidates']} feasible candidates, "
+        f"criterion `{planning['criterion']}`) beside random feasible ones",
+        "",
+        "| poses | target | predicted σ (fit) | measured static error | first-order σ (plan) |",
+        "|---|---|---|---|---|",
+    ]
+    first = planning["first_order"]["methods"]
+    for label, method in (("planned", "ga"), ("random", "random")):
+        part = planning[label]
+        for name, error in part["static_error_mm"].items():
+            plan_sigma = first[method]["sigma_mm"].get(name)
+            lines.append(
+                f"| {label} | {name} | {_mm(part['predicted_sigma_mm'].get(name))} | "
+                f"{error:.4f} mm | {_mm(plan_sigma)} |"
+            )
+    lines.append("")
+    lines.append(
+        "First-order predicted RMS at the targets per method (nominal noise): "
+        + ", ".join(f"{m} {v['targets_mm']:.4f} mm" for m, v in first.items())
+        + " (random: the median of 21 draws)."
     )
     return lines
 

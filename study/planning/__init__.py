@@ -5,6 +5,7 @@ from ._ga import GAResult, GASettings, run_ga
 from ._greedy import costs_if_added, exchange, greedy, random_design
 from ._order import distances, measuring_order, nearest_neighbour, path_length, two_opt
 from ._plan import METHODS, Plan, criterion_key, plan
+from ._read import read_plan
 from ._write import plan_csv, plan_summary, write_plan
 
 __all__ = [
@@ -31,4 +32,5 @@ __all__ = [
     "exchange",
     "greedy",
     "random_design",
+    "read_plan",
 ]
