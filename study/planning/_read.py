@@ -1,4 +1,4 @@
-"""Reading a plan back: ``plan.csv``'s joint angles, strictly.
+r"""Reading a plan back: ``plan.csv``'s joint angles, strictly.
 
 The header must be exactly ``q1,q2,q3,q4,q5,q6`` and every row six finite numbers (rad);
 anything else is one :class:`study.errors.MeasurementError` naming the file and the line.
@@ -6,10 +6,10 @@ anything else is one :class:`study.errors.MeasurementError` naming the file and 
 Example:
     >>> import tempfile, pathlib
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "plan.csv"
-    >>> _ = path.write_text("q1,q2,q3,q4,q5,q6\\n0,-1.5,0,-1.5,0,0\\n")
+    >>> _ = path.write_text("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n")
     >>> read_plan(path).tolist()
     [[0.0, -1.5, 0.0, -1.5, 0.0, 0.0]]
-    >>> _ = path.write_text("q1,q2,q3,q4,q5,q6\\n0,-1.5,0,-1.5,0\\n")
+    >>> _ = path.write_text("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0\n")
     >>> read_plan(path)
     Traceback (most recent call last):
     ...

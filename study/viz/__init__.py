@@ -5,6 +5,7 @@ from ._framing import CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG, CAMERA_FOV_DEG
 from ._inputs import SceneFrame, SceneRobot, compensated_posture
 from ._legend import (
     AXIS_COLORS,
+    ELLIPSOID_COLOR,
     ERROR_COLOR,
     GRID_CELL_M,
     POINT_COLOR,
@@ -38,6 +39,7 @@ __all__ = [
     "DEMO_Q_A",
     "DEMO_Q_B",
     "DEMO_TARGETS_M",
+    "ELLIPSOID_COLOR",
     "ERROR_COLOR",
     "GRID_CELL_M",
     "HALO_M",

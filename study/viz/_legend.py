@@ -17,6 +17,7 @@ POSTURE_OPACITY = (1.0, 0.6)  # first posture opaque, the others slightly transp
 AXIS_COLORS = (0xE53935, 0x43A047, 0x1E88E5)  # x, y, z
 TARGET_COLOR = 0xFFC107
 ERROR_COLOR = 0xFF1493
+ELLIPSOID_COLOR = 0x00BCD4
 POINT_COLOR = (0.9, 0.9, 0.9)
 GRID_CELL_M = 0.1  # meshcat's grid (20 m, 40 cells) is scaled to cells of this size
 
@@ -67,6 +68,8 @@ def legend(
     errors_m: np.ndarray | None,
     magnify: float,
     n_points: int,
+    ellipsoid_m: np.ndarray | None = None,
+    ellipsoid_magnify: float = 1.0,
 ) -> str:
     """The legend: a ``<style>`` and a ``<div id="study-legend">``, labels HTML-escaped.
 
@@ -80,6 +83,8 @@ def legend(
         errors_m: the error of each target, shape (K,), m, or None.
         magnify: the factor the errors are drawn at.
         n_points: how many points the point cloud has.
+        ellipsoid_m: the largest semi-axis of each 95% ellipsoid drawn (K,), m, or None.
+        ellipsoid_magnify: the factor the ellipsoids are drawn at.
 
     Returns:
         HTML text, ending in a newline.
@@ -103,6 +108,10 @@ def legend(
         mm = errors_m * 1e3
         text = f"errors &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"
         rows.append(_swatch("bar", ERROR_COLOR, text))
+    if ellipsoid_m is not None and len(ellipsoid_m):
+        mm = ellipsoid_m * 1e3
+        text = f"95% ellipsoids &times;{ellipsoid_magnify:g} (largest semi-axis {mm.max():.3f} mm)"
+        rows.append(_swatch("dot", ELLIPSOID_COLOR, text))
     if n_points:
         rows.append(f'<div><span class="dot small"></span>{n_points} points</div>')
     hints = "drag: orbit &middot; right-drag: pan &middot; wheel: zoom"

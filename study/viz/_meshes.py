@@ -151,6 +151,23 @@ def spheres(centers: np.ndarray, radius: float):
     return merge([(pos + c, nrm, fac) for c in centers])
 
 
+def ellipsoids(centers: np.ndarray, radii: np.ndarray, axes: np.ndarray):
+    """An ellipsoid at each of ``centers`` (K, 3), as one mesh.
+
+    Args:
+        centers: shape (K, 3), m.
+        radii: shape (K, 3), the semi-axes, m (a zero one gives a flat disc).
+        axes: shape (K, 3, 3), columns the unit directions of the semi-axes.
+    """
+    pos, nrm, fac = sphere(1.0)
+    parts = []
+    for center, r, frame in zip(centers, radii, axes, strict=True):
+        stretch = frame * r  # columns scaled: x -> frame @ diag(r) @ x
+        inverse = frame / np.where(r > 0, r, 1e-12)  # normals: frame @ diag(1/r) @ n
+        parts.append((pos @ stretch.T + center, unit(nrm @ inverse.T), fac))
+    return merge(parts)
+
+
 def tube(start: np.ndarray, end: np.ndarray, radius: float, segments: int = 10):
     """An open cylinder from ``start`` to ``end``: ``(positions, normals, faces)``."""
     axis = end - start

@@ -17,7 +17,8 @@ What the page shows, as meshcat tree nodes (the tree is in the "Open Controls" p
   and translucent: concentric halos.
 * ``targets``: a sphere at each target; ``errors``: a tube from each target to
   ``target + magnify * (reached - target)`` ending in a small ball, the factor stated
-  in the legend ("errors x100").
+  in the legend ("errors x100"); ``ellipsoids``: optionally, each target's 95%
+  uncertainty ellipsoid (its predicted position covariance), magnified as stated.
   Frames, targets and errors are drawn over the robot (no depth test): they sit in
   or under the tool flange.
 * ``points``: an optional point cloud.
@@ -85,6 +86,7 @@ from ._framing import camera_script, frame_camera, scene_direction
 from ._inputs import SceneFrame, SceneRobot, check_points, check_postures, node_names, to_world
 from ._legend import (
     AXIS_COLORS,
+    ELLIPSOID_COLOR,
     ERROR_COLOR,
     GRID_CELL_M,
     POINT_COLOR,
@@ -92,7 +94,7 @@ from ._legend import (
     legend,
     posture_colors,
 )
-from ._meshes import ShadedMesh, arrows, overlay, spheres
+from ._meshes import ShadedMesh, arrows, ellipsoids, overlay, spheres
 from ._page import StaticWindow
 from ._robot import draw_robot, geometry_model
 
@@ -118,6 +120,8 @@ def write_scene(
     points_m: np.ndarray | None = None,
     point_colors: np.ndarray | None = None,
     title: str = "",
+    covariances_m2: np.ndarray | None = None,
+    ellipsoid_magnify: float | None = None,
 ) -> Path:
     """Write a self-contained HTML page showing the robot, tool frames, targets and errors.
 
@@ -136,6 +140,10 @@ def write_scene(
         points_m: an optional point cloud in the base frame, shape (N, 3), m.
         point_colors: RGB in [0, 1] of each point, shape (N, 3) (default light grey).
         title: a line at the top of the legend and the page's title.
+        covariances_m2: per target, the predicted covariance of its position (K, 3, 3),
+            base frame, m² (e.g. :func:`study.calibration.point_covariance`); each is
+            drawn as its 95% ellipsoid (semi-axes √(χ²₃(0.95)·λ)) about the target,
+            magnified by ``ellipsoid_magnify`` (default ``magnify``, stated in the legend).
 
     Returns:
         ``path``, as a :class:`~pathlib.Path`.
@@ -157,11 +165,15 @@ def write_scene(
     extent = [base_in_world[:3, 3], *_draw_postures(vis, robot, postures, palette)]
     origins = _draw_frames(vis, base_in_world, frames)
     targets_world, errors_m, drawn = _draw_targets(vis, base_in_world, targets, reached, magnify)
+    factor = magnify if ellipsoid_magnify is None else float(ellipsoid_magnify)
+    sizes = _draw_ellipsoids(vis, base_in_world, targets, covariances_m2, factor)
     extent += origins + drawn + _draw_points(vis, base_in_world, points, colors)
     toward = scene_direction(base_in_world, targets_world, origins)
     script = camera_script(vis, *frame_camera(np.array(extent), toward, base_in_world))
     n_targets, n_points = (0 if a is None else len(a) for a in (targets, points))
-    key = legend(title, postures, palette, frames, n_targets, errors_m, magnify, n_points)
+    key = legend(
+        title, postures, palette, frames, n_targets, errors_m, magnify, n_points, sizes, factor
+    )
     _save(path, _page(vis, title, key + script))
     return path
 
@@ -240,6 +252,32 @@ def _draw_targets(vis, base_in_world, targets, reached, magnify: float):
         )
         drawn += list(tips_world)
     return targets_world, errors_m, drawn
+
+
+def _draw_ellipsoids(vis, base_in_world, targets, covariances, factor: float):
+    """The 95% ellipsoids of the targets' covariances (K, 3, 3), m², magnified by ``factor``.
+
+    Returns:
+        The largest semi-axis of each (K,), m, unmagnified; None without covariances.
+
+    Raises:
+        ValueError: covariances without targets, of another shape, not finite, or a
+            factor that is not > 0.
+    """
+    if covariances is None:
+        return None
+    from study.calibration import ellipsoid_axes
+
+    covariances = np.asarray(covariances, dtype=float)
+    if targets is None or covariances.shape != (len(targets), 3, 3):
+        raise ValueError("covariances_m2: expected shape (K, 3, 3), one per target of targets_m")
+    if not (np.all(np.isfinite(covariances)) and np.isfinite(factor) and factor > 0):
+        raise ValueError("covariances_m2 must be finite and ellipsoid_magnify > 0")
+    radii, axes = ellipsoid_axes(covariances)
+    rotation = base_in_world[:3, :3]
+    mesh = ellipsoids(to_world(base_in_world, targets), factor * radii, rotation @ axes)
+    vis["ellipsoids"].set_object(ShadedMesh(*mesh), overlay(ELLIPSOID_COLOR, 0.45))
+    return radii.max(axis=1)
 
 
 def _draw_points(vis, base_in_world, points, colors) -> list[np.ndarray]:

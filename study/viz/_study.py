@@ -14,6 +14,9 @@ import numpy as np
 
 from ._plots import convergence_plot, offsets_plot, trials_plot, vision_plot, workspace_plot
 
+#: The calibrated model's 95% ellipsoids are some 0.02 mm across: drawn x1000 (2 cm).
+ELLIPSOID_MAGNIFY = 1000.0
+
 
 def study_scene(path: Path, study: Study, artefacts: dict) -> None:
     """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
@@ -38,6 +41,12 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         result.model.positions(measured.q, result.x) - measured.positions_m, axis=1
     )
     colors = colormaps["viridis"](residual / max(float(residual.max()), 1e-12))[:, :3]
+    covariances = None
+    if result.covariance is not None and np.all(np.isfinite(result.covariance)):
+        from study.calibration import point_covariance
+
+        q = np.array([c["calibrated"] for c in artefacts["commands"].values()])
+        covariances = point_covariance(result.model, result.x, result.covariance, q)
     write_scene(
         path,
         robot,
@@ -49,6 +58,8 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         points_m=measured.positions_m,
         point_colors=colors,
         title=f"study {study.config.name}: nominal-model errors; points by residual after (≤ {residual.max() * 1e3:.3f} mm)",
+        covariances_m2=covariances,
+        ellipsoid_magnify=ELLIPSOID_MAGNIFY,
     )
 
 
