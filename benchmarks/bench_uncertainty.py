@@ -14,6 +14,10 @@ the predicted covariance Σ = J·C·Jᵀ of :func:`study.calibration.point_covar
   (3-D: the chi-square with 3 dof; 0.9545 if the errors are Gaussian with covariance Σ);
 - the fraction with |e| ≤ 2σ (a looser, scalar reading).
 
+σ comes from the fit's estimated noise, with ν = 3N − p degrees of freedom (p = 25
+identified): then E[|e|²/σ²] = ν/(ν − 2) (1.016 at 50 poses, 1.111 at 15) and the 2σ
+fraction is F(3, ν) at 8.03/3 (0.950 at 50 poses, 0.925 at 15), which the lines print.
+
 Two designs: 50 random feasible poses (drawn afresh per seed), and the 15 poses
 ``study plan --poses 15`` chooses (fixed; only the noise changes). Held-out points:
 500 feasible poses (the workspace) and the targets A and B (tool down).
@@ -25,6 +29,7 @@ import argparse
 
 import numpy as np
 from scipy.stats import chi2
+from scipy.stats import f as f_dist
 
 from study import load_robot
 from study.calibration import CalibrationSettings, calibrate, point_covariance
@@ -38,31 +43,43 @@ NOISE_M = 2e-5
 TWO_SIGMA = chi2.cdf(4.0, 1)  # 0.9545: the 1-D ±2σ probability
 
 
-def one_seed(robot, model, truth, q, held, seed, loss):
-    """Per held-out point: |e|²/σ², eᵀΣ⁻¹e and |e|/σ, for one noise seed."""
+def one_seed(robot, model, truth, q, held_sets, seed, loss):
+    """Per held-out set: (|e|²/σ², eᵀΣ⁻¹e) per point, after one calibration; and its noise."""
     positions, _, _ = MeasuringDevice(noise_m=NOISE_M).measure(
         truth.tool_pose(q), np.random.default_rng(seed)
     )
     settings = CalibrationSettings(method="lm", loss=loss)
     result = calibrate(robot, Measurements.from_arrays(q, positions), settings, model, False)
-    error = model.positions(held, result.x) - truth.tool_position(held)
-    sigma2 = point_covariance(model, result.x, result.covariance, held)
-    trace = np.trace(sigma2, axis1=1, axis2=2)
-    mahalanobis = np.einsum("ni,nij,nj->n", error, np.linalg.pinv(sigma2, hermitian=True), error)
-    return np.sum(error**2, axis=1) / trace, mahalanobis, result.noise_mm
+    out = {}
+    for name, held in held_sets.items():
+        error = model.positions(held, result.x) - truth.tool_position(held)
+        sigma2 = point_covariance(model, result.x, result.covariance, held)
+        trace = np.trace(sigma2, axis1=1, axis2=2)
+        inverse = np.linalg.pinv(sigma2, hermitian=True)
+        out[name] = (
+            np.sum(error**2, axis=1) / trace,
+            np.einsum("ni,nij,nj->n", error, inverse, error),
+        )
+    return out, (result.noise_mm, 3 * len(q) - int(result.identified.sum()))
 
 
 def summary(label, ratios, mahalanobis, noise):
-    """One line: E[|e|²/σ²] (with its spread over seeds), the 2σ fractions, the noise estimate."""
+    """One line: E[|e|²/σ²] (with its spread over seeds), the 2σ fractions, the noise estimate.
+
+    With σ from the fit's estimated noise (ν = 3N − p degrees of freedom), E[|e|²/σ²] is
+    ν/(ν − 2), not 1, and eᵀΣ⁻¹e/3 follows F(3, ν): the "expect" figures say so.
+    """
     per_seed = np.array([r.mean() for r in ratios])
     r, m = np.concatenate(ratios), np.concatenate(mahalanobis)
+    dof = noise[0][1]
     inside = np.mean(m <= chi2.ppf(TWO_SIGMA, 3))
-    scalar = np.mean(r <= 4.0)
+    expected_inside = f_dist.cdf(chi2.ppf(TWO_SIGMA, 3) / 3, 3, dof)
     print(
-        f"{label:<34} E[|e|²/σ²] {r.mean():.3f} (seeds: median {np.median(per_seed):.3f}, "
-        f"5-95% {np.percentile(per_seed, 5):.2f}-{np.percentile(per_seed, 95):.2f}); "
-        f"in 2σ ellipsoid {inside:.3f} (expect {TWO_SIGMA:.3f}); |e|≤2σ {scalar:.3f}; "
-        f"noise est. {np.mean(noise) * 1e3:.1f} µm"
+        f"{label:<34} E[|e|²/σ²] {r.mean():.3f} (expect {dof / (dof - 2):.3f} for ν = {dof}; "
+        f"seeds: median {np.median(per_seed):.3f}, 5-95% {np.percentile(per_seed, 5):.2f}-"
+        f"{np.percentile(per_seed, 95):.2f}); in 2σ ellipsoid {inside:.3f} (expect "
+        f"{expected_inside:.3f}; {TWO_SIGMA:.3f} with σ known); |e|≤2σ {np.mean(r <= 4.0):.3f}; "
+        f"noise est. {np.mean([n for n, _ in noise]) * 1e3:.1f} µm"
     )
 
 
@@ -70,9 +87,8 @@ def run(robot, model, truth, design, held_sets, seeds, loss):
     """Collect the per-seed figures of one design (a function of the seed giving q)."""
     out = {name: ([], [], []) for name in held_sets}
     for seed in range(seeds):
-        q = design(seed)
-        for name, held in held_sets.items():
-            r, m, noise = one_seed(robot, model, truth, q, held, 1000 + seed, loss)
+        figures, noise = one_seed(robot, model, truth, design(seed), held_sets, 1000 + seed, loss)
+        for name, (r, m) in figures.items():
             for bucket, value in zip(out[name], (r, m, noise), strict=True):
                 bucket.append(value)
     return out

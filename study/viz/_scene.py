@@ -126,11 +126,9 @@ def write_scene(
     """Write a self-contained HTML page showing the robot, tool frames, targets and errors.
 
     Args:
-        path: the ``.html`` file to write (replaced atomically if it exists); its folder
-            must exist.
+        path: the ``.html`` file to write (atomically, replacing); its folder must exist.
         robot: a :class:`study.kinematics.Robot`; its URDF's collision meshes are drawn.
-        postures: the robot postures to draw, each its own tree node ``robots/<label>``;
-            the first opaque, the others slightly transparent.
+        postures: robot postures, nodes ``robots/<label>`` (the first opaque, others not).
         frames: tool frames to draw as RGB triads, nodes ``frames/<label>``.
         targets_m: target positions in the base frame, shape (K, 3), m.
         reached_m: the positions reached for each target, base frame, shape (K, 3), m;
@@ -140,17 +138,14 @@ def write_scene(
         points_m: an optional point cloud in the base frame, shape (N, 3), m.
         point_colors: RGB in [0, 1] of each point, shape (N, 3) (default light grey).
         title: a line at the top of the legend and the page's title.
-        covariances_m2: per target, the predicted covariance of its position (K, 3, 3),
-            base frame, m² (e.g. :func:`study.calibration.point_covariance`); each is
-            drawn as its 95% ellipsoid (semi-axes √(χ²₃(0.95)·λ)) about the target,
-            magnified by ``ellipsoid_magnify`` (default ``magnify``, stated in the legend).
+        covariances_m2: per target, its position's covariance (K, 3, 3), m²: a 95% ellipsoid.
+        ellipsoid_magnify: the 95% ellipsoids' factor (default: magnify).
 
     Returns:
         ``path``, as a :class:`~pathlib.Path`.
 
     Raises:
-        RobotError: the URDF names a mesh that :func:`study.kinematics.check_urdf`
-            refuses, or a mesh cannot be drawn.
+        RobotError: a mesh :func:`study.kinematics.check_urdf` refuses, or cannot draw.
         OutputError: the page cannot be written.
         ValueError: an argument has the wrong shape or a non-finite value.
     """
@@ -165,15 +160,13 @@ def write_scene(
     extent = [base_in_world[:3, 3], *_draw_postures(vis, robot, postures, palette)]
     origins = _draw_frames(vis, base_in_world, frames)
     targets_world, errors_m, drawn = _draw_targets(vis, base_in_world, targets, reached, magnify)
-    factor = magnify if ellipsoid_magnify is None else float(ellipsoid_magnify)
+    factor = float(ellipsoid_magnify or magnify)
     sizes = _draw_ellipsoids(vis, base_in_world, targets, covariances_m2, factor)
     extent += origins + drawn + _draw_points(vis, base_in_world, points, colors)
     toward = scene_direction(base_in_world, targets_world, origins)
     script = camera_script(vis, *frame_camera(np.array(extent), toward, base_in_world))
     n_targets, n_points = (0 if a is None else len(a) for a in (targets, points))
-    key = legend(
-        title, postures, palette, frames, n_targets, errors_m, magnify, n_points, sizes, factor
-    )
+    key = legend(title, postures, palette, frames, n_targets, errors_m, magnify, n_points, sizes, factor)  # fmt: skip
     _save(path, _page(vis, title, key + script))
     return path
 
@@ -256,6 +249,9 @@ def _draw_targets(vis, base_in_world, targets, reached, magnify: float):
 
 def _draw_ellipsoids(vis, base_in_world, targets, covariances, factor: float):
     """The 95% ellipsoids of the targets' covariances (K, 3, 3), m², magnified by ``factor``.
+
+    Each is {e : eᵀ Σ⁻¹ e ≤ χ²₃(0.95)} about its target: semi-axes √(χ²₃(0.95)·λ) along
+    Σ's eigenvectors (:func:`study.calibration.ellipsoid_axes`), times ``factor``.
 
     Returns:
         The largest semi-axis of each (K,), m, unmagnified; None without covariances.
