@@ -65,12 +65,30 @@ def _dispatch(args: argparse.Namespace) -> int:
         print(f"study {args.command}: interrupted; nothing was written", file=sys.stderr)
         return 130
     except Exception as error:  # a bug: keep the traceback, say where
+        if outputs.interrupt_requested():  # a library swallowed the Ctrl-C, then failed
+            print(f"study {args.command}: interrupted; nothing was written", file=sys.stderr)
+            return 130
         log = _bug_log(error)
         print(
             f"study {args.command}: internal error ({type(error).__name__}: {error}); traceback in {log}",
             file=sys.stderr,
         )
         return 1
+
+
+def _quiet_interrupts(hook):
+    """An unraisable hook that drops the KeyboardInterrupt of a Ctrl-C landing in a callback.
+
+    Python cannot raise from a weakref callback or a finaliser; it would print the
+    interrupt's traceback there. The Ctrl-C is remembered all the same (the run then
+    stops with status 130), so nothing needs printing; anything else goes to ``hook``.
+    """
+
+    def quiet(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+            hook(unraisable)
+
+    return quiet
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,14 +111,17 @@ def main(argv: list[str] | None = None) -> int:
         previous is signal.default_int_handler
         and threading.current_thread() is threading.main_thread()
     )
+    unraisable = sys.unraisablehook
     if catch:  # remember a Ctrl-C even where a library swallows the KeyboardInterrupt
         signal.signal(signal.SIGINT, outputs.note_interrupt)
+        sys.unraisablehook = _quiet_interrupts(unraisable)
     try:
         return _dispatch(args)
     finally:
         outputs.reset_interrupt()
         if catch:
             signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = unraisable
 
 
 if __name__ == "__main__":  # pragma: no cover
