@@ -213,7 +213,7 @@ class FeasibilityChecker:
 
     def _plane_vertices(self) -> dict[int, np.ndarray]:
         """Per link geometry past the shoulder, the mesh vertices (V, 3) the plane test uses."""
-        out = {}
+        out: dict[int, np.ndarray] = {}
         for i in self.links:
             g = self.geometry.geometryObjects[i]
             if g.parentJoint <= 1:
