@@ -16,6 +16,7 @@ from ._compliance import (
     read_urdf_compliance,
     write_compliance,
 )
+from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
 from ._report import (
     LINEARISATION_POSES,
@@ -53,6 +54,7 @@ __all__ = [
     "add_compliance_elements",
     "read_urdf_compliance",
     "write_compliance",
+    "COVARIANCE_FILE",
     "DEFAULT_KINEMATICS",
     "HASH_DIGITS_MODULUS",
     "LINEARISATION_POSES",
@@ -70,6 +72,7 @@ __all__ = [
     "interrupt_requested",
     "kinematics_from_links",
     "load_calibration",
+    "load_covariance",
     "markdown",
     "note_interrupt",
     "output_file",
@@ -85,6 +88,7 @@ __all__ = [
     "ur_kinematics",
     "verdict",
     "write_calibration",
+    "write_covariance",
     "write_json",
     "write_measurements",
 ]
