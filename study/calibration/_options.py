@@ -46,7 +46,7 @@ GA_KEYS = (
     "elite",
 )
 #: ``[calibration]`` keys that choose the models fitted, not how each is fitted: left aside.
-MODEL_KEYS = ("model", "compare_models")
+MODEL_KEYS = ("model", "compare_models", "compliance")
 
 
 def calibration_settings_from(

@@ -26,6 +26,8 @@ from study.errors import ConfigError, StudyError
 from study.resources import configs_dir
 from study.validation import Field, check_value, type_ok, unknown_key
 
+from ._payload_keys import check_payload_keys
+
 #: The paper's points A and B, mm, in the robot's base frame (tool pointing down).
 PAPER_TARGETS_MM = {"A": (515.5, 0.0, 132.5), "B": (432.3, 256.7, 132.5)}
 
@@ -35,6 +37,8 @@ class TruthSection:
     """The hidden true robot: a :func:`study.cell.make_truth` spec."""
 
     spec: str = "factory-like"
+    #: Joint compliances c1..c6, rad/Nm (>= 0): the joints twist under gravity and payload.
+    compliance: list | None = None
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,8 @@ class DeviceSection:
     noise_mm: float = 0.02
     outlier_fraction: float = 0.0
     outlier_mm: float = 5.0
+    #: The products' masses, kg: a fixed mass or [low, high] (uniform); None: no payload.
+    payload_kg: float | list | None = None
 
 
 @dataclass(frozen=True)
@@ -59,6 +65,7 @@ class CalibrationSection:
     loss: str = "soft_l1"
     ga_poses: int = 50
     compare_models: list = field(default_factory=lambda: ["dh"])
+    compliance: bool = False
 
 
 @dataclass(frozen=True)
@@ -255,6 +262,7 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
             values[key] = value
     config = StudyConfig(**values, source=source)
     _check_targets(config.experiment.targets_mm, f"{source} [experiment]")
+    check_payload_keys(config, source)
     for model in config.calibration.compare_models:
         if model not in _CHOICES["model"]:
             raise ConfigError(

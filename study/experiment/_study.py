@@ -19,12 +19,11 @@ import numpy as np
 
 from study.calibration import (
     CalibrationSettings,
-    calibrate,
     calibration_settings_from,
     fit_subspace,
     norm_stats_mm,
 )
-from study.compensation import STRATEGIES, compensate, solve_ik, tool_down_pose
+from study.compensation import STRATEGIES, solve_ik, tool_down_pose
 from study.export import calibration_report, study_markdown, write_calibration, write_json
 from study.measurements import Measurements
 from study.models import build_model
@@ -32,6 +31,7 @@ from study.simulation import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed
 from study.vision import vision_section
 
 from ._config import StudyConfig
+from ._payload import PayloadCell
 
 PAPER_TABLE1 = {
     "calibrated": {"mean_mm": 0.8, "max_mm": 1.2},
@@ -72,7 +72,8 @@ class Study:
             )
         )
         self.robot = load_robot(config.robot)
-        self.truth = make_truth(self.robot, config.truth.spec, self.rng["truth"])
+        self.cell = PayloadCell(config, self.robot)
+        self.truth = self.cell.truth(make_truth(self.robot, config.truth.spec, self.rng["truth"]))
         d = config.device
         self.device = MeasuringDevice(
             noise_m=d.noise_mm * 1e-3,
@@ -86,21 +87,23 @@ class Study:
 
     def measure(self):
         q = self.robot.sample_configurations(self.config.device.poses, self.rng["poses"])
-        poses = self.truth.tool_pose(q)
+        payload = self.cell.draw(len(q))
+        poses = self.truth.tool_pose(q, 0.0 if payload is None else payload)
         positions, _, outliers = self.device.measure(poses, self.rng["noise"])
         measured = Measurements.from_arrays(
             q,
             positions,
             source=f"{self.config.source or self.config.name} [device] (simulated cell)",
+            payload_kg=payload,
         )
-        exact = Measurements.from_arrays(q, poses[:, :3, 3], source="<simulated cell, noise free>")
+        exact = Measurements.from_arrays(
+            q, poses[:, :3, 3], source="<simulated cell, noise free>", payload_kg=payload
+        )
         return measured, exact, outliers
 
     def calibrate(self, measurements, model_kind):
         model = build_model(self.robot, measurements, model_kind)
-        return calibrate(
-            self.robot, measurements, calibration_settings(self.config), model=model, progress=False
-        )
+        return self.cell.fit(self.robot, measurements, calibration_settings(self.config), model)
 
     def compensated(self, result, strategy):
         """Joint angles per target: conventional (nominal IK) and calibrated."""
@@ -111,22 +114,23 @@ class Study:
             out[name] = {
                 "pose": pose,
                 "conventional": solve_ik(self.robot, self.robot.model, pose, label=label),
-                "calibrated": compensate(self.robot, result.model, result.x, pose, strategy, label),
+                "calibrated": self.cell.command(self.robot, result, pose, strategy, label),
             }
         return out
 
-    def trials(self, commands) -> tuple[list[dict], dict, dict]:
-        e = self.config.experiment
+    def trials(self, commands, result=None) -> tuple[list[dict], dict, dict]:
+        e, kinds = self.config.experiment, ("calibrated", "conventional")
         sigma = e.repeatability_mm * 1e-3 / RP_PER_SIGMA
         rows, attained = [], {}
         for name, c in commands.items():
             target = c["pose"][:3, 3]
-            reached = {k: self.truth.tool_position(c[k]) for k in ("calibrated", "conventional")}
-            attained[name] = {k: [] for k in reached}
+            attained[name] = {k: [] for k in kinds}
             for trial in range(1, e.trials + 1):
+                reached, mass = self.cell.trial(self, result, name, c)
                 jitter = self.rng["trials"].normal(0.0, sigma, 3)
                 row = {"trial": trial, "point": name, "target_mm": (target * 1e3).tolist()}
-                for k in ("calibrated", "conventional"):
+                row.update({} if mass is None else {"payload_kg": mass})
+                for k in kinds:
                     position = reached[k] + jitter
                     attained[name][k].append(position)
                     row[f"{k}_mm"] = float(np.linalg.norm(position - target)) * 1e3
@@ -137,7 +141,7 @@ class Study:
         }
         static = {
             name: {
-                k: float(np.linalg.norm(self.truth.tool_position(c[k]) - c["pose"][:3, 3])) * 1e3
+                k: float(np.linalg.norm(self._true(c[k]) - c["pose"][:3, 3])) * 1e3
                 for k in ("calibrated", "conventional")
             }
             for name, c in commands.items()
@@ -148,8 +152,10 @@ class Study:
         q = self.robot.sample_configurations(
             self.config.experiment.workspace_poses, self.rng["workspace"]
         )
-        true_positions = self.truth.tool_position(q)
-        kinematic = self.robot.tool_position(q, model=result.model.pinocchio_model(result.x))
+        mass = self.cell.draw(len(q), "workspace")
+        mass = 0.0 if mass is None else mass
+        true_positions = self.truth.tool_position(q, mass)
+        kinematic = self.cell.predicted(self.robot, result, q, mass)
         before = np.linalg.norm(self.robot.tool_position(q) - true_positions, axis=1) * 1e3
         after = np.linalg.norm(kinematic - true_positions, axis=1) * 1e3
         return q, before, after
@@ -157,10 +163,7 @@ class Study:
     def _static_mm(self, commands: dict) -> dict[str, float]:
         """|true − target| of the calibrated command at each target, mm."""
         return {
-            name: float(
-                np.linalg.norm(self.truth.tool_position(c["calibrated"]) - c["pose"][:3, 3])
-            )
-            * 1e3
+            name: float(np.linalg.norm(self._true(c["calibrated"]) - c["pose"][:3, 3])) * 1e3
             for name, c in commands.items()
         }
 
@@ -173,8 +176,8 @@ class Study:
         gap = {
             name: float(
                 np.linalg.norm(
-                    self.truth.tool_position(commands[name]["calibrated"])
-                    - self.truth.tool_position(other_commands[name]["calibrated"])
+                    self._true(commands[name]["calibrated"])
+                    - self._true(other_commands[name]["calibrated"])
                 )
             )
             * 1e3
@@ -185,12 +188,11 @@ class Study:
     def _error_budget(self, result, exact) -> tuple[dict, np.ndarray]:
         """The noise-free fit's static errors, and the reference fit on many noise-free poses."""
         config = self.config
-        exact_result = calibrate(
+        exact_result = self.cell.fit(
             self.robot,
             exact,
             dataclasses.replace(calibration_settings(config), method="lm", loss="linear"),
-            model=build_model(self.robot, exact, config.calibration.model),
-            progress=False,
+            build_model(self.robot, exact, config.calibration.model),
         )
         exact_static = self._static_mm(self.compensated(exact_result, config.experiment.strategy))
         q_ref = self.robot.sample_configurations(
@@ -222,6 +224,10 @@ class Study:
             }
         return comparison
 
+    def _true(self, q: np.ndarray) -> np.ndarray:
+        """(3,): where the true robot puts the tool at q carrying the static payload, m."""
+        return self.truth.tool_position(q, self.cell.static_kg)
+
     def _step(self, steps, name: str, work: Callable, *args):
         """Run one stage, timed as ``name``, and advance the progress bar."""
         start = time.perf_counter()
@@ -243,7 +249,7 @@ class Study:
 
         def compensation():
             commands, strategies = self._strategies(result)
-            return commands, strategies, self.trials(commands)
+            return commands, strategies, self.trials(commands, result)
 
         commands, strategies, (rows, iso, static) = self._step(steps, "compensate_s", compensation)
 
@@ -313,6 +319,7 @@ class Study:
             "identification": identification,
             "first_order_check": identification["first_order_check"],
             "vision": parts["vision"],
+            **({"payload": self.cell.section()} if self.cell.section() else {}),
             "config": config.to_dict(),
         }
 
@@ -341,7 +348,9 @@ def write_study(
     write_json(folder / "report.json", report)
     write_json(folder / "config.json", report["config"])
     write_json(folder / "timing.json", study.timing)
+    payload = any("payload_kg" in r for r in report["table1"])
     lines = ["trial,point,target_x_mm,target_y_mm,target_z_mm,calibrated_mm,conventional_mm"]
+    lines[0] += ",payload_kg" if payload else ""
     for r in report["table1"]:
         lines.append(
             ",".join(
@@ -351,6 +360,7 @@ def write_study(
                     *map(repr, r["target_mm"]),
                     repr(r["calibrated_mm"]),
                     repr(r["conventional_mm"]),
+                    *([repr(r["payload_kg"])] if payload else []),
                 ]
             )
         )
