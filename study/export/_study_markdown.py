@@ -22,6 +22,7 @@ def _row(label, stats, paper=None):
 def study_markdown(report: dict) -> str:
     """The human-readable report of a study: Table 1 beside the paper's numbers."""
     s, paper = report["summary"], report["paper"]
+    loaded = any("payload_kg" in r for r in report["table1"])
     lines = [
         f"# Study `{report['name']}` (seed {report['seed']})",
         "",
@@ -30,13 +31,15 @@ def study_markdown(report: dict) -> str:
         "",
         "## Table 1: absolute position deviation, mm",
         "",
-        "| trial | point | target (mm) | calibrated | conventional |",
-        "|---|---|---|---|---|",
+        "| trial | point | target (mm) | calibrated | conventional |"
+        + (" payload kg |" if loaded else ""),
+        "|---|---|---|---|---|" + ("---|" if loaded else ""),
     ]
     for r in report["table1"]:
         t = ", ".join(f"{v:.1f}" for v in r["target_mm"])
         lines.append(
             f"| {r['trial']} | {r['point']} | ({t}) | {r['calibrated_mm']:.3f} | {r['conventional_mm']:.3f} |"
+            + (f" {r['payload_kg']:.2f} |" if loaded else "")
         )
     lines += [
         "",
@@ -53,6 +56,7 @@ def study_markdown(report: dict) -> str:
     for point, per in report["iso9283"].items():
         for model, v in per.items():
             lines.append(f"| {point} | {model} | {v['AP_mm']:.3f} | {v['RP_mm']:.3f} |")
+    lines += _payload_lines(report)
     lines += _budget_lines(report)
     lines += _vision_lines(report.get("vision"))
     lines += [
@@ -125,4 +129,34 @@ def _vision_lines(vision: dict | None) -> list[str]:
                 f"| {key} | {v['mean_mm']:.3f} | {v['max_mm']:.3f} | {v['targets_mean_mm']:.3f} | {h['reprojection_rms_px']:.3f} | {h['back_projection_rms_mm']:.3f} |"
             )
         lines.append(f"\nPixel-noise floor of a pick: {vision['noise_floor_mm']:.3f} mm mean.")
+    return lines
+
+
+def _payload_lines(report: dict) -> list[str]:
+    """The products carried and the joint compliances: true and fitted, if any."""
+    payload = report.get("payload")
+    if not payload:
+        return []
+    span = payload["payload_kg"]
+    truth = payload["truth_compliance_rad_per_nm"]
+    fitted = {
+        j["joint"]: j for j in report["identification"].get("compliance", {}).get("joints", [])
+    }
+    lines = [
+        "",
+        "## Payload and joint compliance",
+        "",
+        "- payloads: "
+        + (f"{span[0]:g}-{span[1]:g} kg, one per pose and per trial" if span else "none")
+        + f"; static figures carry {payload['static_payload_kg']:g} kg",
+        "- calibrated model: " + ("compliant (joint compliances fitted)" if fitted else "rigid"),
+        "",
+        "| joint | true, rad/Nm | fitted, rad/Nm | status |",
+        "|---|---|---|---|",
+    ]
+    for j in range(1, 7):
+        true = f"{truth[j - 1]:.3g}" if truth else "0 (rigid)"
+        row = fitted.get(j)
+        value = f"{row['compliance_rad_per_nm']:.3g}" if row else "–"
+        lines.append(f"| {j} | {true} | {value} | {row['status'] if row else 'not fitted'} |")
     return lines
