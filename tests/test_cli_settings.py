@@ -59,7 +59,7 @@ def test_every_config_setting_has_a_cli_option():
 
 
 def test_changed_values_give_equal_settings(tmp_path):
-    assert set(CHANGED["calibration"]) | {"model", "compare_models"} == {
+    assert set(CHANGED["calibration"]) | set(MODEL_KEYS) == {
         f.name for f in dataclasses.fields(CalibrationSection)
     }
     assert set(CHANGED["ga"]) == {f.name for f in dataclasses.fields(GASection)}
