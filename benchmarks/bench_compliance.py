@@ -1,6 +1,7 @@
 """Joint compliance under payload: the rigid ``complete`` model against the compliant one.
 
     python benchmarks/bench_compliance.py [--seeds 10] [--poses 60] [--figure docs/images/compliance.png]
+    python benchmarks/bench_compliance.py --plan [--seeds 10] [--poses 20]
 
 The true robot: a factory-like UR5 (seed s) whose joints twist under gravity and the
 payload: compliances 0, 1e-5, 2e-5, 1e-4, 1e-4, 1e-4 rad/Nm (shoulder 1e5 Nm/rad, elbow
@@ -12,6 +13,14 @@ targets A and B, tool down, compensated while carrying 5 kg: |true − target|, 
 
 The same on rigid truths (the same factory-like UR5s, compliances 0): the compliant
 model must not overfit (compliances near 0, accuracy within 5 % of the rigid fit).
+
+``--plan``: poses for compliance. The planner (:func:`study.planning.plan`) chooses the
+poses for the compliant model, each of 1000 feasible candidates measurable carrying 0 or
+5 kg, for the predicted error at A and B carrying 5 kg; against random poses carrying
+0-5 kg (the study's way) and a plan whose candidates carry no payload. Per seed the poses
+are measured on that compliant truth (0.02 mm noise) and calibrated; judged at A and B
+compensated carrying 5 kg. Predicted: the plan's σ at A and B (RMS over seeds of
+sqrt(trace C)); measured: the RMS over seeds of |true − target|.
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from study.compensation import compensate, tool_down_pose
 from study.experiment import PAPER_TARGETS_MM
 from study.measurements import Measurements
 from study.models import CompliantModel, Parameterization
+from study.planning import DesignSpace, GASettings, default_targets_q, plan
 from study.simulation import MeasuringDevice, draw_payloads, make_truth
 
 COMPLIANCE = np.array([0.0, 1e-5, 2e-5, 1e-4, 1e-4, 1e-4])
@@ -44,12 +54,17 @@ def judged(robot, truth, result, held):
     """Held-out RMS mm (noise free) and the errors at A and B carrying 5 kg, mm."""
     predicted = result.model.positions(model_inputs(result.model, held), result.x)
     rms = float(np.sqrt(np.mean(np.sum((predicted - held.positions_m) ** 2, axis=1)))) * 1e3
+    return [rms, *at_targets(robot, truth, result)]
+
+
+def at_targets(robot, truth, result):
+    """|true − target| at A and B, compensated carrying 5 kg, mm."""
     at = []
     for xyz in PAPER_TARGETS_MM.values():
         target = tool_down_pose(np.array(xyz) * 1e-3)
         q = compensate(robot, result.model, result.x, target, "ik", payload_kg=HEAVY_KG)
         at.append(float(np.linalg.norm(truth.tool_position(q, HEAVY_KG) - target[:3, 3])) * 1e3)
-    return [rms, *at]
+    return at
 
 
 def run_seed(robot, seed, poses, compliance):
@@ -92,12 +107,71 @@ def figure(path, results):
     fig.savefig(path, dpi=120, metadata={"Software": None})
 
 
+PLAN_GA = GASettings(population=16, accuracy_generations=10, front_generations=5)
+PLANS = ("planned, 0 or 5 kg", "planned, 0 kg only", "random, 0-5 kg")
+
+
+def poses_of(robot, model, name, seed, poses):
+    """The poses (N, 7) of one design and its predicted σ at A and B carrying 5 kg, mm."""
+    rng = np.random.default_rng([seed, 5])
+    if name.startswith("random"):
+        q = model.inputs(
+            robot.sample_configurations(poses, rng), draw_payloads((0.0, HEAVY_KG), poses, rng)
+        )
+        targets = model.inputs(default_targets_q(robot), HEAVY_KG)
+        sigma = DesignSpace(model, q, targets, NOISE_M).criteria(np.arange(poses))["sigma_mm"]
+        return q, sigma
+    masses = (0.0, HEAVY_KG) if "5 kg" in name else (0.0,)
+    designed = plan(
+        robot, poses, model=model, candidates=1000, seed=seed, ga=PLAN_GA,
+        payloads_kg=masses, target_payload_kg=HEAVY_KG,
+    )  # fmt: skip
+    return designed.q, list(designed.methods["ga"]["sigma_mm"].values())
+
+
+def plan_seed(robot, seed, poses):
+    """Per design: (predicted σ at A, B; measured error at A, B), mm, on one compliant truth."""
+    truth = make_truth(robot, f"factory-like:seed={seed}", np.random.default_rng(seed))
+    truth = truth.with_compliance(COMPLIANCE)
+    model = CompliantModel(Parameterization(robot, "complete"))
+    out = {}
+    for name in PLANS:
+        q, sigma = poses_of(robot, model, name, seed, poses)
+        rng = np.random.default_rng([seed, 6])
+        positions, _, _ = MeasuringDevice(noise_m=NOISE_M).measure(
+            truth.tool_pose(q[:, :6], q[:, 6]), rng
+        )
+        data = Measurements.from_arrays(q[:, :6], positions, payload_kg=q[:, 6])
+        settings = CalibrationSettings(method="lm", seed=seed)
+        result = calibrate_compliant(robot, data, settings, model, False)
+        out[name] = [*sigma, *at_targets(robot, truth, result)]
+    return out
+
+
+def plan_table(seeds, poses):
+    robot, rows = load_robot("ur5"), {name: [] for name in PLANS}
+    for seed in range(seeds):
+        for name, values in plan_seed(robot, seed, poses).items():
+            rows[name].append(values)
+    print(f"{seeds} seeds, {poses} poses, compliant model; at A and B carrying {HEAVY_KG:g} kg\n")
+    print("| poses | predicted A, mm | predicted B, mm | measured A, mm | measured B, mm |")
+    print("|---|---|---|---|---|")
+    for name, values in rows.items():
+        rms = np.sqrt(np.mean(np.square(values), axis=0))
+        print(f"| {name} | " + " | ".join(f"{v:.4f}" for v in rms) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--poses", type=int, default=60)
+    parser.add_argument("--poses", type=int, default=None, help="default 60 (20 with --plan)")
     parser.add_argument("--figure", help="write the bar chart here (PNG)")
+    parser.add_argument("--plan", action="store_true", help="planned vs random poses")
     args = parser.parse_args()
+    if args.plan:
+        plan_table(args.seeds, args.poses or 20)
+        return
+    args.poses = args.poses or 60
     robot = load_robot("ur5")
     results = {k: [] for k in ("compliant truth, rigid fit", "compliant truth, compliant fit")}
     results |= {k: [] for k in ("rigid truth, rigid fit", "rigid truth, compliant fit")}

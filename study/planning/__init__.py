@@ -3,6 +3,7 @@
 from ._criteria import CRITERIA, PAPER_TARGETS_M, DesignSpace, default_targets_q
 from ._ga import GAResult, GASettings, run_ga
 from ._greedy import costs_if_added, exchange, greedy, random_design
+from ._loads import loaded_poses
 from ._order import distances, measuring_order, nearest_neighbour, path_length, two_opt
 from ._plan import METHODS, Plan, criterion_key, plan
 from ._write import plan_csv, plan_summary, write_plan
@@ -19,6 +20,7 @@ __all__ = [
     "criterion_key",
     "default_targets_q",
     "distances",
+    "loaded_poses",
     "measuring_order",
     "nearest_neighbour",
     "path_length",

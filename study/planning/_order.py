@@ -21,16 +21,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from study.kinematics import N_JOINTS
+
 
 def distances(q: np.ndarray) -> np.ndarray:
     """Shape (N, N): the joint-space distance between every two poses of q (N, 6), rad."""
-    q = np.asarray(q, dtype=float)
+    q = np.asarray(q, dtype=float)[:, :N_JOINTS]  # a payload column (kg) is no travel
     return np.linalg.norm(q[:, None, :] - q[None, :, :], axis=2)
 
 
 def path_length(q_ordered: np.ndarray) -> float:
     """The joint travel visiting q_ordered (N, 6) in its row order, rad."""
-    q_ordered = np.asarray(q_ordered, dtype=float)
+    q_ordered = np.asarray(q_ordered, dtype=float)[:, :N_JOINTS]
     return float(np.sum(np.linalg.norm(np.diff(q_ordered, axis=0), axis=1)))
 
 

@@ -31,6 +31,7 @@ from study.models import Parameterization
 from ._criteria import CRITERIA, NOISE_M, PAPER_TARGETS_M, DesignSpace, default_targets_q
 from ._ga import GASettings, run_ga
 from ._greedy import RANDOM_DRAWS, exchange, greedy, random_design
+from ._loads import loaded_poses
 from ._order import measuring_order, path_length
 
 METHODS = ("ga", "greedy+exchange", "greedy", "random")
@@ -44,7 +45,8 @@ class Plan:
     """A planned measurement.
 
     Attributes:
-        q: shape (N, 6), rad: the GA's poses, in measuring order.
+        q: shape (N, 6), rad: the GA's poses, in measuring order; (N, 7) for a compliant
+            model, each pose's payload (kg) in the last column.
         criterion: what was optimised (one of :data:`CRITERIA`).
         targets_m: target name -> (3,) position in the base frame, m.
         methods: method -> {criterion values, ``sigma_mm`` {target: mm}, ``path_rad``}.
@@ -52,7 +54,7 @@ class Plan:
         front_value: shape (F,), the Pareto front's criterion values (prior-free).
         front_path_rad: shape (F,), their measuring-order path lengths, rad.
         rank: parameters the candidates identify.
-        candidates: how many candidates were chosen from.
+        candidates: how many candidates were chosen from (poses × payloads).
         timing_s: seconds per stage.
     """
 
@@ -122,6 +124,8 @@ def plan(
     seed: int = 0,
     noise_m: float = NOISE_M,
     ga: GASettings | None = None,
+    payloads_kg=None,
+    target_payload_kg: float = 0.0,
 ) -> Plan:
     """Choose n_poses feasible poses for the accuracy they buy at the targets.
 
@@ -136,6 +140,11 @@ def plan(
         seed: feeds the candidates, the random baseline and the GA.
         noise_m: measurement noise per axis, m.
         ga: the GA's settings (default :class:`GASettings`; its seed is replaced by ``seed``).
+        payloads_kg: a compliant model only (:class:`study.models.CompliantModel`): the
+            masses each candidate pose may be measured carrying, kg (default 0 only);
+            every pose is a candidate at each of them, and the plan's q is (N, 7), the
+            payload in its last column (:func:`loaded_poses`).
+        target_payload_kg: a compliant model only: the mass carried at the targets, kg.
 
     Returns:
         A :class:`Plan`.
@@ -152,9 +161,10 @@ def plan(
     candidates_q = sample_feasible(robot, candidates, np.random.default_rng([seed, 0]), checker)
     timing["candidates_s"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    space = DesignSpace(
-        model, candidates_q, default_targets_q(robot, targets_m), noise_m, criterion
+    candidates_q, targets_q = loaded_poses(
+        model, candidates_q, default_targets_q(robot, targets_m), payloads_kg, target_payload_kg
     )
+    space = DesignSpace(model, candidates_q, targets_q, noise_m, criterion)
     timing["design_space_s"] = time.perf_counter() - clock
     if 3 * n_poses < space.rank:
         raise ConfigError(

@@ -28,8 +28,9 @@ from study.export import output_file, write_json
 
 
 def plan_csv(q: np.ndarray) -> str:
-    """The text of ``plan.csv`` for poses q (N, 6), rad."""
-    lines = [",".join(f"q{j + 1}" for j in range(q.shape[1]))]
+    """The text of ``plan.csv`` for poses q (N, 6), rad; (N, 7): with a payload_kg column."""
+    names = [f"q{j + 1}" for j in range(min(q.shape[1], 6))] + ["payload_kg"] * (q.shape[1] == 7)
+    lines = [",".join(names)]
     lines += [",".join(repr(float(v)) for v in row) for row in np.asarray(q, float)]
     return "\n".join(lines) + "\n"
 
