@@ -132,3 +132,21 @@ def _static(config):
 def test_the_payload_section_is_left_out_of_a_rigid_study():
     config = dataclasses.replace(load_config(), camera=None)
     assert Study(config, progress=False).cell.section() is None
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("3:1", "--payload-kg: found '3:1'; expected masses >= 0 kg, low <= high"),
+        ("-1", "--payload-kg: found '-1'; expected masses >= 0 kg, low <= high"),
+        ("abc", "--payload-kg: found 'abc'; expected a mass in kg (2) or a range low:high (0:5)"),
+        ("1:2:3", "--payload-kg: found '1:2:3'; expected a mass in kg (2) or a range"),
+        ("nan", "--payload-kg: found 'nan'; expected a mass in kg (2) or a range"),
+    ],
+)
+def test_bad_payload_specs(spec, message):
+    """The messages of docs/errors.md's ``--payload-kg`` rows."""
+    from study.simulation import payload_range
+
+    with pytest.raises(ConfigError, match="^" + message.replace("(", r"\(").replace(")", r"\)")):
+        payload_range(spec)
