@@ -17,6 +17,7 @@ from ._identifiability import (
     pivot_order,
     stacked_jacobian,
 )
+from ._information import AICC_SUPPORT, aicc, effective_parameters, gcv_rms_mm, information_row
 from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
 from ._map import MAP_NOISE_M, map_stage
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
@@ -83,6 +84,11 @@ __all__ = [
     "check_identifiable",
     "choice_summary",
     "choose_model",
+    "effective_parameters",
+    "gcv_rms_mm",
+    "information_row",
+    "aicc",
+    "AICC_SUPPORT",
     "effective_sigma",
     "error_stats_mm",
     "fit",

@@ -26,13 +26,18 @@ from study.errors import IdentificationError
 from study.models import CANDIDATES, build_model
 
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
+from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
 from ._split import split_rows
 from ._stats import error_stats_mm, noise_sigma
 
-#: The selection rules: the simplest candidate within one standard error of the best
-#: (the default), or the best.
-RULES = ("one_se", "min")
+#: The selection rules: by k-fold CV, the simplest candidate within one standard error of
+#: the best (the default) or the best; from one fit per candidate on all the rows
+#: (:mod:`study.calibration._information`), the simplest within 2 of the lowest AICc
+#: (what ``--model auto`` uses) or within one standard error of the lowest GCV.
+RULES = ("one_se", "min", "aicc", "gcv")
+#: The rules judged by one fit per candidate on all the rows, no folds.
+ONE_FIT_RULES = ("aicc", "gcv")
 #: What ``study calibrate --model`` takes.
 MODEL_CHOICES = ("dh", "complete", "frame+tool", "theta+frame+tool", "auto")
 
@@ -40,17 +45,18 @@ Candidates = dict[str, ModelFactory] | Iterable[str] | None
 
 
 def _select(table: list[dict[str, Any]], rule: str) -> dict[str, Any]:
-    feasible = [row for row in table if math.isfinite(row["cv_rms_mm"])]
+    key = {"gcv": "gcv_rms_mm", "aicc": "aicc"}.get(rule, "cv_rms_mm")
+    feasible = [row for row in table if math.isfinite(row[key])]
     if not feasible:
         raise IdentificationError(
             "model choice: no candidate could be fitted on every fold; measure more poses"
         )
-    best = min(feasible, key=lambda row: row["cv_rms_mm"])
+    best = min(feasible, key=lambda row: row[key])
     if rule == "min":
         return best
-    limit = best["cv_rms_mm"] + best["cv_rms_se_mm"]
-    within = [row for row in feasible if row["cv_rms_mm"] <= limit]
-    return min(within, key=lambda row: (row["n_fitted"], row["cv_rms_mm"]))
+    limit = best[key] + (AICC_SUPPORT if rule == "aicc" else best[key.replace("_mm", "_se_mm")])
+    within = [row for row in feasible if row[key] <= limit]
+    return min(within, key=lambda row: (row["n_fitted"], row[key]))
 
 
 def _factories(candidates: Candidates) -> dict[str, ModelFactory]:
@@ -83,6 +89,25 @@ def _table_row(name: str, cv: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _choice_table(
+    robot: Any,
+    measurements: Any,
+    factories: dict[str, ModelFactory],
+    settings: CalibrationSettings,
+    rule: str,
+    folds: tuple[int, int, int],
+) -> list[dict[str, Any]]:
+    """One row per candidate: one fit on all the rows (AICc, GCV) or repeated k-fold CV (k, seed, repeats)."""
+    if rule in ONE_FIT_RULES:
+        return [
+            information_row(robot, measurements, settings, f, name) for name, f in factories.items()
+        ]
+    return [
+        _table_row(name, repeated_kfold(robot, measurements, settings, f, *folds))
+        for name, f in factories.items()
+    ]
+
+
 def choose_model(
     robot: Any,
     measurements: Any,
@@ -106,7 +131,10 @@ def choose_model(
         k: folds (``len(measurements)``: leave-one-out).
         seed: the fold assignment.
         rule: ``"one_se"`` (default): the candidate with the fewest fitted parameters
-            whose CV RMS is within one standard error of the lowest; ``"min"``: the lowest.
+            whose CV RMS is within one standard error of the lowest; ``"min"``: the lowest;
+            ``"aicc"``: the fewest fitted parameters within 2 of the lowest AICc;
+            ``"gcv"``: the one-SE rule on the generalised cross-validation estimate
+            (these two: one fit per candidate on all the rows; ``k``, ``repeats`` unused).
         repeats: fold assignments averaged (:func:`study.calibration.repeated_kfold`).
 
     Returns:
@@ -116,15 +144,13 @@ def choose_model(
         ``k``, ``seed``, ``repeats``, and ``table``: one dict per candidate with ``name``,
         ``n_parameters`` (in the model), ``n_fitted`` (identifiable, fitted, median over
         folds), ``cv_rms_mm``, ``cv_rms_se_mm``, ``cv_max_mm``, ``train_rms_mm`` (mean
-        over folds) and ``failed``.
+        over folds) and ``failed`` (with ``rule="aicc"`` or ``"gcv"``: the rows of
+        :func:`study.calibration.information_row`).
     """
     if rule not in RULES:
         raise IdentificationError(f"model choice rule {rule!r}: expected one of {', '.join(RULES)}")
     factories = _factories(candidates)
-    table = [
-        _table_row(name, repeated_kfold(robot, measurements, settings, factory, k, seed, repeats))
-        for name, factory in factories.items()
-    ]
+    table = _choice_table(robot, measurements, factories, settings, rule, (k, seed, repeats))
     chosen = _select(table, rule)["name"]
     model = factories[chosen](robot, measurements)
     x, fitted, train_rms = fit(robot, measurements, settings, model)
@@ -269,6 +295,7 @@ def model_for(
     train: np.ndarray | None = None,
     seed: int = 0,
     repeats: int = 1,
+    rule: str = "aicc",
 ) -> tuple[Any, dict[str, Any] | None]:
     """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -283,6 +310,8 @@ def model_for(
         train: the training row indices (``auto`` chooses on these rows only).
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
+        rule: how ``auto`` chooses (:data:`RULES`; default ``"aicc"``, AICc on the
+            training rows; ``"one_se"``: 5-fold CV and the one-SE rule).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -292,7 +321,7 @@ def model_for(
 
         frames = (measurement_frame, tool_point)
         return serial_model_for(
-            robot, measurements, name, *frames, train, seed, repeats, choose_model
+            robot, measurements, name, *frames, train, seed, repeats, choose_model, rule
         )
     if name in ("dh", "complete"):
         return build_model(robot, measurements, name, measurement_frame, tool_point), None
@@ -307,5 +336,6 @@ def model_for(
             kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
         }
     rows = measurements if train is None else measurements.subset(train)
-    choice = choose_model(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
+    k = min(5, len(rows))
+    choice = choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
     return choice["factory"](robot, measurements), choice

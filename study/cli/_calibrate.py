@@ -86,8 +86,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         default="dh",
         help="dh: the paper's 24 D-H offsets (default); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
-        "those and the joint zero offsets; auto: chosen among these by k-fold "
-        "cross-validation on the training rows; registration, offsets: a serial arm's "
+        "those and the joint zero offsets; auto: chosen among these on the training rows "
+        "(--model-choice); registration, offsets: a serial arm's "
         "frame+tool and theta+frame+tool (robots with [chain], e.g. tiago)",
     )
     p.add_argument(
@@ -104,10 +104,19 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         "left out above 1000 training rows)",
     )
     p.add_argument(
+        "--model-choice",
+        choices=("aicc", "gcv", "one_se"),
+        default="aicc",
+        help="how --model auto chooses on the training rows: aicc, the fewest fitted "
+        "parameters within 2 of the lowest small-sample AIC (default); gcv, within one "
+        "standard error of the lowest generalised cross-validation; one_se: 5-fold CV, "
+        "the simplest within one standard error of the best",
+    )
+    p.add_argument(
         "--cv-repeats",
         type=positive_int,
         default=3,
-        help="fold assignments averaged by --model auto (default 3)",
+        help="fold assignments averaged by --model auto --model-choice one_se (default 3)",
     )
     p.add_argument(
         "--measurement-frame",
@@ -242,7 +251,15 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
-        robot, measurements, args.model, frame, tool, train, args.seed, args.cv_repeats
+        robot,
+        measurements,
+        args.model,
+        frame,
+        tool,
+        train,
+        args.seed,
+        args.cv_repeats,
+        args.model_choice,
     )
     result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
     extra = {}
@@ -279,7 +296,10 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
         + f"; wrote {args.out}"
     )
     if "model_choice" in report:
-        print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
+        how = {"gcv": "generalised cross-validation", "aicc": "AICc"}.get(
+            report["model_choice"]["rule"], "cross-validation"
+        )
+        print(f"  model chosen by {how}: {report['model_choice']['chosen']}")
     if "cross_validation" in report:
         print(
             f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
