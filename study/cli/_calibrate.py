@@ -56,6 +56,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--out", required=True, help="the output folder (refused if it exists)")
     _add_model_options(p)
+    _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
     p.add_argument(
@@ -71,7 +72,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     """The options that choose the model and what it fits.
 
     ``--method``, ``--model``, ``--orientation-weight-mm-per-deg``, ``--cv``,
-    ``--cv-repeats``, ``--measurement-frame``, ``--tool-point``.
+    ``--measurement-frame``, ``--tool-point``.
     """
     p.add_argument(
         "--method",
@@ -104,6 +105,24 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         "left out above 1000 training rows)",
     )
     p.add_argument(
+        "--measurement-frame",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: points are in the robot's base frame (default); unknown: in a device "
+        "frame whose pose is fitted too",
+    )
+    p.add_argument(
+        "--tool-point",
+        choices=("known", "unknown"),
+        default="known",
+        help="known: the measured point is the tool frame's origin (default); unknown: a marker "
+        "whose offset is fitted too",
+    )
+
+
+def _add_choice_options(p: argparse.ArgumentParser) -> None:
+    """How ``--model auto`` chooses: ``--model-choice``, ``--cv-repeats``."""
+    p.add_argument(
         "--model-choice",
         choices=("aicc", "gcv", "one_se"),
         default="aicc",
@@ -117,20 +136,6 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=3,
         help="fold assignments averaged by --model auto --model-choice one_se (default 3)",
-    )
-    p.add_argument(
-        "--measurement-frame",
-        choices=("known", "unknown"),
-        default="known",
-        help="known: points are in the robot's base frame (default); unknown: in a device "
-        "frame whose pose is fitted too",
-    )
-    p.add_argument(
-        "--tool-point",
-        choices=("known", "unknown"),
-        default="known",
-        help="known: the measured point is the tool frame's origin (default); unknown: a marker "
-        "whose offset is fitted too",
     )
 
 
