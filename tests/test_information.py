@@ -95,7 +95,7 @@ def test_aicc_choice_on_figaroh_ur10e_split_is_registration_within_target():
     assert check["holdout_rms_mm"] <= UR10E_TARGET_MM
 
 
-def test_auto_on_the_tiago_training_rows_chooses_figaroh_full_params():
+def test_aicc_on_the_tiago_training_rows_chooses_figaroh_full_params():
     robot = load_robot("tiago")
 
     def read(name):
@@ -104,7 +104,7 @@ def test_auto_on_the_tiago_training_rows_chooses_figaroh_full_params():
         )
 
     training, validation = read(TIAGO_TRAINING), read(TIAGO_VALIDATION)
-    model, choice = model_for(robot, training, "auto", "unknown", "unknown")
+    model, choice = model_for(robot, training, "auto", "unknown", "unknown", rule="aicc")
     assert choice["chosen"] == "complete" and choice["rule"] == "aicc"
     assert {row["name"] for row in choice["table"]} >= {"offsets", "complete+map1"}
     result = calibrate(robot, training, LM, model=model, progress=False)

@@ -24,7 +24,7 @@ the measured points), so the selected model's p is its number of columns, with n
 hidden selection cost. AICc's correction grows as p nears m, where GCV stays
 optimistic (e.g. 25 parameters on 16 postures of the UR10e file).
 
-The choice rule of ``--model auto`` (``rule="aicc"``): among the candidates within 2
+The choice rule of ``--model auto --model-choice aicc``: among the candidates within 2
 of the lowest AICc (Burnham and Anderson's "substantial support"), the one with the
 fewest fitted parameters, as the one-SE rule does with a CV figure.
 """

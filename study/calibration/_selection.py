@@ -34,7 +34,7 @@ from ._stats import error_stats_mm, noise_sigma
 #: The selection rules: by k-fold CV, the simplest candidate within one standard error of
 #: the best (the default) or the best; from one fit per candidate on all the rows
 #: (:mod:`study.calibration._information`), the simplest within 2 of the lowest AICc
-#: (what ``--model auto`` uses) or within one standard error of the lowest GCV.
+#: or within one standard error of the lowest GCV.
 RULES = ("one_se", "min", "aicc", "gcv")
 #: The rules judged by one fit per candidate on all the rows, no folds.
 ONE_FIT_RULES = ("aicc", "gcv")
@@ -295,7 +295,7 @@ def model_for(
     train: np.ndarray | None = None,
     seed: int = 0,
     repeats: int = 1,
-    rule: str = "aicc",
+    rule: str = "one_se",
 ) -> tuple[Any, dict[str, Any] | None]:
     """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -310,8 +310,8 @@ def model_for(
         train: the training row indices (``auto`` chooses on these rows only).
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
-        rule: how ``auto`` chooses (:data:`RULES`; default ``"aicc"``, AICc on the
-            training rows; ``"one_se"``: 5-fold CV and the one-SE rule).
+        rule: how ``auto`` chooses (:data:`RULES`; default ``"one_se"``, 5-fold CV and
+            the one-SE rule; ``"aicc"``: AICc from one fit per candidate).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.

@@ -2,10 +2,10 @@
 
 The candidates are :data:`study.models.SERIAL_CANDIDATES` (registration, joint offsets,
 the structural complete model, the complete model under Gaussian priors of several
-scales). ``auto`` compares them on the training rows only, by default by AICc (one fit
-per candidate on every training row, :mod:`study.calibration._information`), or by
-repeated k-fold CV and the one-SE rule (``rule="one_se"``): the prior's scale is chosen
-there too, never on held-out rows.
+scales). ``auto`` compares them on the training rows only, by repeated k-fold CV and
+the one-SE rule (the default), or by AICc from one fit per candidate on every training
+row (``rule="aicc"``, :mod:`study.calibration._information`): the prior's scale is
+chosen there too, never on held-out rows.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def serial_model_for(
     seed: int = 0,
     repeats: int = 1,
     choose: Any = None,
-    rule: str = "aicc",
+    rule: str = "one_se",
 ) -> tuple[Any, dict[str, Any] | None]:
     """The serial model ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -46,7 +46,7 @@ def serial_model_for(
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
         choose: :func:`study.calibration.choose_model` (given by its caller, ``model_for``).
-        rule: its selection rule (default ``"aicc"``: AICc on the training rows).
+        rule: its selection rule (default ``"one_se"``; ``"aicc"``: AICc on the training rows).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.

@@ -125,11 +125,11 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model-choice",
         choices=("aicc", "gcv", "one_se"),
-        default="aicc",
-        help="how --model auto chooses on the training rows: aicc, the fewest fitted "
-        "parameters within 2 of the lowest small-sample AIC (default); gcv, within one "
-        "standard error of the lowest generalised cross-validation; one_se: 5-fold CV, "
-        "the simplest within one standard error of the best",
+        default="one_se",
+        help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
+        "simplest within one standard error of the best (default); aicc, the fewest "
+        "fitted parameters within 2 of the lowest small-sample AIC; gcv, within one "
+        "standard error of the lowest generalised cross-validation",
     )
     p.add_argument(
         "--cv-repeats",
