@@ -107,3 +107,33 @@ def test_figaroh_levels_on_the_frozen_protocol(tiago, name, train_mm, validation
 
     assert rms(training) == pytest.approx(train_mm, abs=0.01)
     assert rms(validation) == pytest.approx(validation_mm, abs=0.01)
+
+
+def test_prismatic_joint_limit_message_says_metres(tiago, tmp_path):
+    import csv
+
+    from study.errors import MeasurementError
+
+    rows = list(csv.reader(data_file(TRAINING).open(encoding="utf-8")))
+    torso = rows[0].index("torso_lift_joint")
+    rows[1][torso] = str(float(rows[1][torso]) * 1e3)  # the torso in mm
+    path = tmp_path / "torso_mm.csv"
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        csv.writer(handle).writerows(rows)
+    with pytest.raises(MeasurementError) as error:
+        read_measurements(path, mapping="figaroh_tiago", robot=tiago, frame="device")
+    message = str(error.value)
+    assert "m of tiago's prismatic joint 'torso_lift_joint'" in message
+    assert "looks like millimetres? expected m" in message and " rad" not in message
+
+
+def test_map_fit_report_says_what_the_prior_does(tiago):
+    from study.export import verdict
+
+    q = tiago.sample_configurations(30, np.random.default_rng(4))
+    data = Measurements.from_arrays(q, tiago.tool_position(q))
+    model = serial_model(tiago, data, "complete", "known", "unknown", 1.0)
+    result = calibrate(tiago, data, LM, model=model, progress=False)
+    first = verdict(result)[0]
+    assert first.startswith("a Gaussian prior (σ = 1 mm and 1 mrad")
+    assert "effective parameters" in first and "not identifiable" not in first

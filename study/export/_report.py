@@ -29,11 +29,28 @@ LINEARISATION_POSES = 500
 OVERFIT_RATIO = 1.5
 
 
+def _prior_note(result, record: dict) -> str:
+    """What a MAP fit's prior does, in place of the identifiability line."""
+    report = result.identifiability
+    scale = getattr(result.model, "map_scale", None)
+    sigma = f"σ = {scale:g} mm and {scale:g} mrad" if scale is not None else "its σ"
+    return (
+        f"a Gaussian prior ({sigma} on every joint error; offsets, frame and marker flat) "
+        f"holds the {len(report.unidentifiable)} of {report.n_parameters} directions the data "
+        "alone do not see near zero and shrinks the weakly seen ones: all "
+        f"{report.n_parameters} parameters are estimated, worth "
+        f"{record['effective_parameters']:.1f} effective parameters (trace of the hat matrix)."
+    )
+
+
 def verdict(result) -> list[str]:
     """Plain-language notes on what the data can and cannot support."""
     notes = []
     report = result.identifiability
-    if report.unidentifiable:
+    record = result.lm or {}
+    if record.get("loss") == "map":  # a Gaussian prior: every parameter is estimated
+        notes.append(_prior_note(result, record))
+    elif report.unidentifiable:
         notes.append(
             f"{len(report.unidentifiable)} of {report.n_parameters} parameters are not identifiable from these data "
             f"and stay at their prior value: {', '.join(report.unidentifiable)}. Unseen combinations: "
@@ -42,6 +59,8 @@ def verdict(result) -> list[str]:
     train = result.residuals["train"]["after"]
     rows = train["rows"] or 0
     n_fit = int(np.sum(result.identified))
+    if record.get("loss") == "map":
+        n_fit = math.ceil(record["effective_parameters"])
     if rows and 3 * rows < 3 * n_fit:
         notes.append(
             f"only {3 * rows} coordinates for {n_fit} parameters: the fit is not over-determined enough to trust."

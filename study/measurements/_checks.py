@@ -45,12 +45,16 @@ def _joint_limit_check(q: np.ndarray, rows: np.ndarray, joints, robot, where: st
     value = q[i, j]
     n_rows = int(bad.any(axis=1).sum())
     more = _more(n_rows)
-    degrees = abs(value) > 2 * np.pi and lower[j] <= np.deg2rad(value) <= upper[j]
+    prismatic = getattr(robot, "joint_kinds", ("revolute",) * q.shape[1])[j] == "prismatic"
+    unit = "m" if prismatic else "rad"
+    degrees = not prismatic and abs(value) > 2 * np.pi and lower[j] <= np.deg2rad(value) <= upper[j]
+    millimetres = prismatic and abs(value) > 1.0 and lower[j] <= value * 1e-3 <= upper[j]
     hint = "; looks like degrees? expected rad" if degrees else ""
+    hint += "; looks like millimetres? expected m" if millimetres else ""
     raise MeasurementError(
-        f"{where}: line {rows[i]}, {joints[j].label()}: found {value:.6g} rad{more}; expected "
-        f"within the URDF limits [{lower[j]:.6g}, {upper[j]:.6g}] rad of {robot.name}'s joint "
-        f"{robot.joint_names[j]!r}{hint}"
+        f"{where}: line {rows[i]}, {joints[j].label()}: found {value:.6g} {unit}{more}; expected "
+        f"within the URDF limits [{lower[j]:.6g}, {upper[j]:.6g}] {unit} of {robot.name}'s "
+        f"{'prismatic ' if prismatic else ''}joint {robot.joint_names[j]!r}{hint}"
     )
 
 
