@@ -2,9 +2,10 @@
 
 The candidates are :data:`study.models.SERIAL_CANDIDATES` (registration, joint offsets,
 the structural complete model, the complete model under Gaussian priors of several
-scales). ``auto`` compares them by repeated k-fold CV on the training rows only and
-keeps the simplest within one standard error of the best (:func:`choose_model`): the
-prior's scale is chosen there too, never on held-out rows.
+scales). ``auto`` compares them on the training rows only, by repeated k-fold CV and
+the one-SE rule (the default), or by AICc from one fit per candidate on every training
+row (``rule="aicc"``, :mod:`study.calibration._information`): the prior's scale is
+chosen there too, never on held-out rows.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ def serial_model_for(
     seed: int = 0,
     repeats: int = 1,
     choose: Any = None,
+    rule: str = "one_se",
 ) -> tuple[Any, dict[str, Any] | None]:
     """The serial model ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -44,25 +46,27 @@ def serial_model_for(
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
         choose: :func:`study.calibration.choose_model` (given by its caller, ``model_for``).
+        rule: its selection rule (default ``"one_se"``; ``"aicc"``: AICc on the training rows).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
     """
     name = ALIASES.get(name, name)
-    if name in SERIAL_MODELS:
-        return serial_model(robot, measurements, name, measurement_frame, tool_point), None
+    rows = measurements if train is None else measurements.subset(train)
+    if name in SERIAL_MODELS:  # built from the training rows only (the frame's start)
+        return serial_model(robot, rows, name, measurement_frame, tool_point), None
     if name != "auto":
         raise IdentificationError(
             f"model {name!r}: expected one of {', '.join(SERIAL_CHOICES)} for the serial arm "
             f"{robot.name}"
         )
-    rows = measurements if train is None else measurements.subset(train)
     candidates = {
         label: _with_frames(factory, measurement_frame, tool_point)
         for label, factory in SERIAL_CANDIDATES.items()
     }
-    choice = choose(robot, rows, candidates, k=min(5, len(rows)), seed=seed, repeats=repeats)
-    return choice["factory"](robot, measurements), choice
+    k = min(5, len(rows))
+    choice = choose(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
+    return choice["factory"](robot, rows), choice
 
 
 def _with_frames(factory: Any, measurement_frame: str, tool_point: str) -> Any:

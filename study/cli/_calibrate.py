@@ -66,6 +66,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "torques; the model is then complete unless --model says otherwise",
     )
     add_payload_com(p)
+    _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
     p.add_argument(
@@ -81,7 +82,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     """The options that choose the model and what it fits.
 
     ``--method``, ``--model``, ``--orientation-weight-mm-per-deg``, ``--cv``,
-    ``--cv-repeats``, ``--measurement-frame``, ``--tool-point``.
+    ``--measurement-frame``, ``--tool-point``.
     """
     p.add_argument(
         "--method",
@@ -96,8 +97,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="dh: the paper's 24 D-H offsets (default; complete with --compliance); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
-        "those and the joint zero offsets; auto: chosen among these by k-fold "
-        "cross-validation on the training rows; registration, offsets: a serial arm's "
+        "those and the joint zero offsets; auto: chosen among these on the training rows "
+        "(--model-choice); registration, offsets: a serial arm's "
         "frame+tool and theta+frame+tool (robots with [chain], e.g. tiago)",
     )
     p.add_argument(
@@ -114,12 +115,6 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         "left out above 1000 training rows)",
     )
     p.add_argument(
-        "--cv-repeats",
-        type=positive_int,
-        default=3,
-        help="fold assignments averaged by --model auto (default 3)",
-    )
-    p.add_argument(
         "--measurement-frame",
         choices=("known", "unknown"),
         default="known",
@@ -132,6 +127,25 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         default="known",
         help="known: the measured point is the tool frame's origin (default); unknown: a marker "
         "whose offset is fitted too",
+    )
+
+
+def _add_choice_options(p: argparse.ArgumentParser) -> None:
+    """How ``--model auto`` chooses: ``--model-choice``, ``--cv-repeats``."""
+    p.add_argument(
+        "--model-choice",
+        choices=("aicc", "gcv", "one_se"),
+        default="one_se",
+        help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
+        "simplest within one standard error of the best (default); aicc, the fewest "
+        "fitted parameters within 2 of the lowest small-sample AIC; gcv, within one "
+        "standard error of the lowest generalised cross-validation",
+    )
+    p.add_argument(
+        "--cv-repeats",
+        type=positive_int,
+        default=3,
+        help="fold assignments averaged by --model auto --model-choice one_se (default 3)",
     )
 
 
@@ -267,7 +281,15 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
-        robot, measurements, args.model, frame, tool, train, args.seed, args.cv_repeats
+        robot,
+        measurements,
+        args.model,
+        frame,
+        tool,
+        train,
+        args.seed,
+        args.cv_repeats,
+        args.model_choice,
     )
     wrap = _compliant_wrapper(args, robot)
     if wrap is None:
@@ -335,7 +357,10 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
         + f"; wrote {args.out}"
     )
     if "model_choice" in report:
-        print(f"  model chosen by cross-validation: {report['model_choice']['chosen']}")
+        how = {"gcv": "generalised cross-validation", "aicc": "AICc"}.get(
+            report["model_choice"]["rule"], "cross-validation"
+        )
+        print(f"  model chosen by {how}: {report['model_choice']['chosen']}")
     if "cross_validation" in report:
         print(
             f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "
