@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import os
 import re
 import subprocess
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import umsgpack
 
 from study.measurements import Measurements
 from study.resources import DATA_ENV, data_dir
@@ -87,3 +89,24 @@ def small_config_text(poses: int = 30, generations: int = 40) -> str:
         text, count = re.subn(pattern, new, text)
         assert count == 1, pattern
     return text
+
+
+# --- meshcat static pages ---------------------------------------------------------------
+#: A meshcat command embedded in a static page (base64 of msgpack).
+COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
+
+
+def page_commands(page: str) -> list[dict]:
+    """The meshcat commands embedded in a static page, decoded."""
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in COMMAND.findall(page)]
+
+
+def page_mesh(page: str, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, normals) of the shaded mesh a page sends to ``path``, float32 as sent."""
+    (command,) = [c for c in page_commands(page) if c["type"] == "set_object" and c["path"] == path]
+    (geometry,) = command["object"]["geometries"]
+    attributes = geometry["data"]["attributes"]
+    return tuple(
+        np.frombuffer(attributes[k]["array"].data, dtype=np.float32).reshape(-1, 3).astype(float)
+        for k in ("position", "normal")
+    )

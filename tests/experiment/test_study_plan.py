@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from test_viewer import _mesh
+from helpers import page_mesh as _mesh
 
 from study.calibration import CHI2_95_3DOF
 from study.errors import ConfigError

@@ -27,7 +27,7 @@ from study.experiment import (
     parse_config,
 )
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "configs" / "paper.toml"
 
 

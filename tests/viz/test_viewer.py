@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import copy
 import dataclasses
 import json
@@ -11,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import umsgpack
+from helpers import page_commands as commands
+from helpers import page_mesh as _mesh
 from matplotlib.image import imread
 from scipy import ndimage
 
@@ -27,7 +27,7 @@ from study.viz import (
     write_scene,
 )
 
-UR5_TOML = Path(__file__).resolve().parent.parent / "robots" / "ur5.toml"
+UR5_TOML = Path(__file__).resolve().parents[2] / "robots" / "ur5.toml"
 TOOL_TOL_M = 1e-3  # the demo postures are rounded to 1e-4 rad: their tools land within 0.1 mm
 STATIC_URL = re.compile(
     r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//|url\(\s*["']?\s*(?:https?:)?//""", re.I
@@ -46,28 +46,12 @@ def robot():
     return load_robot("ur5")
 
 
-def commands(page: str) -> list[dict]:
-    """The meshcat commands embedded in a static page, decoded."""
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in COMMAND.findall(page)]
-
-
 def test_demo_postures_put_the_tool_down_at_the_targets(robot):
     scene = demo_scene(robot)
     for posture, target in zip(scene["postures"], DEMO_TARGETS_M, strict=True):
         pose = robot.tool_pose(posture.q)
         assert np.linalg.norm(pose[:3, 3] - target) < TOOL_TOL_M
         assert pose[:3, 2] @ np.array([0.0, 0.0, -1.0]) > np.cos(np.radians(0.1))
-
-
-def _mesh(page: str, path: str) -> tuple[np.ndarray, np.ndarray]:
-    """(positions, normals) of the shaded mesh a page sends to ``path``, float32 as sent."""
-    (command,) = [c for c in commands(page) if c["type"] == "set_object" and c["path"] == path]
-    (geometry,) = command["object"]["geometries"]
-    attributes = geometry["data"]["attributes"]
-    return tuple(
-        np.frombuffer(attributes[k]["array"].data, dtype=np.float32).reshape(-1, 3).astype(float)
-        for k in ("position", "normal")
-    )
 
 
 def _ball_centres(positions: np.ndarray, normals: np.ndarray, radius_m: float) -> np.ndarray:
