@@ -13,7 +13,8 @@ fit starts from:
   of the Kabsch alignment the package uses by default (``kabsch`` is that default).
 
 Success means the calibrated model's RMS error over 300 fresh noise-free configurations
-is within 1.5x the noise floor sigma * sqrt(p / n) (p parameters fitted, n poses): the
+is within 1.5x the noise floor sigma * sqrt(p / n) of the 3-D error (sigma * sqrt(p / 3n) per
+axis; p parameters fitted, n poses): the
 figure a fit that found the right basin reaches. The table gives, per case and method,
 the number of successes and the median ratio to the floor.
 

@@ -4,7 +4,7 @@
 
 For each real UR5 factory calibration as the true robot and each seed: 50 poses, 0.02 mm
 noise per axis. The error is judged on 500 fresh configurations, noise free: the RMS of
-|true − predicted| measured point, mm. The noise floor is σ·√(p/n) with p the number of
+|true − predicted| measured point, mm. The noise floor is σ·√(p/3n) per axis (σ·√(p/n) for the 3-D error) with p the number of
 identified parameters and n the poses. Cases:
 
 - ``dh``: the paper's 24 D-H offsets (19 identified);
@@ -106,7 +106,9 @@ def main() -> None:
     print(
         f"{len(TRUTHS)} true robots × {args.seeds} seeds, {args.poses} poses, noise {NOISE_M * 1e3} mm per axis"
     )
-    print(f"noise floor σ·√(p/n) = {floor:.4f} mm (p = 25 identified of 42)\n")
+    print(
+        f"noise floor σ·√(p/n) (3-D; σ·√(p/3n) per axis) = {floor:.4f} mm (p = 25 identified of 42)\n"
+    )
     print(f"{'case':<34}{'mean RMS mm':>12}{'max RMS mm':>12}{'× floor':>9}")
     labels = {
         "dh": "dh (paper's 24 offsets)",

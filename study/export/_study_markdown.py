@@ -31,6 +31,10 @@ def study_markdown(report: dict) -> str:
         "",
         "## Table 1: absolute position deviation, mm",
         "",
+        "Like for like: a simulated cell with a known measurement frame and a purely geometric "
+        "true robot (unless a payload section below says otherwise), against the paper's real "
+        "cell; *conventional* here is the nominal model, the paper's is its hand-eye method.",
+        "",
         "| trial | point | target (mm) | calibrated | conventional |"
         + (" payload kg |" if loaded else ""),
         "|---|---|---|---|---|" + ("---|" if loaded else ""),
