@@ -110,3 +110,17 @@ def page_mesh(page: str, path: str) -> tuple[np.ndarray, np.ndarray]:
         np.frombuffer(attributes[k]["array"].data, dtype=np.float32).reshape(-1, 3).astype(float)
         for k in ("position", "normal")
     )
+
+
+# --- D-H offsets ------------------------------------------------------------------------
+#: Sigmas of random D-H offsets for kinematics tests (m, rad).
+OFFSET_SIGMA_LENGTH_M = 1e-3
+OFFSET_SIGMA_ANGLE_RAD = float(np.deg2rad(0.1))
+
+
+def random_offsets(rng: np.random.Generator):
+    """Random D-H offsets (a :class:`study.kinematics.DHOffsets`): 1 mm and 0.1° sigmas."""
+    from study.kinematics import DHOffsets, parameter_is_angle
+
+    sigma = np.where(parameter_is_angle(), OFFSET_SIGMA_ANGLE_RAD, OFFSET_SIGMA_LENGTH_M)
+    return DHOffsets.from_vector(rng.normal(0, 1, 24) * sigma)

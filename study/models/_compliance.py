@@ -33,10 +33,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from study.kinematics import N_JOINTS, DHOffsets, GravityModel, Robot
+from study.kinematics import N_JOINTS, DHOffsets, GravityModel
 
 from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
+from ._wrapper import Wrapper
 
 #: The compliance parameters' names, joint 1 to 6.
 COMPLIANCE_NAMES = tuple(f"compliance_j{j + 1}_rad_per_nm" for j in range(N_JOINTS))
@@ -59,7 +60,7 @@ def split_payload(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return q, np.zeros(q.shape[0])
 
 
-class CompliantModel:
+class CompliantModel(Wrapper):
     """A geometric model with joint compliances under gravity: see the module docstring.
 
     Implements :class:`study.models.KinematicModel` (positions only, no orientations).
@@ -95,37 +96,6 @@ class CompliantModel:
         self.units = tuple(base.units) + (COMPLIANCE_UNIT,) * N_JOINTS
         self.is_angle = np.r_[np.asarray(base.is_angle), np.zeros(N_JOINTS, bool)]
         self.n = self.n_base + N_JOINTS
-
-    # what the base model is, passed through
-    @property
-    def robot(self) -> Robot:
-        """The robot modelled."""
-        return self.base.robot
-
-    @property
-    def kind(self) -> str:
-        """``"dh"`` or ``"complete"``."""
-        return self.base.kind
-
-    @property
-    def measurement_frame(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.measurement_frame
-
-    @property
-    def tool_point(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.tool_point
-
-    @property
-    def base_in_measurement(self) -> np.ndarray:
-        """(4, 4): the base frame in the measuring device's frame at x = 0."""
-        return self.base.base_in_measurement
-
-    @property
-    def tool_in_flange(self) -> np.ndarray:
-        """(4, 4): the measured point's frame in D-H frame 6 at x = 0."""
-        return self.base.tool_in_flange
 
     # the parameters
     def compliance(self, x: np.ndarray) -> np.ndarray:

@@ -7,13 +7,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from study.kinematics import DHOffsets, Robot
+from study.kinematics import DHOffsets
 
 from ._parameterization import Batch, Parameterization
 from ._protocol import AtPoses
+from ._wrapper import Wrapper
 
 
-class WithOrientation:
+class WithOrientation(Wrapper):
     """A parameterization whose "measurements" are the point and the weighted rotation.
 
     Each pose gives 12 numbers: the measured point (m) and ``weight_m`` times the 9 entries
@@ -30,37 +31,6 @@ class WithOrientation:
     def __init__(self, model: Parameterization, weight_m: float):
         self.base, self.weight_m = model, float(weight_m)
         self._scale = np.r_[np.ones(3), np.full(9, self.weight_m)]
-
-    # what the wrapped model is, passed through
-    @property
-    def robot(self) -> Robot:
-        """The robot modelled."""
-        return self.base.robot
-
-    @property
-    def kind(self) -> str:
-        """``"dh"`` or ``"complete"``."""
-        return self.base.kind
-
-    @property
-    def measurement_frame(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.measurement_frame
-
-    @property
-    def tool_point(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.tool_point
-
-    @property
-    def base_in_measurement(self) -> np.ndarray:
-        """(4, 4): the base frame in the measuring device's frame at x = 0."""
-        return self.base.base_in_measurement
-
-    @property
-    def tool_in_flange(self) -> np.ndarray:
-        """(4, 4): the measured point's frame in D-H frame 6 at x = 0."""
-        return self.base.tool_in_flange
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -21,13 +21,14 @@ import numpy as np
 import pinocchio as pin
 
 from study.errors import IdentificationError
-from study.kinematics import DHOffsets, Robot
+from study.kinematics import DHOffsets
 
 from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
+from ._wrapper import Wrapper
 
 
-class SubsetParameterization:
+class SubsetParameterization(Wrapper):
     """A :class:`~study.models.Parameterization` with only some parameters free.
 
     Implements :class:`study.models.KinematicModel`. The others are held at zero (their
@@ -71,37 +72,6 @@ class SubsetParameterization:
         self.units = tuple(base.units[i] for i in self.index)
         self.is_angle = np.asarray(base.is_angle)[self.index]
         self.n = len(self.index)
-
-    # what the base model is, passed through
-    @property
-    def robot(self) -> Robot:
-        """The robot modelled."""
-        return self.base.robot
-
-    @property
-    def kind(self) -> str:
-        """``"dh"`` or ``"complete"``."""
-        return self.base.kind
-
-    @property
-    def measurement_frame(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.measurement_frame
-
-    @property
-    def tool_point(self) -> str:
-        """``"known"`` or ``"unknown"``."""
-        return self.base.tool_point
-
-    @property
-    def base_in_measurement(self) -> np.ndarray:
-        """(4, 4): the base frame in the measuring device's frame at x = 0."""
-        return self.base.base_in_measurement
-
-    @property
-    def tool_in_flange(self) -> np.ndarray:
-        """(4, 4): the measured point's frame in D-H frame 6 at x = 0."""
-        return self.base.tool_in_flange
 
     def full(self, x: np.ndarray) -> np.ndarray:
         """Shape (base.n,) (or (P, base.n) for x (P, n)): x in the base model's vector, zeros elsewhere."""

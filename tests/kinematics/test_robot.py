@@ -3,22 +3,16 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import random_offsets
 
 from study import DHOffsets, RobotError, load_robot
 from study.errors import ConfigError
-from study.kinematics import batched_tool_positions, frame_poses, parameter_names
+from study.kinematics import batched_tool_positions, frame_poses
 
 POSITION_TOL_M = 1e-9
 ANGLE_TOL_RAD = 1e-9
 SIGMA_LENGTH_M = 1e-3
 SIGMA_ANGLE_RAD = np.deg2rad(0.1)
-
-
-def random_offsets(rng):
-    angle = np.array([n.endswith("_rad", 0, n.index("[")) for n in parameter_names()])
-    return DHOffsets.from_vector(
-        rng.normal(0, 1, 24) * np.where(angle, SIGMA_ANGLE_RAD, SIGMA_LENGTH_M)
-    )
 
 
 def rotation_angle(a, b):

@@ -1,7 +1,7 @@
 """The CasADi model P(q, p), N = dP/dp, and the first-order error model, against Pinocchio."""
 
 import numpy as np
-from test_robot import random_offsets
+from helpers import random_offsets
 
 from study import DHOffsets
 from study.models import SymbolicModel, first_order_check
