@@ -19,7 +19,6 @@ import math
 from typing import Any
 
 import numpy as np
-import scipy.optimize
 
 from ._identifiability import analyse, stacked_jacobian
 from ._robust import StageFit
@@ -53,6 +52,8 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
         return np.vstack([fit, np.eye(model.n)[prior] / sigma[prior, None]])
 
     scale = model.prior_sigma(1e-3, 1e-3)
+    import scipy.optimize  # here: importing it costs 0.3 s, and only MAP fits need it
+
     result = scipy.optimize.least_squares(
         residual,
         np.zeros(model.n),
