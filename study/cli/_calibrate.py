@@ -28,6 +28,7 @@ from ._parser import (
     positive,
     positive_int,
     probability,
+    refuse_serial,
 )
 
 #: Above this many training rows the k-fold residuals are left out of the report: held-out
@@ -246,6 +247,12 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     if args.model is None:
         args.model = "complete" if args.compliance else "dh"
+    if args.model == "dh":
+        refuse_serial(
+            robot,
+            "the paper's D-H model (--model dh, the default)",
+            "it takes --model registration, offsets, complete or auto",
+        )
     if args.model in ("frame+tool", "theta+frame+tool", "registration", "offsets"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from ._parser import add_robot, positive_int
+from ._parser import add_robot, positive_int, refuse_serial
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -32,6 +32,11 @@ def run(args: argparse.Namespace) -> int:
     from study.models import SymbolicModel, first_order_check
 
     robot = load_robot(args.robot)
+    refuse_serial(
+        robot,
+        "study check (D-H vs URDF, the CasADi D-H model)",
+        "study calibrate takes it with --model registration, offsets, complete or auto",
+    )
     rng = np.random.default_rng(args.seed)
     q = robot.sample_configurations(args.poses, rng)
     offsets = DHOffsets.from_vector(

@@ -133,3 +133,20 @@ def payload_com_m(args: argparse.Namespace, robot=None) -> np.ndarray | None:
     if getattr(args, "payload_com_mm", None) is not None:
         return np.asarray(args.payload_com_mm, float) * 1e-3
     return None if robot is None else robot.spec.payload_com_in_tool_m
+
+
+def refuse_serial(robot, what: str, instead: str) -> None:
+    """Refuse ``what`` for a serial arm described by its ``[chain]`` (no D-H table).
+
+    Raises:
+        RobotError: ``robot`` is a :class:`study.kinematics.SerialRobot`; the one line
+            names the robot, its file, what is not supported and ``instead``.
+    """
+    if not getattr(robot, "is_serial", False):
+        return
+    from study.errors import RobotError
+
+    raise RobotError(
+        f"{robot.spec.source}: robot {robot.name!r} is a serial arm from its URDF ([chain], "
+        f"no D-H table): {what} is not supported for serial arms; {instead}"
+    )

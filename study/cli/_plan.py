@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._parser import add_force, add_robot, floats, floats_type, positive_int
+from ._parser import add_force, add_robot, floats, floats_type, positive_int, refuse_serial
 
 
 def named_point(text: str) -> tuple[str, np.ndarray]:
@@ -133,6 +133,11 @@ def run(args: argparse.Namespace) -> int:
     if args.poses > args.candidates:
         raise ConfigError(f"--poses {args.poses}: expected at most --candidates {args.candidates}")
     robot = load_robot(args.robot)
+    refuse_serial(
+        robot,
+        "study plan (its criteria use the D-H models)",
+        "plan on a robot with a [dh] table (ur5, ur10e)",
+    )
     try:
         result = plan(
             robot,

@@ -14,6 +14,7 @@ from ._parser import (
     fraction,
     non_negative,
     positive_int,
+    refuse_serial,
 )
 
 
@@ -142,6 +143,11 @@ def run(args: argparse.Namespace) -> int:
     from ._parser import payload_com_m
 
     robot = load_robot(args.robot)
+    refuse_serial(
+        robot,
+        "study simulate (its truths perturb a D-H table)",
+        "simulate with its serial model's own parameters (study.models.serial_model)",
+    )
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)]
     truth = make_truth(robot, args.truth, streams[0])
     if args.truth_compliance is not None:
