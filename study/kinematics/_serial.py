@@ -194,6 +194,13 @@ def _aligning_rotation(axis: np.ndarray) -> np.ndarray:
     return out
 
 
+def _frame_id(model: pin.Model, name: str) -> int:
+    """The frame ``name``; where a fixed joint and its child link share the name, the link's."""
+    matches = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or matches)[0]
+
+
 def _se3(matrix: np.ndarray) -> pin.SE3:
     return pin.SE3(np.ascontiguousarray(matrix[:3, :3]), np.ascontiguousarray(matrix[:3, 3]))
 
@@ -235,8 +242,8 @@ class SerialRobot:
             if not model.existFrame(getattr(spec, key)):
                 raise RobotError(f"{where}: key {key!r}: frame {getattr(spec, key)!r} not found")
         base_id, self.tool_frame_id = (
-            model.getFrameId(spec.base_frame),
-            model.getFrameId(spec.tool_frame),
+            _frame_id(model, spec.base_frame),
+            _frame_id(model, spec.tool_frame),
         )
         if model.frames[base_id].parentJoint != 0:
             raise RobotError(f"{where}: base frame {spec.base_frame!r} moves with a chain joint")
