@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from ._parser import add_calibration, floats_type, non_negative
+from ._parser import add_calibration, floats_type, non_negative, refuse_serial
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -96,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     from study.models import frame_notes
 
     robot, model, x = load_calibration(args.calibration)
+    if args.strategy == "first-order":
+        refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
     pose, rpy = _target_pose(args, robot.reach_m)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"

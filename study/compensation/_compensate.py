@@ -60,6 +60,23 @@ def _seed_towards(position_m: np.ndarray) -> np.ndarray:
     return seed
 
 
+#: A serial arm's IK without a seed restarts from this many seeded random configurations.
+SERIAL_IK_RESTARTS = 32
+
+
+def _solve_serial(robot, model: pin.Model, tool_in_base: np.ndarray, label: str) -> np.ndarray:
+    """IK of a serial arm without a seed: the middle of the limits, then seeded restarts."""
+    low, high = model.lowerPositionLimit, model.upperPositionLimit
+    rng = np.random.default_rng(0)  # same target, same answer
+    seeds = [(low + high) / 2, *rng.uniform(low, high, (SERIAL_IK_RESTARTS, model.nq))]
+    for seed in seeds[:-1]:
+        try:
+            return solve_ik(robot, model, tool_in_base, seed, label)
+        except CompensationError:
+            continue
+    return solve_ik(robot, model, tool_in_base, seeds[-1], label)
+
+
 def ik_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
     """The damped Gauss-Newton step (6,) rad that reduces a pose error, limited in size.
 
@@ -67,11 +84,12 @@ def ik_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
     :data:`IK_MAX_STEP_RAD`.
 
     Args:
-        jacobian: shape (6, 6), d error / d q (m and rad per rad).
+        jacobian: shape (6, n), d error / d q (m and rad per rad; n joints).
         error: shape (6,), the pose error (m, rad).
     """
     damping = IK_DAMPING + float(error @ error)
-    step = np.linalg.solve(jacobian.T @ jacobian + damping * np.eye(6), jacobian.T @ error)
+    normal = jacobian.T @ jacobian + damping * np.eye(jacobian.shape[1])
+    step = np.linalg.solve(normal, jacobian.T @ error)
     size = float(np.linalg.norm(step))
     return step if size <= IK_MAX_STEP_RAD else step * (IK_MAX_STEP_RAD / size)
 
@@ -115,10 +133,12 @@ def solve_ik(
     Raises:
         CompensationError: no solution within the tolerance, or outside the joint limits.
     """
+    if q_seed is None and getattr(robot, "is_serial", False):
+        return _solve_serial(robot, model, tool_in_base, label)
     data = model.createData()
     target_in_world = pin.SE3(robot.base_in_world @ tool_in_base)
     q = _seed_towards(tool_in_base[:3, 3]) if q_seed is None else np.array(q_seed, dtype=float)
-    frame = robot.tool_frame_id
+    frame, serial = robot.tool_frame_id, getattr(robot, "is_serial", False)
     error_norm = np.inf
     for _ in range(IK_ITERATIONS):
         pin.forwardKinematics(model, data, q)
@@ -130,6 +150,8 @@ def solve_ik(
         jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
         jacobian = pin.Jlog6(current.actInv(target_in_world)) @ jacobian
         q = q + ik_step(jacobian, error)
+        if serial:  # a redundant arm: stay inside the limits, the other joints take over
+            q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
     position = tool_in_base[:3, 3] * 1e3
     if not error_norm < 1e-8:
         raise CompensationError(
@@ -138,7 +160,7 @@ def solve_ik(
             f"workspace (within {robot.reach_m:.2f} m of the base)"
         )
     low, high = model.lowerPositionLimit, model.upperPositionLimit
-    q = wrap_near(q, np.zeros(6) if q_seed is None else np.asarray(q_seed, float), low, high)
+    q = wrap_near(q, np.zeros(model.nq) if q_seed is None else np.asarray(q_seed, float), low, high)
     if np.any(q < low - 1e-9) or np.any(q > high + 1e-9):
         joint = int(np.argmax((q < low) | (q > high)))
         raise CompensationError(
@@ -185,6 +207,11 @@ def compensate(
         q_link = compensate(robot, *geometry, tool_in_base, strategy, label)
         torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
         return q_link + parameterization.compliance(x) * torque
+    if strategy == "first-order" and getattr(robot, "is_serial", False):
+        raise CompensationError(
+            f"--strategy first-order: not supported for serial arms (its error model is the "
+            f"D-H one); robot {robot.name!r} compensates with --strategy ik"
+        )
     seed = solve_ik(robot, robot.model, tool_in_base, label=label)
     if strategy == "ik":
         return solve_ik(robot, parameterization.pinocchio_model(x), tool_in_base, seed, label)
