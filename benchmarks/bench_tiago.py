@@ -54,9 +54,10 @@ def main() -> int:
     labels = ("repeated", "new", "out of range")
     counts = " / ".join(f"{label} {int(np.sum(groups == label))}" for label in labels)
     print(f"validation posture groups: {counts}")
-    print(f"{'model':<22}{'n':>4}{'train':>8}{'valid':>8}   FIGAROH   " + "  ".join(labels))
-    for name in ("registration", "offsets", "complete", "auto"):
-        model, choice = model_for(robot, training, name, "unknown", "unknown", repeats=3)
+    print(f"{'model':<30}{'n':>4}{'train':>8}{'valid':>8}   FIGAROH   " + "  ".join(labels))
+    runs = [(n, "one_se") for n in ("registration", "offsets", "complete", "auto")]
+    for name, rule in [*runs, ("auto", "aicc")]:  # auto: the default rule, then AICc
+        model, choice = model_for(robot, training, name, "unknown", "unknown", repeats=3, rule=rule)
         result = calibrate(robot, training, LM, model=model, progress=False)
         errors = {
             label: np.linalg.norm(model.positions(d.q, result.x) - d.positions_m, axis=1) * 1e3
@@ -64,11 +65,11 @@ def main() -> int:
         }
         rms = {k: float(np.sqrt(np.mean(v**2))) for k, v in errors.items()}
         by_group = [np.sqrt(np.mean(errors["valid"][groups == g] ** 2)) for g in labels]
-        label = name if choice is None else f"auto: {choice['chosen']}"
+        label = name if choice is None else f"auto ({rule}): {choice['chosen']}"
         peer = FIGAROH.get(name)
         peer_text = f"{peer[0]:.2f}/{peer[1]:.2f}" if peer else "   -     "
         print(
-            f"{label:<22}{int(result.identified.sum()):>4}{rms['train']:>8.2f}{rms['valid']:>8.2f}"
+            f"{label:<30}{int(result.identified.sum()):>4}{rms['train']:>8.2f}{rms['valid']:>8.2f}"
             f"   {peer_text}   " + "  ".join(f"{v:.2f}" for v in by_group)
         )
     return 0
