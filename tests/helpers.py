@@ -35,6 +35,15 @@ def has_data(name: str) -> bool:
     return (SHARED_DATA / name).is_file()
 
 
+def needs_data(*names: str) -> pytest.MarkDecorator:
+    """A ``skipif`` mark for a test that reads the real data files ``names``, saying where it looked."""
+    missing = [name for name in names if not has_data(name)]
+    return pytest.mark.skipif(
+        bool(missing),
+        reason=f"real data file {', '.join(missing)} not found in {SHARED_DATA} (set ${DATA_ENV})",
+    )
+
+
 def simulate(robot, truth_spec="offsets", poses=50, noise_m=2e-5, seed=0, outlier_fraction=0.0):
     """Measurements of a hidden true robot, and the truth."""
     truth = make_truth(robot, truth_spec, np.random.default_rng(seed))

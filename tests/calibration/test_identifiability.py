@@ -86,7 +86,7 @@ def test_identifiable_set_has_the_full_rank(robot):
     from study.models import WithOrientation, build_model
 
     for kind, frame in (("dh", "known"), ("complete", "known"), ("complete", "unknown")):
-        measurements, _, _ = simulate(robot, "factory:tungkw", poses=30, seed=1)
+        measurements, _, _ = simulate(robot, "factory-like:seed=1", poses=30, seed=1)
         model = build_model(robot, measurements, kind, frame, frame)
         for fitted in (model, WithOrientation(model, 0.05)) if frame == "known" else (model,):
             jacobian = stacked_jacobian(fitted, measurements.q, np.zeros(model.n))

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import fresh_rms_mm, simulate
+from helpers import fresh_rms_mm, needs_data, simulate
 
 from study.calibration import CalibrationSettings, calibrate
 from study.calibration._fitness import _fitness_function
@@ -25,6 +25,8 @@ CONVERGED_RATIO = 1.5
 #: A training RMS over its expectation σ·√(3 − p/n): χ²_(3n−p) concentrates; for 3n − p >=
 #: 100 coordinates, its 0.999 quantile is below 1.25² times its mean.
 TRAIN_RATIO = 1.25
+#: The hidden robot of the orientation test, drawn from its own seed (no data files).
+ORIENTATION_TRUTH = "factory-like:seed=3"
 
 
 def floor_mm(p, n, sigma_m=NOISE_M):
@@ -88,10 +90,17 @@ def test_ga_alone_reaches_the_noise_floor(robot):
     assert result.ga.generations <= 300 and result.lm is None
 
 
-def test_complete_model_reaches_noise_floor_on_a_real_ur5(robot):
-    measurements, truth, _ = simulate(
-        robot, "factory:foodbanana", poses=50, noise_m=NOISE_M, seed=5
-    )
+@pytest.mark.parametrize(
+    "truth_spec",
+    [
+        "factory-like:seed=5",
+        pytest.param(
+            "factory:foodbanana", marks=needs_data("ur_real_calibration_ur5_foodbanana.yaml")
+        ),
+    ],
+)
+def test_complete_model_reaches_noise_floor_on_a_real_ur5(robot, truth_spec):
+    measurements, truth, _ = simulate(robot, truth_spec, poses=50, noise_m=NOISE_M, seed=5)
     dh = calibrate(robot, measurements, lm(), progress=False)
     complete = calibrate(
         robot,
@@ -103,12 +112,17 @@ def test_complete_model_reaches_noise_floor_on_a_real_ur5(robot):
     assert complete.identifiability.rank == 25
     floor = floor_mm(25, len(measurements))
     assert fresh_rms_mm(robot, truth, complete) < CONVERGED_RATIO * floor
-    # joints 2-4 tilt: no small D-H offsets express it
-    assert fresh_rms_mm(robot, truth, dh) > 10 * floor
+    # joints 2-4 tilt: no small D-H offsets express it. A D-H fit that could express the
+    # truth would stay below CONVERGED_RATIO times its own floor (p = 19, probability 0.999);
+    # it stays above twice that (a drawn factory-like truth tilts them less than foodbanana)
+    dh_floor = floor_mm(dh.identifiability.rank, len(measurements))
+    assert fresh_rms_mm(robot, truth, dh) > 2 * CONVERGED_RATIO * dh_floor
 
 
 def test_unknown_measurement_frame_and_marker(robot):
-    measurements, truth, _ = simulate(robot, "factory:tungkw", poses=50, noise_m=NOISE_M, seed=6)
+    measurements, truth, _ = simulate(
+        robot, "factory-like:seed=6", poses=50, noise_m=NOISE_M, seed=6
+    )
     frame = np.eye(4)
     frame[:3, :3] = pin.rpy.rpyToMatrix(0.1, -0.2, 2.0)
     frame[:3, 3] = [2.0, -1.0, 0.5]
@@ -137,7 +151,7 @@ def test_unknown_measurement_frame_and_marker(robot):
 
 def test_robust_loss_lists_the_outliers(robot):
     measurements, truth, outliers = simulate(
-        robot, "factory:tungkw", poses=60, noise_m=NOISE_M, seed=7, outlier_fraction=0.05
+        robot, "factory-like:seed=7", poses=60, noise_m=NOISE_M, seed=7, outlier_fraction=0.05
     )
     model = build_model(robot, measurements, "complete")
     robust = calibrate(robot, measurements, lm(), model=model, progress=False)
@@ -239,7 +253,7 @@ def test_same_seed_same_parameters_json(robot, tmp_path):
 
 @pytest.mark.parametrize("kind", ["dh", "complete"])
 def test_written_urdf_loads_and_reproduces_the_model(robot, tmp_path, kind):
-    measurements, _, _ = simulate(robot, "factory:tungkw", poses=40, noise_m=NOISE_M, seed=11)
+    measurements, _, _ = simulate(robot, "factory-like:seed=11", poses=40, noise_m=NOISE_M, seed=11)
     result = calibrate(
         robot, measurements, lm(), model=build_model(robot, measurements, kind), progress=False
     )
@@ -303,7 +317,7 @@ def test_orientations_make_the_tool_rotation_identifiable(robot, tmp_path):
             [
                 "simulate",
                 "--truth",
-                "factory:tungkw",
+                ORIENTATION_TRUTH,
                 "--poses",
                 "50",
                 "--orientation-noise-deg",
@@ -345,9 +359,9 @@ def test_orientations_make_the_tool_rotation_identifiable(robot, tmp_path):
 
 
 def make_truth_for(robot):
-    from study.simulation import factory_truth
+    from study.simulation import make_truth
 
-    return factory_truth(robot, "tungkw")
+    return make_truth(robot, ORIENTATION_TRUTH, np.random.default_rng(0))
 
 
 def test_kabsch_refuses_points_that_do_not_fix_a_rotation(robot):

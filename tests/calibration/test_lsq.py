@@ -22,7 +22,7 @@ COST_RTOL = 1e-9
 def calibration_problem(robot, kind="dh", frame="known", poses=50, outliers=0.1, seed=4):
     """Residuals and Jacobian of a UR5 calibration on its identifiable parameters."""
     measurements, _, _ = simulate(
-        robot, "factory:tungkw", poses=poses, seed=seed, outlier_fraction=outliers
+        robot, f"factory-like:seed={seed}", poses=poses, seed=seed, outlier_fraction=outliers
     )
     model = build_model(robot, measurements, kind, frame, frame)
     q, measured = measurements.q, measurements.positions_m

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from helpers import has_data
+from helpers import needs_data
 
 from study.compensation import IK_MAX_STEP_RAD, compensate, ik_step, solve_ik, tool_down_pose
 from study.errors import CompensationError
@@ -41,9 +41,7 @@ def test_first_order_strategy_reaches_the_target(robot, known_truth, point):
     assert np.linalg.norm(truth.tool_position(q) - pose[:3, 3]) < FIRST_ORDER_TOL_M
 
 
-@pytest.mark.skipif(
-    not has_data("ur_real_calibration_ur5_foodbanana.yaml"), reason="no real UR5 calibration"
-)
+@needs_data("ur_real_calibration_ur5_foodbanana.yaml")
 def test_complete_model_compensation_on_a_factory_truth(robot):
     from study.calibration import fit_subspace
     from study.simulation import factory_truth

@@ -40,8 +40,8 @@ class Inputs:
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory) -> Inputs:
     folder = tmp_path_factory.mktemp("good")
-    simulate = ["simulate", "--robot", "ur5", "--truth", "factory:tungkw", "--poses", str(POSES)]
-    simulate += ["--noise-mm", "0.02", "--seed", "1"]
+    simulate = ["simulate", "--robot", "ur5", "--truth", "factory-like:seed=1"]
+    simulate += ["--poses", str(POSES), "--noise-mm", "0.02", "--seed", "1"]
     for args in (
         [*simulate, "--out", "good.csv"],
         [*simulate, "--orientation-noise-deg", "0.01", "--out", "good_q.csv"],

@@ -17,7 +17,7 @@ import pytest
 from helpers import run_cli, small_config_text
 
 ALLOWED_TO_DIFFER = {"timing.json"}
-SIMULATE = ["simulate", "--robot", "ur5", "--truth", "factory:tungkw", "--poses", "30"]
+SIMULATE = ["simulate", "--robot", "ur5", "--truth", "factory-like:seed=1", "--poses", "30"]
 SIMULATE += ["--noise-mm", "0.02", "--seed", "1", "--out", "good.csv"]
 
 

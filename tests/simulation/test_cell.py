@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import needs_data
 
 from study.errors import ConfigError
 from study.kinematics import (
@@ -11,7 +12,7 @@ from study.kinematics import (
     standard_dh_chain,
     ur_yaml_chain,
 )
-from study.simulation import MeasuringDevice, make_truth
+from study.simulation import FACTORY_FILES, MeasuringDevice, make_truth
 
 POSITION_TOL_M = 1e-9
 
@@ -28,7 +29,10 @@ def test_nominal_chains_equal_the_nominal_robot(robot, rng, nominal):
     )
 
 
-@pytest.mark.parametrize("name", ["tungkw", "foodbanana", "calibconf"])
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(name, marks=needs_data(file)) for name, file in sorted(FACTORY_FILES.items())],
+)
 def test_factory_calibrations_miss_like_a_real_ur5(robot, name):
     truth = make_truth(robot, f"factory:{name}", np.random.default_rng(0))
     q = robot.sample_configurations(500, np.random.default_rng(1))
