@@ -17,21 +17,26 @@ from ._parser import (
 )
 
 
-def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Declare ``study simulate`` and its options."""
+def _truth_help() -> str:
+    """The help of ``--truth``: the truth specs, the real calibrations and where they are read."""
+    from study.resources import DATA_ENV
     from study.simulation import FACTORY_FILES
 
+    return (
+        "factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors), "
+        "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
+        f"UR5 calibration ({', '.join(FACTORY_FILES)}, read from ${DATA_ENV}) or a .yaml path "
+        "(default factory-like:seed=1: one robot whatever --seed)"
+    )
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Declare ``study simulate`` and its options."""
     p = subparsers.add_parser(
         "simulate", help="write simulated measurements of a hidden true robot"
     )
     add_robot(p)
-    p.add_argument(
-        "--truth",
-        default="factory-like:seed=1",
-        help="factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors; "
-        "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
-        f"UR5 calibration ({', '.join(FACTORY_FILES)}) or a .yaml path (default factory-like:seed=1: one robot whatever --seed)",
-    )
+    p.add_argument("--truth", default="factory-like:seed=1", help=_truth_help())
     p.add_argument(
         "--poses",
         type=positive_int,
@@ -71,7 +76,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     _add_payload_options(p)
     p.add_argument(
-        "--seed", type=int, default=0, help="seeds the truth, poses, noise and payloads (default 0)"
+        "--seed",
+        type=int,
+        default=0,
+        help="seeds the poses, noise and payloads, and a truth without a seed of its own (default 0)",
     )
     p.add_argument("--out", required=True, help="the measurement CSV to write")
     add_force(p, "file")
