@@ -28,7 +28,7 @@ from study.export import calibration_report, study_markdown, write_calibration, 
 from study.kinematics import sample_feasible
 from study.measurements import Measurements
 from study.models import build_model
-from study.simulation import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean  # noqa: F401
+from study.simulation import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean
 from study.vision import vision_section
 
 from ._config import StudyConfig

@@ -34,15 +34,10 @@ import pinocchio as pin
 
 from study.errors import ConfigError
 from study.kinematics import N_JOINTS, DHOffsets, parameter_is_angle
-from study.kinematics._ur import (  # noqa: F401
+from study.kinematics._ur import (
     UR5_DEFAULT_KINEMATICS,
     UR5_STANDARD_DH,
-    UR_JOINTS,
-    JointChain,
-    _homogeneous,
     _read_yaml,
-    _rot,
-    _rpy,
     chain_in_dh_frames,
     standard_dh_chain,
     ur_yaml_chain,
