@@ -8,17 +8,17 @@ import numpy as np
 
 from study.errors import OutputError
 from study.measurements import (
-    JOINT_KEYS,
     PAYLOAD_KEY,
     POSITION_KEYS,
     QUATERNION_KEYS,
     Measurements,
+    joint_keys,
 )
 
 
 def format_measurements(measurements: Measurements) -> str:
     r"""The project-format CSV text of ``measurements`` (``repr`` floats, ``\\n`` endings)."""
-    header = JOINT_KEYS + POSITION_KEYS
+    header = joint_keys(measurements.q.shape[1]) + POSITION_KEYS
     blocks = [measurements.q, measurements.positions_m]
     if measurements.quaternions is not None:
         header += QUATERNION_KEYS
@@ -35,7 +35,7 @@ def format_measurements(measurements: Measurements) -> str:
 def write_measurements(path, measurements: Measurements) -> None:
     r"""Write measurements in the project's format, deterministically.
 
-    Same data, same bytes: header ``q1..q6,x,y,z`` (``,qw,qx,qy,qz`` when there are
+    Same data, same bytes: header ``q1..qn,x,y,z`` (n joints, 6 for a UR) (``,qw,qx,qy,qz`` when there are
     quaternions, ``,payload_kg`` when a row carries a payload), positions in m, shortest round-trip floats (``repr``), ``\\n`` endings,
     UTF-8 without byte-order mark. An existing file is replaced.
 

@@ -26,6 +26,7 @@ from ._mapping import (
     UNIT_TO_M,
     Mapping,
     available_mappings,
+    joint_keys,
     read_mapping,
 )
 from ._reader import FRAMES, read_measurements
@@ -55,6 +56,7 @@ __all__ = [
     "RPY_KEYS",
     "UNIT_TO_M",
     "available_mappings",
+    "joint_keys",
     "read_mapping",
     "read_measurements",
 ]

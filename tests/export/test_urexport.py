@@ -197,3 +197,20 @@ def test_reads_real_factory_files_as_study_cell_does(name):
             [kinematics[joint][a] for a in AXES[:3]],
             atol=POSITION_TOL_M,
         )
+
+
+def test_measurements_of_an_eight_joint_arm_are_written_and_read_back(tmp_path):
+    """A serial arm of any length: the writer's header is q1..qn, the reader takes it back."""
+    from study import load_robot
+    from study.export import write_measurements
+    from study.measurements import Measurements, read_measurements
+
+    tiago = load_robot("tiago")  # the prismatic torso and seven revolute joints
+    q = tiago.sample_configurations(5, np.random.default_rng(3))
+    points = tiago.tool_position(q)
+    path = tmp_path / "eight.csv"
+    write_measurements(path, Measurements.from_arrays(q, points))
+    assert path.read_text(encoding="utf-8").splitlines()[0] == "q1,q2,q3,q4,q5,q6,q7,q8,x,y,z"
+    back = read_measurements(path, robot=tiago)
+    np.testing.assert_array_equal(back.q, q)
+    np.testing.assert_array_equal(back.positions_m, points)
