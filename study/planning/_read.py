@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from study.errors import MeasurementError
+from study.measurements._tokens import _read_text as read_text  # missing, binary, BOM
 
 HEADER = ",".join(f"q{j}" for j in range(1, 7))
 
@@ -32,16 +33,12 @@ def read_plan(path: Path | str) -> np.ndarray:
     """The poses of a ``plan.csv``: shape (N, 6), rad, N >= 1, in the file's order.
 
     Raises:
-        MeasurementError: the file is missing, not text, has another header, or a row
+        MeasurementError: the file is missing, not UTF-8 text (a byte-order mark is
+            dropped, as the measurement reader drops it), has another header, or a row
             that is not six finite numbers (the message names the file and line).
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise MeasurementError(f"{path}: plan file not found") from None
-    except (UnicodeDecodeError, IsADirectoryError):
-        raise MeasurementError(f"{path}: not a text file; expected a plan.csv") from None
+    lines = read_text(path, "a plan.csv (q1..q6, rad)").splitlines()
     if not lines or lines[0].strip() != HEADER:
         found = lines[0][:60] if lines else "an empty file"
         raise MeasurementError(f"{path} line 1: expected the header {HEADER}, found {found!r}")

@@ -174,3 +174,14 @@ def test_predicted_sigma_matches_monte_carlo(robot, model, space):
     standard_error = np.std(ratio, ddof=1) / np.sqrt(len(ratio))
     assert abs(np.mean(ratio) - 1.0) < 4 * standard_error
     assert np.max(np.sqrt(ratios)) < 5.0
+
+
+def test_a_plan_saved_with_a_byte_order_mark_reads_like_the_measurement_files(tmp_path):
+    from study.errors import MeasurementError
+    from study.planning import read_plan
+
+    path = tmp_path / "plan.csv"
+    path.write_bytes(b"\xef\xbb\xbfq1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n")
+    assert read_plan(path).tolist() == [[0.0, -1.5, 0.0, -1.5, 0.0, 0.0]]
+    with pytest.raises(MeasurementError, match="no such file; expected a plan.csv"):
+        read_plan(tmp_path / "missing.csv")
