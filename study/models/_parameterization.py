@@ -34,7 +34,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 
 from study.errors import ConfigError, IdentificationError
 from study.kinematics import (
@@ -59,6 +58,7 @@ from study.kinematics import (
     translation,
 )
 
+from ._placed import Placed
 from ._protocol import AtPoses
 
 Batch = Callable[[np.ndarray], np.ndarray]
@@ -87,7 +87,7 @@ def _names_and_units(kind: str, measurement_frame: str, tool_point: str) -> tupl
     return names, units
 
 
-class Parameterization:
+class Parameterization(Placed):
     """A parameter vector x and the measured point it predicts, P(q, x).
 
     Implements :class:`study.models.KinematicModel`.
@@ -302,17 +302,6 @@ class Parameterization:
         elif self.tool_point == "unknown":
             tool = tool @ MATRIX.matrix(translation(*x[24:27]))
         return links, tool
-
-    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
-        """A Pinocchio model of the robot with parameters x (its tool frame = the measured point)."""
-        links, tool = self.links(x)
-        return self.robot.model_with_links(links, tool)
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
-        if self.measurement_frame == "known":
-            return self.base_in_measurement.copy()
-        return self.base_in_measurement @ error_transform(x[self.n - 6 :], MATRIX)
 
     def offsets(self, x: np.ndarray) -> DHOffsets | None:
         """The D-H offsets in x (``dh`` model), else None."""

@@ -32,7 +32,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 
 from study.kinematics import (
     CASADI,
@@ -47,6 +46,7 @@ from study.kinematics import (
 )
 
 from ._parameterization import ERROR_AXES, FRAME_SIGMA, TOOL_POINT_SIGMA_M, Batch, kabsch
+from ._placed import Placed
 from ._protocol import AtPoses
 
 #: The error along a joint's own axis: its offset (the encoder's zero), under a flat prior.
@@ -55,7 +55,7 @@ _AXIS_OFFSET = {"revolute": "rz_rad", "prismatic": "dz_m"}
 MAP_UNIT = (1e-3, 1e-3)
 
 
-class SerialParameterization:
+class SerialParameterization(Placed):
     """Joint-placement errors, marker and frame of a serial arm: P(q, x).
 
     Implements :class:`study.models.KinematicModel`. ``kind`` is ``"serial"``.
@@ -202,17 +202,6 @@ class SerialParameterization:
             k = 6 * self.robot.n_joints
             tool = tool @ MATRIX.matrix(translation(*x[k : k + 3]))
         return links, tool
-
-    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
-        """The reduced Pinocchio model with parameters x (its tool frame = the measured point)."""
-        links, tool = self.links(x)
-        return self.robot.model_with_links(links, tool)
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
-        if self.measurement_frame == "known":
-            return self.base_in_measurement.copy()
-        return self.base_in_measurement @ error_transform(x[self.n - 6 :], MATRIX)
 
     def offsets(self, x: np.ndarray) -> None:
         """None: a serial arm's model has no D-H offsets."""
