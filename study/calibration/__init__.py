@@ -1,7 +1,7 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
-from ._compliant import MAX_CLIPS, calibrate_compliant, compliance_summary
+from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
 from ._fitness import PAPER_MIN_RELATIVE_COORDINATE
@@ -33,7 +33,7 @@ from ._selection import (
     model_for,
     noise_per_axis_mm,
 )
-from ._serial_choice import SERIAL_CHOICES, serial_model_for
+from ._serial_choice import SERIAL_CHOICES, SERIAL_RULE, serial_model_for
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
 from ._stats import (
@@ -57,6 +57,7 @@ from ._uncertainty import (
 __all__ = [
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
+    "SERIAL_RULE",
     "CHI2_95_3DOF",
     "axis_sigma_mm",
     "ellipsoid_axes",
@@ -98,6 +99,7 @@ __all__ = [
     "analyse",
     "calibrate",
     "calibrate_compliant",
+    "calibrate_model",
     "check_identifiable",
     "choice_summary",
     "choose_model",

@@ -4,10 +4,12 @@
 :func:`calibrate`; the compliances are bounded below by zero by clipping: a compliance
 fitted below zero is held at zero (its joint fixed in the model) and the fit redone,
 until none is negative. (A negative compliance is a joint that stiffens under load:
-unphysical; it is noise on a joint that gravity barely loads.) Which compliances the
-data determine is the identifiability analysis' call, as for every parameter: a joint
-that gravity never loads (joint 1, about the vertical; joint 6 with the payload on its
-axis) has a zero Jacobian column and stays at zero.
+unphysical; it is noise on a joint that gravity barely loads.) Before any fit, a joint
+whose gravity torque spans less than :data:`study.models.MIN_TORQUE_SPAN_NM` over the
+training rows is not loaded and stays at zero (joint 1, about the vertical; joint 6 with
+the payload on its axis; a light wrist, a torso lift that carries the same weight in
+every pose). Which of the others the data determine is the identifiability analysis'
+call, as for every parameter.
 
 :func:`compliance_summary` is the record: per joint the compliance (rad/Nm), its
 standard deviation, the stiffness (Nm/rad) and whether it was fitted, not identifiable
@@ -21,12 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from ._calibrate import calibrate
+from ._calibrate import calibrate, model_inputs
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
+from ._split import split_rows
 
-#: A clipped fit is redone at most this many times (once per joint).
-MAX_CLIPS = 6
+#: A clipped fit is redone at most this many times (once per joint of a long arm).
+MAX_CLIPS = 12
 
 
 def calibrate_compliant(
@@ -47,8 +50,10 @@ def calibrate_compliant(
 
     Returns:
         The :class:`CalibrationResult` of the last fit; its model lists the clipped joints
-        in ``fixed``.
+        in ``fixed``, the joints the training rows do not load in ``unloaded``.
     """
+    train, _ = split_rows(len(measurements), settings.holdout, settings.seed)
+    model = model.loaded_on(model_inputs(model, measurements)[train])
     result = calibrate(robot, measurements, settings, model=model, progress=progress)
     for _ in range(MAX_CLIPS):
         fitted: Any = result.model
@@ -61,21 +66,40 @@ def calibrate_compliant(
     return result
 
 
+def calibrate_model(
+    robot: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    model: Any,
+    progress: bool = False,
+) -> CalibrationResult:
+    """:func:`calibrate_compliant` for a compliant model, :func:`calibrate` for any other.
+
+    The one fit of a candidate in cross-validation and model choice: a compliant
+    candidate is judged as it is finally fitted, negative compliances clipped.
+    """
+    fitter = calibrate_compliant if hasattr(model, "loaded_on") else calibrate
+    return fitter(robot, measurements, settings, model=model, progress=progress)
+
+
 def compliance_summary(result: CalibrationResult) -> dict[str, Any]:
     """The fitted compliances, joint by joint, as ``compliance.json`` stores them.
 
     Returns:
         ``{"payload_com_in_tool_m": [...], "joints": [{"joint", "name", "compliance_rad_per_nm",
         "std_rad_per_nm", "stiffness_nm_per_rad", "status"}, ...]}``; status is
-        ``"fitted"``, ``"not identifiable"`` (the data do not load it: held at 0) or
-        ``"clipped"`` (fitted below zero: held at 0).
+        ``"fitted"``, ``"not loaded"`` (its gravity torque hardly varies over the
+        training rows: held at 0), ``"not identifiable"`` (the data do not determine it:
+        held at 0) or ``"clipped"`` (fitted below zero: held at 0).
     """
     model: Any = result.model
     compliance = model.compliance(result.x)
     joints = []
     for j, value in enumerate(compliance):
         i = model.n_base + j
-        if j + 1 in model.fixed:
+        if j + 1 in model.unloaded:
+            status = "not loaded"
+        elif j + 1 in model.fixed:
             status = "clipped"
         elif result.identified[i]:
             status = "fitted"

@@ -37,7 +37,8 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import CANDIDATES
 
-from ._calibrate import calibrate, model_inputs
+from ._calibrate import model_inputs
+from ._compliant import calibrate_model
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, norm_stats_mm, rms_standard_error
@@ -69,7 +70,8 @@ def fit(
         x, fitted = np.zeros(0), 0
     else:
         whole = settings if settings.holdout == 0 else replace(settings, holdout=0.0)
-        result = calibrate(robot, measurements, whole, model=model, progress=False)
+        result = calibrate_model(robot, measurements, whole, model)
+        model = result.model  # a compliant model's clipped joints are in its result's
         x, fitted = result.x, int(result.identified.sum())
     poses = model_inputs(model, measurements)
     rms = error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]

@@ -39,7 +39,8 @@ import numpy as np
 
 from study.errors import IdentificationError
 
-from ._calibrate import calibrate
+from ._calibrate import model_inputs
+from ._compliant import calibrate_model
 from ._crossval import ModelFactory
 from ._settings import CalibrationSettings
 from ._stats import error_stats_mm, rms_standard_error
@@ -125,13 +126,14 @@ def information_row(
     else:
         try:
             whole = replace(settings, holdout=0.0)
-            result = calibrate(robot, measurements, whole, model=model, progress=False)
+            result = calibrate_model(robot, measurements, whole, model)
+            model = result.model  # a compliant model's clipped joints are in its result's
         except IdentificationError as error:
             failed = {"n_fitted": 0, "effective_parameters": 0.0, "failed": str(error)}
             figures = ("train_rms_mm", "aicc", "gcv_rms_mm", "gcv_rms_se_mm")
             return row | failed | dict.fromkeys(figures, math.inf)
         x, p, fitted = result.x, effective_parameters(result), int(result.identified.sum())
-    residual = model.positions(measurements.q, x) - measurements.positions_m
+    residual = model.positions(model_inputs(model, measurements), x) - measurements.positions_m
     gcv, se = gcv_rms_mm(residual, p)
     return row | {
         "n_fitted": fitted,

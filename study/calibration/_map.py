@@ -83,5 +83,6 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
         "status": int(result.status),
         "message": str(result.message),
     }
-    stage = StageFit(x, np.sqrt(np.diag(covariance)), [], noise, record, covariance)
+    std = np.sqrt(np.maximum(np.diag(covariance), 0.0))  # a held parameter: 0, not -1e-30
+    stage = StageFit(x, std, [], noise, record, covariance)
     return stage, analyse(stacked_jacobian(model, q, x), model.names)

@@ -295,7 +295,7 @@ def model_for(
     train: np.ndarray | None = None,
     seed: int = 0,
     repeats: int = 1,
-    rule: str = "one_se",
+    rule: str | None = None,
 ) -> tuple[Any, dict[str, Any] | None]:
     """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -311,8 +311,9 @@ def model_for(
             unknown frame's Kabsch start), and ``auto`` chooses on them; None: all rows.
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
-        rule: how ``auto`` chooses (:data:`RULES`; default ``"one_se"``, 5-fold CV and
-            the one-SE rule; ``"aicc"``: AICc from one fit per candidate).
+        rule: how ``auto`` chooses (:data:`RULES`); None: the family's default,
+            ``"one_se"`` (5-fold CV and the one-SE rule) for the D-H models,
+            :data:`study.calibration.SERIAL_RULE` for a serial arm's.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -324,6 +325,7 @@ def model_for(
         return serial_model_for(
             robot, measurements, name, *frames, train, seed, repeats, choose_model, rule
         )
+    rule = "one_se" if rule is None else rule
     rows = measurements if train is None else measurements.subset(train)
     if name in ("dh", "complete"):
         return build_model(robot, rows, name, measurement_frame, tool_point), None

@@ -1,11 +1,17 @@
-"""``--model`` for a serial arm of any length: a named model, or ``auto`` by cross-validation.
+"""``--model`` for a serial arm of any length: a named model, or ``auto`` on the training rows.
 
-The candidates are :data:`study.models.SERIAL_CANDIDATES` (registration, joint offsets,
+The candidates are :func:`study.models.serial_candidates`: registration, joint offsets,
 the structural complete model, the complete model under Gaussian priors of several
-scales). ``auto`` compares them on the training rows only, by repeated k-fold CV and
-the one-SE rule (the default), or by AICc from one fit per candidate on every training
-row (``rule="aicc"``, :mod:`study.calibration._information`): the prior's scale is
-chosen there too, never on held-out rows.
+scales, and (when the URDF has inertias) each complete model with the compliances of
+the joints gravity loads. ``auto`` compares them on the training rows only; the
+prior's scale and the compliance are chosen there too, never on held-out rows.
+
+The rule, by default :data:`SERIAL_RULE` (AICc, :mod:`study.calibration._information`),
+judges one fit per candidate on every training row. A serial arm measured by motion
+capture has few postures for its parameters (FIGAROH's TIAGo: 37 postures, 31 to 65
+parameters): 5-fold CV refits on 30 of them, where the complete models are barely
+identifiable (fold maxima of 20-25 mm against 7 mm on all rows), so it judges fits that
+are not the one made. ``rule="one_se"`` (k-fold CV) and ``"gcv"`` stay available.
 """
 
 from __future__ import annotations
@@ -15,8 +21,10 @@ from typing import Any
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import SERIAL_CANDIDATES, SERIAL_MODELS, serial_model
+from study.models import SERIAL_MODELS, serial_candidates, serial_model
 
+#: How ``auto`` chooses a serial arm's model by default (see the module docstring).
+SERIAL_RULE = "aicc"
 #: Names of the D-H models' CLI choices and the serial model each stands for.
 ALIASES = {"frame+tool": "registration", "theta+frame+tool": "offsets"}
 SERIAL_CHOICES = (*SERIAL_MODELS, "auto")
@@ -32,7 +40,7 @@ def serial_model_for(
     seed: int = 0,
     repeats: int = 1,
     choose: Any = None,
-    rule: str = "one_se",
+    rule: str | None = None,
 ) -> tuple[Any, dict[str, Any] | None]:
     """The serial model ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
 
@@ -46,7 +54,7 @@ def serial_model_for(
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
         choose: :func:`study.calibration.choose_model` (given by its caller, ``model_for``).
-        rule: its selection rule (default ``"one_se"``; ``"aicc"``: AICc on the training rows).
+        rule: its selection rule (None: :data:`SERIAL_RULE`).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -62,9 +70,9 @@ def serial_model_for(
         )
     candidates = {
         label: _with_frames(factory, measurement_frame, tool_point)
-        for label, factory in SERIAL_CANDIDATES.items()
+        for label, factory in serial_candidates(robot).items()
     }
-    k = min(5, len(rows))
+    k, rule = min(5, len(rows)), SERIAL_RULE if rule is None else rule
     choice = choose(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
     return choice["factory"](robot, rows), choice
 

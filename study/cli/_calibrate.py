@@ -136,11 +136,12 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model-choice",
         choices=("aicc", "gcv", "one_se"),
-        default="one_se",
+        default=None,
         help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
-        "simplest within one standard error of the best (default); aicc, the fewest "
-        "fitted parameters within 2 of the lowest small-sample AIC; gcv, within one "
-        "standard error of the lowest generalised cross-validation",
+        "simplest within one standard error of the best (default for the D-H models); "
+        "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
+        "(default for a serial arm's, robots with [chain]); gcv, within one standard "
+        "error of the lowest generalised cross-validation",
     )
     p.add_argument(
         "--cv-repeats",
@@ -299,6 +300,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         args.model_choice,
     )
     wrap = _compliant_wrapper(args, robot)
+    if hasattr(model, "loaded_on"):  # auto chose a serial arm's compliant model
+        wrap = wrap or (lambda compliant: compliant)
     if wrap is None:
         result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
     else:
@@ -342,7 +345,7 @@ def _compliant_wrapper(args: argparse.Namespace, robot):
 
     com = payload_com_m(args, robot)
     GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {robot.spec.urdf_path}")
-    return lambda model: CompliantModel(model, com)
+    return lambda model: model if hasattr(model, "loaded_on") else CompliantModel(model, com)
 
 
 def _wrapped(factory, wrap):

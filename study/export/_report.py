@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.models import frame_notes, linearisation_check
+from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
@@ -169,7 +169,12 @@ def _compliance_notes(summary: dict | None) -> list[str]:
         return []
     notes = []
     for status, why in (
-        ("not identifiable", "the data do not determine them (gravity does not load these joints)"),
+        (
+            "not loaded",
+            f"their gravity torque varies by less than {MIN_TORQUE_SPAN_NM:g} Nm over the "
+            "training rows",
+        ),
+        ("not identifiable", "the data do not determine them"),
         ("clipped", "fitted below zero (unphysical), then fixed"),
     ):
         joints = [str(j["joint"]) for j in summary["joints"] if j["status"] == status]

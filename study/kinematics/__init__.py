@@ -24,7 +24,13 @@ from ._fastfk import (
     find_compiler,
 )
 from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
-from ._gravity import DEFLECTION_ITERATIONS, MIN_ARM_MASS_KG, GravityModel, payload_inertia
+from ._gravity import (
+    DEFLECTION_ITERATIONS,
+    MIN_ARM_MASS_KG,
+    GravityModel,
+    has_inertias,
+    payload_inertia,
+)
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._serial import SerialRobot, SerialSpec, read_serial_spec
@@ -72,6 +78,7 @@ __all__ = [
     "CASADI",
     "DEFLECTION_ITERATIONS",
     "GravityModel",
+    "has_inertias",
     "MIN_ARM_MASS_KG",
     "CHAIN_TOL_M",
     "Kernel",

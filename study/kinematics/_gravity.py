@@ -2,7 +2,7 @@
 
 A joint of compliance c (rad/Nm) twists by −c·τ under the torque τ that gravity puts on
 it: the encoder reads q, the link after the joint sits at q_link = q − C·g(q_link, m),
-C = diag(c₁..c₆). The torques g are Pinocchio's ``computeGeneralizedGravity`` on the
+C = diag(c₁..cₙ), one per joint of the model (six for a UR; a prismatic joint's in m/N). The torques g are Pinocchio's ``computeGeneralizedGravity`` on the
 URDF's inertias, with a point mass m at the payload's centre of mass appended to the
 last link. No dynamics are written here.
 
@@ -27,13 +27,16 @@ import pinocchio as pin
 
 from study.errors import ConfigError
 
-from ._dh import N_JOINTS
-
 #: Fixed-point iterations of q_link = q − C·g(q_link): each one shrinks the error by
 #: about ‖C·∂g/∂q‖ (1e-4 rad/Nm · 50 Nm/rad = 5e-3), so three are ample.
 DEFLECTION_ITERATIONS = 4
 #: Below this total mass (kg) the URDF is taken to carry no inertias.
 MIN_ARM_MASS_KG = 1e-6
+
+
+def has_inertias(model: pin.Model) -> bool:
+    """Whether the model's links carry mass (more than :data:`MIN_ARM_MASS_KG` in all)."""
+    return sum(model.inertias[i].mass for i in range(model.njoints)) > MIN_ARM_MASS_KG
 
 
 def payload_inertia(mass_kg: float, com_in_joint: np.ndarray) -> pin.Inertia:
@@ -42,7 +45,7 @@ def payload_inertia(mass_kg: float, com_in_joint: np.ndarray) -> pin.Inertia:
 
 
 class GravityModel:
-    """The gravity torques g(q, m) (N, 6), Nm, of an arm carrying m kg at its tool.
+    """The gravity torques g(q, m) (N, n), Nm, of an arm of n joints carrying m kg at its tool.
 
     Args:
         model: the arm's Pinocchio model (its inertias, its gravity vector).
@@ -62,13 +65,13 @@ class GravityModel:
         com_in_tool_m: np.ndarray | None = None,
         where: str = "the URDF",
     ):
-        total = sum(model.inertias[i].mass for i in range(model.njoints))
-        if not total > MIN_ARM_MASS_KG:
+        if not has_inertias(model):
+            total = sum(model.inertias[i].mass for i in range(model.njoints))
             raise ConfigError(
                 f"{where}: the links carry no inertias (total mass {total:g} kg); "
                 "the compliance model needs the URDF's masses and centres of mass"
             )
-        self.model = model
+        self.model, self.n_joints = model, int(model.nv)
         self.com_in_tool_m = (
             np.zeros(3) if com_in_tool_m is None else np.asarray(com_in_tool_m, float)
         )
@@ -90,11 +93,11 @@ class GravityModel:
         return out
 
     def torques(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
-        """Shape (N, 6): g(q, m) for link angles q (N, 6), rad, and payloads m (N,), kg."""
+        """Shape (N, n): g(q, m) for link angles q (N, n), rad, and payloads m (N,), kg."""
         q = np.atleast_2d(np.asarray(q, float))
         mass = np.broadcast_to(np.asarray(payload_kg, float), (q.shape[0],))
         arm, unit = self._data
-        out = np.empty((q.shape[0], N_JOINTS))
+        out = np.empty((q.shape[0], self.n_joints))
         for k, qk in enumerate(q):
             out[k] = pin.computeGeneralizedGravity(self.model, arm, qk)
             if mass[k] != 0.0:
@@ -102,11 +105,11 @@ class GravityModel:
         return out
 
     def torque_derivatives(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
-        """Shape (N, 6, 6): ∂g/∂q at link angles q (N, 6), Nm/rad (Pinocchio's derivatives)."""
+        """Shape (N, n, n): ∂g/∂q at link angles q (N, n), Nm/rad (Pinocchio's derivatives)."""
         q = np.atleast_2d(np.asarray(q, float))
         mass = np.broadcast_to(np.asarray(payload_kg, float), (q.shape[0],))
         arm, unit = self._data
-        out = np.empty((q.shape[0], N_JOINTS, N_JOINTS))
+        out = np.empty((q.shape[0], self.n_joints, self.n_joints))
         for k, qk in enumerate(q):
             out[k] = pin.computeGeneralizedGravityDerivatives(self.model, arm, qk)
             if mass[k] != 0.0:
@@ -116,12 +119,12 @@ class GravityModel:
     def link_angles(
         self, q: np.ndarray, payload_kg: np.ndarray, compliance: np.ndarray
     ) -> np.ndarray:
-        """Shape (N, 6): q_link = q − C·g(q_link, m), by fixed-point iteration.
+        """Shape (N, n): q_link = q − C·g(q_link, m), by fixed-point iteration.
 
         Args:
-            q: (N, 6) encoder angles, rad.
+            q: (N, n) encoder angles, rad.
             payload_kg: (N,) payloads, kg.
-            compliance: (6,) joint compliances, rad/Nm (or (N, 6)).
+            compliance: (n,) joint compliances, rad/Nm (or (N, n)).
         """
         q = np.atleast_2d(np.asarray(q, float))
         compliance = np.asarray(compliance, float)
@@ -135,15 +138,15 @@ class GravityModel:
     def link_angle_derivatives(
         self, q_link: np.ndarray, payload_kg: np.ndarray, compliance: np.ndarray
     ) -> np.ndarray:
-        """Shape (N, 6, 6): ∂q_link/∂c at the fixed point, = −(I + C·∂g/∂q)⁻¹·diag(g).
+        """Shape (N, n, n): ∂q_link/∂c at the fixed point, = −(I + C·∂g/∂q)⁻¹·diag(g).
 
         Args:
-            q_link: (N, 6) link angles at the fixed point, rad.
+            q_link: (N, n) link angles at the fixed point, rad.
             payload_kg: (N,) payloads, kg.
-            compliance: (6,) joint compliances, rad/Nm.
+            compliance: (n,) joint compliances, rad/Nm.
         """
         g = self.torques(q_link, payload_kg)
         dg = self.torque_derivatives(q_link, payload_kg)
-        lhs = np.eye(N_JOINTS)[None] + np.asarray(compliance, float)[None, :, None] * dg
-        rhs = -np.einsum("ij,nj->nij", np.eye(N_JOINTS), g)
+        lhs = np.eye(self.n_joints)[None] + np.asarray(compliance, float)[None, :, None] * dg
+        rhs = -np.einsum("ij,nj->nij", np.eye(self.n_joints), g)
         return np.linalg.solve(lhs, rhs)

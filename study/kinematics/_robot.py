@@ -98,7 +98,7 @@ def available_robots() -> list[str]:
 def _resolve_spec_path(name_or_path: str | Path) -> Path:
     text = str(name_or_path)
     path = Path(text)
-    if path.suffix == ".toml" or path.exists() or "/" in text:
+    if path.suffix == ".toml" or path.is_file() or "/" in text:
         if not path.is_file():
             raise ConfigError(f"{path}: robot description file not found")
         return path

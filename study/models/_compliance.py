@@ -1,13 +1,14 @@
 """A calibration model whose joints twist under gravity and payload: :class:`CompliantModel`.
 
-The encoders read q; the links sit at q_link = q − C·g(q_link, m), C = diag(c₁..c₆) the
-joint compliances (rad/Nm), g the gravity torques of the arm carrying m kg at its tool
+The encoders read q; the links sit at q_link = q − C·g(q_link, m), C = diag(c₁..cₙ) the
+joint compliances (rad/Nm; m/N for a prismatic joint), g the gravity torques of the arm carrying m kg at its tool
 (:class:`study.kinematics.GravityModel`, Pinocchio on the URDF's inertias). The measured
 point is the wrapped geometric model's at q_link. The parameters are the wrapped
-model's, then ``compliance_j1_rad_per_nm`` .. ``compliance_j6_rad_per_nm``.
+model's, then ``compliance_j1_rad_per_nm`` .. ``compliance_jn_rad_per_nm`` (n = 6 on a
+UR; any serial arm's joint count; ``compliance_jk_m_per_n`` for a prismatic joint).
 
-The payload travels with the poses: this model takes q of shape (N, 7), the six encoder
-angles (rad) and the payload (kg) of each row (:func:`with_payload`); q of shape (N, 6)
+The payload travels with the poses: this model takes q of shape (N, n + 1), the n encoder
+angles (rad) and the payload (kg) of each row (:func:`with_payload`); q of shape (N, n)
 means no payload. Joints listed as ``fixed`` keep a compliance of zero (a zero Jacobian
 column: the identifiability analysis leaves them out).
 
@@ -39,25 +40,38 @@ from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
 from ._wrapper import Wrapper
 
-#: The compliance parameters' names, joint 1 to 6.
+#: The compliance parameters' names of a 6R arm, joint 1 to 6.
 COMPLIANCE_NAMES = tuple(f"compliance_j{j + 1}_rad_per_nm" for j in range(N_JOINTS))
 COMPLIANCE_UNIT = "rad/Nm"
+#: Name suffix and unit of a joint's compliance by its kind.
+_BY_KIND = {"revolute": ("rad_per_nm", COMPLIANCE_UNIT), "prismatic": ("m_per_n", "m/N")}
 #: Prior sigma of a compliance, rad/Nm (a stiffness of 1e4 Nm/rad: a soft cobot wrist).
 COMPLIANCE_PRIOR = 1e-4
+#: A joint whose gravity torque spans less than this over the training rows (Nm; N for a
+#: prismatic joint) is not loaded: its compliance is held at zero. Even at 1000 Nm/rad, a
+#: soft geared joint, it would twist by under 1 mrad across the poses, which the fit
+#: cannot tell from the joint's own geometric errors; what a compliance fitted there
+#: finds is some other effect (on the TIAGo's wrist, 0.2 Nm gave 0.25 rad/Nm).
+MIN_TORQUE_SPAN_NM = 1.0
 
 
 def with_payload(q: np.ndarray, payload_kg: np.ndarray | float) -> np.ndarray:
-    """Shape (N, 7): the joint angles q (N, 6), rad, with each row's payload (kg) appended."""
+    """Shape (N, n + 1): the joint angles q (N, n), rad, with each row's payload (kg) appended."""
     q = np.atleast_2d(np.asarray(q, float))
     return np.column_stack([q, np.broadcast_to(np.asarray(payload_kg, float), (q.shape[0],))])
 
 
-def split_payload(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The joint angles (N, 6) and payloads (N,) of q (N, 7) or (N, 6) (no payload)."""
+def split_payload(q: np.ndarray, n_joints: int = N_JOINTS) -> tuple[np.ndarray, np.ndarray]:
+    """The joint angles (N, n) and payloads (N,) of q (N, n + 1) or (N, n) (no payload)."""
     q = np.atleast_2d(np.asarray(q, float))
-    if q.shape[1] == N_JOINTS + 1:
-        return q[:, :N_JOINTS], q[:, N_JOINTS]
+    if q.shape[1] == n_joints + 1:
+        return q[:, :n_joints], q[:, n_joints]
     return q, np.zeros(q.shape[0])
+
+
+def joint_kinds(robot: Any) -> tuple[str, ...]:
+    """Each joint's kind, ``revolute`` or ``prismatic`` (a UR's six are revolute)."""
+    return tuple(getattr(robot, "joint_kinds", ("revolute",) * N_JOINTS))
 
 
 class CompliantModel(Wrapper):
@@ -69,7 +83,9 @@ class CompliantModel(Wrapper):
         base: the geometric model (a ``complete`` or ``dh`` parameterization, a subset).
         com_in_tool_m: (3,) the payload's centre of mass in the tool frame, m (default
             the tool frame's origin).
-        fixed: joints (1-based) whose compliance stays zero.
+        fixed: joints (1-based) whose compliance stays zero (clipped: fitted below zero).
+        unloaded: joints (1-based) whose compliance stays zero because gravity hardly
+            loads them (:meth:`loaded_on`).
 
     Raises:
         ConfigError: the robot's URDF carries no inertias.
@@ -80,6 +96,7 @@ class CompliantModel(Wrapper):
         base: KinematicModel,
         com_in_tool_m: Sequence[float] | np.ndarray | None = None,
         fixed: Sequence[int] = (),
+        unloaded: Sequence[int] = (),
     ):
         self.base = base
         robot = base.robot
@@ -90,16 +107,22 @@ class CompliantModel(Wrapper):
             robot.model, robot.tool_frame_id, self.com_in_tool_m, str(robot.spec.urdf_path)
         )
         self.fixed = tuple(sorted({int(j) for j in fixed}))
-        self.free = np.array([j + 1 not in self.fixed for j in range(N_JOINTS)])
+        self.unloaded = tuple(sorted({int(j) for j in unloaded}))
+        self.n_joints = n = self.gravity.n_joints
+        held = set(self.fixed) | set(self.unloaded)
+        self.free = np.array([j + 1 not in held for j in range(n)])
         self.n_base = base.n
-        self.names = tuple(base.names) + COMPLIANCE_NAMES
-        self.units = tuple(base.units) + (COMPLIANCE_UNIT,) * N_JOINTS
-        self.is_angle = np.r_[np.asarray(base.is_angle), np.zeros(N_JOINTS, bool)]
-        self.n = self.n_base + N_JOINTS
+        kinds = [_BY_KIND[kind] for kind in joint_kinds(robot)]
+        self.names = tuple(base.names) + tuple(
+            f"compliance_j{j + 1}_{suffix}" for j, (suffix, _) in enumerate(kinds)
+        )
+        self.units = tuple(base.units) + tuple(unit for _, unit in kinds)
+        self.is_angle = np.r_[np.asarray(base.is_angle), np.zeros(n, bool)]
+        self.n = self.n_base + n
 
     # the parameters
     def compliance(self, x: np.ndarray) -> np.ndarray:
-        """Shape (6,): the compliances in x (rad/Nm), zero at the fixed joints."""
+        """Shape (n_joints,): the compliances in x (rad/Nm), zero at the fixed joints."""
         return np.where(self.free, np.asarray(x, float)[self.n_base :], 0.0)
 
     def geometric(self, x: np.ndarray) -> np.ndarray:
@@ -107,21 +130,21 @@ class CompliantModel(Wrapper):
         return np.asarray(x, float)[: self.n_base]
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
-        """Shape (N, 7): the poses this model takes, from joint angles and payloads."""
+        """Shape (N, n_joints + 1): the poses this model takes, from joint angles and payloads."""
         return with_payload(q, payload_kg)
 
     def link_angles(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 6): the deflected link angles at poses q (N, 7) for parameters x."""
-        angles, mass = split_payload(q)
+        """Shape (N, n_joints): the deflected link angles at poses q (N, n_joints + 1)."""
+        angles, mass = split_payload(q, self.n_joints)
         return self.gravity.link_angles(angles, mass, self.compliance(x))
 
     # evaluation
     def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3): the measured points at poses q (N, 7) (or (N, 6)), m."""
+        """Shape (N, 3): the measured points at poses q (N, n_joints + 1) or (N, n_joints), m."""
         return self.base.positions(self.link_angles(q, x), self.geometric(x))
 
     def joint_jacobians(self, q_link: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, 6): ∂P/∂q at link angles q_link (N, 6), by Pinocchio's frame Jacobian."""
+        """Shape (N, 3, n_joints): ∂P/∂q at link angles q_link, by Pinocchio's frame Jacobian."""
         robot, xb = self.robot, self.geometric(x)
         model = self.base.pinocchio_model(xb)
         data = model.createData()
@@ -129,7 +152,7 @@ class CompliantModel(Wrapper):
             self.base.measurement_frame_pose(xb)[:3, :3]
             @ np.linalg.inv(robot.base_in_world)[:3, :3]
         )
-        out = np.empty((q_link.shape[0], 3, N_JOINTS))
+        out = np.empty((q_link.shape[0], 3, self.n_joints))
         for k, qk in enumerate(q_link):
             jacobian = pin.computeFrameJacobian(
                 model, data, qk, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
@@ -139,7 +162,7 @@ class CompliantModel(Wrapper):
 
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n): ∂P/∂x, the wrapped model's columns then the compliances'."""
-        angles, mass = split_payload(q)
+        angles, mass = split_payload(q, self.n_joints)
         compliance = self.compliance(x)
         q_link = self.gravity.link_angles(angles, mass, compliance)
         geometric = self.base.jacobians(q_link, self.geometric(x))
@@ -148,7 +171,7 @@ class CompliantModel(Wrapper):
         return np.concatenate([geometric, columns * self.free], axis=2)
 
     def at(self, q: np.ndarray) -> AtPoses:
-        """This model at fixed poses q (N, 7): ``positions(x)`` (N, 3), ``jacobians(x)``."""
+        """This model at fixed poses q (N, n_joints + 1): ``positions(x)``, ``jacobians(x)``."""
         q = np.atleast_2d(np.asarray(q, float))
         return AtPoses(lambda x: self.positions(q, x), lambda x: self.jacobians(q, x))
 
@@ -159,7 +182,7 @@ class CompliantModel(Wrapper):
         Jacobian taken once at the encoder angles and nominal geometry: enough to find
         the basin; least squares then uses the exact model.
         """
-        angles, mass = split_payload(q)
+        angles, mass = split_payload(q, self.n_joints)
         positions_of = self.base.batch(angles)
         torque = self.gravity.torques(angles, mass)
         joint = self.joint_jacobians(angles, np.zeros(self.n))
@@ -177,11 +200,16 @@ class CompliantModel(Wrapper):
     def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
         """Shape (n,): the wrapped model's prior sigmas, then :data:`COMPLIANCE_PRIOR`."""
         return np.r_[
-            self.base.prior_sigma(length_m, angle_rad), np.full(N_JOINTS, COMPLIANCE_PRIOR)
+            self.base.prior_sigma(length_m, angle_rad), np.full(self.n_joints, COMPLIANCE_PRIOR)
         ]
 
+    def map_sigma(self) -> np.ndarray | None:
+        """Shape (n,): the wrapped model's MAP prior σ, the compliances flat; or None."""
+        sigma = getattr(self.base, "map_sigma", lambda: None)()
+        return None if sigma is None else np.r_[sigma, np.full(self.n_joints, np.inf)]
+
     def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """The six link transforms (4, 4) and the tool in D-H frame 6 (4, 4), for x."""
+        """The link transforms (4, 4) and the tool in the last joint's frame (4, 4), for x."""
         return self.base.links(self.geometric(x))
 
     def pinocchio_model(self, x: np.ndarray) -> pin.Model:
@@ -198,7 +226,26 @@ class CompliantModel(Wrapper):
 
     def with_fixed(self, joints: Sequence[int]) -> CompliantModel:
         """The same model with these joints' (1-based) compliances held at zero too."""
-        return CompliantModel(self.base, self.com_in_tool_m, self.fixed + tuple(joints))
+        return CompliantModel(
+            self.base, self.com_in_tool_m, self.fixed + tuple(joints), self.unloaded
+        )
+
+    def loaded_on(self, q: np.ndarray) -> CompliantModel:
+        """The same model, the joints these poses do not load held at zero.
+
+        Args:
+            q: (N, n_joints + 1) or (N, n_joints), the training poses (and payloads).
+
+        Returns:
+            A model whose ``unloaded`` joints are those whose gravity torque spans less
+            than :data:`MIN_TORQUE_SPAN_NM` over the poses (joint 1 about the vertical,
+            a joint with the payload on its axis, a light wrist).
+        """
+        angles, mass = split_payload(q, self.n_joints)
+        torques = self.gravity.torques(angles, mass)
+        span = np.ptp(torques, axis=0) if len(torques) else np.zeros(self.n_joints)
+        unloaded = [j + 1 for j in range(self.n_joints) if span[j] < MIN_TORQUE_SPAN_NM]
+        return CompliantModel(self.base, self.com_in_tool_m, self.fixed, unloaded)
 
     def describe(self) -> dict[str, Any]:
         """The wrapped model's description, with the compliance's."""
@@ -209,6 +256,7 @@ class CompliantModel(Wrapper):
             compliance={
                 "payload_com_in_tool_m": self.com_in_tool_m.tolist(),
                 "fixed_joints": list(self.fixed),
+                **({"unloaded_joints": list(self.unloaded)} if self.unloaded else {}),
             },
         )
         return out

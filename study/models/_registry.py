@@ -146,6 +146,7 @@ def model_from_description(
             model_from_description(robot, rest, base_in_measurement),
             compliance["payload_com_in_tool_m"],
             compliance["fixed_joints"],
+            compliance.get("unloaded_joints", ()),
         )
     if described["kind"] == "serial":  # a serial arm of any length (SerialParameterization)
         from ._serial_model import SerialParameterization

@@ -20,6 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from study.kinematics import has_inertias
+
+from ._compliance import CompliantModel
 from ._serial_model import SerialParameterization, build_serial_model
 from ._subset import SubsetParameterization
 
@@ -86,3 +89,32 @@ SERIAL_CANDIDATES: dict[str, Callable[[Any, Any], Any]] = {
     "complete": _factory("complete"),
     **{f"complete+map{s:g}": _factory("complete", s) for s in MAP_SCALES},
 }
+
+
+def compliant_serial_model(
+    robot: Any,
+    measurements: Any,
+    measurement_frame: str = "unknown",
+    tool_point: str = "unknown",
+    map_scale: float | None = None,
+) -> CompliantModel:
+    """The structural ``complete`` model with the compliances of the joints these rows load.
+
+    The joints twist under the arm's own weight (and each row's payload): a compliance
+    per joint, held at zero where the rows' gravity torque hardly varies
+    (:meth:`CompliantModel.loaded_on`); the fit clips the negative ones.
+    """
+    base = serial_model(robot, measurements, "complete", measurement_frame, tool_point, map_scale)
+    model = CompliantModel(base)
+    return model.loaded_on(model.inputs(measurements.q, measurements.payload_kg))
+
+
+def serial_candidates(robot: Any) -> dict[str, Callable[[Any, Any], Any]]:
+    """:data:`SERIAL_CANDIDATES`, and ``complete+compliance`` when the URDF has inertias."""
+    candidates = dict(SERIAL_CANDIDATES)
+    if has_inertias(robot.model):
+        candidates["complete+compliance"] = compliant_serial_model
+        for scale in MAP_SCALES:
+            factory = partial(compliant_serial_model, map_scale=scale)
+            candidates[f"complete+map{scale:g}+compliance"] = factory
+    return candidates

@@ -7,18 +7,20 @@ import math
 import numpy as np
 import pytest
 import scipy.stats
-from helpers import data_file
+from helpers import data_file, needs_data
 
 from study import load_robot
 from study.calibration import (
     AICC_SUPPORT,
+    SERIAL_RULE,
     CalibrationSettings,
     aicc,
-    calibrate,
+    calibrate_model,
     choose_model,
     gcv_rms_mm,
     holdout_check,
     model_for,
+    model_inputs,
 )
 from study.measurements import Measurements, read_measurements
 from study.simulation import make_truth
@@ -95,19 +97,32 @@ def test_aicc_choice_on_figaroh_ur10e_split_is_registration_within_target():
     assert check["holdout_rms_mm"] <= UR10E_TARGET_MM
 
 
-def test_aicc_on_the_tiago_training_rows_chooses_figaroh_full_params():
+def _tiago_validation_rms_mm(name: str, rule: str | None = None) -> tuple[float, dict | None]:
     robot = load_robot("tiago")
 
-    def read(name):
+    def read(file_name):
         return read_measurements(
-            data_file(name), mapping="figaroh_tiago", robot=robot, frame="device"
+            data_file(file_name), mapping="figaroh_tiago", robot=robot, frame="device"
         )
 
     training, validation = read(TIAGO_TRAINING), read(TIAGO_VALIDATION)
-    model, choice = model_for(robot, training, "auto", "unknown", "unknown", rule="aicc")
-    assert choice["chosen"] == "complete" and choice["rule"] == "aicc"
-    assert {row["name"] for row in choice["table"]} >= {"offsets", "complete+map1"}
-    result = calibrate(robot, training, LM, model=model, progress=False)
-    error = model.positions(validation.q, result.x) - validation.positions_m
-    rms_mm = math.sqrt(np.mean(np.sum(error**2, axis=1))) * 1e3
+    model, choice = model_for(robot, training, name, "unknown", "unknown", rule=rule)
+    result = calibrate_model(robot, training, LM, model)
+    fitted = result.model
+    error = fitted.positions(model_inputs(fitted, validation), result.x) - validation.positions_m
+    return math.sqrt(np.mean(np.sum(error**2, axis=1))) * 1e3, choice
+
+
+@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
+def test_figaroh_full_params_selection_reproduces_its_validation_figure():
+    rms_mm, _ = _tiago_validation_rms_mm("complete")
     assert rms_mm == pytest.approx(FIGAROH_FULL_PARAMS_MM, abs=0.01)
+
+
+@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
+def test_auto_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
+    rms_mm, choice = _tiago_validation_rms_mm("auto")  # the serial default rule: AICc
+    assert choice["rule"] == SERIAL_RULE == "aicc"
+    assert choice["chosen"].endswith("+compliance")
+    assert {row["name"] for row in choice["table"]} >= {"offsets", "complete", "complete+map1"}
+    assert rms_mm <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm: the joints twist under the arm's weight

@@ -100,7 +100,7 @@ def test_a_payload_study_is_deterministic(tmp_path):
     assert first["payload"]["payload_kg"] == [0.0, 5.0]
     assert first["payload"]["truth_compliance_rad_per_nm"] == COMPLIANCE
     joints = first["identification"]["compliance"]["joints"]
-    assert [j["status"] for j in joints][0] == "not identifiable"
+    assert [j["status"] for j in joints][0] == "not loaded"
     assert "## Payload and joint compliance" in (tmp_path / "a" / "report.md").read_text()
     assert (tmp_path / "a" / "calibration" / "compliance.json").is_file()
 

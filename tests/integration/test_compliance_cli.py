@@ -54,7 +54,7 @@ def test_calibrate_compliance_then_predict(folder):
     assert compliant_mm < 0.03 < 0.2 < rigid_mm
     report = json.loads((folder / "compliant" / "report.json").read_text(encoding="utf-8"))
     status = [j["status"] for j in report["compliance"]["joints"]]
-    assert status[0] == status[5] == "not identifiable"
+    assert status[0] == status[5] == "not loaded"
     assert any("compliance of joint(s) 1, 6 held at 0" in note for note in report["notes"])
 
 

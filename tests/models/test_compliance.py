@@ -174,7 +174,7 @@ def test_compliant_fit_of_a_compliant_arm(robot):
     assert rigid_mm > 10.0 * floor_mm  # about 0.33 mm: the geometry cannot absorb it
     summary = compliance_summary(result)
     status = {j["joint"]: j["status"] for j in summary["joints"]}
-    assert status[1] == "not identifiable" and status[6] == "not identifiable"
+    assert status[1] == "not loaded" and status[6] == "not loaded"
     for joint in summary["joints"][1:3]:  # shoulder and elbow: within 4 sigma of the truth
         c = joint["compliance_rad_per_nm"]
         assert abs(c - COMPLIANCE[joint["joint"] - 1]) < 4 * joint["std_rad_per_nm"]
