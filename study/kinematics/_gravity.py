@@ -27,9 +27,12 @@ import pinocchio as pin
 
 from study.errors import ConfigError
 
-#: Fixed-point iterations of q_link = q − C·g(q_link): each one shrinks the error by
-#: about ‖C·∂g/∂q‖ (1e-4 rad/Nm · 50 Nm/rad = 5e-3), so three are ample.
-DEFLECTION_ITERATIONS = 4
+#: Fixed-point iterations of q_link = q − C·g(q_link), at most: each one shrinks the
+#: error by about ‖C·∂g/∂q‖ (a UR: 1e-4 rad/Nm · 50 Nm/rad = 5e-3; the TIAGo's arm_3,
+#: 2e-3 · 20 = 0.04), so they stop well before, once a step moves no angle by more than
+#: :data:`DEFLECTION_TOL_RAD`.
+DEFLECTION_ITERATIONS = 30
+DEFLECTION_TOL_RAD = 1e-15
 #: Below this total mass (kg) the URDF is taken to carry no inertias.
 MIN_ARM_MASS_KG = 1e-6
 
@@ -132,7 +135,11 @@ class GravityModel:
             return q.copy()
         q_link = q.copy()
         for _ in range(DEFLECTION_ITERATIONS):
-            q_link = q - compliance * self.torques(q_link, payload_kg)
+            step = q - compliance * self.torques(q_link, payload_kg)
+            converged = np.max(np.abs(step - q_link)) <= DEFLECTION_TOL_RAD
+            q_link = step
+            if converged:
+                break
         return q_link
 
     def link_angle_derivatives(
