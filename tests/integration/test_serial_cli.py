@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import run_cli
+from helpers import data_file, needs_data, run_cli
 
 from study import load_robot
 from study.measurements import Measurements
@@ -127,3 +127,38 @@ def test_compensate_puts_the_calibrated_tiago_on_target(tiago_calibration):
         args + ["--rpy", rpy, "--strategy", "first-order"], tiago_calibration.parent
     )
     _refused(first_order, "tiago", "--strategy first-order")
+
+
+TIAGO_TRAINING = "figaroh_tiago_mocap_training_2021-11-30.csv"
+TIAGO_VALIDATION = "figaroh_tiago_mocap_validation_2021-11-26.csv"
+FIGAROH_FULL_PARAMS_MM = 3.07  # FIGAROH's published validation norm RMSE of full_params
+
+
+@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
+def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
+    """The done-when of issue 17: auto on the training file, then predict the validation file."""
+    frames = ["--measurement-frame", "unknown", "--tool-point", "unknown"]
+    run_cli(
+        ["calibrate", "--robot", "tiago", "--measurements", str(data_file(TIAGO_TRAINING)),
+         "--mapping", "figaroh_tiago", *frames, "--model", "auto", "--out", "cal", "--quiet"],
+        tmp_path,
+        check=True,
+    )  # fmt: skip
+    report = json.loads((tmp_path / "cal" / "report.json").read_text(encoding="utf-8"))
+    assert report["model_choice"]["rule"] == "aicc"
+    assert report["model_choice"]["chosen"].endswith("+compliance")
+    statuses = {j["name"]: j["status"] for j in report["compliance"]["joints"]}
+    assert statuses["torso_lift_joint"] == statuses["arm_1_joint"] == "not loaded"
+    assert statuses["arm_2_joint"] == statuses["arm_3_joint"] == "fitted"
+    assert (tmp_path / "cal" / "compliance.json").is_file()
+    done = run_cli(
+        ["predict", "--calibration", "cal", "--measurements", str(data_file(TIAGO_VALIDATION)),
+         "--mapping", "figaroh_tiago", "--out", "validation.csv"],
+        tmp_path,
+        check=True,
+    )  # fmt: skip
+    rows = (tmp_path / "validation.csv").read_text(encoding="utf-8").splitlines()
+    header = rows[0].split(",")
+    errors = np.array([float(r.split(",")[header.index("error_mm")]) for r in rows[1:]])
+    assert len(errors) == 62 and "RMS error" in done.stdout
+    assert np.sqrt(np.mean(errors**2)) <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm
