@@ -164,6 +164,21 @@ def bad_robot(urdf_text: Callable[[Inputs], str] | None = None, **keys: str):
     return files
 
 
+CALIBRATE_SERIAL = ["calibrate", "--robot", "robot/bad.toml", "--measurements", "BAD.csv"]
+CALIBRATE_SERIAL += ["--out", "OUT", "--quiet"]
+
+
+def bad_chain(old: str, new: str):
+    """robot/bad.toml: robots/tiago.toml with ``old`` replaced by ``new`` (once), and a CSV."""
+
+    def files(i: Inputs) -> dict[str, str]:
+        text = (REPO / "robots" / "tiago.toml").read_text(encoding="utf-8")
+        assert text.count(old) == 1, old
+        return {"robot/bad.toml": text.replace(old, new), "BAD.csv": i.good}
+
+    return files
+
+
 def check_duplicates(folder: Path) -> None:
     report = json.loads((folder / "OUT" / "report.json").read_text(encoding="utf-8"))
     assert report["measurements"]["duplicate_rows"] == [[2, POSES + 2]]
@@ -347,6 +362,30 @@ CASES = {
         bad_robot(tool_frame="tool9"),
         ("bad.toml: key 'tool_frame': frame 'tool9' is not in", "frames are", "tool0"),
         out=None,
+    ),
+    # serial arms (robots/tiago.toml, a [chain] table)
+    "chain-unknown-joint": Case(
+        CALIBRATE_SERIAL,
+        bad_chain('"arm_7_joint",', '"arm_9_joint",'),
+        ("bad.toml: joint 'arm_9_joint' is not in tiago_no_hand.urdf; joints are",),
+    ),
+    "chain-not-serial": Case(
+        CALIBRATE_SERIAL,
+        bad_chain('"arm_1_joint",\n    "arm_2_joint",', '"arm_2_joint",\n    "arm_1_joint",'),
+        (
+            "bad.toml [chain]: joints torso_lift_joint, arm_2_joint, arm_1_joint",
+            "not a serial chain",
+        ),
+    ),
+    "chain-unknown-key": Case(
+        CALIBRATE_SERIAL,
+        bad_chain("limit_margin = ", "limit_margn = "),
+        ("bad.toml [chain]: unknown key 'limit_margn'; did you mean 'limit_margin'?",),
+    ),
+    "chain-tool-not-last": Case(
+        CALIBRATE_SERIAL,
+        bad_chain('tool_frame = "wrist_ft_tool_link"', 'tool_frame = "arm_3_link"'),
+        ("bad.toml: tool frame 'arm_3_link' is not on the last joint",),
     ),
     # outputs
     "out-exists": Case(
