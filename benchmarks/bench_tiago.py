@@ -20,7 +20,7 @@ import numpy as np
 
 from study import load_robot
 from study.calibration import CalibrationSettings, calibrate_model, model_for, model_inputs
-from study.measurements import read_measurements
+from study.measurements import POSTURE_GROUPS, posture_groups, read_measurements
 from study.models import serial_candidates
 from study.resources import data_dir
 
@@ -32,14 +32,6 @@ LM = CalibrationSettings(method="lm", loss="linear")
 #: ``auto``'s rules: the serial default (AICc) first, then 5-fold CV's one-SE rule and GCV.
 RULES = ("aicc", "one_se", "gcv")
 FRAMES = ("unknown", "unknown")  # the measurement frame and the marker
-
-
-def posture_groups(q_train: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Per row of q: ``repeated``, ``new`` or ``out of range`` relative to the training postures."""
-    repeated = np.array([np.any(np.all(np.abs(q_train - row) <= 0.01, axis=1)) for row in q])
-    low, high = q_train.min(axis=0) - 0.05, q_train.max(axis=0) + 0.05
-    inside = np.all((q >= low) & (q <= high), axis=1)
-    return np.where(repeated, "repeated", np.where(inside, "new", "out of range"))
 
 
 def main() -> int:
@@ -57,7 +49,7 @@ def main() -> int:
 
     training, validation = read(TRAINING), read(VALIDATION)
     groups = posture_groups(training.q, validation.q)
-    labels = ("repeated", "new", "out of range")
+    labels = POSTURE_GROUPS
     counts = " / ".join(f"{label} {int(np.sum(groups == label))}" for label in labels)
     print(f"validation posture groups: {counts}")
     print(f"{'model':<44}{'n':>4}{'train':>8}{'valid':>8}   FIGAROH   " + "  ".join(labels))

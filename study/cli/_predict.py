@@ -25,8 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--out",
         required=True,
-        help="the CSV to write: line, predicted x,y,z (m), error_mm, and the predicted "
-        "uncertainty sigma_mm, sx_mm, sy_mm, sz_mm (when the folder has covariance.json)",
+        help="the CSV to write: line, predicted x,y,z (m), error_mm, the predicted "
+        "uncertainty sigma_mm, sx_mm, sy_mm, sz_mm (when the folder has covariance.json) and "
+        "posture_group: repeated, new or out of range against the calibration's training "
+        "postures (when the folder has training_postures.csv)",
     )
     add_force(p, "file")
     p.set_defaults(func=run)
@@ -47,6 +49,31 @@ def _sigma_columns(folder, model, x, q) -> tuple[list[str], np.ndarray | None]:
     return ["sigma_mm", "sx_mm", "sy_mm", "sz_mm"], values
 
 
+def _groups(folder, q: np.ndarray) -> np.ndarray | None:
+    """Each row's posture group relative to the calibration's training postures, or None."""
+    from study.export import load_training_postures
+    from study.measurements import posture_groups
+
+    training = load_training_postures(folder)
+    if training is None or training.shape[1] != q.shape[1]:
+        return None
+    return posture_groups(training, q)
+
+
+def _group_summary(groups: np.ndarray | None, error_mm: np.ndarray) -> str:
+    """``repeated N: R mm, new ..``: the RMS per posture group, for the printed line."""
+    from study.measurements import group_rms_mm
+
+    if groups is None:
+        return ""
+    parts = [
+        f"{name} {int(np.sum(groups == name))}: {rms:.4f} mm"
+        for name, rms in group_rms_mm(groups, error_mm).items()
+        if rms is not None
+    ]
+    return "; by posture group (against the training postures): " + ", ".join(parts)
+
+
 def run(args: argparse.Namespace) -> int:
     """Predict each row's point, write ``line,x,y,z,error_mm[,sigma_mm,..]`` atomically, print the RMS."""
     from study.calibration import model_inputs
@@ -61,11 +88,14 @@ def run(args: argparse.Namespace) -> int:
     predicted = model.positions(model_inputs(model, measurements), x)
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
     names, sigma = _sigma_columns(args.calibration, model, x, measurements.q)
+    groups = _groups(args.calibration, measurements.q)
     with output_file(args.out, args.force) as temporary:
-        lines = [",".join(["line", "x", "y", "z", "error_mm", *names])]
+        group_column = [] if groups is None else ["posture_group"]
+        lines = [",".join(["line", "x", "y", "z", "error_mm", *names, *group_column])]
         for i, (row, p, e) in enumerate(zip(measurements.rows, predicted, error_mm, strict=True)):
             cells = [str(int(row)), *(repr(float(v)) for v in p), repr(float(e))]
             cells += [] if sigma is None else [repr(float(v)) for v in sigma[i]]
+            cells += [] if groups is None else [str(groups[i])]
             lines.append(",".join(cells))
         temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
     summary = (
@@ -75,6 +105,6 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, "
-        f"max {error_mm.max():.4f} mm{summary}"
+        f"max {error_mm.max():.4f} mm{summary}{_group_summary(groups, error_mm)}"
     )
     return 0

@@ -18,6 +18,7 @@ from ._compliance import (
 )
 from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
+from ._postures import POSTURES_FILE, load_training_postures, write_training_postures
 from ._report import (
     LINEARISATION_POSES,
     OVERFIT_RATIO,
@@ -55,6 +56,9 @@ __all__ = [
     "read_urdf_compliance",
     "write_compliance",
     "COVARIANCE_FILE",
+    "POSTURES_FILE",
+    "load_training_postures",
+    "write_training_postures",
     "DEFAULT_KINEMATICS",
     "HASH_DIGITS_MODULUS",
     "LINEARISATION_POSES",

@@ -23,6 +23,7 @@ from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
 from ._covariance import write_covariance
+from ._postures import write_training_postures
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
 
@@ -275,6 +276,8 @@ def write_calibration(
     write_json(folder / "report.json", report)
     _write_parameters(folder, robot, result)
     _write_models(folder, robot, result)
+    training = np.setdiff1d(np.arange(len(measurements)), result.holdout_index)
+    write_training_postures(folder, measurements.q[training])
     if report.get("compliance"):
         write_compliance(folder, report["compliance"])
     if result.ga is not None:

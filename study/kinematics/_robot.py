@@ -358,7 +358,8 @@ def load_robot(name_or_path: str | Path = "ur5") -> Robot:
 
         if is_serial_description(spec_path):  # a [chain] table: any serial arm (no D-H)
             raw = tomllib.loads(spec_path.read_text(encoding="utf-8"))
-            _CACHE[key] = SerialRobot(read_serial_spec(spec_path, raw, _urdf_location))  # type: ignore[assignment]
+            spec = read_serial_spec(spec_path, raw, _urdf_location, _payload_com(raw, spec_path))
+            _CACHE[key] = SerialRobot(spec)  # type: ignore[assignment]
         else:
             _CACHE[key] = Robot(read_spec(spec_path))
     return _CACHE[key]

@@ -47,6 +47,7 @@ from study.validation import check_keys, check_type
 from ._urdf import check_urdf
 
 _SPEC_KEYS = {"name", "urdf", "base_frame", "tool_frame", "chain", "limits", "description"}
+_SPEC_KEYS |= {"payload"}
 #: Links between consecutive aligned frames are checked against Pinocchio to this, m.
 SERIAL_CHAIN_TOL_M = 1e-9
 
@@ -66,6 +67,8 @@ class SerialSpec:
     upper: np.ndarray | None
     source: Path
     limit_margin: float = 0.0
+    #: (3,) the payload's centre of mass in the tool frame, m (``[payload]``), or None.
+    payload_com_in_tool_m: np.ndarray | None = None
 
 
 def _limits(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -86,10 +89,13 @@ def _limits(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarra
     return out[0], out[1]
 
 
-def read_serial_spec(path: Path, raw: dict, locate: Any) -> SerialSpec:
+def read_serial_spec(
+    path: Path, raw: dict, locate: Any, payload_com: np.ndarray | None = None
+) -> SerialSpec:
     """Validate the TOML table ``raw`` of ``path`` (a description with ``[chain]``).
 
-    ``locate(urdf_value, path)`` gives the URDF's path and package folders.
+    ``locate(urdf_value, path)`` gives the URDF's path and package folders;
+    ``payload_com`` is the ``[payload]`` table's centre of mass (3,), m, read by the caller.
     """
     where = str(path)
     check_keys(raw, _SPEC_KEYS, where)
@@ -124,6 +130,7 @@ def read_serial_spec(path: Path, raw: dict, locate: Any) -> SerialSpec:
         upper,
         path,
         float(margin),
+        payload_com,
     )
 
 

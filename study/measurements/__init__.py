@@ -9,6 +9,7 @@ from ._checks import (
     REACH_MARGIN_M,
 )
 from ._container import Measurements
+from ._groups import POSTURE_GROUPS, RANGE_MARGIN, REPEAT_TOL, group_rms_mm, posture_groups
 from ._mapping import (
     COLUMN_KEYS,
     FIGAROH_UR10E_MAPPING,
@@ -46,17 +47,22 @@ __all__ = [
     "ORIENTATIONS",
     "ORIENTATION_COLUMNS",
     "PAYLOAD_KEY",
+    "POSTURE_GROUPS",
     "POSITION_KEYS",
     "QUATERNION_KEYS",
     "QUATERNION_NORM_TOL",
+    "RANGE_MARGIN",
     "REACH_FACTOR",
     "REACH_MARGIN_M",
+    "REPEAT_TOL",
     "ROTVEC_KEYS",
     "RPY_CONVENTIONS",
     "RPY_KEYS",
     "UNIT_TO_M",
     "available_mappings",
+    "group_rms_mm",
     "joint_keys",
+    "posture_groups",
     "read_mapping",
     "read_measurements",
 ]

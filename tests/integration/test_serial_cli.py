@@ -161,4 +161,23 @@ def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
     header = rows[0].split(",")
     errors = np.array([float(r.split(",")[header.index("error_mm")]) for r in rows[1:]])
     assert len(errors) == 62 and "RMS error" in done.stdout
+    groups = [r.split(",")[header.index("posture_group")] for r in rows[1:]]
+    assert [groups.count(g) for g in ("repeated", "new", "out of range")] == [37, 16, 9]
+    assert "repeated 37: " in done.stdout and "out of range 9: " in done.stdout
     assert np.sqrt(np.mean(errors**2)) <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm
+
+
+def test_calibrate_with_compliance_on_a_serial_arm(tmp_path, tiago_csv):
+    done = run_cli(
+        ["calibrate", "--robot", "tiago", "--measurements", str(tiago_csv), "--model", "complete",
+         "--compliance", "--method", "lm", "--out", "cal", "--quiet"],
+        tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    joints = json.loads((tmp_path / "cal" / "compliance.json").read_text(encoding="utf-8"))[
+        "joints"
+    ]
+    assert [j["name"] for j in joints] == load_robot("tiago").joint_names
+    assert joints[0]["status"] == joints[1]["status"] == "not loaded"  # torso lift, arm_1
+    assert all(j["compliance_rad_per_nm"] >= 0 for j in joints)
+    assert "study:compliance" in (tmp_path / "cal" / "calibrated.urdf").read_text(encoding="utf-8")

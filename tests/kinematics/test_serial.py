@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import data_file
+from helpers import REPO, data_file
 
 from study import load_robot
 from study.calibration import CalibrationSettings, calibrate, model_for
@@ -137,3 +137,11 @@ def test_map_fit_report_says_what_the_prior_does(tiago):
     first = verdict(result)[0]
     assert first.startswith("a Gaussian prior (σ = 1 mm and 1 mrad")
     assert "effective parameters" in first and "not identifiable" not in first
+
+
+def test_a_payload_table_gives_the_centre_of_mass(tmp_path):
+    text = (REPO / "robots" / "tiago.toml").read_text(encoding="utf-8")
+    path = tmp_path / "tiago_payload.toml"
+    path.write_text(text + "\n[payload]\ncom_in_tool_mm = [0.0, 0.0, 80.0]\n", encoding="utf-8")
+    assert np.allclose(load_robot(path).spec.payload_com_in_tool_m, [0.0, 0.0, 0.08])
+    assert load_robot("tiago").spec.payload_com_in_tool_m is None
