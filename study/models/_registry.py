@@ -115,7 +115,7 @@ def frame_notes(parameterization: Any) -> list[str]:
     """
     notes = []
     if parameterization.measurement_frame == "unknown":
-        robot = getattr(parameterization, "robot", None)
+        robot: Any = getattr(parameterization, "robot", None)
         first = "joint 1"
         if getattr(robot, "is_serial", False):  # name it: a TIAGo's joint 1 is its torso lift
             first = f"joint 1 ({robot.joint_names[0]}, {robot.joint_kinds[0]})"

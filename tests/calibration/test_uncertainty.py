@@ -132,13 +132,14 @@ def test_predict_writes_sigma_and_old_folders_still_load(calibration, tmp_path):
         check=True,
     )
     lines = (tmp_path / "p.csv").read_text().splitlines()
-    assert lines[0] == "line,x,y,z,error_mm,sigma_mm,sx_mm,sy_mm,sz_mm"
-    values = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    assert lines[0] == "line,x,y,z,error_mm,sigma_mm,sx_mm,sy_mm,sz_mm,posture_group"
+    values = np.array([[float(v) for v in line.split(",")[:-1]] for line in lines[1:]])
     sigma, axes = values[:, 5], values[:, 6:]
     assert np.all(sigma > 0) and np.allclose(sigma**2, np.sum(axes**2, axis=1))
     old = tmp_path / "old"
     shutil.copytree(calibration / "cal", old)
     (old / "covariance.json").unlink()
+    (old / "training_postures.csv").unlink()
     done = run_cli(
         ["predict", "--calibration", "old", "--measurements", str(calibration / "fresh.csv")]
         + ["--out", "q.csv"],
