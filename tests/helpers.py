@@ -133,3 +133,14 @@ def random_offsets(rng: np.random.Generator):
 
     sigma = np.where(parameter_is_angle(), OFFSET_SIGMA_ANGLE_RAD, OFFSET_SIGMA_LENGTH_M)
     return DHOffsets.from_vector(rng.normal(0, 1, 24) * sigma)
+
+
+def position_jacobian_fd(model, q: np.ndarray, x: np.ndarray, h: float = 1e-7) -> np.ndarray:
+    """(N, 3, n): ∂P/∂x of ``model.positions(q, x)`` by central differences of step h."""
+    return np.stack(
+        [
+            (model.positions(q, x + h * e) - model.positions(q, x - h * e)) / (2 * h)
+            for e in np.eye(len(x))
+        ],
+        axis=2,
+    )

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import position_jacobian_fd
 
 from study import load_robot
 from study.calibration import (
@@ -99,14 +100,7 @@ def test_jacobian_against_finite_differences(robot, kind):
     q = with_payload(robot.sample_configurations(6, rng), rng.uniform(0, 5, 6))
     x = np.r_[rng.normal(0.0, 1e-4, base.n), COMPLIANCE]
     jacobian = model.jacobians(q, x)
-    h = 1e-7
-    numeric = np.stack(
-        [
-            (model.positions(q, x + h * e) - model.positions(q, x - h * e)) / (2 * h)
-            for e in np.eye(model.n)
-        ],
-        axis=2,
-    )
+    numeric = position_jacobian_fd(model, q, x)
     scale = np.max(np.abs(jacobian), axis=(0, 1))
     assert np.all(np.max(np.abs(jacobian - numeric), axis=(0, 1)) <= 1e-6 * np.maximum(scale, 1))
     # joints 2-5 are seen; joint 6 turns the measured point about itself (it is on axis 6)

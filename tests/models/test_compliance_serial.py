@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import position_jacobian_fd
 
 from study import load_robot
 from study.calibration import CalibrationSettings, calibrate_compliant, calibrate_model
@@ -75,14 +76,7 @@ def test_jacobian_against_finite_differences(tiago):
     model = CompliantModel(build_serial_model(tiago, None, "known", "known"), [0, 0, 0.05])
     x = np.r_[rng.normal(0.0, 1e-4, model.n_base), COMPLIANCE + 1e-4]
     jacobian = model.jacobians(q, x)
-    h = 1e-7
-    numeric = np.stack(
-        [
-            (model.positions(q, x + h * e) - model.positions(q, x - h * e)) / (2 * h)
-            for e in np.eye(model.n)
-        ],
-        axis=2,
-    )
+    numeric = position_jacobian_fd(model, q, x)
     scale = np.maximum(np.max(np.abs(jacobian), axis=(0, 1)), 1.0)
     assert np.all(np.max(np.abs(jacobian - numeric), axis=(0, 1)) <= 1e-6 * scale)
 
