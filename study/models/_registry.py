@@ -116,15 +116,15 @@ def frame_notes(parameterization: Any) -> list[str]:
     notes = []
     if parameterization.measurement_frame == "unknown":
         robot: Any = getattr(parameterization, "robot", None)
-        first = "joint 1"
+        axis = "joint 1's axis"
         if getattr(robot, "is_serial", False):  # name it: a TIAGo's joint 1 is its torso lift
-            first = f"joint 1 ({robot.joint_names[0]}, {robot.joint_kinds[0]})"
+            axis = f"joint 1's ({robot.joint_names[0]}, {robot.joint_kinds[0]}) axis"
         notes.append(
             f"the calibration's measurement frame was unknown: the data cannot tell the frame's "
-            f"rotation about {first}'s axis (and shift along it) from {first}'s own zero, so the "
-            f"base frame rests there on the nominal {first}, and a target given in the base "
-            f"frame is reached only up to {first}'s true zero error; calibrate with a known "
-            "frame (--measurement-frame known) to compensate in the base frame"
+            f"rotation about {axis} (and shift along it) from joint 1's own zero, so the "
+            "base frame rests there on the nominal joint 1, and a target given in the base frame "
+            "is reached only up to joint 1's true zero error; calibrate with a known frame "
+            "(--measurement-frame known) to compensate in the base frame"
         )
     if parameterization.tool_point == "unknown":
         notes.append(
