@@ -28,7 +28,6 @@ from ._parser import (
     positive,
     positive_int,
     probability,
-    refuse_serial,
 )
 
 #: Above this many training rows the k-fold residuals are left out of the report: held-out
@@ -96,7 +95,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
         "--model",
         choices=MODEL_NAMES,
         default=None,
-        help="dh: the paper's 24 D-H offsets (default; complete with --compliance); complete: 6-D errors per link; "
+        help="dh: the paper's 24 D-H offsets (default; complete with --compliance; on a serial arm "
+        "4 per joint of the D-H table derived from its URDF); complete: 6-D errors per link; "
         "frame+tool: only the measurement frame and the measured point; theta+frame+tool: "
         "those and the joint zero offsets; auto: chosen among these on the training rows "
         "(--model-choice); registration, offsets: a serial arm's "
@@ -248,12 +248,6 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     if args.model is None:
         args.model = "complete" if args.compliance else "dh"
-    if args.model == "dh":
-        refuse_serial(
-            robot,
-            "the paper's D-H model (--model dh, the default)",
-            "it takes --model registration, offsets, complete or auto",
-        )
     if args.model in ("frame+tool", "theta+frame+tool", "registration", "offsets"):
         args.measurement_frame = args.tool_point = "unknown"
     frame = "device" if args.measurement_frame == "unknown" else "base"

@@ -9,6 +9,15 @@ from ._chain import (
     link_transform,
 )
 from ._dh import KINDS, N_JOINTS, UNITS, DHOffsets, DHTable, parameter_is_angle, parameter_names
+from ._dhderive import (
+    MAX_REACH_RATIO,
+    PARALLEL_SIN,
+    SerialDH,
+    aligned_links_from_dh,
+    dh_from_chain,
+    dh_links,
+    tool_in_base_from_dh,
+)
 from ._fastfk import (
     BACKEND_ENV,
     BACKENDS,
@@ -84,6 +93,13 @@ __all__ = [
     "Kernel",
     "DHOffsets",
     "DHTable",
+    "MAX_REACH_RATIO",
+    "PARALLEL_SIN",
+    "SerialDH",
+    "aligned_links_from_dh",
+    "dh_from_chain",
+    "dh_links",
+    "tool_in_base_from_dh",
     "Entries",
     "JointChain",
     "KINDS",

@@ -26,6 +26,7 @@ from ._parameterization import (
 )
 from ._protocol import MEMBERS, AtPoses, KinematicModel
 from ._registry import CANDIDATES, build_model, frame_notes, model_from_description
+from ._serial_dh import SerialDHParameterization, build_serial_dh_model
 from ._serial_model import MAP_UNIT, SerialParameterization, build_serial_model
 from ._serial_registry import (
     MAP_SCALES,
@@ -58,12 +59,14 @@ __all__ = [
     "compliant_serial_model",
     "serial_candidates",
     "SERIAL_MODELS",
+    "SerialDHParameterization",
     "SerialParameterization",
     "SubsetParameterization",
     "SymbolicModel",
     "TOOL_POINT_SIGMA_M",
     "WithOrientation",
     "build_model",
+    "build_serial_dh_model",
     "build_serial_model",
     "first_order_check",
     "frame_and_tool_only",

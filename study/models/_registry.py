@@ -148,12 +148,16 @@ def model_from_description(
             compliance["fixed_joints"],
             compliance.get("unloaded_joints", ()),
         )
+    frames = (described["measurement_frame"], described["tool_point"])
     if described["kind"] == "serial":  # a serial arm of any length (SerialParameterization)
         from ._serial_model import SerialParameterization
 
-        frames = (described["measurement_frame"], described["tool_point"])
         scale = described.get("map_scale")
         base: Any = SerialParameterization(robot, *frames, base_in_measurement, scale)
+    elif getattr(robot, "is_serial", False):  # the D-H offsets of a serial arm's derived table
+        from ._serial_dh import SerialDHParameterization
+
+        base = SerialDHParameterization(robot, *frames, base_in_measurement)
     else:
         base = Parameterization(
             robot,

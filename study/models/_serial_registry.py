@@ -10,6 +10,9 @@ first, as FIGAROH's levels on its TIAGo protocol:
 selection: QR with column pivoting of the unscaled Jacobian at nominal, on these rows);
 ``complete+map<s>``: every joint-placement error under a Gaussian prior of σ = s × (1 mm,
 1 mrad), s in :data:`MAP_SCALES`; cross-validation on the training rows chooses s.
+
+``dh`` (:data:`SERIAL_MODELS`, not a candidate of ``auto``): the paper's four D-H offsets
+per joint on the table derived from the URDF's joint axes (:class:`SerialDHParameterization`).
 """
 
 from __future__ import annotations
@@ -23,12 +26,13 @@ import numpy as np
 from study.kinematics import has_inertias
 
 from ._compliance import CompliantModel
+from ._serial_dh import build_serial_dh_model
 from ._serial_model import SerialParameterization, build_serial_model
 from ._subset import SubsetParameterization
 
 #: The prior scales tried by cross-validation (σ = s mm and s mrad on every joint error).
 MAP_SCALES = (0.3, 1.0, 3.0, 10.0)
-SERIAL_MODELS = ("registration", "offsets", "complete")
+SERIAL_MODELS = ("registration", "offsets", "complete", "dh")
 #: Pivots below this fraction of the first count as zero in the structural selection.
 STRUCTURAL_RTOL = 1e-8
 
@@ -69,6 +73,8 @@ def serial_model(
     map_scale: float | None = None,
 ) -> Any:
     """The serial model ``name`` (one of :data:`SERIAL_MODELS`) for these measurements."""
+    if name == "dh":
+        return build_serial_dh_model(robot, measurements, measurement_frame, tool_point)
     scale = map_scale if name == "complete" else None
     full = build_serial_model(robot, measurements, measurement_frame, tool_point, scale)
     if name == "complete" and map_scale is not None:
