@@ -133,3 +133,38 @@ def random_offsets(rng: np.random.Generator):
 
     sigma = np.where(parameter_is_angle(), OFFSET_SIGMA_ANGLE_RAD, OFFSET_SIGMA_LENGTH_M)
     return DHOffsets.from_vector(rng.normal(0, 1, 24) * sigma)
+
+
+# --- serial arms from a URDF written in the test -----------------------------------------
+def chain_description(
+    path: Path, name: str, urdf: str, base: str, tool: str, joints, locked: str = ""
+) -> Path:
+    """Write a robot TOML with a ``[chain]`` table (a serial arm from ``urdf``) at ``path``."""
+    quoted = ", ".join(f'"{j}"' for j in joints)
+    text = (
+        f'name = "{name}"\nurdf = "{urdf}"\nbase_frame = "{base}"\ntool_frame = "{tool}"\n'
+        f"[chain]\njoints = [{quoted}]\n{locked}"
+    )
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def tilted_z1(folder: Path, yaw_rad: float) -> Path:
+    """robots/z1.toml with joint 3's axis turned by ``yaw_rad`` about z (its URDF copied
+    into ``folder``, meshes dropped): joints 2 and 3 are then that far from parallel."""
+    from study.kinematics._robot import _urdf_location
+
+    source, _ = _urdf_location("example-robot-data:z1", folder)
+    text = re.sub(
+        r"<(visual|collision)>.*?</\1>", "", source.read_text(encoding="utf-8"), flags=re.S
+    )
+    old = '<origin rpy="0 0 0" xyz="-0.35 0 0"/>'
+    assert text.count(old) == 1, "joint3's origin in the Z1 URDF"
+    new = f'<origin rpy="0 0 {yaw_rad!r}" xyz="-0.35 0 0"/>'
+    (folder / "z1_tilted.urdf").write_text(text.replace(old, new), encoding="utf-8")
+    joints = [f"joint{i}" for i in range(1, 7)]
+    locked = "locked = { jointGripper = 0.0 }\n"
+    path = folder / "z1_tilted.toml"
+    return chain_description(
+        path, "z1_tilted", "z1_tilted.urdf", "link00", "gripperStator", joints, locked
+    )

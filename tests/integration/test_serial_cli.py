@@ -1,7 +1,8 @@
 """The command line on a serial arm from its URDF (robots with ``[chain]``, e.g. tiago, z1).
 
-What works is run; what needs a D-H table refuses with one line naming the robot and
-what is not supported, exit status 2, and no output written.
+What works is run (``--model dh`` on the D-H table derived from the URDF); what needs a
+typed D-H table refuses with one line naming the robot and what is not supported, exit
+status 2, and no output written; so does ``--model dh`` on a chain with no D-H form.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import run_cli
+from helpers import run_cli, tilted_z1
 
 from study import load_robot
 from study.measurements import Measurements
@@ -50,12 +51,54 @@ def tiago_csv(tmp_path_factory):
     return _write_csv(tmp_path_factory.mktemp("tiago") / "tiago.csv", q, points)
 
 
-@pytest.mark.parametrize("model", [None, "dh"])
-def test_calibrate_dh_refuses_on_a_serial_arm(tmp_path, tiago_csv, model):
-    args = ["calibrate", "--robot", "tiago", "--measurements", str(tiago_csv), "--out", "c"]
-    done = run_cli(args + ([] if model is None else ["--model", model]), tmp_path)
-    _refused(done, "tiago", "--model dh")
-    assert "registration, offsets, complete or auto" in done.stderr
+def test_calibrate_dh_on_z1_recovers_a_simulated_offset_vector(tmp_path):
+    """The paper's D-H offsets on the Z1's derived table: the CLI fit is at the noise floor."""
+    from study.export import load_calibration
+
+    robot, rng, n = load_robot("z1"), np.random.default_rng(11), 150
+    q = robot.sample_configurations(n, rng)
+    truth = serial_model(robot, Measurements.from_arrays(q, q[:, :3]), "dh", "known", "known")
+    x_true = rng.normal(0, 1e-3, truth.n)  # 1 mm and 1 mrad on every offset
+    points = truth.positions(q, x_true) + rng.normal(0, NOISE_M, (n, 3))
+    csv = _write_csv(tmp_path / "z1.csv", q, points)
+    args = ["calibrate", "--robot", "z1", "--measurements", str(csv), "--out", "cal"]
+    run_cli(
+        args + ["--model", "dh", "--method", "lm", "--holdout", "0", "--cv", "0", "--quiet"],
+        tmp_path,
+        True,
+    )
+    _, model, x = load_calibration(tmp_path / "cal")
+    assert model.describe()["kind"] == "dh" and model.names == truth.names
+    parameters = json.loads((tmp_path / "cal" / "parameters.json").read_text(encoding="utf-8"))
+    p = sum(1 for row in parameters["parameters"] if row["identified"])
+    fresh = robot.sample_configurations(300, rng)
+    error = np.linalg.norm(model.positions(fresh, x) - truth.positions(fresh, x_true), axis=1)
+    floor_m = NOISE_M * np.sqrt(p / (3 * n))  # per axis, σ·√(p/3n)
+    assert np.sqrt(np.mean(error**2)) < 1.5 * np.sqrt(3) * floor_m  # |error|: three axes
+    urdf = pin.buildModelFromUrdf(str(tmp_path / "cal" / "calibrated.urdf"))
+    data, base, tool = (
+        urdf.createData(),
+        urdf.getFrameId("link00"),
+        urdf.getFrameId("gripperStator", pin.FrameType.BODY),
+    )
+    for qi, expected in zip(fresh[:5], model.positions(fresh[:5], x), strict=True):
+        q_full = pin.neutral(urdf)
+        q_full[:6] = qi
+        pin.framesForwardKinematics(urdf, data, q_full)
+        assert np.allclose(data.oMf[base].actInv(data.oMf[tool]).translation, expected, atol=1e-9)
+
+
+def test_calibrate_dh_refuses_a_chain_without_dh_form(tmp_path):
+    """Joints 2 and 3 a micro-radian from parallel: one line naming the file and joints, exit 2."""
+    robot_file = tilted_z1(tmp_path, 1e-6)
+    q = load_robot("z1").sample_configurations(20, np.random.default_rng(0))
+    csv = _write_csv(tmp_path / "z1.csv", q, np.random.default_rng(0).normal(0, 0.3, (20, 3)))
+    args = ["calibrate", "--robot", str(robot_file), "--measurements", str(csv), "--out", "c"]
+    done = run_cli(args + ["--model", "dh"], tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert str(robot_file) in lines[0] and "'joint2' and 'joint3'" in lines[0]
+    assert "no D-H form" in lines[0] and "--model complete" in lines[0]
     assert not (tmp_path / "c").exists()
 
 

@@ -7,12 +7,10 @@ in robots/ur5.toml.
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import chain_description, tilted_z1
 
 from study import load_robot
 from study.errors import RobotError
@@ -24,7 +22,6 @@ from study.kinematics import (
     dh_links,
     tool_in_base_from_dh,
 )
-from study.kinematics._robot import _urdf_location
 
 #: The D-H chain reproduces Pinocchio's poses to this (m, and rad for the rotations).
 FK_TOL = 1e-10
@@ -38,21 +35,11 @@ UR5_JOINTS = (
 )
 
 
-def _toml(path: Path, name: str, urdf: str, base: str, tool: str, joints, locked="") -> Path:
-    quoted = ", ".join(f'"{j}"' for j in joints)
-    text = (
-        f'name = "{name}"\nurdf = "{urdf}"\nbase_frame = "{base}"\ntool_frame = "{tool}"\n'
-        f"[chain]\njoints = [{quoted}]\n{locked}"
-    )
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
 @pytest.fixture(scope="module")
 def ur5_chain(tmp_path_factory):
     """The UR5 from its URDF as a [chain] (no D-H table typed): base ``base``, tool ``tool0``."""
     folder = tmp_path_factory.mktemp("ur5chain")
-    path = _toml(
+    path = chain_description(
         folder / "ur5chain.toml", "ur5chain", "example-robot-data:ur5", "base", "tool0", UR5_JOINTS
     )
     return load_robot(path)
@@ -123,32 +110,9 @@ def test_aligned_links_of_the_nominal_table_are_the_robots(name, ur5_chain):
     assert np.allclose(tool, robot.tool_in_flange, atol=1e-12)
 
 
-def _tilted_z1(folder: Path, yaw_rad: float) -> Path:
-    """The Z1 with joint 3's axis turned by ``yaw_rad`` about joint 2's normal (meshes dropped)."""
-    source, _ = _urdf_location("example-robot-data:z1", folder)
-    text = source.read_text(encoding="utf-8")
-    text = re.sub(r"<(visual|collision)>.*?</\1>", "", text, flags=re.S)
-    old = '<origin rpy="0 0 0" xyz="-0.35 0 0"/>'
-    assert text.count(old) == 1
-    (folder / "z1_tilted.urdf").write_text(
-        text.replace(old, f'<origin rpy="0 0 {yaw_rad!r}" xyz="-0.35 0 0"/>'), encoding="utf-8"
-    )
-    joints = [f"joint{i}" for i in range(1, 7)]
-    locked = "locked = { jointGripper = 0.0 }\n"
-    return _toml(
-        folder / "z1_tilted.toml",
-        "z1_tilted",
-        "z1_tilted.urdf",
-        "link00",
-        "gripperStator",
-        joints,
-        locked,
-    )
-
-
 def test_nearly_parallel_axes_have_no_dh_form(tmp_path):
     """Joint 3 a micro-radian off parallel to joint 2: their common normal is ~350 km away."""
-    robot = load_robot(_tilted_z1(tmp_path, 1e-6))
+    robot = load_robot(tilted_z1(tmp_path, 1e-6))
     with pytest.raises(RobotError) as raised:
         dh_from_chain(robot)
     message = str(raised.value)
@@ -158,7 +122,7 @@ def test_nearly_parallel_axes_have_no_dh_form(tmp_path):
 
 def test_a_clearly_skew_pair_has_a_dh_form(tmp_path):
     """The same file with joint 3 turned by 0.1 rad: a common normal near the arm, exact FK."""
-    robot = load_robot(_tilted_z1(tmp_path, 0.1))
+    robot = load_robot(tilted_z1(tmp_path, 0.1))
     table = dh_from_chain(robot)
     q = robot.sample_configurations(20, np.random.default_rng(1))
     for qi, expected in zip(q, robot.tool_pose(q), strict=True):
