@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
     refuse_serial(
         robot,
         "study check (D-H vs URDF, the CasADi D-H model)",
-        "study calibrate takes it with --model registration, offsets, complete or auto",
+        "study calibrate takes it with --model dh (its derived D-H table), registration, offsets, "
+        "complete or auto",
     )
     rng = np.random.default_rng(args.seed)
     q = robot.sample_configurations(args.poses, rng)

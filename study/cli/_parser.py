@@ -148,5 +148,5 @@ def refuse_serial(robot, what: str, instead: str) -> None:
 
     raise RobotError(
         f"{robot.spec.source}: robot {robot.name!r} is a serial arm from its URDF ([chain], "
-        f"no D-H table): {what} is not supported for serial arms; {instead}"
+        f"no typed D-H table): {what} is not supported for serial arms; {instead}"
     )

@@ -206,8 +206,12 @@ def _mdh_row(link: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def _check(matrix: np.ndarray, expected: np.ndarray, robot: Any, what: str) -> None:
+    """The construction's own check: the derived link or frame correction is of its form."""
     if not np.allclose(matrix, expected, rtol=0.0, atol=DH_FORM_TOL):
-        raise RobotError(f"{robot.spec.source}: robot {robot.name!r} has no D-H form at {what}")
+        raise RobotError(
+            f"{robot.spec.source}: robot {robot.name!r} has no D-H form: the link derived at "
+            f"{what} does not reproduce the URDF's placements to {DH_FORM_TOL:g} m"
+        )
 
 
 def dh_from_chain(robot: Any) -> SerialDH:

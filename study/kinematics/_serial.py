@@ -211,8 +211,8 @@ class SerialRobot:
     Offers what the calibration needs of a :class:`~study.kinematics.Robot`: the reduced
     Pinocchio ``model``, ``tool_pose``, ``tool_position``, ``sample_configurations``,
     the sampling limits, ``joint_names``, ``tool_in_flange`` (the tool frame in the last
-    aligned frame), ``reach_m`` and ``model_with_links``. There is no D-H table
-    (``dh`` is None). Positions in m in ``base_frame``; revolute joints in rad,
+    aligned frame), ``reach_m`` and ``model_with_links``. There is no typed D-H table
+    (``dh`` is None; :func:`~study.kinematics.dh_from_chain` derives one). Positions in m in ``base_frame``; revolute joints in rad,
     prismatic ones in m.
 
     Args:
