@@ -51,8 +51,9 @@ def tiago_csv(tmp_path_factory):
     return _write_csv(tmp_path_factory.mktemp("tiago") / "tiago.csv", q, points)
 
 
-def test_calibrate_dh_on_z1_recovers_a_simulated_offset_vector(tmp_path):
-    """The paper's D-H offsets on the Z1's derived table: the CLI fit is at the noise floor."""
+@pytest.mark.parametrize("model", [[], ["--model", "dh"]])
+def test_calibrate_dh_on_z1_recovers_a_simulated_offset_vector(tmp_path, model):
+    """The paper's D-H offsets (the default model) on the Z1's derived table, at the noise floor."""
     from study.export import load_calibration
 
     robot, rng, n = load_robot("z1"), np.random.default_rng(11), 150
@@ -63,7 +64,7 @@ def test_calibrate_dh_on_z1_recovers_a_simulated_offset_vector(tmp_path):
     csv = _write_csv(tmp_path / "z1.csv", q, points)
     args = ["calibrate", "--robot", "z1", "--measurements", str(csv), "--out", "cal"]
     run_cli(
-        args + ["--model", "dh", "--method", "lm", "--holdout", "0", "--cv", "0", "--quiet"],
+        args + model + ["--method", "lm", "--holdout", "0", "--cv", "0", "--quiet"],
         tmp_path,
         True,
     )
