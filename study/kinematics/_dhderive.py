@@ -160,7 +160,7 @@ def _frames(robot: Any) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]
     tool = aligned[-1] @ robot.tool_in_flange
     axes = [(f[:3, 3], f[:3, 2]) for f in aligned]
     base_x = np.eye(3)[0] if abs(axes[0][1][0]) < 0.9 else np.eye(3)[1]
-    reference = base_x - (base_x @ axes[0][1]) * axes[0][1]
+    reference = _signed(base_x - (base_x @ axes[0][1]) * axes[0][1], base_x)  # x_1's guide
     hit = _foot(np.zeros(3), *axes[0])
     origins, xs, limit = [hit], [], MAX_REACH_RATIO * robot.reach_m
     for i in range(robot.n_joints):

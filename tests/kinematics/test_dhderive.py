@@ -45,13 +45,16 @@ def ur5_chain(tmp_path_factory):
     return load_robot(path)
 
 
-def _robot(name: str, ur5_chain):
-    return ur5_chain if name == "ur5chain" else load_robot(name)
+@pytest.fixture
+def arm(request, ur5_chain, odd_arm):
+    """The robot named by the test's ``name`` parameter."""
+    name = request.node.callspec.params["name"]
+    return {"ur5chain": ur5_chain, "odd": odd_arm}.get(name) or load_robot(name)
 
 
-@pytest.mark.parametrize("name", ["z1", "tiago", "ur5chain"])
-def test_derived_table_is_pinocchio_at_random_configurations(name, ur5_chain):
-    robot = _robot(name, ur5_chain)
+@pytest.mark.parametrize("name", ["z1", "tiago", "ur5chain", "odd"])
+def test_derived_table_is_pinocchio_at_random_configurations(name, arm):
+    robot = arm
     table = dh_from_chain(robot)
     q = robot.sample_configurations(50, np.random.default_rng(0))
     q = np.vstack([np.zeros(robot.n_joints), q])
@@ -59,10 +62,10 @@ def test_derived_table_is_pinocchio_at_random_configurations(name, ur5_chain):
         assert np.allclose(tool_in_base_from_dh(table, qi), expected, rtol=0, atol=FK_TOL)
 
 
-@pytest.mark.parametrize("name", ["z1", "tiago", "ur5chain"])
-def test_every_dh_frame_sits_on_its_joint_axis_as_pinocchio_moves_it(name, ur5_chain):
+@pytest.mark.parametrize("name", ["z1", "tiago", "ur5chain", "odd"])
+def test_every_dh_frame_sits_on_its_joint_axis_as_pinocchio_moves_it(name, arm):
     """z_i is joint i's axis (direction and line) by Pinocchio's joint Jacobian at q = 0."""
-    robot = _robot(name, ur5_chain)
+    robot = arm
     table = dh_from_chain(robot)
     model, data = robot.model, robot.model.createData()
     jacobian = pin.computeJointJacobians(model, data, pin.neutral(model))  # world, at its origin
@@ -100,9 +103,9 @@ def test_ur5_derived_from_its_urdf_is_the_typed_table(ur5_chain):
     assert np.allclose(table.tool_in_last, load_robot("ur5").tool_in_flange, atol=1e-11)
 
 
-@pytest.mark.parametrize("name", ["z1", "tiago"])
-def test_aligned_links_of_the_nominal_table_are_the_robots(name, ur5_chain):
-    robot = _robot(name, ur5_chain)
+@pytest.mark.parametrize("name", ["z1", "tiago", "odd"])
+def test_aligned_links_of_the_nominal_table_are_the_robots(name, arm):
+    robot = arm
     table = dh_from_chain(robot)
     links, tool = aligned_links_from_dh(table, np.zeros(4 * robot.n_joints), table.tool_in_last)
     for link, expected in zip(links, robot.nominal_links, strict=True):
@@ -128,3 +131,46 @@ def test_a_clearly_skew_pair_has_a_dh_form(tmp_path):
     for qi, expected in zip(q, robot.tool_pose(q), strict=True):
         assert np.allclose(tool_in_base_from_dh(table, qi), expected, rtol=0, atol=FK_TOL)
     assert abs(table.alpha_rad[2]) > 0.09  # the twist is the tilt the D-H table carries
+
+
+def _joint(name: str, kind: str, parent: str, child: str, xyz: str, axis: str, rpy: str) -> str:
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+
+
+@pytest.fixture(scope="module")
+def odd_arm(tmp_path_factory):
+    """A made-up arm with every case: collinear axes 1-2 (a lift along the turntable's axis),
+    a skew pair 2-3, a parallel pair 3-4, a tilted last axis, and a tool off it."""
+    folder = tmp_path_factory.mktemp("odd")
+    links = "".join(f'<link name="l{i}"/>' for i in range(6))
+    joints = [
+        _joint("j1", "revolute", "l0", "l1", "0.05 -0.02 0.1", "0 0 1", "0 0 0.3"),
+        _joint("j2", "prismatic", "l1", "l2", "0 0 0.2", "0 0 1", "0 0 0"),
+        _joint("j3", "revolute", "l2", "l3", "0.3 0 0", "0 1 0", "0 0 0"),
+        _joint("j4", "revolute", "l3", "l4", "0.4 0.1 0.05", "0 1 0", "0 0 0"),
+        _joint("j5", "revolute", "l4", "l5", "0.1 0 0", "1 0 0", "0.2 0.4 0"),
+    ]
+    tool = (
+        '<link name="tool"/><joint name="tool_joint" type="fixed"><parent link="l5"/>'
+        '<child link="tool"/><origin xyz="0.05 0.03 0.02" rpy="0.1 0.2 0.3"/></joint>'
+    )
+    (folder / "odd.urdf").write_text(
+        f'<robot name="odd">{links}{"".join(joints)}{tool}</robot>', encoding="utf-8"
+    )
+    names = ["j1", "j2", "j3", "j4", "j5"]
+    return load_robot(
+        chain_description(folder / "odd.toml", "odd", "odd.urdf", "l0", "tool", names)
+    )
+
+
+def test_collinear_skew_parallel_and_prismatic_axes_have_their_dh_form(odd_arm):
+    table = dh_from_chain(odd_arm)
+    assert table.kinds[1] == "prismatic"
+    assert np.isclose(table.a_m[1], 0) and np.isclose(table.alpha_rad[1], 0)  # collinear 1-2
+    assert np.isclose(abs(table.a_m[2]), 0.3) and np.isclose(abs(table.alpha_rad[2]), np.pi / 2)
+    assert np.isclose(table.alpha_rad[3], 0) and np.isclose(table.d_m[2], 0)  # parallel 3-4
+    assert not np.allclose(table.dh0_in_base, np.eye(4))  # the base transform carries j1's place
