@@ -1,6 +1,6 @@
 """``study plan``: N feasible poses chosen for the accuracy they buy at the targets.
 
-Writes ``plan.csv`` (``q1..q6`` in rad, in measuring order), ``plan.json`` beside it
+Writes ``plan.csv`` (``q1..qn`` in rad, in measuring order), ``plan.json`` beside it
 (each method's criteria and predicted σ per target, the Pareto front) and
 ``plan_front.png`` (the GA's front of predicted accuracy against measuring time).
 """
@@ -41,7 +41,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         type=named_point,
         action="append",
         help="NAME=x,y,z: a target in the base frame, mm, tool pointing down; repeat for "
-        "several (default: the paper's A=515.5,0,132.5 and B=432.3,256.7,132.5)",
+        "several (default: the paper's A=515.5,0,132.5 and B=432.3,256.7,132.5; a serial "
+        "arm's: mid, the tool at the middle of the joint limits)",
     )
     p.add_argument(
         "--criterion",
@@ -51,7 +52,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "Sun & Hollerbach's observability indices",
     )
     p.add_argument(
-        "--model", choices=("complete", "dh"), default="complete", help="the model to be fitted"
+        "--model",
+        choices=("complete", "dh"),
+        default="complete",
+        help="the model to be fitted (a serial arm: complete, its joint-placement errors)",
     )
     p.add_argument(
         "--candidates",
@@ -63,7 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--tracker-m",
         type=floats_type(3, "--tracker-m"),
         help="x,y,z of the tracker in the base frame, m: also test the line of sight and "
-        "the marker's incidence (default: no tracker tests)",
+        "the marker's incidence (default: no tracker tests; 6R D-H arms only)",
     )
     p.add_argument("--seed", type=int, default=0, help="seeds candidates, baseline and GA")
     add_force(p, "plan")
@@ -116,7 +120,7 @@ def _write(paths, result) -> None:
         csv_tmp, json_tmp, png_tmp = (
             stack.enter_context(output_file(path, True)) for path in paths
         )
-        Path(csv_tmp).write_text(plan_csv(result.q), encoding="utf-8")
+        Path(csv_tmp).write_text(plan_csv(result.q, result.n_joints), encoding="utf-8")
         write_json(Path(json_tmp), plan_summary(result))
         # as study.export.save_figure, the format named (the temporary name has no suffix)
         figure.savefig(png_tmp, format="png", dpi=100, metadata={"Software": None})
@@ -133,11 +137,10 @@ def run(args: argparse.Namespace) -> int:
     if args.poses > args.candidates:
         raise ConfigError(f"--poses {args.poses}: expected at most --candidates {args.candidates}")
     robot = load_robot(args.robot)
-    refuse_serial(
-        robot,
-        "study plan (its criteria use the D-H models)",
-        "plan on a robot with a [dh] table (ur5, ur10e)",
-    )
+    if args.model == "dh":
+        refuse_serial(robot, "--model dh (a D-H table)", "plan for --model complete")
+    if args.tracker_m is not None:
+        refuse_serial(robot, "--tracker-m (the 6R line-of-sight tests)", "plan without it")
     try:
         result = plan(
             robot,

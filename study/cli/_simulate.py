@@ -17,17 +17,22 @@ from ._parser import (
     refuse_serial,
 )
 
+#: ``--truth`` for a 6R D-H arm when none is given: one robot whatever ``--seed``.
+UR_DEFAULT_TRUTH = "factory-like:seed=1"
+
 
 def _truth_help() -> str:
     """The help of ``--truth``: the truth specs, the real calibrations and where they are read."""
     from study.resources import DATA_ENV
-    from study.simulation import FACTORY_FILES
+    from study.simulation import FACTORY_FILES, SERIAL_DEFAULT_TRUTH, SERIAL_TRUTH_SPEC
 
     return (
         "factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors), "
         "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
         f"UR5 calibration ({', '.join(FACTORY_FILES)}, read from ${DATA_ENV}) or a .yaml path "
-        "(default factory-like:seed=1: one robot whatever --seed)"
+        "(default factory-like:seed=1: one robot whatever --seed); a serial arm from its "
+        f"URDF ([chain]): {SERIAL_TRUTH_SPEC}, seeded errors on every joint placement "
+        f"(default {SERIAL_DEFAULT_TRUTH})"
     )
 
 
@@ -37,16 +42,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "simulate", help="write simulated measurements of a hidden true robot"
     )
     add_robot(p)
-    p.add_argument("--truth", default="factory-like:seed=1", help=_truth_help())
+    p.add_argument("--truth", help=_truth_help())
     p.add_argument(
         "--poses",
         type=positive_int,
         help="measured configurations, drawn feasible: in the joint limits, no self-collision, "
-        "5 cm above the mounting plane (default 50)",
+        "5 cm above the mounting plane (a serial arm: in the joint limits, no self-collision "
+        "where its URDF has an SRDF) (default 50)",
     )
     p.add_argument(
         "--poses-from",
-        help="measure at these poses instead: a plan.csv (header q1..q6, rad) from 'study plan'",
+        help="measure at these poses instead: a plan.csv (header q1..qn for the robot's n "
+        "joints, rad, m for a prismatic joint) from 'study plan'",
     )
     p.add_argument(
         "--noise-mm",
@@ -120,17 +127,18 @@ def _measured_frame(args: argparse.Namespace, tool_in_base: np.ndarray) -> np.nd
 
 
 def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndarray:
-    """The configurations to measure (N, 6), rad: feasible draws, or a plan's rows."""
+    """The configurations to measure (N, n_joints), rad: feasible draws, or a plan's rows."""
     from study.errors import ConfigError, MeasurementError
-    from study.kinematics import sample_feasible
+    from study.kinematics import N_JOINTS, feasibility_checker, sample_feasible
 
     if args.poses_from is None:
-        return sample_feasible(robot, 50 if args.poses is None else args.poses, rng)
+        n = 50 if args.poses is None else args.poses
+        return sample_feasible(robot, n, rng, feasibility_checker(robot))
     if args.poses is not None:
         raise ConfigError("--poses and --poses-from: give one (the plan sets the poses)")
     from study.planning import read_plan
 
-    q = read_plan(args.poses_from)
+    q = read_plan(args.poses_from, getattr(robot, "n_joints", N_JOINTS))
     lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
     outside = np.flatnonzero(np.any((q < lower) | (q > upper), axis=1))
     if outside.size:
@@ -146,18 +154,24 @@ def run(args: argparse.Namespace) -> int:
     from study.export import output_file, write_measurements
     from study.kinematics import load_robot
     from study.measurements import Measurements
-    from study.simulation import MeasuringDevice, draw_payloads, make_truth, payload_range
+    from study.simulation import (
+        SERIAL_DEFAULT_TRUTH,
+        MeasuringDevice,
+        draw_payloads,
+        make_truth,
+        payload_range,
+        serial_truth,
+    )
 
     from ._parser import payload_com_m
 
     robot = load_robot(args.robot)
-    refuse_serial(
-        robot,
-        "study simulate (its truths perturb a D-H table)",
-        "simulate with its serial model's own parameters (study.models.serial_model)",
-    )
+    if args.truth_compliance is not None:
+        refuse_serial(robot, "--truth-compliance (c1..c6 of a 6R arm)", "simulate it rigid")
+    serial = getattr(robot, "is_serial", False)
+    spec = args.truth or (SERIAL_DEFAULT_TRUTH if serial else UR_DEFAULT_TRUTH)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)]
-    truth = make_truth(robot, args.truth, streams[0])
+    truth = (serial_truth if serial else make_truth)(robot, spec, streams[0])
     if args.truth_compliance is not None:
         truth = truth.with_compliance(args.truth_compliance, payload_com_m(args, robot))
     q = _poses(args, robot, streams[1])

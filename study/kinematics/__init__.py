@@ -34,6 +34,7 @@ from ._gravity import (
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._serial import SerialRobot, SerialSpec, read_serial_spec
+from ._serial_feasible import SerialFeasibility, feasibility_checker
 from ._transforms import (
     CASADI,
     MATRIX,
@@ -64,6 +65,8 @@ from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
 
 __all__ = [
     "SerialRobot",
+    "SerialFeasibility",
+    "feasibility_checker",
     "SerialSpec",
     "read_serial_spec",
     "Box",

@@ -211,6 +211,19 @@ class FeasibilityChecker:
             base = robot.base_in_world
             self._tracker_world = base[:3, :3] @ self.tracker_m + base[:3, 3]
 
+    @property
+    def description(self) -> str:
+        """The tests made, in words (for ``plan.json``)."""
+        out = (
+            f"joint limits; self-collision (coal, pairs of {srdf_path(self.robot).name} "
+            f"disabled); {self.plane_margin_m * 100:g} cm above the mounting plane"
+        )
+        if self.obstacle is not None:
+            out += "; the obstacle box"
+        if self.tracker_m is not None:
+            out += f"; line of sight to the tracker, incidence within {self.incidence_deg:g} deg"
+        return out
+
     def _plane_vertices(self) -> dict[int, np.ndarray]:
         """Per link geometry past the shoulder, the mesh vertices (V, 3) the plane test uses."""
         out: dict[int, np.ndarray] = {}
@@ -339,24 +352,24 @@ class FeasibilityChecker:
         return self.check(q, short_circuit=True).feasible
 
 
-def sample_feasible(
-    robot, n: int, rng: np.random.Generator, checker: FeasibilityChecker | None = None
-) -> np.ndarray:
+def sample_feasible(robot, n: int, rng: np.random.Generator, checker=None) -> np.ndarray:
     """Draw n feasible configurations, uniform within the joint limits (rejection sampling).
 
     Args:
-        robot: a :class:`study.kinematics.Robot`.
+        robot: a :class:`study.kinematics.Robot` or :class:`study.kinematics.SerialRobot`.
         n: how many.
         rng: the generator (the same seed gives the same poses).
-        checker: the tests (default: :class:`FeasibilityChecker` with its defaults).
+        checker: the tests (default: :class:`FeasibilityChecker` with its defaults; a
+            serial arm's: :func:`study.kinematics.feasibility_checker`).
 
     Returns:
-        Shape (n, 6), rad, in the order drawn.
+        Shape (n, n_joints), rad (m for a prismatic joint), in the order drawn.
 
     Raises:
         ConfigError: when fewer than n are found in ``MAX_DRAWS_PER_POSE * n`` draws.
     """
     checker = checker or FeasibilityChecker(robot)
+    n_joints = len(checker.lower_rad)
     found: list[np.ndarray] = []
     count, draws, rate = 0, 0, 0.25
     while count < n:
@@ -366,10 +379,10 @@ def sample_feasible(
                 f"only {count} of {n} feasible configurations in {draws} draws: "
                 "the limits, the plane, the obstacle or the tracker leave too little room"
             )
-        q = rng.uniform(checker.lower_rad, checker.upper_rad, size=(batch, N_JOINTS))
+        q = rng.uniform(checker.lower_rad, checker.upper_rad, size=(batch, n_joints))
         draws += batch
         keep = q[checker.feasible(q)][: n - count]
         found.append(keep)
         count += len(keep)
         rate = max(count / draws, 0.01)
-    return np.vstack(found) if found else np.zeros((0, N_JOINTS))
+    return np.vstack(found) if found else np.zeros((0, n_joints))

@@ -1,12 +1,19 @@
 """Planning the measurement: feasible poses chosen for the accuracy they buy at the targets."""
 
-from ._criteria import CRITERIA, PAPER_TARGETS_M, DesignSpace, default_targets_q
+from ._criteria import (
+    CRITERIA,
+    PAPER_TARGETS_M,
+    SERIAL_TARGET,
+    DesignSpace,
+    default_targets_q,
+    plan_targets,
+)
 from ._ga import GAResult, GASettings, run_ga
 from ._greedy import costs_if_added, exchange, greedy, random_design
 from ._loads import loaded_poses
 from ._order import distances, measuring_order, nearest_neighbour, path_length, two_opt
-from ._plan import METHODS, Plan, criterion_key, plan
-from ._read import read_plan
+from ._plan import METHODS, Plan, criterion_key, plan, planning_model
+from ._read import plan_header, read_plan
 from ._write import plan_csv, plan_summary, write_plan
 
 __all__ = [
@@ -17,6 +24,7 @@ __all__ = [
     "METHODS",
     "Plan",
     "PAPER_TARGETS_M",
+    "SERIAL_TARGET",
     "costs_if_added",
     "criterion_key",
     "default_targets_q",
@@ -26,6 +34,9 @@ __all__ = [
     "nearest_neighbour",
     "path_length",
     "plan",
+    "plan_header",
+    "plan_targets",
+    "planning_model",
     "plan_csv",
     "plan_summary",
     "run_ga",

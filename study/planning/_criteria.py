@@ -50,6 +50,8 @@ from study.errors import ConfigError
 CRITERIA = ("targets", "d-optimal", "o1", "o3")
 #: The paper's targets A and B, base frame, m (the tool pointing down at each).
 PAPER_TARGETS_M = {"A": (0.5155, 0.0, 0.1325), "B": (0.4323, 0.2567, 0.1325)}
+#: A serial arm's default target: the tool at the middle of the joint limits.
+SERIAL_TARGET = "mid"
 NOISE_M = 2e-5
 PRIOR_LENGTH_M = 1e-3
 PRIOR_ANGLE_RAD = math.radians(0.1)
@@ -58,9 +60,23 @@ RANK_RTOL = 1e-9
 
 
 def default_targets_q(robot, targets_m: dict | None = None) -> np.ndarray:
-    """Joint angles (T, 6) putting the tool down at each target (default: the paper's A, B)."""
+    """Joint angles (T, n) putting the tool down at each target (default: the paper's A, B)."""
     targets_m = PAPER_TARGETS_M if targets_m is None else targets_m
     return np.array([solve_ik(robot, robot.model, tool_down_pose(p)) for p in targets_m.values()])
+
+
+def plan_targets(robot, targets_m: dict | None = None) -> tuple[dict, np.ndarray]:
+    """The targets (name -> (3,) m) and their poses (T, n): given, else the robot's default.
+
+    A 6R D-H arm's default is the paper's A and B, tool pointing down. A serial arm from
+    its URDF (whose workspace need not hold A and B) has one default target, ``mid``: the
+    tool where the middle of the joint limits puts it.
+    """
+    if targets_m is None and getattr(robot, "is_serial", False):
+        q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
+        return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
+    targets_m = dict(PAPER_TARGETS_M if targets_m is None else targets_m)
+    return targets_m, default_targets_q(robot, targets_m)
 
 
 class DesignSpace:
@@ -68,8 +84,9 @@ class DesignSpace:
 
     Args:
         model: a parameterization (``jacobians(q, x)`` (N, 3, n), ``prior_sigma``, ``n``).
-        candidates_q: shape (C, 6), rad: the poses to choose from.
-        targets_q: shape (T, 6), rad: the poses whose accuracy matters.
+        candidates_q: shape (C, k), rad: the poses to choose from (k: the robot's joints,
+            and a payload column, kg, for a compliant model).
+        targets_q: shape (T, k), rad: the poses whose accuracy matters.
         noise_m: the measurement noise per axis, m.
         criterion: what ``cost`` minimises, one of :data:`CRITERIA`.
     """
@@ -89,6 +106,8 @@ class DesignSpace:
         self.model, self.criterion, self.noise_m = model, criterion, float(noise_m)
         self.candidates_q = np.asarray(candidates_q, dtype=float)
         self.targets_q = np.atleast_2d(np.asarray(targets_q, dtype=float))
+        #: The joint columns of the poses (a compliant model's last column is a payload).
+        self.n_joints = self.candidates_q.shape[1] - int(hasattr(model, "inputs"))
         zero = np.zeros(model.n)
         jacobians = model.jacobians(self.candidates_q, zero)
         stacked = jacobians.reshape(-1, model.n)

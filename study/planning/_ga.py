@@ -160,7 +160,7 @@ def _evaluate(space, individuals: list) -> None:
         return
     cost = space.cost(np.array(todo, int))
     for ind, value in zip(todo, cost, strict=True):
-        path = nearest_neighbour_length(distances(space.candidates_q[sorted(ind)]))
+        path = nearest_neighbour_length(distances(space.candidates_q[sorted(ind)], space.n_joints))
         ind.fitness.values = (float(value), path)
 
 

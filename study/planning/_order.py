@@ -24,15 +24,18 @@ import numpy as np
 from study.kinematics import N_JOINTS
 
 
-def distances(q: np.ndarray) -> np.ndarray:
-    """Shape (N, N): the joint-space distance between every two poses of q (N, 6), rad."""
-    q = np.asarray(q, dtype=float)[:, :N_JOINTS]  # a payload column (kg) is no travel
+def distances(q: np.ndarray, n_joints: int = N_JOINTS) -> np.ndarray:
+    """Shape (N, N): the joint-space distance between every two poses of q (N, n_joints), rad.
+
+    Columns past ``n_joints`` (a payload, kg) are no travel.
+    """
+    q = np.asarray(q, dtype=float)[:, :n_joints]
     return np.linalg.norm(q[:, None, :] - q[None, :, :], axis=2)
 
 
-def path_length(q_ordered: np.ndarray) -> float:
-    """The joint travel visiting q_ordered (N, 6) in its row order, rad."""
-    q_ordered = np.asarray(q_ordered, dtype=float)[:, :N_JOINTS]
+def path_length(q_ordered: np.ndarray, n_joints: int = N_JOINTS) -> float:
+    """The joint travel visiting q_ordered (N, n_joints) in its row order, rad."""
+    q_ordered = np.asarray(q_ordered, dtype=float)[:, :n_joints]
     return float(np.sum(np.linalg.norm(np.diff(q_ordered, axis=0), axis=1)))
 
 
@@ -75,9 +78,9 @@ def two_opt(distance: np.ndarray, order: np.ndarray) -> np.ndarray:
     return order
 
 
-def measuring_order(q: np.ndarray) -> np.ndarray:
-    """Indices (N,) ordering the poses q (N, 6) along a short open joint-space path."""
-    distance = distances(q)
+def measuring_order(q: np.ndarray, n_joints: int = N_JOINTS) -> np.ndarray:
+    """Indices (N,) ordering the poses q (N, n_joints) along a short open joint-space path."""
+    distance = distances(q, n_joints)
     if len(q) < 3:
         return np.arange(len(q))
     tours = [nearest_neighbour(distance, start) for start in range(len(q))]

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from study.errors import ConfigError
-from study.kinematics import FeasibilityChecker, sample_feasible
-from study.models import Parameterization
+from study.kinematics import feasibility_checker, sample_feasible
+from study.models import Parameterization, SerialParameterization
 
-from ._criteria import CRITERIA, NOISE_M, PAPER_TARGETS_M, DesignSpace, default_targets_q
+from ._criteria import CRITERIA, NOISE_M, DesignSpace, plan_targets
 from ._ga import GASettings, run_ga
 from ._greedy import RANDOM_DRAWS, exchange, greedy, random_design
 from ._loads import loaded_poses
@@ -45,17 +45,20 @@ class Plan:
     """A planned measurement.
 
     Attributes:
-        q: shape (N, 6), rad: the GA's poses, in measuring order; (N, 7) for a compliant
-            model, each pose's payload (kg) in the last column.
+        q: shape (N, n_joints), rad (m for a prismatic joint): the GA's poses, in
+            measuring order; one more column for a compliant model, each pose's payload
+            (kg).
         criterion: what was optimised (one of :data:`CRITERIA`).
         targets_m: target name -> (3,) position in the base frame, m.
         methods: method -> {criterion values, ``sigma_mm`` {target: mm}, ``path_rad``}.
-        q_by_method: method -> (N, 6) rad, in measuring order.
+        q_by_method: method -> (N, n_joints) rad, in measuring order.
         front_value: shape (F,), the Pareto front's criterion values (prior-free).
         front_path_rad: shape (F,), their measuring-order path lengths, rad.
         rank: parameters the candidates identify.
         candidates: how many candidates were chosen from (poses × payloads).
         timing_s: seconds per stage.
+        n_joints: the robot's joints (the columns of q before a payload).
+        feasibility: the feasibility tests the candidates passed, in words.
     """
 
     q: np.ndarray
@@ -68,6 +71,8 @@ class Plan:
     rank: int
     candidates: int
     timing_s: dict = field(default_factory=dict)
+    n_joints: int = 6
+    feasibility: str = ""
 
 
 def criterion_key(criterion: str) -> str:
@@ -80,10 +85,10 @@ def criterion_key(criterion: str) -> str:
 def _judge(space, indices, names) -> tuple[dict, np.ndarray]:
     """Every criterion of a set, its predicted σ per target, and its poses in measuring order."""
     q = space.candidates_q[np.asarray(indices, int)]
-    ordered = q[measuring_order(q)]
+    ordered = q[measuring_order(q, space.n_joints)]
     values = space.criteria(indices)
     values["sigma_mm"] = dict(zip(names, values["sigma_mm"], strict=True))
-    values["path_rad"] = path_length(ordered)
+    values["path_rad"] = path_length(ordered, space.n_joints)
     return values, ordered
 
 
@@ -130,20 +135,20 @@ def plan(
     """Choose n_poses feasible poses for the accuracy they buy at the targets.
 
     Args:
-        robot: a :class:`study.kinematics.Robot`.
+        robot: a :class:`study.kinematics.Robot` or :class:`study.kinematics.SerialRobot`.
         n_poses: N, the poses to measure.
-        targets_m: name -> (3,) base-frame position, m, tool pointing down (default A, B).
+        targets_m: name -> (3,) base-frame position, m, tool pointing down (default A, B;
+            a serial arm's: :func:`study.planning.plan_targets`).
         criterion: one of :data:`CRITERIA`.
-        model: ``"complete"``, ``"dh"``, or a parameterization.
+        model: ``"complete"``, ``"dh"``, or a parameterization (:func:`planning_model`).
         candidates: feasible candidates drawn to choose from.
         tracker_m: (3,) tracker position, base frame, m (None: no line-of-sight tests).
         seed: feeds the candidates, the random baseline and the GA.
         noise_m: measurement noise per axis, m.
         ga: the GA's settings (default :class:`GASettings`; its seed is replaced by ``seed``).
         payloads_kg: a compliant model only (:class:`study.models.CompliantModel`): the
-            masses each candidate pose may be measured carrying, kg (default 0 only);
-            every pose is a candidate at each of them, and the plan's q is (N, 7), the
-            payload in its last column (:func:`loaded_poses`).
+            masses each pose is a candidate at, kg (default 0 only); the plan's q then
+            has the payload in one more column (:func:`loaded_poses`).
         target_payload_kg: a compliant model only: the mass carried at the targets, kg.
 
     Returns:
@@ -153,16 +158,16 @@ def plan(
         raise ConfigError(f"criterion {criterion!r}: expected one of {', '.join(CRITERIA)}")
     if not 1 <= n_poses <= candidates:
         raise ConfigError(f"poses {n_poses}: expected between 1 and the {candidates} candidates")
-    targets_m = dict(PAPER_TARGETS_M if targets_m is None else targets_m)
-    model = Parameterization(robot, model) if isinstance(model, str) else model
+    targets_m, targets_q = plan_targets(robot, targets_m)
+    model = planning_model(robot, model)
     timing = {}
     clock = time.perf_counter()
-    checker = FeasibilityChecker(robot, tracker_m=tracker_m)
+    checker = feasibility_checker(robot, tracker_m=tracker_m)
     candidates_q = sample_feasible(robot, candidates, np.random.default_rng([seed, 0]), checker)
     timing["candidates_s"] = time.perf_counter() - clock
     clock = time.perf_counter()
     candidates_q, targets_q = loaded_poses(
-        model, candidates_q, default_targets_q(robot, targets_m), payloads_kg, target_payload_kg
+        model, candidates_q, targets_q, payloads_kg, target_payload_kg
     )
     space = DesignSpace(model, candidates_q, targets_q, noise_m, criterion)
     timing["design_space_s"] = time.perf_counter() - clock
@@ -172,10 +177,32 @@ def plan(
             f"{-(-space.rank // 3)} poses (3 coordinates each)"
         )
     chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
-    return _assemble(space, chosen, result, targets_m, criterion, timing)
+    return _assemble(space, chosen, result, targets_m, criterion, timing, checker.description)
 
 
-def _assemble(space, chosen: dict, result, targets_m: dict, criterion: str, timing: dict) -> Plan:
+def planning_model(robot, model="complete"):
+    """The model planned for: ``model`` itself, or the one its name gives for this robot.
+
+    A 6R D-H arm: :class:`study.models.Parameterization` of kind ``"complete"`` or
+    ``"dh"``. A serial arm from its URDF: ``"complete"`` only, its
+    :class:`study.models.SerialParameterization` (a 6-D error on every joint placement;
+    the design space keeps what the candidates identify).
+
+    Raises:
+        ConfigError: ``"dh"`` (or another name) for a serial arm.
+    """
+    if not isinstance(model, str):
+        return model
+    if not getattr(robot, "is_serial", False):
+        return Parameterization(robot, model)
+    if model != "complete":
+        raise ConfigError(
+            f"model {model!r}: the serial arm {robot.name!r} has no D-H table; expected 'complete'"
+        )
+    return SerialParameterization(robot)
+
+
+def _assemble(space, chosen, result, targets_m, criterion, timing, feasibility) -> Plan:
     """The :class:`Plan`: each method's set judged and ordered, the front's values and paths."""
     methods, ordered = {}, {}
     for name in METHODS:
@@ -193,4 +220,6 @@ def _assemble(space, chosen: dict, result, targets_m: dict, criterion: str, timi
         rank=space.rank,
         candidates=space.n_candidates,
         timing_s=timing,
+        n_joints=space.n_joints,
+        feasibility=feasibility,
     )

@@ -1,6 +1,6 @@
 """The plan's files: ``plan.csv`` (the poses, in measuring order) and ``plan.json`` beside it.
 
-``plan.csv`` has a header ``q1,...,q6`` and one row per pose, joint angles in rad written
+``plan.csv`` has a header ``q1,...,qn`` (the robot's n joints) and one row per pose, joint angles in rad written
 with ``repr`` (they read back bit for bit). ``plan.json`` holds what was asked, each
 method's criteria (``targets_mm``, ``d_optimal``, ``o1_mm``, ``o3_mm``), its predicted σ
 per target in mm and its path length in rad, and the GA's Pareto front. Both are written
@@ -27,9 +27,10 @@ import numpy as np
 from study.export import output_file, write_json
 
 
-def plan_csv(q: np.ndarray) -> str:
-    """The text of ``plan.csv`` for poses q (N, 6), rad; (N, 7): with a payload_kg column."""
-    names = [f"q{j + 1}" for j in range(min(q.shape[1], 6))] + ["payload_kg"] * (q.shape[1] == 7)
+def plan_csv(q: np.ndarray, n_joints: int = 6) -> str:
+    """The text of ``plan.csv`` for poses q (N, n_joints), rad; one more column: payload_kg."""
+    q = np.asarray(q, float)
+    names = [f"q{j + 1}" for j in range(n_joints)] + ["payload_kg"] * (q.shape[1] > n_joints)
     lines = [",".join(names)]
     lines += [",".join(repr(float(v)) for v in row) for row in np.asarray(q, float)]
     return "\n".join(lines) + "\n"
@@ -42,6 +43,7 @@ def plan_summary(plan) -> dict:
         "poses": int(len(plan.q)),
         "candidates": int(plan.candidates),
         "identifiable_parameters": int(plan.rank),
+        "feasibility": plan.feasibility,
         "targets_mm": {k: [v * 1e3 for v in p] for k, p in plan.targets_m.items()},
         "methods": plan.methods,
         "front": {"value": plan.front_value, "path_rad": plan.front_path_rad},
@@ -57,6 +59,6 @@ def write_plan(plan, path: Path | str, force: bool = False) -> tuple[Path, Path]
     csv_path = Path(path)
     json_path = csv_path.with_suffix(".json")
     with output_file(csv_path, force) as csv_tmp, output_file(json_path, force) as json_tmp:
-        Path(csv_tmp).write_text(plan_csv(plan.q), encoding="utf-8")
+        Path(csv_tmp).write_text(plan_csv(plan.q, plan.n_joints), encoding="utf-8")
         write_json(Path(json_tmp), plan_summary(plan))
     return csv_path, json_path

@@ -10,6 +10,14 @@ from ._factory import (
 )
 from ._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean
 from ._payload import draw_payloads, payload_range
+from ._serial_truth import (
+    SERIAL_DEFAULT_TRUTH,
+    SERIAL_TRUTH_SIGMA_M,
+    SERIAL_TRUTH_SIGMA_RAD,
+    SERIAL_TRUTH_SPEC,
+    draw_placement_errors,
+    serial_truth,
+)
 from ._truth import (
     FACTORY_FILES,
     TrueRobot,
@@ -26,10 +34,15 @@ __all__ = [
     "MeasuringDevice",
     "REFERENCE_FIT_POSES",
     "RP_PER_SIGMA",
+    "SERIAL_DEFAULT_TRUTH",
+    "SERIAL_TRUTH_SIGMA_M",
+    "SERIAL_TRUTH_SIGMA_RAD",
+    "SERIAL_TRUTH_SPEC",
     "TrueRobot",
     "chain_from_errors",
     "draw_factory_like",
     "draw_offsets",
+    "draw_placement_errors",
     "draw_payloads",
     "factory_chain",
     "factory_like_truth",
@@ -39,5 +52,6 @@ __all__ = [
     "link_errors",
     "make_truth",
     "payload_range",
+    "serial_truth",
     "trimmed_mean",
 ]

@@ -225,6 +225,8 @@ def make_truth(robot, spec: str, rng: np.random.Generator) -> TrueRobot:
         spec: ``factory-like[:..]``, ``offsets[:..]`` or ``factory:NAME``.
         rng: the source of a drawn truth.
 
+    A serial arm from its URDF has its own: :func:`study.simulation.serial_truth`.
+
     Raises:
         ConfigError: a spec that names no truth, a bad setting, a file not found.
     """

@@ -63,10 +63,17 @@ def test_calibrate_dh_refuses_on_a_serial_arm(tmp_path, tiago_csv, model):
     ("args", "what"),
     [
         (["check", "--robot", "tiago"], "study check"),
-        (["plan", "--robot", "tiago", "--poses", "10", "--out", "p/plan.csv"], "study plan"),
         (
-            ["simulate", "--robot", "tiago", "--truth", "offsets", "--out", "s.csv"],
-            "study simulate",
+            ["plan", "--robot", "tiago", "--poses", "10", "--model", "dh", "--out", "p.csv"],
+            "--model dh",
+        ),
+        (
+            ["plan", "--robot", "tiago", "--poses", "10", "--tracker-m", "1,0,1", "--out", "p.csv"],
+            "--tracker-m",
+        ),
+        (
+            ["simulate", "--robot", "tiago", "--truth-compliance", "0,0,0,0,0,0", "--out", "s.csv"],
+            "--truth-compliance",
         ),
     ],
 )
