@@ -1,0 +1,86 @@
+"""Feasibility of serial arms from their URDF: joint limits, and self-collision where there is an SRDF.
+
+The checker places the collision meshes with the reduced model (the locked joints held);
+checked here against Pinocchio and coal on the full URDF's models, reduced by
+``pin.buildReducedModel`` with the geometry, the same SRDF pairs removed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from study.errors import ConfigError
+from study.kinematics import (
+    FeasibilityChecker,
+    SerialFeasibility,
+    feasibility_checker,
+    load_robot,
+    sample_feasible,
+    srdf_path,
+)
+
+
+@pytest.fixture(scope="module")
+def z1():
+    return load_robot("z1")
+
+
+def _full_reduced_collisions(robot, q: np.ndarray) -> np.ndarray:
+    """Self-collision of q (N, 6) by the full URDF's model and geometry, reduced by Pinocchio."""
+    dirs = [str(p) for p in robot.spec.package_dirs]
+    full = pin.buildModelFromUrdf(str(robot.spec.urdf_path))
+    geom = pin.buildGeomFromUrdf(full, str(robot.spec.urdf_path), pin.COLLISION, package_dirs=dirs)
+    lock = [i for i in range(1, full.njoints) if full.names[i] not in robot.joint_names]
+    model, (geom,) = pin.buildReducedModel(full, [geom], lock, pin.neutral(full))
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(model, geom, str(srdf_path(robot)))
+    data, gdata = model.createData(), geom.createData()
+    out = []
+    for qi in q:
+        pin.updateGeometryPlacements(model, data, geom, gdata, qi)
+        out.append(pin.computeCollisions(geom, gdata, True))
+    return np.array(out)
+
+
+def test_z1_self_collision_is_the_full_urdf_reduced(z1):
+    checker = SerialFeasibility(z1)
+    assert checker.self_collision and "z1.srdf" in checker.description
+    q = z1.sample_configurations(400, np.random.default_rng(3))
+    collide = _full_reduced_collisions(z1, q)
+    assert 0.01 < collide.mean() < 0.5  # some draws collide, most do not: the test can fail
+    assert np.array_equal(checker.feasible(q), ~collide)
+
+
+def test_limits_and_shape(z1):
+    checker = SerialFeasibility(z1)
+    inside = np.array([[0.0, 1.5, -1.0, 0.0, 0.0, 0.0]])
+    outside = inside.copy()
+    outside[0, 2] = 0.5  # joint3 is in [-2.88, 0]
+    assert checker.feasible(np.vstack([inside, outside])).tolist() == [True, False]
+    with pytest.raises(ConfigError, match=r"expected shape \(N, 6\)"):
+        checker.feasible(np.zeros((2, 8)))
+
+
+def test_tiago_without_srdf_tests_the_limits_only():
+    tiago = load_robot("tiago")
+    checker = feasibility_checker(tiago)
+    assert isinstance(checker, SerialFeasibility) and not checker.self_collision
+    assert "no SRDF" in checker.description
+    q = sample_feasible(tiago, 50, np.random.default_rng(0), checker)
+    assert q.shape == (50, 8)
+    assert np.all((q >= checker.lower_rad) & (q <= checker.upper_rad))
+    with pytest.raises(ConfigError, match="tracker"):
+        feasibility_checker(tiago, tracker_m=(1.0, 0.0, 1.0))
+
+
+def test_sample_feasible_on_z1_same_seed_same_poses(z1):
+    checker = feasibility_checker(z1)
+    a = sample_feasible(z1, 30, np.random.default_rng(1), checker)
+    b = sample_feasible(z1, 30, np.random.default_rng(1), checker)
+    assert a.shape == (30, 6) and np.array_equal(a, b) and checker.feasible(a).all()
+
+
+def test_a_6r_arm_keeps_its_checker(robot):
+    assert isinstance(feasibility_checker(robot), FeasibilityChecker)
