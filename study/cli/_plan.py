@@ -42,7 +42,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         action="append",
         help="NAME=x,y,z: a target in the base frame, mm, tool pointing down; repeat for "
         "several (default: the paper's A=515.5,0,132.5 and B=432.3,256.7,132.5; a serial "
-        "arm's: mid, the tool at the middle of the joint limits)",
+        "arm's: mid, the tool at the middle of the joint limits; its targets are points, the "
+        "tool in any orientation)",
     )
     p.add_argument(
         "--criterion",

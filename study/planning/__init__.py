@@ -7,6 +7,7 @@ from ._criteria import (
     DesignSpace,
     default_targets_q,
     plan_targets,
+    reach_point,
 )
 from ._ga import GAResult, GASettings, run_ga
 from ._greedy import costs_if_added, exchange, greedy, random_design
@@ -45,5 +46,6 @@ __all__ = [
     "exchange",
     "greedy",
     "random_design",
+    "reach_point",
     "read_plan",
 ]

@@ -42,16 +42,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from study.calibration import analyse, effective_sigma
 from study.compensation import solve_ik, tool_down_pose
-from study.errors import ConfigError
+from study.errors import CompensationError, ConfigError
 
 CRITERIA = ("targets", "d-optimal", "o1", "o3")
 #: The paper's targets A and B, base frame, m (the tool pointing down at each).
 PAPER_TARGETS_M = {"A": (0.5155, 0.0, 0.1325), "B": (0.4323, 0.2567, 0.1325)}
 #: A serial arm's default target: the tool at the middle of the joint limits.
 SERIAL_TARGET = "mid"
+#: A serial arm's target is reached when the tool is this close, m.
+POINT_TOL_M = 1e-9
+#: Seeded starts tried after the middle of the limits, for a target a serial arm reaches.
+POINT_RESTARTS = 8
 NOISE_M = 2e-5
 PRIOR_LENGTH_M = 1e-3
 PRIOR_ANGLE_RAD = math.radians(0.1)
@@ -65,16 +70,71 @@ def default_targets_q(robot, targets_m: dict | None = None) -> np.ndarray:
     return np.array([solve_ik(robot, robot.model, tool_down_pose(p)) for p in targets_m.values()])
 
 
+def reach_point(robot, position_m, label: str = "target") -> np.ndarray:
+    """Joint values (n,) putting a serial arm's tool at ``position_m`` (3,), m, any orientation.
+
+    Bounded least squares on the position alone (SciPy's trust-region reflective, the
+    Jacobian by Pinocchio), inside the sampling limits, from the middle of the limits,
+    then from :data:`POINT_RESTARTS` seeded draws within them (same point, same answer).
+
+    Raises:
+        CompensationError: the point is not reached within :data:`POINT_TOL_M`.
+    """
+    from scipy.optimize import least_squares
+
+    model, data = robot.model, robot.model.createData()
+    low, high = np.asarray(robot.lower_rad, float), np.asarray(robot.upper_rad, float)
+    target = np.asarray(position_m, float)
+    base_from_world = np.linalg.inv(robot.base_in_world)[:3, :3]
+
+    def jacobian(q):
+        frame = pin.LOCAL_WORLD_ALIGNED
+        return (
+            base_from_world
+            @ pin.computeFrameJacobian(model, data, q, robot.tool_frame_id, frame)[:3]
+        )
+
+    starts = [
+        (low + high) / 2,
+        *np.random.default_rng(0).uniform(low, high, (POINT_RESTARTS, len(low))),
+    ]
+    miss = np.inf
+    for start in starts:
+        fit = least_squares(
+            lambda q: robot.tool_position(q) - target,
+            start,
+            jacobian,
+            bounds=(low, high),
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+        )
+        miss = min(miss, float(np.linalg.norm(fit.fun)))
+        if np.linalg.norm(fit.fun) < POINT_TOL_M:
+            return fit.x
+    mm = ", ".join(f"{v * 1e3:.1f}" for v in target)
+    raise CompensationError(
+        f"{label} at ({mm}) mm: unreachable by the {robot.name} within its joint limits "
+        f"(closest {miss * 1e3:.3g} mm away); expected a point inside the workspace "
+        f"(within {robot.reach_m:.2f} m of the base)"
+    )
+
+
 def plan_targets(robot, targets_m: dict | None = None) -> tuple[dict, np.ndarray]:
     """The targets (name -> (3,) m) and their poses (T, n): given, else the robot's default.
 
-    A 6R D-H arm's default is the paper's A and B, tool pointing down. A serial arm from
-    its URDF (whose workspace need not hold A and B) has one default target, ``mid``: the
-    tool where the middle of the joint limits puts it.
+    A 6R D-H arm's default is the paper's A and B, and a target puts the tool there
+    pointing down. A serial arm from its URDF (whose workspace need not hold A and B,
+    and whose tool frame's z axis need not be its approach) has one default target,
+    ``mid``: the tool where the middle of the joint limits puts it; a given target puts
+    its tool there in any orientation (:func:`reach_point`).
     """
-    if targets_m is None and getattr(robot, "is_serial", False):
-        q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
-        return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
+    if getattr(robot, "is_serial", False):
+        if targets_m is None:
+            q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
+            return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
+        q = [reach_point(robot, p, f"target {name}") for name, p in targets_m.items()]
+        return dict(targets_m), np.array(q)
     targets_m = dict(PAPER_TARGETS_M if targets_m is None else targets_m)
     return targets_m, default_targets_q(robot, targets_m)
 

@@ -136,3 +136,18 @@ def test_serial_simulate_bad_truth(tmp_path, truth, names):
     args = ["simulate", "--robot", "z1", "--truth", truth, "--out", "m.csv"]
     _bad(run_cli(args, tmp_path), *names)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "names"),
+    [
+        (["--robot", "z1", "--targets-mm", "A=4000,0,200"], ("target A", "unreachable by the z1")),
+        (["--robot", "z1", "--poses", "5"], ("--poses 5", "23 identifiable parameters")),
+    ],
+)
+def test_serial_plan_bad_input(tmp_path, args, names):
+    done = run_cli(
+        ["plan", "--poses", "12", "--candidates", "300", *args, "--out", "p.csv"], tmp_path
+    )
+    _bad(done, *names)
+    assert list(tmp_path.iterdir()) == []

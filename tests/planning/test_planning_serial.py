@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from study.errors import ConfigError, MeasurementError
+from study.errors import CompensationError, ConfigError, MeasurementError
 from study.kinematics import SerialFeasibility, load_robot
 from study.models import SerialParameterization
 from study.planning import (
@@ -16,6 +16,7 @@ from study.planning import (
     plan_csv,
     plan_targets,
     planning_model,
+    reach_point,
     read_plan,
 )
 
@@ -64,3 +65,17 @@ def test_planning_model_of_a_serial_arm(tiago):
     assert isinstance(planning_model(tiago), SerialParameterization)
     with pytest.raises(ConfigError, match="no D-H table"):
         planning_model(tiago, "dh")
+
+
+@pytest.mark.parametrize("name", ["z1", "tiago"])
+def test_given_targets_are_reached_in_any_orientation(name):
+    robot = load_robot(name)
+    q = robot.sample_configurations(5, np.random.default_rng(4))
+    points = {f"T{i}": tuple(p) for i, p in enumerate(robot.tool_position(q))}
+    targets_m, targets_q = plan_targets(robot, points)
+    assert targets_m == points and targets_q.shape == (5, robot.n_joints)
+    assert np.all((targets_q >= robot.lower_rad) & (targets_q <= robot.upper_rad))
+    reached = robot.tool_position(targets_q)
+    assert np.abs(reached - np.array(list(points.values()))).max() < 1e-9
+    with pytest.raises(CompensationError, match=r"T at \(3000.0, 0.0, 0.0\) mm: unreachable"):
+        reach_point(robot, (3.0, 0.0, 0.0), "T")
