@@ -23,8 +23,10 @@ class OneLineParser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def floats(text: str, n: int, what: str) -> np.ndarray:
+def floats(text: str, n: int | None, what: str) -> np.ndarray:
     """``n`` comma-separated finite numbers, e.g. ``"1,2,3"``, as an array of shape (n,).
+
+    ``n`` None takes any count (checked by the command, e.g. one per joint).
 
     Raises:
         argparse.ArgumentTypeError: naming ``what``, for anything else.
@@ -33,16 +35,16 @@ def floats(text: str, n: int, what: str) -> np.ndarray:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{what}: expected {n} comma-separated numbers, found {text!r}"
+            f"{what}: expected {n or 'some'} comma-separated numbers, found {text!r}"
         ) from None
-    if len(values) != n or not all(np.isfinite(values)):
+    if len(values) != (n or len(values)) or not all(np.isfinite(values)):
         raise argparse.ArgumentTypeError(
             f"{what}: expected {n} comma-separated finite numbers, found {text!r}"
         )
     return np.array(values)
 
 
-def floats_type(n: int, what: str) -> Callable[[str], np.ndarray]:
+def floats_type(n: int | None, what: str) -> Callable[[str], np.ndarray]:
     """An argparse type: :func:`floats` of ``n`` numbers for option ``what``."""
     return lambda text: floats(text, n, what)
 

@@ -14,7 +14,6 @@ from ._parser import (
     fraction,
     non_negative,
     positive_int,
-    refuse_serial,
 )
 
 #: ``--truth`` for a 6R D-H arm when none is given: one robot whatever ``--seed``.
@@ -95,12 +94,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
+def _check_compliance_count(compliance: np.ndarray | None, robot) -> None:
+    """``--truth-compliance`` has one value per joint of ``robot``, else a usage error."""
+    n = int(robot.model.nv)
+    if compliance is not None and len(compliance) != n:
+        text = ",".join(f"{c:g}" for c in compliance)
+        from study.errors import ConfigError
+
+        raise ConfigError(
+            f"--truth-compliance: expected {n} comma-separated finite numbers (one per joint "
+            f"of {robot.name}), found {text!r}"
+        )
+
+
 def _add_payload_options(p: argparse.ArgumentParser) -> None:
     """``--truth-compliance``, ``--payload-kg``, ``--payload-com-mm``."""
     p.add_argument(
         "--truth-compliance",
-        type=floats_type(6, "--truth-compliance"),
-        help="joint compliances of the true robot, rad/Nm, c1..c6 (e.g. 0,1e-5,2e-5,1e-4,1e-4,1e-4): "
+        type=floats_type(None, "--truth-compliance"),
+        help="joint compliances of the true robot, rad/Nm, one per joint, c1..c6 on a UR (e.g. "
+        "0,1e-5,2e-5,1e-4,1e-4,1e-4), c1..cn on a serial arm (m/N for a prismatic joint): "
         "its joints twist under gravity and payload (default: rigid)",
     )
     p.add_argument(
@@ -166,8 +179,7 @@ def run(args: argparse.Namespace) -> int:
     from ._parser import payload_com_m
 
     robot = load_robot(args.robot)
-    if args.truth_compliance is not None:
-        refuse_serial(robot, "--truth-compliance (c1..c6 of a 6R arm)", "simulate it rigid")
+    _check_compliance_count(args.truth_compliance, robot)
     serial = getattr(robot, "is_serial", False)
     spec = args.truth or (SERIAL_DEFAULT_TRUTH if serial else UR_DEFAULT_TRUTH)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)]

@@ -79,11 +79,12 @@ class TrueRobot:
     def with_compliance(
         self, compliance: np.ndarray, payload_com_in_tool_m: np.ndarray | None = None
     ) -> TrueRobot:
-        """The same robot with joint compliances (6,), rad/Nm (>= 0)."""
+        """The same robot with joint compliances (n_joints,), rad/Nm (m/N if prismatic), >= 0."""
         compliance = np.asarray(compliance, float)
-        if compliance.shape != (N_JOINTS,) or np.any(compliance < 0):
+        n = int(self.model.nv)
+        if compliance.shape != (n,) or np.any(compliance < 0):
             raise ConfigError(
-                f"truth compliance {compliance.tolist()}: expected 6 compliances >= 0, rad/Nm"
+                f"truth compliance {compliance.tolist()}: expected {n} compliances >= 0, rad/Nm"
             )
         text = ",".join(f"{c:g}" for c in compliance)
         return replace(
@@ -94,7 +95,7 @@ class TrueRobot:
         )
 
     def link_angles(self, q: np.ndarray, payload_kg: np.ndarray | float = 0.0) -> np.ndarray:
-        """Shape (N, 6): where the links are for encoder angles q (N, 6) and payloads (N,)."""
+        """Shape (N, n): where the links are for encoder angles q (N, n) and payloads (N,)."""
         q = np.atleast_2d(np.asarray(q, float))
         if self.compliance is None or not np.any(self.compliance):
             return q

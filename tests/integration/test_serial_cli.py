@@ -115,10 +115,6 @@ def test_calibrate_dh_refuses_a_chain_without_dh_form(tmp_path):
             ["plan", "--robot", "tiago", "--poses", "10", "--tracker-m", "1,0,1", "--out", "p.csv"],
             "--tracker-m",
         ),
-        (
-            ["simulate", "--robot", "tiago", "--truth-compliance", "0,0,0,0,0,0", "--out", "s.csv"],
-            "--truth-compliance",
-        ),
     ],
 )
 def test_dh_only_commands_refuse_on_a_serial_arm(tmp_path, args, what):
@@ -232,3 +228,33 @@ def test_calibrate_with_compliance_on_a_serial_arm(tmp_path, tiago_csv):
     assert joints[0]["status"] == joints[1]["status"] == "not loaded"  # torso lift, arm_1
     assert all(j["compliance_rad_per_nm"] >= 0 for j in joints)
     assert "study:compliance" in (tmp_path / "cal" / "calibrated.urdf").read_text(encoding="utf-8")
+
+
+def test_a_compliant_serial_truth_is_simulated_and_recovered(tmp_path):
+    truth = [0, 0, 5e-4, 2e-3, 0, 0, 0, 0]  # rad/Nm: arm_2 and arm_3 twist, as the real one's
+    text = ",".join(f"{c:g}" for c in truth)
+    run_cli(
+        ["simulate", "--robot", "tiago", "--truth-compliance", text, "--poses", "60",
+         "--noise-mm", "0.1", "--seed", "3", "--out", "s.csv"],
+        tmp_path,
+        check=True,
+    )  # fmt: skip
+    run_cli(
+        ["calibrate", "--robot", "tiago", "--measurements", "s.csv", "--model", "complete",
+         "--compliance", "--method", "lm", "--out", "cal", "--quiet"],
+        tmp_path,
+        check=True,
+    )  # fmt: skip
+    joints = json.loads((tmp_path / "cal" / "compliance.json").read_text(encoding="utf-8"))[
+        "joints"
+    ]
+    for joint in joints[2:4]:  # within 4 sigma of the truth
+        assert joint["status"] == "fitted"
+        assert (
+            abs(joint["compliance_rad_per_nm"] - truth[joint["joint"] - 1])
+            < 4 * joint["std_rad_per_nm"]
+        )
+    wrong = run_cli(["simulate", "--robot", "tiago", "--truth-compliance", "0,0,0,0,0,0",
+                     "--out", "w.csv"], tmp_path)  # fmt: skip
+    assert wrong.returncode == 2 and not (tmp_path / "w.csv").exists()
+    assert "--truth-compliance: expected 8 comma-separated finite numbers" in wrong.stderr
