@@ -62,6 +62,13 @@ def mappings_dir() -> Path:
     return configs_dir() / "mappings"
 
 
+def _beside_checkout() -> list[Path]:
+    """``shared/data`` beside the checkout the package sits in; none for an installed one."""
+    if not (_PACKAGE.parent / "pyproject.toml").is_file():
+        return []
+    return [_PACKAGE.parent.parent / "shared" / "data"]
+
+
 def data_dir() -> Path | None:
     """The folder of real data: ``$STUDY_SHARED_DATA``, else ``shared/data`` beside the checkout.
 
@@ -70,8 +77,8 @@ def data_dir() -> Path | None:
     """
     if os.environ.get(DATA_ENV):
         return Path(os.environ[DATA_ENV])
-    beside = _PACKAGE.parent.parent / "shared" / "data"
-    return beside if beside.is_dir() else None
+    beside = [folder for folder in _beside_checkout() if folder.is_dir()]
+    return beside[0] if beside else None
 
 
 def find_data_file(name: str) -> tuple[Path | None, list[Path]]:
@@ -82,12 +89,13 @@ def find_data_file(name: str) -> tuple[Path | None, list[Path]]:
 
     Returns:
         ``(path, looked_in)``: the file, or None when it is not found, and the folders
-        searched (for an error message that says where it looked).
+        searched (for an error message that says where it looked; empty for an installed
+        package with ``$STUDY_SHARED_DATA`` unset).
     """
     looked = []
     if os.environ.get(DATA_ENV):
         looked.append(Path(os.environ[DATA_ENV]))
-    looked.append(_PACKAGE.parent.parent / "shared" / "data")
+    looked += _beside_checkout()
     for folder in looked:
         if (folder / name).is_file():
             return folder / name, looked

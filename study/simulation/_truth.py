@@ -149,9 +149,10 @@ def factory_chain(robot, name_or_path: str) -> tuple[list[np.ndarray], np.ndarra
     else:
         found, looked = find_data_file(FACTORY_FILES[name_or_path])
         if found is None:
+            where = f"in {', '.join(map(str, looked))}" if looked else f"(${DATA_ENV} is not set)"
             raise ConfigError(
-                f"truth 'factory:{name_or_path}': {FACTORY_FILES[name_or_path]} not found in "
-                f"{', '.join(map(str, looked))}; set ${DATA_ENV} to the folder of real data, or give a .yaml path"
+                f"truth 'factory:{name_or_path}': {FACTORY_FILES[name_or_path]} not found {where}; "
+                f"set ${DATA_ENV} to the folder of real data, or give a .yaml path"
             )
         path = found
     data = _read_yaml(path)

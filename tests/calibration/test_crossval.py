@@ -51,7 +51,7 @@ NOMINAL_FLOOR_MM = 50.0  # the unknown marker alone puts the nominal model this 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 needs_figaroh = pytest.mark.skipif(
     not FIGAROH_FILE.is_file(),
-    reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)",
+    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
 )
 
 

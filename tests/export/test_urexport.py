@@ -38,7 +38,7 @@ ROBOTS = ("ur5", "ur10e")
 FLOAT_LINE = re.compile(r"^\s+[a-z_0-9]+: -?[0-9]+\.[0-9]+(e[-+][0-9]+)?$")
 needs_factory = pytest.mark.skipif(
     not (SHARED_DATA / FACTORY_FILES["tungkw"]).is_file(),
-    reason=f"real UR5 calibration files are not in {SHARED_DATA} (shared/data missing)",
+    reason=f"real UR5 calibration files not found in {SHARED_DATA} (set $STUDY_SHARED_DATA)",
 )
 
 

@@ -31,7 +31,7 @@ MASS_TOL_KG = 1e-9  # the URDF copies the published figures
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 needs_figaroh = pytest.mark.skipif(
     not FIGAROH_FILE.is_file(),
-    reason=f"real data file {FIGAROH_FILE} is not in this checkout (shared/data missing)",
+    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
 )
 
 

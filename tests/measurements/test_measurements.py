@@ -34,7 +34,8 @@ SEED = 20240611
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 FIGAROH_ROWS = 23
 needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(), reason=f"real data file {FIGAROH_FILE} is not in this checkout"
+    not FIGAROH_FILE.is_file(),
+    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
 )
 
 HEADER = "q1,q2,q3,q4,q5,q6,x,y,z"
