@@ -38,6 +38,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
+    """Exit 2 with ``study COMMAND: error: unrecognized arguments: ..`` and a close option."""
+    import difflib
+
+    commands = next(
+        action.choices
+        for action in parser._actions
+        if isinstance(action, argparse._SubParsersAction)
+    )
+    sub = commands[command]
+    options = [o for action in sub._actions for o in action.option_strings]
+    hints = [
+        f"did you mean {close[0]!r}?"
+        for word in extra
+        if word.startswith("--")
+        and (close := difflib.get_close_matches(word.split("=")[0], options, 1))
+    ]
+    sub.error(f"unrecognized arguments: {' '.join(extra)}" + "".join(f"; {h}" for h in hints))
+
+
 def _bug_log(error: BaseException) -> Path:
     """Write ``error``'s traceback to a new temporary log file; return its path."""
     handle, name = tempfile.mkstemp(prefix="study-bug-", suffix=".log")
@@ -100,7 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # said by the command's own parser: its name, its options, its help
+            _unrecognized(parser, args.command, extra)
     except SystemExit as exit_:
         return int(exit_.code or 0)
     from study.export import _atomic as outputs

@@ -418,6 +418,14 @@ CASES = {
         ["calibrate", "--out", "OUT"],
         expect=("study calibrate: error: the following arguments are required: --measurements",),
     ),
+    "usage-misspelt-option": Case(
+        [*CALIBRATE, "--measurment-frame", "unknown"],
+        bad_csv(lambda i: i.good),
+        (
+            "study calibrate: error: unrecognized arguments: --measurment-frame unknown; "
+            "did you mean '--measurement-frame'? (see 'study calibrate --help')",
+        ),
+    ),
     # compensation
     "compensate-no-calibration": Case(
         ["compensate", "--calibration", "nope", "--target", "0.5,0,0.1"],
