@@ -25,6 +25,7 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import CANDIDATES, build_model
 
+from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
@@ -151,22 +152,33 @@ def choose_model(
         raise IdentificationError(f"model choice rule {rule!r}: expected one of {', '.join(RULES)}")
     factories = _factories(candidates)
     table = _choice_table(robot, measurements, factories, settings, rule, (k, seed, repeats))
-    chosen = _select(table, rule)["name"]
-    model = factories[chosen](robot, measurements)
-    x, fitted, train_rms = fit(robot, measurements, settings, model)
+    chosen = _select(table, rule)
+    factory = factories[chosen["name"]]
     return {
-        "chosen": chosen,
-        "factory": factories[chosen],
-        "model": model,
-        "x": x,
-        "n_fitted": fitted,
-        "train_rms_mm": train_rms,
-        "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, fitted),
+        "chosen": chosen["name"],
+        "factory": factory,
+        **_chosen_fit(robot, measurements, settings, factory, chosen),
         "rule": rule,
         "k": k,
         "seed": seed,
         "repeats": repeats,
         "table": table,
+    }
+
+
+def _chosen_fit(
+    robot: Any, measurements: Any, settings: CalibrationSettings, factory: Any, row: dict
+) -> dict[str, Any]:
+    """The chosen candidate fitted on every row: its model, x and figures."""
+    model = factory(robot, measurements)
+    x, fitted, train_rms = fit(robot, measurements, settings, model)
+    p = row.get("effective_parameters", fitted)  # a MAP fit's, from the choice table
+    return {
+        "model": model,
+        "x": x,
+        "n_fitted": fitted,
+        "train_rms_mm": train_rms,
+        "noise_mm_per_axis": noise_per_axis_mm(model, x, measurements, p),
     }
 
 
@@ -187,19 +199,20 @@ def choice_summary(choice: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: int) -> float:
+def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: float) -> float:
     """The per-axis noise sigma from a fit's residuals, dof-corrected: sqrt(RSS / (3N - p)), mm.
 
     Args:
         model: the parameterization.
         x: shape (n,), its fitted parameters.
         measurements: the rows it was fitted on.
-        n_fitted: p, the number of parameters fitted.
+        n_fitted: p, the number of parameters fitted (a MAP fit's effective number).
 
     Returns:
         σ per axis, mm.
     """
-    residual = (model.positions(measurements.q, x) - measurements.positions_m).ravel()
+    poses = model_inputs(model, measurements)
+    residual = (model.positions(poses, x) - measurements.positions_m).ravel()
     return noise_sigma(residual, n_fitted) * 1e3
 
 

@@ -54,7 +54,7 @@ def error_stats_mm(errors_m: np.ndarray) -> dict[str, Any]:
     return {"rows": int(norms.size), **norm_stats_mm(norms)}
 
 
-def noise_sigma(residual: np.ndarray, n_fitted: int) -> float:
+def noise_sigma(residual: np.ndarray, n_fitted: float) -> float:
     """The dof-corrected noise sigma of a fit's residuals, √(r·r / (m − p)).
 
     Args:

@@ -374,7 +374,8 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
         if joint["status"] == "fitted":
             std = joint["std_rad_per_nm"]
             print(
-                f"  compliance of joint {joint['joint']}: {joint['compliance_rad_per_nm']:.4g} rad/Nm"
+                f"  compliance of joint {joint['joint']} ({joint['name']}): "
+                f"{joint['compliance_rad_per_nm']:.4g} rad/Nm"
                 + (f" ± {std:.2g}" if std is not None else "")
             )
     for note in report["notes"]:

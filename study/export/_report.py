@@ -37,14 +37,15 @@ OVERFIT_RATIO = 1.5
 def _prior_note(result, record: dict) -> str:
     """What a MAP fit's prior does, in place of the identifiability line."""
     report = result.identifiability
-    scale = getattr(result.model, "map_scale", None)
+    scale = result.model.describe().get("map_scale")
     sigma = f"σ = {scale:g} mm and {scale:g} mrad" if scale is not None else "its σ"
     return (
         f"a Gaussian prior ({sigma} on every joint error; offsets, frame and marker flat) "
         f"holds the {len(report.unidentifiable)} of {report.n_parameters} directions the data "
         "alone do not see near zero and shrinks the weakly seen ones: all "
         f"{report.n_parameters} parameters are estimated, worth "
-        f"{record['effective_parameters']:.1f} effective parameters (trace of the hat matrix)."
+        f"{record['effective_parameters']:.1f} effective parameters (trace of the hat matrix); "
+        "fitted by MAP least squares from zero, so neither the GA nor the robust loss ran."
     )
 
 
@@ -130,7 +131,7 @@ def calibration_report(robot, measurements, result) -> dict:
                 "duplicate_rows": [list(pair) for pair in measurements.duplicates],
             },
             "model": result.model.describe(),
-            "method": settings.method,
+            "method": "map" if (result.lm or {}).get("loss") == "map" else settings.method,
             "seed": settings.seed,
             "settings": asdict(settings),
             "residuals": result.residuals,
@@ -178,9 +179,11 @@ def _compliance_notes(summary: dict | None) -> list[str]:
         ("not identifiable", "the data do not determine them"),
         ("clipped", "fitted below zero (unphysical), then fixed"),
     ):
-        joints = [str(j["joint"]) for j in summary["joints"] if j["status"] == status]
-        if joints:
-            notes.append(f"compliance of joint(s) {', '.join(joints)} held at 0: {why}.")
+        held = [j for j in summary["joints"] if j["status"] == status]
+        if held:
+            numbers = ", ".join(str(j["joint"]) for j in held)
+            names = ", ".join(j["name"] for j in held)
+            notes.append(f"compliance of joint(s) {numbers} ({names}) held at 0: {why}.")
     return notes
 
 

@@ -116,16 +116,26 @@ def frame_notes(parameterization: Any) -> list[str]:
     notes = []
     if parameterization.measurement_frame == "unknown":
         robot: Any = getattr(parameterization, "robot", None)
-        axis = "joint 1's axis"
-        if getattr(robot, "is_serial", False):  # name it: a TIAGo's joint 1 is its torso lift
-            axis = f"joint 1's ({robot.joint_names[0]}, {robot.joint_kinds[0]}) axis"
-        notes.append(
-            f"the calibration's measurement frame was unknown: the data cannot tell the frame's "
-            f"rotation about {axis} (and shift along it) from joint 1's own zero, so the "
-            "base frame rests there on the nominal joint 1, and a target given in the base frame "
-            "is reached only up to joint 1's true zero error; calibrate with a known frame "
-            "(--measurement-frame known) to compensate in the base frame"
-        )
+        if getattr(robot, "is_serial", False):
+            then = f", then {robot.joint_names[1]}" if len(robot.joint_names) > 1 else ""
+            notes.append(
+                "the calibration's measurement frame was unknown: the data cannot tell the "
+                "frame's pose from the placement errors of the joints nearest the base (a "
+                "prismatic joint's zero is a shift along its axis, a revolute one's a rotation "
+                f"about it; here {robot.joint_names[0]}, {robot.joint_kinds[0]}{then}; with "
+                "the complete model, more of their placements), "
+                "so the base frame rests there on their nominal values, and a target given in "
+                "the base frame is reached only up to their true errors; calibrate with a known "
+                "frame (--measurement-frame known) to compensate in the base frame"
+            )
+        else:
+            notes.append(
+                "the calibration's measurement frame was unknown: the data cannot tell the "
+                "frame's rotation about joint 1's axis (and shift along it) from joint 1's own "
+                "zero, so the base frame rests there on the nominal joint 1, and a target given "
+                "in the base frame is reached only up to joint 1's true zero error; calibrate "
+                "with a known frame (--measurement-frame known) to compensate in the base frame"
+            )
     if parameterization.tool_point == "unknown":
         notes.append(
             "the calibration's tool point was unknown: the point put on the target is the fitted "

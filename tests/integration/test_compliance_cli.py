@@ -55,7 +55,10 @@ def test_calibrate_compliance_then_predict(folder):
     report = json.loads((folder / "compliant" / "report.json").read_text(encoding="utf-8"))
     status = [j["status"] for j in report["compliance"]["joints"]]
     assert status[0] == status[5] == "not loaded"
-    assert any("compliance of joint(s) 1, 6 held at 0" in note for note in report["notes"])
+    assert any(
+        "compliance of joint(s) 1, 6 (shoulder_pan_joint, wrist_3_joint) held at 0" in note
+        for note in report["notes"]
+    )
 
 
 def test_the_folder_stores_and_loads_the_compliances(folder):
