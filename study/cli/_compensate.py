@@ -26,7 +26,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--rpy",
         type=floats_type(3, "--rpy"),
-        help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0)",
+        help="roll,pitch,yaw in degrees (default: tool pointing down, 180,0,0; on a serial arm "
+        "from its URDF, whose tool axis the package does not know: the position only, any "
+        "orientation)",
     )
     p.add_argument(
         "--units",
@@ -52,8 +54,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _target_pose(args: argparse.Namespace, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+def _target_pose(
+    args: argparse.Namespace, reach_m: float, serial: bool = False
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The target's pose in the base frame, (4, 4), m, and its roll, pitch, yaw, (3,), rad.
+
+    A serial arm without ``--rpy``: the position only (rpy None, the pose's rotation unused).
 
     Raises:
         CompensationError: a target in m far beyond the arm's reach (millimetres?).
@@ -71,6 +77,8 @@ def _target_pose(args: argparse.Namespace, reach_m: float) -> tuple[np.ndarray, 
         )
     pose = np.eye(4)
     pose[:3, 3] = args.target * scale
+    if args.rpy is None and serial:  # the position only: rpy None
+        return pose, None
     rpy = np.deg2rad(args.rpy) if args.rpy is not None else np.array([np.pi, 0.0, 0.0])
     pose[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
     return pose, rpy
@@ -99,10 +107,13 @@ def run(args: argparse.Namespace) -> int:
     if args.strategy == "first-order":
         refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
-    pose, rpy = _target_pose(args, robot.reach_m)
+    pose, rpy = _target_pose(args, robot.reach_m, getattr(robot, "is_serial", False))
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
-    q_nominal = solve_ik(robot, robot.model, pose, label=label)
-    q_calibrated = compensate(robot, model, x, pose, args.strategy, label, args.payload_kg)
+    free = rpy is None  # the orientation free
+    q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)
+    q_calibrated = compensate(
+        robot, model, x, pose, args.strategy, label, args.payload_kg, position_only=free
+    )
     notes = frame_notes(model)
     for note in notes:
         print(f"study compensate: warning: {note}", file=sys.stderr)
@@ -110,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         json.dumps(
             {
                 "target_m": pose[:3, 3].tolist(),
-                "rpy_deg": np.rad2deg(rpy).tolist(),
+                "rpy_deg": None if rpy is None else np.rad2deg(rpy).tolist(),
                 "strategy": args.strategy,
                 "payload_kg": args.payload_kg,
                 "compliance": hasattr(model, "compliance"),

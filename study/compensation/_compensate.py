@@ -64,17 +64,19 @@ def _seed_towards(position_m: np.ndarray) -> np.ndarray:
 SERIAL_IK_RESTARTS = 32
 
 
-def _solve_serial(robot, model: pin.Model, tool_in_base: np.ndarray, label: str) -> np.ndarray:
+def _solve_serial(
+    robot, model: pin.Model, tool_in_base: np.ndarray, label: str, position_only: bool = False
+) -> np.ndarray:
     """IK of a serial arm without a seed: the middle of the limits, then seeded restarts."""
     low, high = model.lowerPositionLimit, model.upperPositionLimit
     rng = np.random.default_rng(0)  # same target, same answer
     seeds = [(low + high) / 2, *rng.uniform(low, high, (SERIAL_IK_RESTARTS, model.nq))]
     for seed in seeds[:-1]:
         try:
-            return solve_ik(robot, model, tool_in_base, seed, label)
+            return solve_ik(robot, model, tool_in_base, seed, label, position_only)
         except CompensationError:
             continue
-    return solve_ik(robot, model, tool_in_base, seeds[-1], label)
+    return solve_ik(robot, model, tool_in_base, seeds[-1], label, position_only)
 
 
 def ik_step(jacobian: np.ndarray, error: np.ndarray) -> np.ndarray:
@@ -117,38 +119,54 @@ def wrap_near(
     return near
 
 
+def _error_and_jacobian(
+    model: pin.Model,
+    data: pin.Data,
+    q: np.ndarray,
+    frame: int,
+    target: pin.SE3,
+    position_only: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tool's error to the target, (6,) log6 or (3,) m in the world, and its Jacobian."""
+    pin.forwardKinematics(model, data, q)
+    current = pin.updateFramePlacement(model, data, frame)
+    if position_only:  # the point on target, the orientation free
+        jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        return target.translation - current.translation, jacobian[:3]
+    error = pin.log6(current.actInv(target)).vector
+    jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
+    return error, pin.Jlog6(current.actInv(target)) @ jacobian
+
+
 def solve_ik(
     robot,
     model: pin.Model,
     tool_in_base: np.ndarray,
     q_seed: np.ndarray | None = None,
     label: str = "target",
+    position_only: bool = False,
 ) -> np.ndarray:
-    """Joint angles (6,) at which ``model`` puts the tool frame at ``tool_in_base`` (4, 4).
+    """Joint angles (n,) at which ``model`` puts the tool frame at ``tool_in_base`` (4, 4).
 
     Damped Gauss-Newton steps (:func:`ik_step`) from ``q_seed``; the answer is the
     solution's angles on the seed's branch (:func:`wrap_near`), or in [-π, π) without a
-    seed.
+    seed. ``position_only``: the tool frame's origin on the target's, any orientation.
 
     Raises:
         CompensationError: no solution within the tolerance, or outside the joint limits.
     """
     if q_seed is None and getattr(robot, "is_serial", False):
-        return _solve_serial(robot, model, tool_in_base, label)
+        return _solve_serial(robot, model, tool_in_base, label, position_only)
     data = model.createData()
     target_in_world = pin.SE3(robot.base_in_world @ tool_in_base)
     q = _seed_towards(tool_in_base[:3, 3]) if q_seed is None else np.array(q_seed, dtype=float)
     frame, serial = robot.tool_frame_id, getattr(robot, "is_serial", False)
     error_norm = np.inf
     for _ in range(IK_ITERATIONS):
-        pin.forwardKinematics(model, data, q)
-        current = pin.updateFramePlacement(model, data, frame)
-        error = pin.log6(current.actInv(target_in_world)).vector
+        error, jacobian = _error_and_jacobian(model, data, q, frame, target_in_world, position_only)
         error_norm = float(np.linalg.norm(error))
         if error_norm < IK_TOL:
             break
-        jacobian = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
-        jacobian = pin.Jlog6(current.actInv(target_in_world)) @ jacobian
         q = q + ik_step(jacobian, error)
         if serial:  # a redundant arm: stay inside the limits, the other joints take over
             q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
@@ -178,6 +196,7 @@ def compensate(
     strategy: str = "ik",
     label: str = "target",
     payload_kg: float = 0.0,
+    position_only: bool = False,
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
@@ -196,15 +215,16 @@ def compensate(
         strategy: ``"ik"`` or ``"first-order"``.
         label: the target's name in messages.
         payload_kg: the mass at the tool, kg (a compliant model only).
+        position_only: reach the target's position in any orientation (``ik`` only).
 
     Returns:
-        q, shape (6,), rad.
+        q, shape (n,), rad.
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
     if hasattr(parameterization, "compliance"):
         geometry = parameterization.base, parameterization.geometric(x)
-        q_link = compensate(robot, *geometry, tool_in_base, strategy, label)
+        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
         torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
         return q_link + parameterization.compliance(x) * torque
     if strategy == "first-order" and getattr(robot, "is_serial", False):
@@ -212,9 +232,10 @@ def compensate(
             f"--strategy first-order: not supported for serial arms (its error model is the "
             f"D-H one); robot {robot.name!r} compensates with --strategy ik"
         )
-    seed = solve_ik(robot, robot.model, tool_in_base, label=label)
+    seed = solve_ik(robot, robot.model, tool_in_base, label=label, position_only=position_only)
     if strategy == "ik":
-        return solve_ik(robot, parameterization.pinocchio_model(x), tool_in_base, seed, label)
+        calibrated = parameterization.pinocchio_model(x)
+        return solve_ik(robot, calibrated, tool_in_base, seed, label, position_only)
     kinematic = _kinematic_twin(parameterization)
     x_kin = x[: kinematic.n]
     command = tool_in_base.copy()

@@ -258,3 +258,26 @@ def test_a_compliant_serial_truth_is_simulated_and_recovered(tmp_path):
                      "--out", "w.csv"], tmp_path)  # fmt: skip
     assert wrong.returncode == 2 and not (tmp_path / "w.csv").exists()
     assert "--truth-compliance: expected 8 comma-separated finite numbers" in wrong.stderr
+
+
+def test_compensate_without_rpy_puts_a_serial_arm_s_point_on_target(tiago_calibration):
+    """A serial arm's tool axis is not known: without --rpy the position alone is the target."""
+    from study.export import load_calibration
+
+    robot, model, x = load_calibration(tiago_calibration)
+    q_reach = robot.sample_configurations(1, np.random.default_rng(10))[0]
+    target_m = robot.tool_position(q_reach)
+    target = ",".join(repr(float(v)) for v in target_m)
+    done = run_cli(
+        ["compensate", "--calibration", str(tiago_calibration), "--target", target],
+        tiago_calibration.parent,
+        True,
+    )
+    out = json.loads(done.stdout)
+    assert out["rpy_deg"] is None
+    q = np.array(out["q_calibrated_rad"])
+    reached = robot.tool_pose(q, model.pinocchio_model(x))[:3, 3]
+    assert np.allclose(reached, target_m, atol=1e-8)
+    nominal = robot.tool_position(np.array(out["q_nominal_rad"]))
+    assert np.allclose(nominal, target_m, atol=1e-8)
+    assert np.linalg.norm(robot.tool_position(q) - target_m) > 1e-4  # the calibration moved it
