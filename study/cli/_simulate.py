@@ -153,11 +153,13 @@ def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndar
 
     q = read_plan(args.poses_from, getattr(robot, "n_joints", N_JOINTS))
     lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    outside = np.flatnonzero(np.any((q < lower) | (q > upper), axis=1))
+    outside = np.argwhere((q < lower) | (q > upper))
     if outside.size:
+        row, j = (int(v) for v in outside[0])
         raise MeasurementError(
-            f"{args.poses_from} line {int(outside[0]) + 2}: joint angles outside the "
-            f"{robot.name}'s limits"
+            f"{args.poses_from} line {row + 2}, column 'q{j + 1}': found {q[row, j]:.6g}; "
+            f"expected within {robot.name}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] of joint "
+            f"{robot.model.names[j + 1]!r} (a plan for another robot?)"
         )
     return q
 

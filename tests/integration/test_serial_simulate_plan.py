@@ -112,7 +112,11 @@ def test_serial_plan_same_seed_same_bytes(tmp_path):
         ),
         ("z1", "q1,q2,q3,q4,q5,q6,q7,q8\n0,1,-1,0,0,0,0,0\n", ("bad.csv line 1", "6 joints")),
         ("z1", "q1,q2,q3,q4,q5,q6\n0,1,-1,0,0\n", ("bad.csv line 2", "expected 6 joint")),
-        ("z1", "q1,q2,q3,q4,q5,q6\n0,1,1,0,0,0\n", ("bad.csv line 2", "limits")),
+        (
+            "z1",
+            "q1,q2,q3,q4,q5,q6\n0,1,1,0,0,0\n",
+            ("bad.csv line 2, column 'q3': found 1", "z1's limits", "joint 'joint3'"),
+        ),
     ],
 )
 def test_serial_simulate_bad_plan(tmp_path, robot, plan, names):
