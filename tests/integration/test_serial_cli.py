@@ -281,3 +281,17 @@ def test_compensate_without_rpy_puts_a_serial_arm_s_point_on_target(tiago_calibr
     nominal = robot.tool_position(np.array(out["q_nominal_rad"]))
     assert np.allclose(nominal, target_m, atol=1e-8)
     assert np.linalg.norm(robot.tool_position(q) - target_m) > 1e-4  # the calibration moved it
+
+
+def test_predict_a_file_of_another_robot_says_whose_calibration_it_is(tiago_calibration, tmp_path):
+    robot = load_robot("z1")
+    q = robot.sample_configurations(5, np.random.default_rng(3))
+    z1_csv = _write_csv(tmp_path / "z1.csv", q, robot.tool_position(q))
+    done = run_cli(
+        ["predict", "--calibration", str(tiago_calibration), "--measurements", str(z1_csv),
+         "--out", "p.csv"],
+        tmp_path,
+    )  # fmt: skip
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and not (tmp_path / "p.csv").exists()
+    assert "is of the tiago, joints torso_lift_joint, arm_1_joint" in lines[0]
