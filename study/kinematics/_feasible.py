@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -150,6 +151,24 @@ def _box_placement(box: Box, base_in_world: np.ndarray) -> pin.SE3:
     return pin.SE3(base_in_world[:3, :3].copy(), center)
 
 
+def collision_model(robot: Any, srdf: Any) -> pin.GeometryModel:
+    """The robot's collision meshes on its (reduced) model, every pair but the SRDF's disabled.
+
+    Raises:
+        RobotError: the URDF's collision model cannot be built.
+    """
+    dirs = [str(p) for p in robot.spec.package_dirs]
+    try:
+        geom = pin.buildGeomFromUrdf(
+            robot.model, str(robot.spec.urdf_path), pin.COLLISION, package_dirs=dirs
+        )
+    except (RuntimeError, ValueError) as error:
+        raise RobotError(f"{robot.spec.urdf_path}: no collision model: {error}") from None
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(robot.model, geom, str(srdf))
+    return geom
+
+
 class FeasibilityChecker:
     """Tells which configurations q (N, 6) a cell can measure (see the module docstring).
 
@@ -184,15 +203,7 @@ class FeasibilityChecker:
         model = robot.model
         self.lower_rad = np.maximum(robot.lower_rad, model.lowerPositionLimit)
         self.upper_rad = np.minimum(robot.upper_rad, model.upperPositionLimit)
-        dirs = [str(p) for p in robot.spec.package_dirs]
-        try:
-            geom = pin.buildGeomFromUrdf(
-                model, str(robot.spec.urdf_path), pin.COLLISION, package_dirs=dirs
-            )
-        except (RuntimeError, ValueError) as error:
-            raise RobotError(f"{robot.spec.urdf_path}: no collision model: {error}") from None
-        geom.addAllCollisionPairs()
-        pin.removeCollisionPairs(model, geom, str(srdf_path(robot)))
+        geom = collision_model(robot, srdf_path(robot))
         self.geometry, self.geometry_data = geom, geom.createData()
         self.data = model.createData()
         self.links = [

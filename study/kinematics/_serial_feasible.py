@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from study.errors import ConfigError, RobotError
 
-from ._feasible import FeasibilityChecker, srdf_path
+from ._feasible import FeasibilityChecker, collision_model, srdf_path
 
 
 class SerialFeasibility:
@@ -55,15 +55,7 @@ class SerialFeasibility:
             srdf = None
         self.srdf, self.geometry = srdf, None
         if srdf is not None:
-            dirs = [str(p) for p in robot.spec.package_dirs]
-            try:
-                geom = pin.buildGeomFromUrdf(
-                    model, str(robot.spec.urdf_path), pin.COLLISION, package_dirs=dirs
-                )
-            except (RuntimeError, ValueError) as error:
-                raise RobotError(f"{robot.spec.urdf_path}: no collision model: {error}") from None
-            geom.addAllCollisionPairs()
-            pin.removeCollisionPairs(model, geom, str(srdf))
+            geom = collision_model(robot, srdf)
             self.geometry, self.geometry_data = geom, geom.createData()
             self.data = model.createData()
 
