@@ -53,7 +53,7 @@ def main() -> int:
     counts = " / ".join(f"{label} {int(np.sum(groups == label))}" for label in labels)
     print(f"validation posture groups: {counts}")
     print(f"{'model':<44}{'n':>4}{'train':>8}{'valid':>8}   FIGAROH   " + "  ".join(labels))
-    names = ("registration", "offsets", "complete", "complete+compliance")
+    names = ("registration", "offsets", "dh", "complete", "complete+compliance")
     runs = [(name, None) for name in names] + [("auto", rule) for rule in RULES]
     for name, rule in runs:
         if name == "complete+compliance":  # study calibrate --model complete --compliance
