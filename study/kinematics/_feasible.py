@@ -152,7 +152,7 @@ def _box_placement(box: Box, base_in_world: np.ndarray) -> pin.SE3:
 
 
 def collision_model(robot: Any, srdf: Any) -> pin.GeometryModel:
-    """The robot's collision meshes on its (reduced) model, every pair but the SRDF's disabled.
+    """The robot's collision meshes on its (reduced) model: every pair but the SRDF's (None: all).
 
     Raises:
         RobotError: the URDF's collision model cannot be built.
@@ -165,7 +165,8 @@ def collision_model(robot: Any, srdf: Any) -> pin.GeometryModel:
     except (RuntimeError, ValueError) as error:
         raise RobotError(f"{robot.spec.urdf_path}: no collision model: {error}") from None
     geom.addAllCollisionPairs()
-    pin.removeCollisionPairs(robot.model, geom, str(srdf))
+    if srdf is not None:
+        pin.removeCollisionPairs(robot.model, geom, str(srdf))
     return geom
 
 

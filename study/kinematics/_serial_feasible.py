@@ -8,9 +8,12 @@ A configuration q (n,) of a :class:`~study.kinematics.SerialRobot` is feasible w
     collision meshes, placed by the reduced model (the locked joints held where the
     robot description locks them), every pair except those the SRDF disables.
 
-Without an SRDF (example-robot-data's ``tiago_no_hand`` has none) the pairs of links that
-always touch cannot be told from collisions: only the joint limits are tested, and
-:attr:`SerialFeasibility.description` says so. The 6R checks of
+Without an SRDF (example-robot-data's ``tiago_no_hand`` has none) the disabled pairs are
+made as MoveIt's setup assistant makes them: the links of one joint or of adjacent joints
+(they touch by construction) and the pairs in contact at the neutral configuration (the
+URDF's resting pose: a column that the torso lift slides in). On the TIAGo that leaves
+172 of 246 pairs, and about 9 % of uniform draws in the joint limits put the hand into
+the torso or the base; :attr:`SerialFeasibility.description` says which rule was used. The 6R checks of
 :class:`~study.kinematics.FeasibilityChecker` that assume a UR's geometry (the mounting
 plane with the shoulder housing exempt, a tracker's line of sight) are not made.
 
@@ -53,15 +56,14 @@ class SerialFeasibility:
             srdf = srdf_path(robot)
         except RobotError:
             srdf = None
-        self.srdf, self.geometry = srdf, None
-        if srdf is not None:
-            geom = collision_model(robot, srdf)
-            self.geometry, self.geometry_data = geom, geom.createData()
-            self.data = model.createData()
+        self.srdf = srdf
+        geom = collision_model(robot, srdf) if srdf is not None else generated_pairs(robot)
+        self.geometry, self.geometry_data = geom, geom.createData()
+        self.data = model.createData()
 
     @property
     def self_collision(self) -> bool:
-        """Whether self-collision is tested (the URDF has an SRDF)."""
+        """Whether self-collision is tested (always: from the SRDF, or generated pairs)."""
         return self.geometry is not None
 
     @property
@@ -70,8 +72,9 @@ class SerialFeasibility:
         if self.srdf is not None:
             return f"joint limits; self-collision (coal, pairs of {self.srdf.name} disabled)"
         return (
-            f"joint limits only: {self.robot.spec.urdf_path.name} has no SRDF, so "
-            "self-collision is not tested"
+            f"joint limits; self-collision (coal; {self.robot.spec.urdf_path.name} has no SRDF: "
+            "the pairs of adjacent links and those in contact at the neutral configuration "
+            "disabled, as MoveIt's setup assistant does)"
         )
 
     def feasible(self, q: np.ndarray) -> np.ndarray:
@@ -90,6 +93,38 @@ class SerialFeasibility:
             pin.updateGeometryPlacements(model, data, self.geometry, self.geometry_data)
             ok[k] = not pin.computeCollisions(self.geometry, self.geometry_data, True)
         return ok
+
+
+def generated_pairs(robot) -> pin.GeometryModel:
+    """The collision model of a URDF without an SRDF: adjacent and resting contacts disabled.
+
+    Every pair of collision objects, but those on one joint or on a joint and its parent,
+    and those in contact at the neutral configuration (see the module docstring).
+    """
+    model = robot.model
+    geom = collision_model(robot, None)
+    joint = [g.parentJoint for g in geom.geometryObjects]
+    adjacent = [
+        pin.CollisionPair(pair.first, pair.second)  # copies: removing shifts the vector
+        for pair in geom.collisionPairs
+        if len({joint[pair.first], joint[pair.second]}) == 1
+        or model.parents[joint[pair.first]] == joint[pair.second]
+        or model.parents[joint[pair.second]] == joint[pair.first]
+    ]
+    for pair in adjacent:
+        geom.removeCollisionPair(pair)
+    data, geometry_data = model.createData(), geom.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    pin.updateGeometryPlacements(model, data, geom, geometry_data)
+    pin.computeCollisions(geom, geometry_data, False)
+    resting = [
+        pin.CollisionPair(pair.first, pair.second)
+        for pair, result in zip(geom.collisionPairs, geometry_data.collisionResults, strict=True)
+        if result.isCollision()
+    ]
+    for pair in resting:
+        geom.removeCollisionPair(pair)
+    return geom
 
 
 def feasibility_checker(robot, tracker_m=None):

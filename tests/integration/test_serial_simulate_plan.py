@@ -80,9 +80,9 @@ def test_plan_then_simulate_then_calibrate(tmp_path, name):
     assert m["ga"]["targets_mm"] <= m["greedy+exchange"]["targets_mm"] <= m["greedy"]["targets_mm"]
     assert m["greedy"]["targets_mm"] < m["random"]["targets_mm"]  # planned beats random
     assert set(m["ga"]["sigma_mm"]) == {"mid"}
-    self_collision = SerialFeasibility(robot).self_collision
-    assert ("self-collision (coal" in summary["feasibility"]) == self_collision
-    assert self_collision == (name == "z1")  # example-robot-data ships no TIAGo SRDF
+    assert SerialFeasibility(robot).self_collision
+    assert "self-collision (coal" in summary["feasibility"]
+    assert ("no SRDF" in summary["feasibility"]) == (name == "tiago")  # generated pairs
     noise_mm = 0.02
     simulate = ["simulate", "--robot", name, "--poses-from", "plan.csv"]
     run_cli([*simulate, "--noise-mm", str(noise_mm), "--out", "m.csv"], tmp_path, check=True)

@@ -63,14 +63,30 @@ def test_limits_and_shape(z1):
         checker.feasible(np.zeros((2, 8)))
 
 
-def test_tiago_without_srdf_tests_the_limits_only():
+def test_tiago_without_srdf_generates_its_disabled_pairs():
     tiago = load_robot("tiago")
     checker = feasibility_checker(tiago)
-    assert isinstance(checker, SerialFeasibility) and not checker.self_collision
-    assert "no SRDF" in checker.description
-    q = sample_feasible(tiago, 50, np.random.default_rng(0), checker)
-    assert q.shape == (50, 8)
-    assert np.all((q >= checker.lower_rad) & (q <= checker.upper_rad))
+    assert isinstance(checker, SerialFeasibility) and checker.self_collision
+    assert "no SRDF" in checker.description and "adjacent links" in checker.description
+    geometry = checker.geometry
+    joint = [g.parentJoint for g in geometry.geometryObjects]
+    for pair in geometry.collisionPairs:  # no pair of one joint or of a joint and its parent
+        a, b = joint[pair.first], joint[pair.second]
+        assert a != b and tiago.model.parents[a] != b and tiago.model.parents[b] != a
+    neutral = np.zeros((1, 8))
+    assert checker.feasible(neutral).tolist() == [True]  # resting contacts are disabled
+    q = tiago.sample_configurations(400, np.random.default_rng(0))
+    ok = checker.feasible(q)
+    assert 0.02 < 1 - ok.mean() < 0.2  # the hand into the torso or the base: about 9 %
+    # a colliding draw really brings two links into contact: their distance is zero or less
+    bad = q[np.flatnonzero(~ok)[0]]
+    data, gdata = tiago.model.createData(), geometry.createData()
+    pin.forwardKinematics(tiago.model, data, bad)
+    pin.updateGeometryPlacements(tiago.model, data, geometry, gdata)
+    pin.computeDistances(geometry, gdata)
+    assert min(r.min_distance for r in gdata.distanceResults) <= 0.0
+    sampled = sample_feasible(tiago, 50, np.random.default_rng(0), checker)
+    assert sampled.shape == (50, 8) and checker.feasible(sampled).all()
     with pytest.raises(ConfigError, match="tracker"):
         feasibility_checker(tiago, tracker_m=(1.0, 0.0, 1.0))
 
