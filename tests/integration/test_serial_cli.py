@@ -231,29 +231,35 @@ def test_calibrate_with_compliance_on_a_serial_arm(tmp_path, tiago_csv):
 
 
 def test_a_compliant_serial_truth_is_simulated_and_recovered(tmp_path):
+    """Noise-free rows of a TIAGo whose arm_2 and arm_3 twist: the compliances come back exactly.
+
+    The truth's geometry is nominal (placement errors of size 0), so its gravity torques
+    are the fit's: nothing but the compliances to find. With placement errors the fit's
+    torques, computed on the nominal geometry, differ from the truth's by their first
+    order (0.4 % on arm_2, 0.8 % on arm_3 here); the noisy fits of the compliance
+    benchmark and tests/models/test_compliance_serial.py judge the rest against the floor.
+    """
     truth = [0, 0, 5e-4, 2e-3, 0, 0, 0, 0]  # rad/Nm: arm_2 and arm_3 twist, as the real one's
     text = ",".join(f"{c:g}" for c in truth)
     run_cli(
-        ["simulate", "--robot", "tiago", "--truth-compliance", text, "--poses", "60",
-         "--noise-mm", "0.1", "--seed", "3", "--out", "s.csv"],
+        ["simulate", "--robot", "tiago", "--truth", "placement-errors:length_mm=0,angle_mrad=0",
+         "--truth-compliance", text, "--poses", "60", "--noise-mm", "0", "--seed", "3",
+         "--out", "s.csv"],
         tmp_path,
         check=True,
     )  # fmt: skip
     run_cli(
         ["calibrate", "--robot", "tiago", "--measurements", "s.csv", "--model", "complete",
-         "--compliance", "--method", "lm", "--out", "cal", "--quiet"],
+         "--compliance", "--method", "lm", "--loss", "linear", "--out", "cal", "--quiet"],
         tmp_path,
         check=True,
     )  # fmt: skip
     joints = json.loads((tmp_path / "cal" / "compliance.json").read_text(encoding="utf-8"))[
         "joints"
     ]
-    for joint in joints[2:4]:  # within 4 sigma of the truth
-        assert joint["status"] == "fitted"
-        assert (
-            abs(joint["compliance_rad_per_nm"] - truth[joint["joint"] - 1])
-            < 4 * joint["std_rad_per_nm"]
-        )
+    fitted = np.array([j["compliance_rad_per_nm"] for j in joints])
+    assert [j["status"] for j in joints][2:4] == ["fitted", "fitted"]
+    assert np.allclose(fitted, truth, rtol=1e-6, atol=1e-9)
     wrong = run_cli(["simulate", "--robot", "tiago", "--truth-compliance", "0,0,0,0,0,0",
                      "--out", "w.csv"], tmp_path)  # fmt: skip
     assert wrong.returncode == 2 and not (tmp_path / "w.csv").exists()
