@@ -78,7 +78,7 @@ def calibrate_model(
     The one fit of a candidate in cross-validation and model choice: a compliant
     candidate is judged as it is finally fitted, negative compliances clipped.
     """
-    fitter = calibrate_compliant if hasattr(model, "loaded_on") else calibrate
+    fitter = calibrate_compliant if hasattr(model, "compliance") else calibrate
     return fitter(robot, measurements, settings, model=model, progress=progress)
 
 

@@ -273,8 +273,7 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
     from study.calibration import (
         FAST_SETTINGS,
-        calibrate,
-        calibrate_compliant,
+        calibrate_model,
         kfold_residuals,
         model_for,
         split_rows,
@@ -294,14 +293,10 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         args.model_choice,
     )
     wrap = _compliant_wrapper(args, robot)
-    if hasattr(model, "loaded_on"):  # auto chose a serial arm's compliant model
-        wrap = wrap or (lambda compliant: compliant)
-    if wrap is None:
-        result = calibrate(robot, measurements, settings, model=model, progress=not args.quiet)
-    else:
-        result = calibrate_compliant(
-            robot, measurements, settings, wrap(model), progress=not args.quiet
-        )
+    if wrap is not None:
+        model = wrap(model)
+    # a compliant model (--compliance, or auto's choice) is fitted with its clipping
+    result = calibrate_model(robot, measurements, settings, model, progress=not args.quiet)
     extra = {}
     if choice is not None:
         extra["model_choice"] = choice
@@ -339,7 +334,7 @@ def _compliant_wrapper(args: argparse.Namespace, robot):
 
     com = payload_com_m(args, robot)
     GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {robot.spec.urdf_path}")
-    return lambda model: model if hasattr(model, "loaded_on") else CompliantModel(model, com)
+    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
 
 
 def _wrapped(factory, wrap):

@@ -51,13 +51,16 @@ def _sigma_columns(folder, model, x, q) -> tuple[list[str], np.ndarray | None]:
 
 def _groups(folder, q: np.ndarray) -> np.ndarray | None:
     """Each row's posture group relative to the calibration's training postures, or None."""
-    from study.export import load_training_postures
-    from study.measurements import posture_groups
+    from pathlib import Path
 
-    training = load_training_postures(folder)
-    if training is None or training.shape[1] != q.shape[1]:
+    from study.export import POSTURES_FILE
+    from study.measurements import posture_groups
+    from study.planning import read_plan
+
+    path = Path(folder) / POSTURES_FILE
+    if not path.is_file():  # a folder written before training_postures.csv existed
         return None
-    return posture_groups(training, q)
+    return posture_groups(read_plan(path, q.shape[1]), q)
 
 
 def _group_summary(groups: np.ndarray | None, error_mm: np.ndarray) -> str:

@@ -18,7 +18,7 @@ from ._compliance import (
 )
 from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
-from ._postures import POSTURES_FILE, load_training_postures, write_training_postures
+from ._postures import POSTURES_FILE, joint_table_csv, write_training_postures
 from ._report import (
     LINEARISATION_POSES,
     OVERFIT_RATIO,
@@ -57,7 +57,7 @@ __all__ = [
     "write_compliance",
     "COVARIANCE_FILE",
     "POSTURES_FILE",
-    "load_training_postures",
+    "joint_table_csv",
     "write_training_postures",
     "DEFAULT_KINEMATICS",
     "HASH_DIGITS_MODULUS",

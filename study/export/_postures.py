@@ -3,7 +3,8 @@
 ``study predict`` labels each row it predicts as a repeated, new or out-of-range posture
 relative to these (:func:`study.measurements.posture_groups`), as FIGAROH reports a
 held-out session. One header row ``q1..qn``, then one training row each, in rad (m for
-a prismatic joint).
+a prismatic joint): the format of ``plan.csv``, so
+:func:`study.planning.read_plan` reads it back.
 """
 
 from __future__ import annotations
@@ -16,18 +17,18 @@ import numpy as np
 POSTURES_FILE = "training_postures.csv"
 
 
+def joint_table_csv(q: np.ndarray, names: list[str]) -> str:
+    """The text of a joint table: the header ``names``, then each row of q (N, len(names)).
+
+    ``training_postures.csv`` and ``plan.csv`` (:func:`study.planning.plan_csv`) are both
+    written by it; numbers as ``repr`` (they read back exactly).
+    """
+    lines = [",".join(names)] + [",".join(repr(float(v)) for v in row) for row in q]
+    return "\n".join(lines) + "\n"
+
+
 def write_training_postures(folder: Path, q: np.ndarray) -> None:
     """Write the training rows' joint values (N, n) as ``training_postures.csv``."""
     q = np.atleast_2d(np.asarray(q, float))
-    header = ",".join(f"q{j + 1}" for j in range(q.shape[1]))
-    lines = [header] + [",".join(repr(float(v)) for v in row) for row in q]
-    (Path(folder) / POSTURES_FILE).write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
-def load_training_postures(folder: Path) -> np.ndarray | None:
-    """The training postures (N, n) of a calibration folder, or None (an older folder)."""
-    path = Path(folder) / POSTURES_FILE
-    if not path.is_file():
-        return None
-    lines = path.read_text(encoding="utf-8").splitlines()[1:]
-    return np.array([[float(v) for v in line.split(",")] for line in lines if line])
+    text = joint_table_csv(q, [f"q{j + 1}" for j in range(q.shape[1])])
+    (Path(folder) / POSTURES_FILE).write_text(text, encoding="utf-8")

@@ -46,8 +46,16 @@ from study.validation import check_keys, check_type
 
 from ._urdf import check_urdf
 
-_SPEC_KEYS = {"name", "urdf", "base_frame", "tool_frame", "chain", "limits", "description"}
-_SPEC_KEYS |= {"payload"}
+_SPEC_KEYS = {
+    "name",
+    "urdf",
+    "base_frame",
+    "tool_frame",
+    "chain",
+    "limits",
+    "description",
+    "payload",
+}
 #: Links between consecutive aligned frames are checked against Pinocchio to this, m.
 SERIAL_CHAIN_TOL_M = 1e-9
 

@@ -24,16 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from study.export import output_file, write_json
+from study.export import joint_table_csv, output_file, write_json
 
 
 def plan_csv(q: np.ndarray, n_joints: int = 6) -> str:
     """The text of ``plan.csv`` for poses q (N, n_joints), rad; one more column: payload_kg."""
     q = np.asarray(q, float)
     names = [f"q{j + 1}" for j in range(n_joints)] + ["payload_kg"] * (q.shape[1] > n_joints)
-    lines = [",".join(names)]
-    lines += [",".join(repr(float(v)) for v in row) for row in np.asarray(q, float)]
-    return "\n".join(lines) + "\n"
+    return joint_table_csv(q, names)
 
 
 def plan_summary(plan) -> dict:
