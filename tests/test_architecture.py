@@ -141,23 +141,93 @@ def _module_edges(package: Path) -> dict[str, set[str]]:
     return edges
 
 
+def strongly_connected(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Tarjan's strongly connected components of a graph, iterative: linear in nodes and edges.
+
+    Returns the components of more than one node (a self-import is not an edge here), each
+    sorted, in order of their smallest node.
+    """
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+    for root in sorted(edges):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(edges.get(root, ()))))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        member = stack.pop()
+                        on_stack.discard(member)
+                        component.append(member)
+                        if member == node:
+                            break
+                    if len(component) > 1:
+                        found.append(sorted(component))
+            elif child not in index:
+                index[child] = low[child] = len(index)
+                stack.append(child)
+                on_stack.add(child)
+                work.append((child, iter(sorted(edges.get(child, ())))))
+            elif child in on_stack:
+                low[node] = min(low[node], index[child])
+    return sorted(found)
+
+
+def _shortest_cycle(edges: dict[str, set[str]], component: list[str]) -> list[str]:
+    """A shortest cycle through the component's smallest node, inside the component (BFS)."""
+    start, inside = component[0], set(component)
+    parent: dict[str, str] = {}
+    frontier = [start]
+    while frontier:
+        following = []
+        for node in frontier:
+            for nxt in sorted(edges.get(node, ()) & inside):
+                if nxt == start:
+                    path = [node]
+                    while path[-1] != start:
+                        path.append(parent[path[-1]])
+                    return [*reversed(path), start]
+                if nxt not in parent:
+                    parent[nxt] = node
+                    following.append(nxt)
+        frontier = following
+    raise AssertionError(f"{start} is in a strongly connected component but on no cycle")
+
+
+def cycles_of(edges: dict[str, set[str]]) -> list[list[str]]:
+    """One cycle per strongly connected component: every module caught in a cycle is named.
+
+    Each cycle is a shortest one that starts and ends at its component's smallest module;
+    :func:`cycle_report` names the component's other members too. Linear time in modules
+    and imports (Tarjan, then one BFS inside each component).
+    """
+    return [_shortest_cycle(edges, component) for component in strongly_connected(edges)]
+
+
 def import_cycles(package: Path = PACKAGE) -> list[list[str]]:
-    """Every cycle of module imports (each reported once, from its smallest module)."""
-    edges, cycles, seen = _module_edges(package), [], set()
+    """A cycle of module imports for each group of modules that import each other in a ring."""
+    return cycles_of(_module_edges(package))
 
-    def visit(node: str, path: list[str]) -> None:
-        for nxt in sorted(edges.get(node, ())):
-            if nxt == path[0]:
-                key = frozenset(path)
-                if key not in seen:
-                    seen.add(key)
-                    cycles.append([*path, nxt])
-            elif nxt not in path and nxt > path[0]:
-                visit(nxt, [*path, nxt])
 
-    for start in sorted(edges):
-        visit(start, [start])
-    return cycles
+def cycle_report(edges: dict[str, set[str]]) -> list[str]:
+    """One line per strongly connected component: a cycle, then every module of the component."""
+    return [
+        " -> ".join(_shortest_cycle(edges, component)) + f" (modules in the ring: {', '.join(component)})"
+        for component in strongly_connected(edges)
+    ]
 
 
 def size_violations(package: Path = PACKAGE) -> list[str]:
@@ -189,7 +259,7 @@ def test_imports_point_down_the_layers() -> None:
 
 
 def test_no_import_cycles() -> None:
-    cycles = [" -> ".join(cycle) for cycle in import_cycles()]
+    cycles = cycle_report(_module_edges(PACKAGE))
     assert not cycles, _report("import cycles", cycles)
 
 
@@ -236,3 +306,32 @@ def test_the_checks_catch_what_they_forbid(tmp_path: Path) -> None:
     sizes = "\n".join(size_violations(study))
     assert "study/kinematics/_a.py:1: f() is 62 lines" in sizes
     assert f"study/extra.py: {MAX_MODULE_LINES + 1} lines" in sizes
+
+
+def _layered_graph(width: int, depth: int) -> dict[str, set[str]]:
+    """``depth`` layers of ``width`` nodes, every node importing every node of the next layer.
+
+    It has ``width ** depth`` paths from top to bottom: a search that walks paths (the old
+    checker) never ends on it, a linear one answers at once.
+    """
+    name = "study.m{:03d}_{:03d}".format
+    return {
+        name(layer, i): {name(layer + 1, j) for j in range(width)} if layer + 1 < depth else set()
+        for layer in range(depth)
+        for i in range(width)
+    }
+
+
+def test_the_cycle_search_is_linear_and_names_the_ring() -> None:
+    """A planted back edge at the bottom of a dense layered graph is found, with its modules."""
+    edges = _layered_graph(width=30, depth=40)  # 1 200 modules, 35 100 imports, 30**40 paths
+    assert cycles_of(edges) == []
+    edges["study.m039_000"].add("study.m037_005")
+    (cycle,) = cycles_of(edges)
+    assert cycle == ["study.m037_005", "study.m038_000", "study.m039_000", "study.m037_005"]
+    (component,) = strongly_connected(edges)
+    # The ring closes through every middle-layer module the back edge's target imports.
+    assert component == ["study.m037_005", *(f"study.m038_{j:03d}" for j in range(30)), "study.m039_000"]
+    (line,) = cycle_report(edges)
+    assert line.startswith("study.m037_005 -> study.m038_000 -> study.m039_000 -> study.m037_005 (")
+    assert "study.m038_029" in line
