@@ -10,7 +10,9 @@ data hardly see near zero. σ_n is :data:`MAP_NOISE_M` (1 mm per axis): only the
 σ_j / σ_n matters, and the model's prior scale (chosen by cross-validation on the
 training rows) sets it. The covariance is the posterior's, (JᵀJ/σ_n² + Σ⁻¹)⁻¹, scaled
 by the residuals' noise estimate; the noise's degrees of freedom are those left by the
-effective number of parameters, trace of the hat matrix.
+effective number of parameters, trace of the hat matrix. The minimiser is the package's
+own :func:`~study.calibration.least_squares` (Levenberg-Marquardt; a test checks that it
+reaches SciPy's trust-region optimum).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from ._identifiability import analyse, stacked_jacobian
+from ._identifiability import analyse
+from ._lsq import least_squares
 from ._robust import StageFit
 
 #: The assumed per-axis measurement noise the prior is weighed against, m.
@@ -52,18 +55,15 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
         return np.vstack([fit, np.eye(model.n)[prior] / sigma[prior, None]])
 
     scale = model.prior_sigma(1e-3, 1e-3)
-    import scipy.optimize  # here: importing it costs 0.3 s, and only MAP fits need it
-
-    result = scipy.optimize.least_squares(
+    result = least_squares(
         residual,
-        np.zeros(model.n),
         jacobian,
+        np.zeros(model.n),
         x_scale=scale,
         xtol=1e-12,
         ftol=1e-12,
         gtol=1e-12,
         max_nfev=200,
-        method="trf",
     )
     x = result.x
     data_jacobian = at_poses.jacobians(x).reshape(-1, model.n)
@@ -85,4 +85,4 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
     }
     std = np.sqrt(np.maximum(np.diag(covariance), 0.0))  # a held parameter: 0, not -1e-30
     stage = StageFit(x, std, [], noise, record, covariance)
-    return stage, analyse(stacked_jacobian(model, q, x), model.names)
+    return stage, analyse(data_jacobian, model.names)  # the stacked Jacobian at x

@@ -144,36 +144,51 @@ class CompliantModel(Wrapper):
         return self.base.positions(self.link_angles(q, x), self.geometric(x))
 
     def joint_jacobians(self, q_link: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n_joints): ∂P/∂q at link angles q_link, by Pinocchio's frame Jacobian."""
+        """Shape (N, 3, n_joints): ∂P/∂q at link angles q_link, the frame Jacobian of the
+        geometry in x (:meth:`study.kinematics.GravityModel.tool_jacobians`, all rows at once)."""
         robot, xb = self.robot, self.geometric(x)
-        model = self.base.pinocchio_model(xb)
-        data = model.createData()
         rotation = (
             self.base.measurement_frame_pose(xb)[:3, :3]
             @ np.linalg.inv(robot.base_in_world)[:3, :3]
         )
-        out = np.empty((q_link.shape[0], 3, self.n_joints))
-        for k, qk in enumerate(q_link):
-            jacobian = pin.computeFrameJacobian(
-                model, data, qk, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
-            )
-            out[k] = rotation @ jacobian[:3]
-        return out
+        jacobian = self.gravity.tool_jacobians(self.base.pinocchio_model(xb), q_link)
+        return rotation @ jacobian
 
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n): ∂P/∂x, the wrapped model's columns then the compliances'."""
         angles, mass = split_payload(q, self.n_joints)
-        compliance = self.compliance(x)
-        q_link = self.gravity.link_angles(angles, mass, compliance)
+        q_link = self.gravity.link_angles(angles, mass, self.compliance(x))
+        return self._jacobians_at(q_link, mass, x)
+
+    def _jacobians_at(self, q_link: np.ndarray, mass: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """:meth:`jacobians` at the deflected link angles q_link (N, n_joints) of x."""
         geometric = self.base.jacobians(q_link, self.geometric(x))
-        deflection = self.gravity.link_angle_derivatives(q_link, mass, compliance)
+        deflection = self.gravity.link_angle_derivatives(q_link, mass, self.compliance(x))
         columns = self.joint_jacobians(q_link, x) @ deflection
         return np.concatenate([geometric, columns * self.free], axis=2)
 
     def at(self, q: np.ndarray) -> AtPoses:
-        """This model at fixed poses q (N, n_joints + 1): ``positions(x)``, ``jacobians(x)``."""
-        q = np.atleast_2d(np.asarray(q, float))
-        return AtPoses(lambda x: self.positions(q, x), lambda x: self.jacobians(q, x))
+        """This model at fixed poses q (N, n_joints + 1): ``positions(x)``, ``jacobians(x)``.
+
+        The deflected link angles of the last compliances asked are kept: a fit asks the
+        Jacobian where it has just asked the positions, and the fixed point is not solved
+        twice.
+        """
+        angles, mass = split_payload(np.atleast_2d(np.asarray(q, float)), self.n_joints)
+        last: dict[bytes, np.ndarray] = {}
+
+        def link_angles(x: np.ndarray) -> np.ndarray:
+            compliance = self.compliance(x)
+            key = compliance.tobytes()
+            if key not in last:
+                last.clear()
+                last[key] = self.gravity.link_angles(angles, mass, compliance)
+            return last[key]
+
+        return AtPoses(
+            lambda x: self.base.positions(link_angles(x), self.geometric(x)),
+            lambda x: self._jacobians_at(link_angles(x), mass, x),
+        )
 
     def batch(self, q: np.ndarray) -> Batch:
         """Parameter sets (P, n) to positions (P, N, 3), for the GA: first order in C.

@@ -41,6 +41,8 @@ from study.kinematics import (
 )
 
 from ._parameterization import ERROR_AXES, kabsch
+from ._protocol import AtPoses
+from ._serial_batch import casadi_at
 from ._serial_model import SerialParameterization
 
 
@@ -99,6 +101,10 @@ class SerialDHParameterization(SerialParameterization):
             k = 4 * self.robot.n_joints
             end.append(translation(x[k], x[k + 1], x[k + 2]))
         return chain(links, math, constant(self.base_in_measurement)[:3], end)
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """The model at fixed poses q (N, n_joints): its CasADi graph, mapped once."""
+        return casadi_at(self, q)
 
     def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """The n aligned links (4, 4) for these offsets, and the measured point's frame (4, 4)."""

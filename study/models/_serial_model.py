@@ -27,7 +27,6 @@ Example:
 
 from __future__ import annotations
 
-from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -48,6 +47,7 @@ from study.kinematics import (
 from ._parameterization import ERROR_AXES, FRAME_SIGMA, TOOL_POINT_SIGMA_M, Batch, kabsch
 from ._placed import Placed
 from ._protocol import AtPoses
+from ._serial_batch import chain_at
 
 #: The error along a joint's own axis: its offset (the encoder's zero), under a flat prior.
 _AXIS_OFFSET = {"revolute": "rz_rad", "prismatic": "dz_m"}
@@ -115,7 +115,8 @@ class SerialParameterization(Placed):
             end.append(translation(x[k], x[k + 1], x[k + 2]))
         return chain(links, math, start, end)
 
-    def _casadi(self) -> tuple[ca.Function, ca.Function]:
+    def symbolic(self) -> tuple[ca.Function, ca.Function]:
+        """CasADi's ``measured_point(q, x)`` (3,) and its Jacobian (3, n), built once."""
         if self._functions is None:
             n_q = self.robot.n_joints
             q, x = ca.SX.sym("q", n_q), ca.SX.sym("x", self.n)
@@ -135,21 +136,12 @@ class SerialParameterization(Placed):
         return self.at(q).positions(x)
 
     def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n): ∂P/∂x, by CasADi."""
+        """Shape (N, 3, n): ∂P/∂x, by the chain rule over the rows (:func:`chain_at`)."""
         return self.at(q).jacobians(x)
 
     def at(self, q: np.ndarray) -> AtPoses:
-        """The model at fixed poses q (N, n_joints): CasADi's maps made once."""
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        columns = np.ascontiguousarray(q.T)
-        position_map = cache(lambda: self._casadi()[0].map(q.shape[0]))
-        jacobian_map = cache(lambda: self._casadi()[1].map(q.shape[0]))
-
-        def jacobians(x: np.ndarray) -> np.ndarray:
-            out = jacobian_map()(columns, np.asarray(x, float)).full()
-            return out.reshape(3, q.shape[0], self.n).transpose(1, 0, 2)
-
-        return AtPoses(lambda x: position_map()(columns, np.asarray(x, float)).full().T, jacobians)
+        """The model at fixed poses q (N, n_joints): NumPy over the rows (:func:`chain_at`)."""
+        return chain_at(self, q)
 
     def batch(self, q: np.ndarray) -> Batch:
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA."""
