@@ -225,7 +225,8 @@ def import_cycles(package: Path = PACKAGE) -> list[list[str]]:
 def cycle_report(edges: dict[str, set[str]]) -> list[str]:
     """One line per strongly connected component: a cycle, then every module of the component."""
     return [
-        " -> ".join(_shortest_cycle(edges, component)) + f" (modules in the ring: {', '.join(component)})"
+        " -> ".join(_shortest_cycle(edges, component))
+        + f" (modules in the ring: {', '.join(component)})"
         for component in strongly_connected(edges)
     ]
 
@@ -331,7 +332,11 @@ def test_the_cycle_search_is_linear_and_names_the_ring() -> None:
     assert cycle == ["study.m037_005", "study.m038_000", "study.m039_000", "study.m037_005"]
     (component,) = strongly_connected(edges)
     # The ring closes through every middle-layer module the back edge's target imports.
-    assert component == ["study.m037_005", *(f"study.m038_{j:03d}" for j in range(30)), "study.m039_000"]
+    assert component == [
+        "study.m037_005",
+        *(f"study.m038_{j:03d}" for j in range(30)),
+        "study.m039_000",
+    ]
     (line,) = cycle_report(edges)
     assert line.startswith("study.m037_005 -> study.m038_000 -> study.m039_000 -> study.m037_005 (")
     assert "study.m038_029" in line

@@ -161,7 +161,10 @@ class _BatchGravity:
         rotations, origins, _ = frames
         rows = origins[0].shape[0]
         centres = np.stack(
-            [o + (r.reshape(-1, 3) @ lever).reshape(rows, 3) for r, o, lever in zip(rotations, origins, levers, strict=True)],
+            [
+                o + (r.reshape(-1, 3) @ lever).reshape(rows, 3)
+                for r, o, lever in zip(rotations, origins, levers, strict=True)
+            ],
             axis=1,
         )
         weights = self.below * masses[None, :]  # (n, n): row i sums i's subtree
@@ -181,8 +184,8 @@ class _BatchGravity:
         trig = [(np.cos(q[:, i, None]), np.sin(q[:, i, None])) for i in range(n)]
         forces: list[np.ndarray] = []
         for i, (axis, placement) in enumerate(zip(self.axes, self.placements, strict=True)):
-            parent = self.force[None] if self.parents[i] < 0 else forces[self.parents[i]]
-            f = parent @ placement[:3, :3]  # Rᵀ f, row-wise
+            outer = self.force[None] if self.parents[i] < 0 else forces[self.parents[i]]
+            f = outer @ placement[:3, :3]  # Rᵀ f, row-wise
             if self.revolute[i]:
                 f = _turn(axis, trig[i][0], -trig[i][1], f)
             forces.append(np.broadcast_to(f, (rows, 3)))
@@ -226,8 +229,11 @@ class _BatchGravity:
         x = np.where(turning & rev[None, :], g, 0.0)
         x += np.where(turning & ~rev[None, :], total[None, None, :] * h, 0.0)
         x += np.where(other & rev[None, :] & rev[:, None], g.transpose(0, 2, 1), 0.0)
-        x += np.where(other & rev[None, :] & ~rev[:, None], total[None, :, None] * h.transpose(0, 2, 1), 0.0)
+        x += np.where(
+            other & rev[None, :] & ~rev[:, None], total[None, :, None] * h.transpose(0, 2, 1), 0.0
+        )
         return x.transpose(0, 2, 1)
+
 
 class GravityModel:
     """The gravity torques g(q, m) (N, n), Nm, of an arm of n joints carrying m kg at its tool.
@@ -304,8 +310,9 @@ class GravityModel:
         return out
 
     def tool_jacobians(self, model: pin.Model, q: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n): ∂(tool frame origin)/∂q of ``model`` in its world frame (Pinocchio's
-        ``computeFrameJacobian`` in ``LOCAL_WORLD_ALIGNED``, its linear rows), all rows at once.
+        """Shape (N, 3, n): ∂(tool frame origin)/∂q of ``model`` in its world frame, all rows.
+
+        Pinocchio's ``computeFrameJacobian`` in ``LOCAL_WORLD_ALIGNED``, its linear rows.
 
         Args:
             model: this arm's model with other joint and frame placements (a calibrated
@@ -318,7 +325,9 @@ class GravityModel:
             data = model.createData()
             return np.array(
                 [
-                    pin.computeFrameJacobian(model, data, qk, self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+                    pin.computeFrameJacobian(
+                        model, data, qk, self.tool_frame_id, pin.LOCAL_WORLD_ALIGNED
+                    )[:3]
                     for qk in q
                 ]
             ).reshape(q.shape[0], 3, self.n_joints)
@@ -326,7 +335,9 @@ class GravityModel:
         rotations, origins, world_axes = batch.frames(q)
         frame = model.frames[self.tool_frame_id]
         last = int(frame.parentJoint) - 1
-        point = origins[last] + (rotations[last].reshape(-1, 3) @ frame.placement.translation).reshape(-1, 3)
+        point = origins[last] + (
+            rotations[last].reshape(-1, 3) @ frame.placement.translation
+        ).reshape(-1, 3)
         out = np.zeros((q.shape[0], 3, self.n_joints))
         for j in range(self.n_joints):
             if batch.below[j, last]:

@@ -144,8 +144,11 @@ class CompliantModel(Wrapper):
         return self.base.positions(self.link_angles(q, x), self.geometric(x))
 
     def joint_jacobians(self, q_link: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3, n_joints): ∂P/∂q at link angles q_link, the frame Jacobian of the
-        geometry in x (:meth:`study.kinematics.GravityModel.tool_jacobians`, all rows at once)."""
+        """Shape (N, 3, n_joints): ∂P/∂q at link angles q_link, all rows at once.
+
+        The frame Jacobian of the geometry in x
+        (:meth:`study.kinematics.GravityModel.tool_jacobians`).
+        """
         robot, xb = self.robot, self.geometric(x)
         rotation = (
             self.base.measurement_frame_pose(xb)[:3, :3]

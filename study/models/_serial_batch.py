@@ -51,7 +51,14 @@ _SKEW = np.array(
 
 def _rotations(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rz(c), Ry(b), Rx(a) (each (3, 3)) of the error e = (dx, dy, dz, a, b, c)."""
-    ca, sa, cb, sb, cc, sc = np.cos(e[3]), np.sin(e[3]), np.cos(e[4]), np.sin(e[4]), np.cos(e[5]), np.sin(e[5])
+    ca, sa, cb, sb, cc, sc = (
+        np.cos(e[3]),
+        np.sin(e[3]),
+        np.cos(e[4]),
+        np.sin(e[4]),
+        np.cos(e[5]),
+        np.sin(e[5]),
+    )
     rz = np.array([[cc, -sc, 0.0], [sc, cc, 0.0], [0.0, 0.0, 1.0]])
     ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
     rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
@@ -118,7 +125,9 @@ class _Chain:
         k = 6 * self.n_joints
         return self.tool @ np.r_[x[k : k + 3], 1.0] if self.marker else self.tool[:, 3].copy()
 
-    def forward(self, x: np.ndarray, errors: list[np.ndarray]) -> tuple[list[np.ndarray], np.ndarray]:
+    def forward(
+        self, x: np.ndarray, errors: list[np.ndarray]
+    ) -> tuple[list[np.ndarray], np.ndarray]:
         """The prefixes A_j (N, 4, 4) and the last frame (N, 4, 4)."""
         frame: np.ndarray = self._start(x)
         prefixes = []

@@ -68,12 +68,15 @@ def test_batched_gravity_is_pinocchios(name):
     payload[::3] = 0.0
     with_payload = [gravity.with_payload(m) for m in payload]
     torques = np.array(
-        [pin.computeGeneralizedGravity(m, m.createData(), qk) for m, qk in zip(with_payload, q)]
+        [
+            pin.computeGeneralizedGravity(m, m.createData(), qk)
+            for m, qk in zip(with_payload, q, strict=True)
+        ]
     )
     derivatives = np.array(
         [
             pin.computeGeneralizedGravityDerivatives(m, m.createData(), qk)
-            for m, qk in zip(with_payload, q)
+            for m, qk in zip(with_payload, q, strict=True)
         ]
     )
     assert _relative(gravity.torques(q, payload), torques) <= 1e-12
