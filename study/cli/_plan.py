@@ -111,12 +111,13 @@ def _paths(args: argparse.Namespace) -> tuple[Path, Path, Path]:
 def _write(paths, result) -> None:
     """The three files, each atomically (all three only once the plan is made)."""
     from study.export import output_file, write_json
-    from study.planning import criterion_key, plan_csv, plan_summary
+    from study.planning import CRITERION_LABELS, criterion_key, plan_csv, plan_summary
     from study.viz import plan_plot
 
     key = criterion_key(result.criterion)
     methods = {m: (v[key], v["path_rad"]) for m, v in result.methods.items()}
-    figure = plan_plot(result.front_value, result.front_path_rad, methods, key)
+    label = CRITERION_LABELS[result.criterion]
+    figure = plan_plot(result.front_value, result.front_path_rad, methods, label)
     with ExitStack() as stack:
         csv_tmp, json_tmp, png_tmp = (
             stack.enter_context(output_file(path, True)) for path in paths

@@ -12,13 +12,29 @@ from ._criteria import (
 from ._ga import GAResult, GASettings, run_ga
 from ._greedy import costs_if_added, exchange, greedy, random_design
 from ._loads import loaded_poses
-from ._order import distances, measuring_order, nearest_neighbour, path_length, two_opt
-from ._plan import METHODS, Plan, criterion_key, plan, planning_model
+from ._order import (
+    distances,
+    measuring_order,
+    measuring_path_rad,
+    nearest_neighbour,
+    path_length,
+    two_opt,
+)
+from ._plan import (
+    CRITERION_LABELS,
+    METHODS,
+    Plan,
+    criterion_key,
+    non_dominated,
+    plan,
+    planning_model,
+)
 from ._read import plan_header, read_plan
 from ._write import plan_csv, plan_summary, write_plan
 
 __all__ = [
     "CRITERIA",
+    "CRITERION_LABELS",
     "DesignSpace",
     "GAResult",
     "GASettings",
@@ -32,7 +48,9 @@ __all__ = [
     "distances",
     "loaded_poses",
     "measuring_order",
+    "measuring_path_rad",
     "nearest_neighbour",
+    "non_dominated",
     "path_length",
     "plan",
     "plan_header",

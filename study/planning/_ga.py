@@ -3,7 +3,8 @@
 An individual is a set of N distinct candidate indices (a DEAP individual, a list). Two
 objectives, both minimised: the design's cost (:meth:`DesignSpace.cost`, e.g. the
 predicted mean squared error at the targets) and the measuring time, the joint-space
-length of a nearest-neighbour path through the poses (:mod:`._order`). DEAP's
+length of the poses' measuring order (:func:`._order.measuring_path_rad`, the path
+``plan.json`` and the plot report). DEAP's
 ``selNSGA2`` keeps the parents and offspring that are best by non-domination and
 crowding: a Pareto front of accuracy against time.
 
@@ -44,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._greedy import costs_if_added
-from ._order import distances, nearest_neighbour_length
+from ._order import measuring_path_rad
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,8 @@ class GAResult:
         best: shape (N,), the most accurate set (lowest cost) found.
         front: shape (F, N), the Pareto front's sets, by increasing cost.
         front_cost: shape (F,), their costs.
-        front_path_rad: shape (F,), their nearest-neighbour path lengths, rad.
+        front_path_rad: shape (F,), their measuring-order path lengths, rad
+            (:func:`study.planning.measuring_path_rad`).
         history: the lowest cost after each generation, shape (generations + 1,).
     """
 
@@ -153,15 +155,20 @@ class _Operators:
         return individual
 
 
-def _evaluate(space, individuals: list) -> None:
-    """Set both objectives of the individuals lacking a valid fitness, in one batch."""
+def _evaluate(space, individuals: list, paths: dict) -> None:
+    """Set both objectives of the individuals lacking a valid fitness, in one batch.
+
+    ``paths`` caches each set's path length (sorted indices -> rad) over the run.
+    """
     todo = [ind for ind in individuals if not ind.fitness.valid]
     if not todo:
         return
     cost = space.cost(np.array(todo, int))
     for ind, value in zip(todo, cost, strict=True):
-        path = nearest_neighbour_length(distances(space.candidates_q[sorted(ind)], space.n_joints))
-        ind.fitness.values = (float(value), path)
+        key = tuple(sorted(ind))
+        if key not in paths:
+            paths[key] = measuring_path_rad(space.candidates_q[list(key)], space.n_joints)
+        ind.fitness.values = (float(value), paths[key])
 
 
 def _tournament(rng: random.Random, population: list, k: int) -> list:
@@ -217,7 +224,7 @@ def _by_cost(population: list, mu: int) -> list:
     return sorted(unique.values(), key=lambda ind: ind.fitness.values[0])[:mu]
 
 
-def _accuracy_phase(creator, space, ops, population, settings, history) -> list:
+def _accuracy_phase(creator, space, ops, population, settings, history, paths) -> list:
     """Generations selecting on the cost alone: tournaments of 2, parents and offspring pooled."""
     for _ in range(settings.accuracy_generations):
         parents = [
@@ -225,7 +232,7 @@ def _accuracy_phase(creator, space, ops, population, settings, history) -> list:
             for _ in population
         ]
         offspring = _offspring(creator, ops, parents, settings)
-        _evaluate(space, offspring)
+        _evaluate(space, offspring, paths)
         population = _by_cost(population + offspring, settings.population)
         history.append(population[0].fitness.values[0])
     return population
@@ -246,15 +253,16 @@ def run_ga(space, n: int, seeds: list, settings: GASettings = GASettings()) -> G
     shortlist = pool[np.argsort(added, kind="stable")[: settings.shortlist]]
     ops = _Operators(space, n, shortlist, settings)
     population = _start(creator, ops, seeds, settings)
-    _evaluate(space, population)
+    paths: dict = {}
+    _evaluate(space, population, paths)
     history = [min(ind.fitness.values[0] for ind in population)]
-    population = _accuracy_phase(creator, space, ops, population, settings, history)
+    population = _accuracy_phase(creator, space, ops, population, settings, history, paths)
     population = tools.selNSGA2(population, settings.population)
     for _ in range(settings.front_generations):
         _ranked(population)
         parents = _tournament(ops.random, population, settings.population)
         offspring = _offspring(creator, ops, parents, settings)
-        _evaluate(space, offspring)
+        _evaluate(space, offspring, paths)
         population = tools.selNSGA2(population + offspring, settings.population)
         history.append(min(ind.fitness.values[0] for ind in population))
     front = tools.sortNondominated(population, len(population), True)[0]

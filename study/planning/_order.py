@@ -56,25 +56,38 @@ def _length(distance: np.ndarray, order: np.ndarray) -> float:
     return float(np.sum(distance[order[:-1], order[1:]]))
 
 
+def _nearest_from_every_start(distance: np.ndarray) -> np.ndarray:
+    """Shape (N, N): row s is :func:`nearest_neighbour` from start s, all starts at once."""
+    n = len(distance)
+    rows = np.arange(n)
+    order = np.empty((n, n), int)
+    order[:, 0] = rows
+    free = np.ones((n, n), bool)
+    free[rows, rows] = False
+    for k in range(1, n):
+        step = np.where(free, distance[order[:, k - 1]], np.inf)
+        order[:, k] = np.argmin(step, axis=1)
+        free[rows, order[:, k]] = False
+    return order
+
+
 def two_opt(distance: np.ndarray, order: np.ndarray) -> np.ndarray:
-    """Reverse stretches of an open path while one shortens it (first improvement)."""
+    """Reverse the stretch of an open path that shortens it most, while one does."""
     order = np.array(order, int)
     n = len(order)
-    improved = True
-    while improved:
-        improved = False
-        for i in range(n - 1):
-            for j in range(i + 1, n):
-                # reversing order[i..j] changes the edges (i-1, i) and (j, j+1)
-                before = (distance[order[i - 1], order[i]] if i > 0 else 0.0) + (
-                    distance[order[j], order[j + 1]] if j < n - 1 else 0.0
-                )
-                after = (distance[order[i - 1], order[j]] if i > 0 else 0.0) + (
-                    distance[order[i], order[j + 1]] if j < n - 1 else 0.0
-                )
-                if after < before - 1e-12:
-                    order[i : j + 1] = order[i : j + 1][::-1]
-                    improved = True
+    upper = np.triu(np.ones((n, n), bool), 1)
+    while n > 2:
+        d = distance[np.ix_(order, order)]
+        edge = np.diagonal(d, 1)  # edge k joins positions k and k+1
+        # reversing positions i..j swaps the edges (i-1, i), (j, j+1) for (i-1, j), (i, j+1)
+        before = np.concatenate([[0.0], edge])[:, None] + np.concatenate([edge, [0.0]])[None, :]
+        after = np.vstack([np.zeros(n), d[:-1]]) + np.hstack([d[:, 1:], np.zeros((n, 1))])
+        gain = np.where(upper, before - after, -np.inf)
+        best = int(np.argmax(gain))
+        if gain.flat[best] <= 1e-12:
+            break
+        i, j = divmod(best, n)
+        order[i : j + 1] = order[i : j + 1][::-1]
     return order
 
 
@@ -83,11 +96,15 @@ def measuring_order(q: np.ndarray, n_joints: int = N_JOINTS) -> np.ndarray:
     distance = distances(q, n_joints)
     if len(q) < 3:
         return np.arange(len(q))
-    tours = [nearest_neighbour(distance, start) for start in range(len(q))]
-    best = min(tours, key=lambda order: _length(distance, order))
-    return two_opt(distance, best)
+    tours = _nearest_from_every_start(distance)
+    lengths = distance[tours[:, :-1], tours[:, 1:]].sum(axis=1)
+    return two_opt(distance, tours[int(np.argmin(lengths))])
 
 
-def nearest_neighbour_length(distance: np.ndarray) -> float:
-    """The length of the nearest-neighbour path from pose 0: a quick estimate, rad."""
-    return _length(distance, nearest_neighbour(distance, 0))
+def measuring_path_rad(q: np.ndarray, n_joints: int = N_JOINTS) -> float:
+    """The joint travel of q's measuring order (:func:`measuring_order`), rad.
+
+    The one path length of a plan: the GA ranks by it, ``plan.json`` and the plot report it.
+    """
+    q = np.asarray(q, dtype=float)
+    return path_length(q[measuring_order(q, n_joints)], n_joints)

@@ -34,6 +34,9 @@ from ._greedy import RANDOM_DRAWS, exchange, greedy, random_design
 from ._loads import loaded_poses
 from ._order import measuring_order, path_length
 
+#: The criteria whose value is better when lower (the others: higher).
+LOWER_IS_BETTER = ("targets",)
+
 METHODS = ("ga", "greedy+exchange", "greedy", "random")
 #: Exchanges from random starts added to the GA's seeds (diverse local optima to cross).
 RANDOM_START_EXCHANGES = 2
@@ -52,8 +55,10 @@ class Plan:
         targets_m: target name -> (3,) position in the base frame, m.
         methods: method -> {criterion values, ``sigma_mm`` {target: mm}, ``path_rad``}.
         q_by_method: method -> (N, n_joints) rad, in measuring order.
-        front_value: shape (F,), the Pareto front's criterion values (prior-free).
-        front_path_rad: shape (F,), their measuring-order path lengths, rad.
+        front_value: shape (F,), the Pareto front's criterion values (prior-free), by
+            increasing path; no point is dominated by another in (value, path).
+        front_path_rad: shape (F,), their measuring-order path lengths, rad (the path the
+            GA ranked by, :func:`study.planning.measuring_path_rad`).
         rank: parameters the candidates identify.
         candidates: how many candidates were chosen from (poses × payloads).
         timing_s: seconds per stage.
@@ -73,6 +78,15 @@ class Plan:
     timing_s: dict = field(default_factory=dict)
     n_joints: int = 6
     feasibility: str = ""
+
+
+#: Each criterion in words and units, for an axis or a table heading.
+CRITERION_LABELS = {
+    "targets": "predicted RMS position error at the targets (mm)",
+    "d-optimal": "D-optimality: log det of the information (higher is better)",
+    "o1": "O1: geometric mean singular value (mm per prior sigma, higher is better)",
+    "o3": "O3: smallest singular value (mm per prior sigma, higher is better)",
+}
 
 
 def criterion_key(criterion: str) -> str:
@@ -209,17 +223,40 @@ def _assemble(space, chosen, result, targets_m, criterion, timing, feasibility) 
         methods[name], ordered[name] = _judge(space, chosen[name], list(targets_m))
     key = criterion_key(criterion)
     front = [_judge(space, s, list(targets_m))[0] for s in result.front]
+    value = np.array([f[key] for f in front])
+    path = np.array([f["path_rad"] for f in front])
+    kept = non_dominated(value if criterion in LOWER_IS_BETTER else -value, path)
     return Plan(
         q=ordered["ga"],
         criterion=criterion,
         targets_m={k: tuple(map(float, v)) for k, v in targets_m.items()},
         methods=methods,
         q_by_method=ordered,
-        front_value=np.array([f[key] for f in front]),
-        front_path_rad=np.array([f["path_rad"] for f in front]),
+        front_value=value[kept],
+        front_path_rad=path[kept],
         rank=space.rank,
         candidates=space.n_candidates,
         timing_s=timing,
         n_joints=space.n_joints,
         feasibility=feasibility,
     )
+
+
+def non_dominated(cost: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Indices of the points (cost, path), both minimised, that no other point dominates.
+
+    A point is dominated when another is no worse in both and better in one. The prior-free
+    value the plan reports can order two sets the other way from the cost the GA ranked
+    by (they differ by the prior, a fraction 1e-3); those points are dropped here. Equal
+    points keep the first. Returned by increasing path (then cost).
+
+    Example:
+        >>> non_dominated(np.array([1.0, 2.0, 1.5, 3.0]), np.array([5.0, 3.0, 4.0, 3.5])).tolist()
+        [1, 2, 0]
+    """
+    cost, path = np.asarray(cost, float), np.asarray(path, float)
+    kept = []
+    for i in np.lexsort((cost, path)):
+        if not kept or cost[i] < min(cost[k] for k in kept):
+            kept.append(int(i))
+    return np.array(kept, int)

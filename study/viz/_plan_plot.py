@@ -3,7 +3,8 @@
 Example:
     >>> import numpy as np
     >>> figure = plan_plot(np.array([0.013, 0.014, 0.017]), np.array([35.0, 31.0, 27.0]),
-    ...                    {"greedy": (0.015, 43.0), "random": (0.044, 47.0)}, "targets_mm")
+    ...                    {"greedy": (0.015, 43.0), "random": (0.044, 47.0)},
+    ...                    "predicted RMS position error at the targets (mm)")
     >>> len(figure.axes)
     1
 """
@@ -20,7 +21,8 @@ def plan_plot(front_value: np.ndarray, front_path_rad: np.ndarray, methods: dict
         front_value: shape (F,), the front's criterion values.
         front_path_rad: shape (F,), their path lengths, rad.
         methods: method name -> (criterion value, path length in rad).
-        label: the criterion's name for the axis, e.g. ``targets_mm``.
+        label: the criterion in words and units, for the axis
+            (:data:`study.planning.CRITERION_LABELS`).
     """
     import matplotlib
 
@@ -33,7 +35,7 @@ def plan_plot(front_value: np.ndarray, front_path_rad: np.ndarray, methods: dict
     markers = iter("s^vDP*")
     for name, (value, path) in methods.items():
         axes.plot([path], [value], next(markers, "x"), markersize=8, label=name)
-    axes.set_xlabel("joint-space path of the measuring order (rad)")
+    axes.set_xlabel("joint travel of the measuring order (rad)")
     axes.set_ylabel(label)
     axes.grid(True, alpha=0.3)
     axes.legend()

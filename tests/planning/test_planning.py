@@ -21,6 +21,7 @@ from study.planning import (
     exchange,
     greedy,
     measuring_order,
+    measuring_path_rad,
     nearest_neighbour,
     path_length,
     plan,
@@ -107,6 +108,39 @@ def test_ga_at_least_as_good_as_its_seed(space):
     assert np.all(np.diff(result.front_cost) >= 0) and np.all(np.diff(result.front_path_rad) <= 0)
     again = run_ga(space, 15, [seed], SMALL_GA)
     assert np.array_equal(result.front, again.front)
+
+
+def _dominated(cost, path):
+    """Per point: does another point beat it in one objective and match it in the other?"""
+    cost, path = np.asarray(cost), np.asarray(path)
+    no_worse = (cost[None, :] <= cost[:, None]) & (path[None, :] <= path[:, None])
+    better = (cost[None, :] < cost[:, None]) | (path[None, :] < path[:, None])
+    return np.any(no_worse & better, axis=1)
+
+
+def test_ga_front_ranks_by_the_reported_path(space):
+    """The GA's front paths are the measuring-order paths of its sets; none dominated; a spread."""
+    seed = exchange(space, greedy(space, 15))
+    result = run_ga(space, 15, [seed], GASettings(population=16, accuracy_generations=3, front_generations=8))
+    recomputed = [path_length(space.candidates_q[s][measuring_order(space.candidates_q[s])]) for s in result.front]
+    assert np.array_equal(result.front_path_rad, recomputed)
+    assert np.array_equal(result.front_cost, space.cost(result.front))
+    assert not _dominated(result.front_cost, result.front_path_rad).any()
+    # a GA that hands back its seed has a one-point front: this one trades accuracy for travel
+    assert len(result.front) >= 3
+    assert result.front_path_rad.min() < 0.9 * measuring_path_rad(space.candidates_q[np.sort(seed)])
+
+
+def test_written_front_is_a_true_front(robot, tmp_path):
+    """plan.json's front, as written: every point non-dominated in (criterion, path)."""
+    result = plan(robot, 12, candidates=400, seed=3, ga=GASettings(population=16, accuracy_generations=3, front_generations=8))
+    _, json_path = write_plan(result, tmp_path / "plan.csv")
+    front = json.loads(json_path.read_text())["front"]
+    assert len(front["value"]) >= 3
+    assert not _dominated(front["value"], front["path_rad"]).any()
+    ga = result.methods["ga"]
+    assert min(front["path_rad"]) < ga["path_rad"]
+    assert ga["targets_mm"] <= min(front["value"]) * (1 + 1e-3)  # the prior's fraction
 
 
 def test_measuring_order_against_brute_force():
