@@ -67,12 +67,15 @@ CLI_TIMEOUT_S = 300
 def run_cli(args: list[str], cwd: Path, check: bool = False) -> subprocess.CompletedProcess:
     """``python -m study ARGS`` in ``cwd``, the environment (STUDY_CACHE_DIR too) unchanged.
 
+    The checkout under test comes first on ``PYTHONPATH``: a worktree beside an editable
+    install runs its own ``study``, not the installed one.
     With ``check``, a non-zero exit status fails the test with the command's stderr.
     """
+    path = os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))
     done = subprocess.run(
         [sys.executable, "-m", "study", *args],
         cwd=cwd,
-        env=dict(os.environ),
+        env={**os.environ, "PYTHONPATH": path},
         capture_output=True,
         text=True,
         timeout=CLI_TIMEOUT_S,

@@ -41,6 +41,38 @@ def test_plan_writes_feasible_poses_and_its_figures(planned):
     assert "ga: targets_mm" in done.stdout
 
 
+def test_written_poses_are_the_chosen_ones(planned):
+    """plan.csv's poses give the GA's predicted σ at A and B, recomputed from the file alone.
+
+    σ_t² = σ² trace(J_t (JᵀJ)⁻¹ J_tᵀ) on the identifiable columns of the written poses'
+    Jacobian (QR with column pivoting of the prior-scaled columns), by a QR solve; the
+    random baseline's poses would give several times more.
+    """
+    import scipy.linalg
+
+    from study.models import Parameterization
+    from study.planning import PAPER_TARGETS_M, default_targets_q
+
+    folder, _ = planned
+    rows = (folder / "plan.csv").read_text().splitlines()[1:]
+    q = np.array([[float(v) for v in row.split(",")] for row in rows])
+    summary = json.loads((folder / "plan.json").read_text())
+    robot = load_robot("ur5")
+    model = Parameterization(robot, "complete")
+    j = model.jacobians(q, np.zeros(model.n)).reshape(-1, model.n)
+    scale = model.prior_sigma(1e-3, np.radians(0.1))
+    _, r, pivot = scipy.linalg.qr(j * scale, pivoting=True, mode="economic")
+    rank = int(np.sum(np.abs(np.diag(r)) > 1e-9 * abs(r[0, 0])))
+    keep = np.sort(pivot[:rank])
+    _, r_kept = np.linalg.qr(j[:, keep])
+    jt = model.jacobians(default_targets_q(robot), np.zeros(model.n))[:, :, keep]
+    half = np.linalg.solve(r_kept.T, np.swapaxes(jt, 1, 2))
+    sigma_mm = 2e-5 * np.sqrt(np.sum(half**2, axis=(1, 2))) * 1e3
+    written = summary["methods"]["ga"]["sigma_mm"]
+    assert rank == summary["identifiable_parameters"]
+    assert np.allclose(sigma_mm, [written[k] for k in PAPER_TARGETS_M], rtol=1e-6)
+
+
 def test_plan_same_seed_same_bytes(planned, tmp_path):
     folder, _ = planned
     run_cli([*PLAN, "--out", "again.csv"], tmp_path, check=True)
