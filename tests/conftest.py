@@ -31,7 +31,12 @@ REQUIRE_BROWSER_ENV = "STUDY_REQUIRE_BROWSER"
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:
-    """Tests marked ``browser`` need Debian's chromium: skipped without it, failed under CI."""
+    """Tests marked ``data`` need their real data files, tests marked ``browser`` Debian's
+    chromium: each skipped without them, failed under CI (helpers.require_data)."""
+    from helpers import require_data
+
+    for mark in item.iter_markers("data"):
+        require_data(*mark.args)
     if item.get_closest_marker("browser") is None or shutil.which("chromium") is not None:
         return
     reason = "needs Debian's chromium (apt-get install chromium)"

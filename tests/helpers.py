@@ -22,26 +22,37 @@ REPO = Path(__file__).resolve().parent.parent
 SHARED_DATA = data_dir() or REPO.parent / "shared" / "data"
 
 
+#: Set to 1 (as .ci/run does) to make a real-data test whose file is absent fail, not skip.
+REQUIRE_DATA_ENV = "STUDY_REQUIRE_DATA"
+
+
+def require_data(*names: str) -> None:
+    """The one place a real-data test meets its files: absent ones skip it, naming the files
+    and the folder looked in, or fail it under ``STUDY_REQUIRE_DATA=1``."""
+    missing = [name for name in names if not has_data(name)]
+    if not missing:
+        return
+    reason = f"real data file {', '.join(missing)} not found in {SHARED_DATA} (set ${DATA_ENV})"
+    if os.environ.get(REQUIRE_DATA_ENV) == "1":
+        pytest.fail(f"{reason}; {REQUIRE_DATA_ENV}=1 forbids skipping it", pytrace=False)
+    pytest.skip(reason)
+
+
 def data_file(name: str) -> Path:
-    """The real data file ``name``; the calling test is skipped, saying where it looked, when absent."""
-    path = SHARED_DATA / name
-    if not path.is_file():
-        pytest.skip(f"real data file {name} not found in {SHARED_DATA} (set ${DATA_ENV})")
-    return path
+    """The real data file ``name``, through :func:`require_data`."""
+    require_data(name)
+    return SHARED_DATA / name
 
 
 def has_data(name: str) -> bool:
-    """Whether the real data file ``name`` is there (for ``skipif``)."""
+    """Whether the real data file ``name`` is there."""
     return (SHARED_DATA / name).is_file()
 
 
 def needs_data(*names: str) -> pytest.MarkDecorator:
-    """A ``skipif`` mark for a test that reads the real data files ``names``, saying where it looked."""
-    missing = [name for name in names if not has_data(name)]
-    return pytest.mark.skipif(
-        bool(missing),
-        reason=f"real data file {', '.join(missing)} not found in {SHARED_DATA} (set ${DATA_ENV})",
-    )
+    """The mark of a test that reads the real data files ``names``: tests/conftest.py passes
+    them to :func:`require_data` before the test runs."""
+    return pytest.mark.data(*names)
 
 
 def simulate(robot, truth_spec="offsets", poses=50, noise_m=2e-5, seed=0, outlier_fraction=0.0):

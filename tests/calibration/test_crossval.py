@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import SHARED_DATA
+from helpers import SHARED_DATA, needs_data
 
 from study import IdentificationError, load_robot
 from study.calibration import (
@@ -49,10 +49,7 @@ REAL_NOISE_RANGE_MM = (1.5, 2.5)  # per axis, from the residuals
 NOMINAL_FLOOR_MM = 50.0  # the unknown marker alone puts the nominal model this far off
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
-needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(),
-    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
-)
+needs_figaroh = needs_data(FIGAROH_FILE.name)
 
 
 def device_pose():

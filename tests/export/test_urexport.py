@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from helpers import SHARED_DATA
+from helpers import SHARED_DATA, needs_data
 
 from study import load_robot
 from study.export import (
@@ -36,10 +36,7 @@ CONFIGURATIONS = 300
 SEED = 4242
 ROBOTS = ("ur5", "ur10e")
 FLOAT_LINE = re.compile(r"^\s+[a-z_0-9]+: -?[0-9]+\.[0-9]+(e[-+][0-9]+)?$")
-needs_factory = pytest.mark.skipif(
-    not (SHARED_DATA / FACTORY_FILES["tungkw"]).is_file(),
-    reason=f"real UR5 calibration files not found in {SHARED_DATA} (set $STUDY_SHARED_DATA)",
-)
+needs_factory = needs_data(*FACTORY_FILES.values())
 
 
 def assert_same_positions(robot, model_a, model_b, rng):

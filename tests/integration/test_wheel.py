@@ -27,6 +27,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from helpers import data_file
 
 REPO = Path(__file__).resolve().parents[2]
 #: What the wheel is built from (copied, so that no stale build/ of the checkout leaks in).
@@ -68,13 +69,6 @@ def _clean_env(**extra: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "STUDY_SHARED_DATA")}
     env.pop("VIRTUAL_ENV", None)
     return {**env, **extra}
-
-
-def _ur10e_file() -> Path | None:
-    """The real UR10e measurement file, where the package would look for it."""
-    folders = [Path(os.environ["STUDY_SHARED_DATA"])] if os.environ.get("STUDY_SHARED_DATA") else []
-    folders.append(REPO.parent / "shared" / "data")
-    return next((f / UR10E_FILE for f in folders if (f / UR10E_FILE).is_file()), None)
 
 
 def _normalised(path: Path) -> str:
@@ -196,11 +190,7 @@ def test_study_run_from_the_wheel_matches_the_checkout(venv: Path, tmp_path: Pat
 @pytest.mark.wheel
 def test_ur10e_calibration_from_the_wheel_matches_the_checkout(venv: Path, tmp_path: Path) -> None:
     """The README's UR10e command, run from the wheel, gives the checkout's parameters."""
-    measurements = _ur10e_file()
-    if measurements is None:
-        pytest.skip(
-            f"{UR10E_FILE} is in neither $STUDY_SHARED_DATA nor {REPO.parent / 'shared' / 'data'}"
-        )
+    measurements = data_file(UR10E_FILE)
     args = ["calibrate", "--robot", "ur10e", "--measurements", str(measurements), *UR10E_ARGS]
     _run([str(venv / "study"), *args, "--out", "wheel"], tmp_path, _clean_env())
     checkout = _clean_env(PYTHONPATH=str(REPO))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import SHARED_DATA
+from helpers import SHARED_DATA, needs_data
 
 from study import load_robot
 from study.kinematics import check_urdf, frame_poses, standard_dh_chain
@@ -29,10 +29,7 @@ UR10E_LINK_MASSES_KG = (7.369, 13.051, 3.989, 2.1, 1.98, 0.615)
 MASS_TOL_KG = 1e-9  # the URDF copies the published figures
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
-needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(),
-    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
-)
+needs_figaroh = needs_data(FIGAROH_FILE.name)
 
 
 @pytest.fixture(scope="module")

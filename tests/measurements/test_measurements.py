@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import SHARED_DATA
+from helpers import SHARED_DATA, needs_data
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -33,10 +33,7 @@ SEED = 20240611
 
 FIGAROH_FILE = SHARED_DATA / "figaroh_ur10e_calibration.csv"
 FIGAROH_ROWS = 23
-needs_figaroh = pytest.mark.skipif(
-    not FIGAROH_FILE.is_file(),
-    reason=f"real data file {FIGAROH_FILE.name} not found in {FIGAROH_FILE.parent} (set $STUDY_SHARED_DATA)",
-)
+needs_figaroh = needs_data(FIGAROH_FILE.name)
 
 HEADER = "q1,q2,q3,q4,q5,q6,x,y,z"
 ROW_A = "0.1,-1.0,1.0,0.0,1.5,0.0,0.5,0.1,0.3"

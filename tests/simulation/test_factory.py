@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import has_data
+from helpers import needs_data
 
 from study.errors import ConfigError
 from study.simulation import (
@@ -19,10 +19,7 @@ from study.simulation import (
 
 #: Tool poses of two descriptions of one chain agree to this (m): rounding only.
 SAME_CHAIN_TOL_M = 1e-12
-needs_factory = pytest.mark.skipif(
-    not all(has_data(f) for f in FACTORY_FILES.values()),
-    reason="the real UR5 calibrations are not in $STUDY_SHARED_DATA or ../shared/data",
-)
+needs_factory = needs_data(*FACTORY_FILES.values())
 
 
 def _tool_poses(robot, links, tool, q):
