@@ -38,17 +38,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
-    """Exit 2 with ``study COMMAND: error: unrecognized arguments: ..`` and a close option."""
-    import difflib
-
-    commands = next(
+def _commands(parser: argparse.ArgumentParser) -> dict:
+    """The subcommands' parsers, by name."""
+    return next(
         action.choices
         for action in parser._actions
         if isinstance(action, argparse._SubParsersAction)
     )
-    sub = commands[command]
-    options = [o for action in sub._actions for o in action.option_strings]
+
+
+def _options(sub: argparse.ArgumentParser) -> list[str]:
+    return [o for action in sub._actions for o in action.option_strings]
+
+
+def _unknown_options(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """The ``--words`` of ``argv`` that its command has no option for (nor abbreviates),
+    each with the values after it.
+
+    Found before parsing, so that a misspelt *required* option (``--measurments``) gets
+    its did-you-mean rather than argparse's ``the following arguments are required``.
+    """
+    sub = _commands(parser).get(argv[0]) if argv else None
+    if sub is None:
+        return []
+    options = _options(sub)
+    words = argv[1 : argv.index("--")] if "--" in argv else argv[1:]
+    unknown: list[str] = []
+    inside = False  # among the values of an unknown option
+    for word in words:
+        if word.startswith("-") and not word[1:2].isdigit():
+            inside = word.startswith("--") and not any(
+                o.startswith(word.split("=")[0]) for o in options
+            )
+        if inside:
+            unknown.append(word)
+    return unknown
+
+
+def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> None:
+    """Exit 2 with ``study COMMAND: error: unrecognized arguments: ..`` and a close option."""
+    import difflib
+
+    sub = _commands(parser)[command]
+    options = _options(sub)
     hints = [
         f"did you mean {close[0]!r}?"
         for word in extra
@@ -120,6 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     try:
+        words = sys.argv[1:] if argv is None else list(argv)
+        if unknown := _unknown_options(parser, words):
+            _unrecognized(parser, words[0], unknown)
         args, extra = parser.parse_known_args(argv)
         if extra:  # said by the command's own parser: its name, its options, its help
             _unrecognized(parser, args.command, extra)

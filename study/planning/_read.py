@@ -72,8 +72,12 @@ def read_plan(path: Path | str, n_joints: int = 6) -> np.ndarray:
             raise MeasurementError(
                 f"{path} line {number}: expected {n_joints} numbers (rad), found {line[:60]!r}"
             ) from None
-        if not all(math.isfinite(v) for v in values):
-            raise MeasurementError(f"{path} line {number}: joint angles must be finite")
+        bad = next((j for j, v in enumerate(values) if not math.isfinite(v)), None)
+        if bad is not None:
+            raise MeasurementError(
+                f"{path} line {number}, column 'q{bad + 1}': found {cells[bad].strip()!r}; "
+                "expected a finite joint angle (rad)"
+            )
         rows.append(values)
     if not rows:
         raise MeasurementError(f"{path}: no poses after the header")

@@ -426,6 +426,18 @@ CASES = {
             "did you mean '--measurement-frame'? (see 'study calibrate --help')",
         ),
     ),
+    "usage-misspelt-required-option": Case(
+        ["calibrate", "--measurments", "m.csv", "--out", "OUT"],
+        expect=(
+            "study calibrate: error: unrecognized arguments: --measurments m.csv; "
+            "did you mean '--measurements'? (see 'study calibrate --help')",
+        ),
+    ),
+    "plan-nan": Case(
+        ["simulate", "--poses-from", "plan.csv", "--out", "OUT/m.csv"],
+        lambda i: {"plan.csv": "q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n0,-1.5,nan,-1.5,0,0\n"},
+        ("plan.csv line 3, column 'q3': found 'nan'; expected a finite joint angle (rad)",),
+    ),
     # compensation
     "compensate-no-calibration": Case(
         ["compensate", "--calibration", "nope", "--target", "0.5,0,0.1"],

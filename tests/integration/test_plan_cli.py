@@ -137,7 +137,7 @@ def test_simulate_draws_feasible_poses(tmp_path):
         ("q1,q2,q3\n0,0,0\n", "line 1"),
         ("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0\n", "line 2"),
         ("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n0,-1.5,x,-1.5,0,0\n", "line 3"),
-        ("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,nan\n", "line 2"),
+        ("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,nan\n", "line 2, column 'q6': found 'nan'"),
         ("q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n0,-1.5,9,-1.5,0,0\n", "line 3"),
         ("q1,q2,q3,q4,q5,q6\n", "no poses"),
     ],
