@@ -9,6 +9,9 @@ way the same call finds them:
 - installed from a wheel: ``<site-packages>/study/_share/<name>``;
 - a checkout or an editable install: ``<repository>/<name>``.
 
+The documentation (``docs/*.md`` and ``docs/cli/*.md``) ships the same way, as
+``study/_share/docs``: ``study help TOPIC`` prints one page (:func:`doc_topics`).
+
 Real data files (factory calibrations, FIGAROH's files) are never shipped: they are read
 from a folder the user gives, ``$STUDY_SHARED_DATA``, or, in this repository's checkout,
 ``../shared/data`` beside it.
@@ -28,6 +31,9 @@ __all__ = [
     "DATA_ENV",
     "configs_dir",
     "data_dir",
+    "doc_topics",
+    "docs_dir",
+    "shipped_config",
     "find_data_file",
     "mappings_dir",
     "robots_dir",
@@ -55,6 +61,44 @@ def robots_dir() -> Path:
 def configs_dir() -> Path:
     """The folder of study configs (``paper.toml``)."""
     return _shipped("configs")
+
+
+def docs_dir() -> Path:
+    """The folder of the documentation (``<topic>.md``, ``cli/<command>.md``)."""
+    return _shipped("docs")
+
+
+def doc_topics() -> dict[str, Path]:
+    """Each documentation page by topic: ``measurements``, ``cli/calibrate``, ...
+
+    Example:
+        >>> topics = doc_topics()
+        >>> topics["measurements"].name, topics["cli/calibrate"].name
+        ('measurements.md', 'calibrate.md')
+    """
+    folder = docs_dir()
+    pages = sorted(folder.glob("*.md")) + sorted(folder.glob("cli/*.md"))
+    return {page.relative_to(folder).with_suffix("").as_posix(): page for page in pages}
+
+
+def shipped_config(name: str | Path) -> Path | None:
+    """A shipped study config by name (``paper_payload``) or by its repository path
+    (``configs/paper_payload.toml``); None when ``name`` is neither.
+
+    Example:
+        >>> shipped_config("paper_payload").name, shipped_config("configs/paper.toml").name
+        ('paper_payload.toml', 'paper.toml')
+        >>> shipped_config("elsewhere/paper.toml") is None
+        True
+    """
+    parts = Path(name).parts
+    if len(parts) == 2 and parts[0] == "configs":
+        parts = parts[1:]
+    if len(parts) != 1:
+        return None
+    stem = parts[0][: -len(".toml")] if parts[0].endswith(".toml") else parts[0]
+    path = configs_dir() / f"{stem}.toml"
+    return path if path.is_file() else None
 
 
 def mappings_dir() -> Path:

@@ -4,6 +4,7 @@ from ._calibrate import CV_MAX_ROWS
 from ._calibrate import run as cmd_calibrate
 from ._check import run as cmd_check
 from ._compensate import run as cmd_compensate
+from ._help import run as cmd_help
 from ._main import build_parser, main
 from ._parser import OneLineParser
 from ._plan import run as cmd_plan
@@ -19,6 +20,7 @@ __all__ = [
     "cmd_calibrate",
     "cmd_check",
     "cmd_compensate",
+    "cmd_help",
     "cmd_plan",
     "cmd_predict",
     "cmd_run",

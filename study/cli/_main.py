@@ -19,11 +19,11 @@ from pathlib import Path
 
 from study.errors import StudyError
 
-from . import _calibrate, _check, _compensate, _plan, _predict, _run, _simulate, _view
+from . import _calibrate, _check, _compensate, _help, _plan, _predict, _run, _simulate, _view
 from ._parser import OneLineParser
 
 #: The commands, in the order ``study --help`` lists them.
-COMMANDS = (_run, _check, _plan, _simulate, _calibrate, _compensate, _predict, _view)
+COMMANDS = (_run, _check, _plan, _simulate, _calibrate, _compensate, _predict, _view, _help)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -24,7 +24,7 @@ from pathlib import Path
 from study.calibration import GASettings
 from study.errors import ConfigError, StudyError
 from study.planning import CRITERIA
-from study.resources import configs_dir
+from study.resources import configs_dir, shipped_config
 from study.validation import Field, check_value, type_ok, unknown_key
 
 from ._payload_keys import check_payload_keys
@@ -295,15 +295,19 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
 
 
 def resolve_config_path(path: str | Path | None) -> Path:
-    """``None`` means ``configs/paper.toml`` (looked up in the working folder, then the repository)."""
-    if path is None:
-        path = Path("configs/paper.toml")
-        if not path.is_file():
-            path = configs_dir() / "paper.toml"
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
-    return path
+    """The config file ``path`` names: a file, else a shipped config by name or by its
+    repository path (``paper_payload``, ``configs/paper_payload.toml``: found from any
+    folder, a wheel's too, :func:`study.resources.shipped_config`); ``None`` means
+    ``configs/paper.toml``.
+    """
+    path = Path("configs/paper.toml" if path is None else path)
+    if path.is_file():
+        return path
+    shipped = shipped_config(path)
+    if shipped is None:
+        names = ", ".join(sorted(p.stem for p in configs_dir().glob("*.toml")))
+        raise ConfigError(f"{path}: config file not found (nor a shipped config: {names})")
+    return shipped
 
 
 def load_config(path: str | Path | None = None) -> StudyConfig:

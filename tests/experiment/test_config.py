@@ -25,7 +25,9 @@ from study.experiment import (
     grid_label,
     load_config,
     parse_config,
+    resolve_config_path,
 )
+from study.resources import configs_dir
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "configs" / "paper.toml"
@@ -106,9 +108,26 @@ def test_bad_values_are_one_line_config_errors(tmp_path, text, expected):
 
 def test_missing_file(tmp_path):
     missing = tmp_path / "nope.toml"
-    with pytest.raises(ConfigError, match="nope.toml: config file not found$") as info:
+    with pytest.raises(ConfigError, match=r"nope.toml: config file not found \(nor a shipped config: .*paper_payload") as info:
         load_config(missing)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["paper_payload", "paper_payload.toml", "configs/paper_payload.toml"])
+def test_a_shipped_config_by_name_from_any_folder(tmp_path, monkeypatch, name):
+    """From a folder with no configs/ in it, the shipped config is found by name."""
+    monkeypatch.chdir(tmp_path)
+    path = resolve_config_path(name)
+    assert path == configs_dir() / "paper_payload.toml"
+    assert load_config(name) == load_config(path)
+
+
+def test_a_file_in_the_working_folder_comes_first(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "configs").mkdir()
+    mine = tmp_path / "configs" / "paper_payload.toml"
+    mine.write_text((configs_dir() / "paper.toml").read_text())
+    assert resolve_config_path("configs/paper_payload.toml") == Path("configs/paper_payload.toml")
 
 
 def test_a_folder_is_not_a_config(tmp_path):

@@ -433,6 +433,11 @@ CASES = {
             "did you mean '--measurements'? (see 'study calibrate --help')",
         ),
     ),
+    "help-unknown-topic": Case(
+        ["help", "measurments"],
+        expect=("help topic 'measurments': not found; did you mean 'measurements'?",),
+        out=None,
+    ),
     "plan-nan": Case(
         ["simulate", "--poses-from", "plan.csv", "--out", "OUT/m.csv"],
         lambda i: {"plan.csv": "q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n0,-1.5,nan,-1.5,0,0\n"},

@@ -31,7 +31,7 @@ from helpers import data_file
 
 REPO = Path(__file__).resolve().parents[2]
 #: What the wheel is built from (copied, so that no stale build/ of the checkout leaks in).
-SOURCES = ("pyproject.toml", "README.md", "study", "robots", "configs")
+SOURCES = ("pyproject.toml", "README.md", "study", "robots", "configs", "docs")
 DEPS_ENV = "STUDY_WHEEL_DEPS"
 UR10E_FILE = "figaroh_ur10e_calibration.csv"
 UR10E_ARGS = [
@@ -152,6 +152,8 @@ def test_pyproject_lists_every_subpackage() -> None:
         "study._share.robots.ur10e",
         "study._share.configs",
         "study._share.configs.mappings",
+        "study._share.docs",
+        "study._share.docs.cli",
     }
     assert listed - on_disk == shipped
 
@@ -171,6 +173,26 @@ def test_the_installed_package_is_the_wheel(venv: Path, tmp_path: Path) -> None:
     assert str(data) == "None"
     assert (robots / "ur10e" / "ur10e.urdf").is_file()
     assert (configs / "mappings" / "figaroh_ur10e.toml").is_file()
+
+
+@pytest.mark.wheel
+def test_shipped_configs_and_docs_from_the_wheel(venv: Path, tmp_path: Path) -> None:
+    """From a folder outside the repository: configs by name or repository path, and the docs
+    that help texts point to (``study help``), all from inside the installed package."""
+    probe = (
+        "from study.experiment import resolve_config_path as r; "
+        "print(r('paper_payload')); print(r('configs/paper_payload.toml'))"
+    )
+    env = _clean_env()
+    by_name, by_path = _run([str(venv / "python"), "-c", probe], tmp_path, env).stdout.split()
+    assert by_name == by_path and Path(by_name).is_relative_to(venv.parent), by_name
+    assert Path(by_name).read_bytes() == (REPO / "configs" / "paper_payload.toml").read_bytes()
+    page = _run([str(venv / "study"), "help", "measurements"], tmp_path, env).stdout
+    assert page == (REPO / "docs" / "measurements.md").read_text(encoding="utf-8")
+    topics = _run([str(venv / "study"), "help"], tmp_path, env).stdout
+    assert "cli/calibrate" in topics and "measurements" in topics
+    usage = _run([str(venv / "study"), "calibrate", "--help"], tmp_path, env).stdout
+    assert "study help measurements" in " ".join(usage.split()) and "docs/" not in usage
 
 
 @pytest.mark.wheel
