@@ -30,6 +30,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--workers", type=positive_int, help="worker processes for a sweep (default: the config's)"
     )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run a sweep on Dask distributed: a scheduler's address (tcp://host:8786), or "
+        "'local' for a LocalCluster of --workers processes; the same reports as --workers "
+        "(needs the extra: pip install 'study[dask]'; study help cluster)",
+    )
     add_force(p, "output folder")
     add_quiet(p)
     p.set_defaults(func=run)
@@ -84,5 +91,6 @@ def run(args: argparse.Namespace) -> int:
             not args.quiet,
             figures=study_figures,
             sweep_figure=sweep_plot,
+            scheduler=args.scheduler,
         )
     return run_one(config, out, args.force, not args.quiet, figures=study_figures)

@@ -12,6 +12,7 @@ import io
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
 from pathlib import Path
 
 from study.export import output_folder, write_json
@@ -101,6 +102,44 @@ def _grid_job(args):
     return run_study(config, path, force=True, progress=False, figures=figures), False
 
 
+#: ``--scheduler local``: a Dask ``LocalCluster`` of ``workers`` processes, one thread each.
+LOCAL_SCHEDULER = "local"
+
+
+def _dask_client(stack: ExitStack, workers: int, scheduler: str):
+    """A Dask distributed client, closed with ``stack``: on a scheduler's address, or on
+    a ``LocalCluster`` of ``workers`` single-threaded processes for ``"local"``.
+
+    Raises:
+        ConfigError: Dask is not installed, or the scheduler cannot be reached.
+    """
+    from study.errors import ConfigError
+
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError(
+            f"--scheduler {scheduler}: needs Dask distributed; install the extra: "
+            "pip install 'study[dask]' (or pip install 'dask[distributed]')"
+        ) from None
+    if scheduler == LOCAL_SCHEDULER:
+        cluster = stack.enter_context(
+            LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
+        )
+        return stack.enter_context(Client(cluster))
+    try:
+        return stack.enter_context(Client(scheduler, timeout=SCHEDULER_TIMEOUT_S))
+    except (OSError, TimeoutError, ValueError) as error:
+        raise ConfigError(
+            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({error}); "
+            "expected an address such as tcp://host:8786, or 'local'"
+        ) from None
+
+
+#: Seconds to wait for a Dask scheduler's answer.
+SCHEDULER_TIMEOUT_S = 10
+
+
 def run_sweep(
     base: StudyConfig,
     grid: list[StudyConfig],
@@ -110,23 +149,34 @@ def run_sweep(
     progress: bool,
     figures: Callable | None = None,
     sweep_figure: Callable | None = None,
+    scheduler: str | None = None,
 ) -> int:
-    """Run every grid point (resuming finished ones) and write a summary CSV and plot."""
+    """Run every grid point (resuming finished ones) and write a summary CSV and plot.
+
+    The points run in ``workers`` local processes, or, given ``scheduler`` (a Dask
+    scheduler's address, or ``"local"`` for a ``LocalCluster`` of ``workers`` processes),
+    on Dask distributed: the same reports either way, each point seeded by its config.
+    """
     from tqdm import tqdm
 
-    out = Path(out)
-    if out.exists() and force:
-        import shutil
+    with ExitStack() as stack:  # the cluster first: nothing is written if it fails
+        workers = workers or base.workers
+        client = None if scheduler is None else _dask_client(stack, workers, scheduler)
+        out = Path(out)
+        if out.exists() and force:
+            import shutil
 
-        shutil.rmtree(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    jobs = [(config, out / "runs" / grid_label(config, base), figures) for config in grid]
-    workers = workers or base.workers
-    reports, resumed = [], 0
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for report, was_done in tqdm(
-            pool.map(_grid_job, jobs), total=len(jobs), desc="sweep", disable=not progress
-        ):
+            shutil.rmtree(out)
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+        jobs = [(config, out / "runs" / grid_label(config, base), figures) for config in grid]
+        if client is None:
+            results = stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map(
+                _grid_job, jobs
+            )
+        else:
+            results = (f.result() for f in client.map(_grid_job, jobs, pure=False))
+        reports, resumed = [], 0
+        for report, was_done in tqdm(results, total=len(jobs), desc="sweep", disable=not progress):
             reports.append(report)
             resumed += was_done
     keys = sweep_keys(base)
@@ -146,9 +196,8 @@ def run_sweep(
     )
     if sweep_figure is not None:
         sweep_figure([config for config, _, _ in jobs], reports, out / "sweep.png")
-    print(
-        f"sweep of {len(jobs)} runs ({resumed} resumed) with {workers} workers: wrote {out / 'summary.csv'}"
-    )
+    where = f"with {workers} workers" if scheduler is None else f"on the Dask scheduler {scheduler}"
+    print(f"sweep of {len(jobs)} runs ({resumed} resumed) {where}: wrote {out / 'summary.csv'}")
     return 0
 
 
