@@ -27,10 +27,11 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from helpers import data_file
 
 REPO = Path(__file__).resolve().parents[2]
 #: What the wheel is built from (copied, so that no stale build/ of the checkout leaks in).
-SOURCES = ("pyproject.toml", "README.md", "study", "robots", "configs")
+SOURCES = ("pyproject.toml", "README.md", "study", "robots", "configs", "docs")
 DEPS_ENV = "STUDY_WHEEL_DEPS"
 UR10E_FILE = "figaroh_ur10e_calibration.csv"
 UR10E_ARGS = [
@@ -68,13 +69,6 @@ def _clean_env(**extra: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "STUDY_SHARED_DATA")}
     env.pop("VIRTUAL_ENV", None)
     return {**env, **extra}
-
-
-def _ur10e_file() -> Path | None:
-    """The real UR10e measurement file, where the package would look for it."""
-    folders = [Path(os.environ["STUDY_SHARED_DATA"])] if os.environ.get("STUDY_SHARED_DATA") else []
-    folders.append(REPO.parent / "shared" / "data")
-    return next((f / UR10E_FILE for f in folders if (f / UR10E_FILE).is_file()), None)
 
 
 def _normalised(path: Path) -> str:
@@ -158,6 +152,8 @@ def test_pyproject_lists_every_subpackage() -> None:
         "study._share.robots.ur10e",
         "study._share.configs",
         "study._share.configs.mappings",
+        "study._share.docs",
+        "study._share.docs.cli",
     }
     assert listed - on_disk == shipped
 
@@ -180,6 +176,26 @@ def test_the_installed_package_is_the_wheel(venv: Path, tmp_path: Path) -> None:
 
 
 @pytest.mark.wheel
+def test_shipped_configs_and_docs_from_the_wheel(venv: Path, tmp_path: Path) -> None:
+    """From a folder outside the repository: configs by name or repository path, and the docs
+    that help texts point to (``study help``), all from inside the installed package."""
+    probe = (
+        "from study.experiment import resolve_config_path as r; "
+        "print(r('paper_payload')); print(r('configs/paper_payload.toml'))"
+    )
+    env = _clean_env()
+    by_name, by_path = _run([str(venv / "python"), "-c", probe], tmp_path, env).stdout.split()
+    assert by_name == by_path and Path(by_name).is_relative_to(venv.parent), by_name
+    assert Path(by_name).read_bytes() == (REPO / "configs" / "paper_payload.toml").read_bytes()
+    page = _run([str(venv / "study"), "help", "measurements"], tmp_path, env).stdout
+    assert page == (REPO / "docs" / "measurements.md").read_text(encoding="utf-8")
+    topics = _run([str(venv / "study"), "help"], tmp_path, env).stdout
+    assert "cli/calibrate" in topics and "measurements" in topics
+    usage = _run([str(venv / "study"), "calibrate", "--help"], tmp_path, env).stdout
+    assert "study help measurements" in " ".join(usage.split()) and "docs/" not in usage
+
+
+@pytest.mark.wheel
 def test_study_run_from_the_wheel_matches_the_checkout(venv: Path, tmp_path: Path) -> None:
     """The default ``study run`` needs no data files and writes the checkout's Table 1."""
     _run([str(venv / "study"), "run", "--out", "wheel", "--quiet"], tmp_path, _clean_env())
@@ -196,11 +212,7 @@ def test_study_run_from_the_wheel_matches_the_checkout(venv: Path, tmp_path: Pat
 @pytest.mark.wheel
 def test_ur10e_calibration_from_the_wheel_matches_the_checkout(venv: Path, tmp_path: Path) -> None:
     """The README's UR10e command, run from the wheel, gives the checkout's parameters."""
-    measurements = _ur10e_file()
-    if measurements is None:
-        pytest.skip(
-            f"{UR10E_FILE} is in neither $STUDY_SHARED_DATA nor {REPO.parent / 'shared' / 'data'}"
-        )
+    measurements = data_file(UR10E_FILE)
     args = ["calibrate", "--robot", "ur10e", "--measurements", str(measurements), *UR10E_ARGS]
     _run([str(venv / "study"), *args, "--out", "wheel"], tmp_path, _clean_env())
     checkout = _clean_env(PYTHONPATH=str(REPO))
