@@ -132,14 +132,18 @@ def main() -> None:
     args = parser.parse_args()
     repo = args.repo.resolve()
     print(f"repo {repo}; baseline (before): {BEFORE_S}")
-    print(f"{'case':<22} {'rows':>6} {'wall_s':>8} {'cpu_s':>7} {'cand':>4} {'s/cand':>9} {'ms/row':>8}  chosen")
+    print(
+        f"{'case':<22} {'rows':>6} {'wall_s':>8} {'cpu_s':>7} {'cand':>4} {'s/cand':>9} {'ms/row':>8}  chosen"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for rows in args.rows:
             csv = folder / f"{args.robot}_{rows}.csv"
             _study(repo, "simulate", "--robot", args.robot, "--poses", str(rows),
                    "--noise-mm", "0.05", "--seed", "0", "--out", str(csv))  # fmt: skip
-            figures = _auto(repo, folder / f"cal{rows}", "--robot", args.robot, "--measurements", str(csv))
+            figures = _auto(
+                repo, folder / f"cal{rows}", "--robot", args.robot, "--measurements", str(csv)
+            )
             print(_line(f"{args.robot} simulated", rows, figures), flush=True)
         for line in _ur10_cases(args, repo, folder):
             print(line, flush=True)

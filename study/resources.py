@@ -82,8 +82,9 @@ def doc_topics() -> dict[str, Path]:
 
 
 def shipped_config(name: str | Path) -> Path | None:
-    """A shipped study config by name (``paper_payload``) or by its repository path
-    (``configs/paper_payload.toml``); None when ``name`` is neither.
+    """A shipped study config by name or by its repository path; None when neither.
+
+    The name is ``paper_payload`` or ``configs/paper_payload.toml``.
 
     Example:
         >>> shipped_config("paper_payload").name, shipped_config("configs/paper.toml").name

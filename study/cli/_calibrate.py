@@ -50,7 +50,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p = subparsers.add_parser("calibrate", help="calibrate from a measurement file")
     add_robot(p)
     p.add_argument(
-        "--measurements", required=True, help="a measurement CSV (its columns: study help measurements)"
+        "--measurements",
+        required=True,
+        help="a measurement CSV (its columns: study help measurements)",
     )
     p.add_argument(
         "--mapping",

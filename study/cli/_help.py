@@ -15,7 +15,9 @@ import difflib
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study help`` and its topic."""
-    p = subparsers.add_parser("help", help="print a page of the documentation (list them: study help)")
+    p = subparsers.add_parser(
+        "help", help="print a page of the documentation (list them: study help)"
+    )
     p.add_argument(
         "topic", nargs="?", help="a page, e.g. measurements or cli/calibrate (default: list them)"
     )
@@ -25,7 +27,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def _title(text: str) -> str:
     """The page's first heading, without its ``#``."""
-    return next((line.lstrip("#").strip() for line in text.splitlines() if line.startswith("#")), "")
+    return next(
+        (line.lstrip("#").strip() for line in text.splitlines() if line.startswith("#")), ""
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     if topic not in topics:
         close = difflib.get_close_matches(topic, list(topics), 1)
         hint = f"did you mean {close[0]!r}? " if close else ""
-        raise ConfigError(f"help topic {args.topic!r}: not found; {hint}list the topics with 'study help'")
+        raise ConfigError(
+            f"help topic {args.topic!r}: not found; {hint}list the topics with 'study help'"
+        )
     print(topics[topic].read_text(encoding="utf-8"), end="")
     return 0

@@ -52,8 +52,9 @@ def _options(sub: argparse.ArgumentParser) -> list[str]:
 
 
 def _unknown_options(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
-    """The ``--words`` of ``argv`` that its command has no option for (nor abbreviates),
-    each with the values after it.
+    """The ``--words`` of ``argv`` that its command has no option for, with their values.
+
+    Words its command abbreviates count as known.
 
     Found before parsing, so that a misspelt *required* option (``--measurments``) gets
     its did-you-mean rather than argparse's ``the following arguments are required``.

@@ -295,10 +295,11 @@ def parse_config(raw: dict, source: str) -> StudyConfig:
 
 
 def resolve_config_path(path: str | Path | None) -> Path:
-    """The config file ``path`` names: a file, else a shipped config by name or by its
-    repository path (``paper_payload``, ``configs/paper_payload.toml``: found from any
-    folder, a wheel's too, :func:`study.resources.shipped_config`); ``None`` means
-    ``configs/paper.toml``.
+    """The config file ``path`` names: a file, else a shipped config; None: ``configs/paper.toml``.
+
+    A shipped config is found by name or by its repository path (``paper_payload``,
+    ``configs/paper_payload.toml``) from any folder, a wheel's too
+    (:func:`study.resources.shipped_config`).
     """
     path = Path("configs/paper.toml" if path is None else path)
     if path.is_file():

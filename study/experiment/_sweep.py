@@ -107,8 +107,10 @@ LOCAL_SCHEDULER = "local"
 
 
 def _dask_client(stack: ExitStack, workers: int, scheduler: str):
-    """A Dask distributed client, closed with ``stack``: on a scheduler's address, or on
-    a ``LocalCluster`` of ``workers`` single-threaded processes for ``"local"``.
+    """A Dask distributed client, closed with ``stack``.
+
+    On a scheduler's address, or on a ``LocalCluster`` of ``workers`` single-threaded
+    processes for ``"local"``.
 
     Raises:
         ConfigError: Dask is not installed, or the scheduler cannot be reached.

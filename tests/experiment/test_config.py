@@ -108,12 +108,17 @@ def test_bad_values_are_one_line_config_errors(tmp_path, text, expected):
 
 def test_missing_file(tmp_path):
     missing = tmp_path / "nope.toml"
-    with pytest.raises(ConfigError, match=r"nope.toml: config file not found \(nor a shipped config: .*paper_payload") as info:
+    with pytest.raises(
+        ConfigError,
+        match=r"nope.toml: config file not found \(nor a shipped config: .*paper_payload",
+    ) as info:
         load_config(missing)
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("name", ["paper_payload", "paper_payload.toml", "configs/paper_payload.toml"])
+@pytest.mark.parametrize(
+    "name", ["paper_payload", "paper_payload.toml", "configs/paper_payload.toml"]
+)
 def test_a_shipped_config_by_name_from_any_folder(tmp_path, monkeypatch, name):
     """From a folder with no configs/ in it, the shipped config is found by name."""
     monkeypatch.chdir(tmp_path)

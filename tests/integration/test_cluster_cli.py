@@ -28,16 +28,27 @@ def test_local_cluster_gives_the_reports_of_the_workers(tmp_path):
     assert "on the Dask scheduler local" in done.stdout
     files = sorted(p.relative_to(tmp_path / "pool") for p in (tmp_path / "pool").rglob("*.json"))
     assert len(files) >= 3  # sweep.json and a report.json per point
-    assert sorted(p.relative_to(tmp_path / "dask") for p in (tmp_path / "dask").rglob("*.json")) == files
+    assert (
+        sorted(p.relative_to(tmp_path / "dask") for p in (tmp_path / "dask").rglob("*.json"))
+        == files
+    )
     same = [str(f) for f in files if f.name != "timing.json"]  # wall times differ
     for name in [*same, "summary.csv"]:
-        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "pool" / name).read_bytes(), name
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "pool" / name).read_bytes(), (
+            name
+        )
 
 
 def test_unreachable_scheduler_writes_nothing(tmp_path):
     text = re.sub(r"(?m)^seed = \d+", "seed = [3, 4]", small_config_text(poses=20, generations=20))
     (tmp_path / "sweep.toml").write_text(text, encoding="utf-8")
-    done = run_cli(["run", "sweep.toml", "--out", "OUT", "--scheduler", "tcp://127.0.0.1:9", "--quiet"], tmp_path)
+    done = run_cli(
+        ["run", "sweep.toml", "--out", "OUT", "--scheduler", "tcp://127.0.0.1:9", "--quiet"],
+        tmp_path,
+    )
     assert done.returncode == 2, done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1 and "--scheduler tcp://127.0.0.1:9" in done.stderr
+    assert (
+        len(done.stderr.strip().splitlines()) == 1
+        and "--scheduler tcp://127.0.0.1:9" in done.stderr
+    )
     assert not (tmp_path / "OUT").exists()

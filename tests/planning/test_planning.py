@@ -121,8 +121,13 @@ def _dominated(cost, path):
 def test_ga_front_ranks_by_the_reported_path(space):
     """The GA's front paths are the measuring-order paths of its sets; none dominated; a spread."""
     seed = exchange(space, greedy(space, 15))
-    result = run_ga(space, 15, [seed], GASettings(population=16, accuracy_generations=3, front_generations=8))
-    recomputed = [path_length(space.candidates_q[s][measuring_order(space.candidates_q[s])]) for s in result.front]
+    result = run_ga(
+        space, 15, [seed], GASettings(population=16, accuracy_generations=3, front_generations=8)
+    )
+    recomputed = [
+        path_length(space.candidates_q[s][measuring_order(space.candidates_q[s])])
+        for s in result.front
+    ]
     assert np.array_equal(result.front_path_rad, recomputed)
     assert np.array_equal(result.front_cost, space.cost(result.front))
     assert not _dominated(result.front_cost, result.front_path_rad).any()
@@ -133,7 +138,13 @@ def test_ga_front_ranks_by_the_reported_path(space):
 
 def test_written_front_is_a_true_front(robot, tmp_path):
     """plan.json's front, as written: every point non-dominated in (criterion, path)."""
-    result = plan(robot, 12, candidates=400, seed=3, ga=GASettings(population=16, accuracy_generations=3, front_generations=8))
+    result = plan(
+        robot,
+        12,
+        candidates=400,
+        seed=3,
+        ga=GASettings(population=16, accuracy_generations=3, front_generations=8),
+    )
     _, json_path = write_plan(result, tmp_path / "plan.csv")
     front = json.loads(json_path.read_text())["front"]
     assert len(front["value"]) >= 3
