@@ -22,6 +22,15 @@ from ._information import AICC_SUPPORT, aicc, effective_parameters, gcv_rms_mm, 
 from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
 from ._map import MAP_NOISE_M, map_stage
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
+from ._register import (
+    MIN_ROWS,
+    MIN_SPREAD,
+    Registration,
+    refitted_names,
+    register,
+    registration_model,
+    station_move,
+)
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
@@ -55,6 +64,13 @@ from ._uncertainty import (
 )
 
 __all__ = [
+    "MIN_ROWS",
+    "MIN_SPREAD",
+    "Registration",
+    "refitted_names",
+    "register",
+    "registration_model",
+    "station_move",
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
     "SERIAL_RULE",

@@ -8,6 +8,7 @@ from ._main import build_parser, main
 from ._parser import OneLineParser
 from ._plan import run as cmd_plan
 from ._predict import run as cmd_predict
+from ._register import run as cmd_register
 from ._run import run as cmd_run
 from ._simulate import run as cmd_simulate
 from ._view import run as cmd_view
@@ -21,6 +22,7 @@ __all__ = [
     "cmd_compensate",
     "cmd_plan",
     "cmd_predict",
+    "cmd_register",
     "cmd_run",
     "cmd_simulate",
     "cmd_view",

@@ -19,11 +19,31 @@ from pathlib import Path
 
 from study.errors import StudyError
 
-from . import _calibrate, _check, _compensate, _plan, _predict, _run, _simulate, _view
+from . import (
+    _calibrate,
+    _check,
+    _compensate,
+    _plan,
+    _predict,
+    _register,
+    _run,
+    _simulate,
+    _view,
+)
 from ._parser import OneLineParser
 
 #: The commands, in the order ``study --help`` lists them.
-COMMANDS = (_run, _check, _plan, _simulate, _calibrate, _compensate, _predict, _view)
+COMMANDS = (
+    _run,
+    _check,
+    _plan,
+    _simulate,
+    _calibrate,
+    _register,
+    _compensate,
+    _predict,
+    _view,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

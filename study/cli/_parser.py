@@ -152,3 +152,28 @@ def refuse_serial(robot, what: str, instead: str) -> None:
         f"{robot.spec.source}: robot {robot.name!r} is a serial arm from its URDF ([chain], "
         f"no typed D-H table): {what} is not supported for serial arms; {instead}"
     )
+
+
+def read_for_calibration(path, mapping, robot, model, calibration, frame=None):
+    """The measurements of ``path`` for a calibration's model (its frame, the device's if fitted).
+
+    ``frame`` (``"device"`` or ``"base"``) overrides the model's: a re-registration reads
+    the rows of a moved device.
+
+    Raises:
+        ConfigError, MeasurementError: the reader's one line, with what robot (and joints)
+            the calibration ``calibration`` is of (the file may be another robot's).
+    """
+    from study.errors import ConfigError, MeasurementError
+    from study.measurements import read_measurements
+
+    if frame is None:
+        frame = "device" if model.measurement_frame == "unknown" else "base"
+    try:
+        return read_measurements(path, mapping=mapping, robot=robot, frame=frame)
+    except (ConfigError, MeasurementError) as error:
+        joints = getattr(robot, "joint_names", None) or robot.model.names[1:]
+        raise type(error)(
+            f"{error} (the calibration {calibration} is of the {robot.name}, joints "
+            f"{', '.join(joints)})"
+        ) from None

@@ -80,22 +80,14 @@ def _group_summary(groups: np.ndarray | None, error_mm: np.ndarray) -> str:
 def run(args: argparse.Namespace) -> int:
     """Predict each row's point, write ``line,x,y,z,error_mm[,sigma_mm,..]`` atomically, print the RMS."""
     from study.calibration import model_inputs
-    from study.errors import ConfigError, MeasurementError
     from study.export import load_calibration, output_file
-    from study.measurements import read_measurements
+
+    from ._parser import read_for_calibration
 
     robot, model, x = load_calibration(args.calibration)
-    frame = "device" if model.measurement_frame == "unknown" else "base"
-    try:
-        measurements = read_measurements(
-            args.measurements, mapping=args.mapping, robot=robot, frame=frame
-        )
-    except (ConfigError, MeasurementError) as error:  # the file may be another robot's
-        joints = getattr(robot, "joint_names", None) or robot.model.names[1:]
-        raise type(error)(
-            f"{error} (the calibration {args.calibration} is of the {robot.name}, joints "
-            f"{', '.join(joints)})"
-        ) from None
+    measurements = read_for_calibration(
+        args.measurements, args.mapping, robot, model, args.calibration
+    )
     predicted = model.positions(model_inputs(model, measurements), x)
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
     names, sigma = _sigma_columns(args.calibration, model, x, measurements.q)

@@ -29,6 +29,12 @@ from ._report import (
     verdict,
     write_calibration,
 )
+from ._registration import (
+    calibration_identified,
+    registration_markdown,
+    registration_report,
+    write_registration,
+)
 from ._study_markdown import study_markdown
 from ._urdf import calibrated_urdf_text
 from ._urexport import (
@@ -68,6 +74,10 @@ __all__ = [
     "ZERO_SNAP",
     "calibrated_urdf_text",
     "calibration_hash",
+    "calibration_identified",
+    "registration_markdown",
+    "registration_report",
+    "write_registration",
     "calibration_report",
     "calibration_yaml_text",
     "clean",
