@@ -111,9 +111,7 @@ def refitted_names(names: tuple[str, ...], tool_point: str) -> list[str]:
     ]
 
 
-def registration_model(
-    model: KinematicModel, start: np.ndarray, tool_point: str
-) -> KinematicModel:
+def registration_model(model: KinematicModel, start: np.ndarray, tool_point: str) -> KinematicModel:
     """The calibration's model with an unknown frame (starting at ``start``) and tool point.
 
     Same kind, subset (its free parameters, plus the frame's and the marker's) and
@@ -136,30 +134,45 @@ def _check_rows(measurements: Any, tool_point: str) -> None:
     where, n = measurements.source, len(measurements)
     needed = MIN_ROWS[tool_point]
     if n < needed:
-        what = "the frame and the marker (9 parameters)" if needed > 4 else "the frame (6 parameters)"
+        what = (
+            "the frame and the marker (9 parameters) need"
+            if tool_point == "unknown"
+            else "the frame (6 parameters) needs"
+        )
         raise IdentificationError(
-            f"{where}: {n} rows to re-register; {what} need at least {needed} rows"
+            f"{where}: {n} rows to re-register; {what} at least {needed} rows"
         )
     points = measurements.positions_m
     distinct = len(np.unique(np.round(points, 12), axis=0))
     spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
     if distinct < 3 or spread[1] <= MIN_SPREAD * spread[0]:
-        shape = f"are only {distinct} distinct points" if distinct < 3 else "lie on one line"
+        if distinct < 3:
+            shape = "are all one point" if distinct == 1 else f"are only {distinct} distinct points"
+        else:
+            values = ", ".join(f"{v * 1e3:.3g}" for v in spread)
+            shape = f"lie on one line (spread {values} mm)"
         raise IdentificationError(
-            f"{where}: the {n} measured points {shape} (spread {', '.join(f'{s * 1e3:.3g}' for s in spread)} mm); "
-            "a frame needs at least 3 points not on one line: measure rows spread in space"
+            f"{where}: the {n} measured points {shape}; a frame needs at least 3 points not on "
+            "one line: measure rows spread in space"
         )
 
 
-def _check_conditioning(jacobian: np.ndarray, names: list[str], where: str, n: int) -> IdentifiabilityReport:
+def _check_conditioning(
+    jacobian: np.ndarray, names: list[str], where: str, n: int
+) -> IdentifiabilityReport:
     """The refitted parameters' identifiability at the start; refuse what the rows do not fix."""
     report = analyse(jacobian, names)
-    if report.rank < len(names) or report.condition_number > CONDITION_LIMIT:
-        unseen = "; ".join(report.describe_null()) or "nearly, every direction"
+    what = "frame and marker" if len(names) > 6 else "frame"
+    if report.rank < len(names):
         raise IdentificationError(
-            f"{where}: the {n} rows do not fix the {'frame and marker' if len(names) > 6 else 'frame'}: "
-            f"the frame-only Jacobian has rank {report.rank} of {len(names)}, condition number "
-            f"{report.condition_number:.3g} (above {CONDITION_LIMIT:g} is refused); unseen: {unseen}; "
+            f"{where}: the {n} rows do not fix the {what}: the frame-only Jacobian has rank "
+            f"{report.rank} of {len(names)}; unseen: {'; '.join(report.describe_null())}; "
+            "measure more varied postures"
+        )
+    if report.condition_number > CONDITION_LIMIT:
+        raise IdentificationError(
+            f"{where}: the {n} rows hardly fix the {what}: the frame-only Jacobian's condition "
+            f"number is {report.condition_number:.3g} (above {CONDITION_LIMIT:g} is refused); "
             "measure more varied postures"
         )
     return report
@@ -171,20 +184,24 @@ def _start(model: KinematicModel, x: np.ndarray, measurements: Any, tool_point: 
     in_base = np.linalg.inv(model.measurement_frame_pose(x))
     base_points = predicted @ in_base[:3, :3].T + in_base[:3, 3]
     try:
-        start = kabsch(base_points, measurements.positions_m)
-    except IdentificationError as error:
-        raise IdentificationError(f"{measurements.source}: {error}") from None
+        start, failed = kabsch(base_points, measurements.positions_m), None
+    except IdentificationError as error:  # said after the Jacobian's rank, which says more
+        start, failed = np.eye(4), IdentificationError(f"{measurements.source}: {error}")
     new = registration_model(model, start, tool_point)
     refit = refitted_names(new.names, tool_point)
     values = dict(zip(model.names, np.asarray(x, float), strict=True))
     x0 = np.array(
         [0.0 if name.startswith("frame_") else values.get(name, 0.0) for name in new.names]
     )
-    return new, x0, np.array([new.names.index(name) for name in refit], dtype=int)
+    return new, x0, np.array([new.names.index(name) for name in refit], dtype=int), failed
 
 
-def _fit(new: KinematicModel, x0: np.ndarray, index: np.ndarray, measurements: Any):
-    """Least squares of the refitted parameters, the rest held: ``(x, lsq result, J)``."""
+def _fit(new: KinematicModel, x0: np.ndarray, index: np.ndarray, measurements: Any, failed):
+    """Least squares of the refitted parameters, the rest held: ``(x, lsq, J, conditioning)``.
+
+    Refuses rows that do not fix them (:func:`_check_conditioning`), then a failed Kabsch
+    start (``failed``, an error or None).
+    """
     at = new.at(model_inputs(new, measurements))
     target = measurements.positions_m
 
@@ -206,9 +223,9 @@ def _fit(new: KinematicModel, x0: np.ndarray, index: np.ndarray, measurements: A
     conditioning = _check_conditioning(
         first[:, index], [new.names[i] for i in index], where, len(measurements)
     )
-    lsq = least_squares(
-        residual, lambda u: jacobian(u)[:, index], x0[index], x_scale=prior[index]
-    )
+    if failed is not None:
+        raise failed
+    lsq = least_squares(residual, lambda u: jacobian(u)[:, index], x0[index], x_scale=prior[index])
     x = full(lsq.x)
     return x, lsq, jacobian(lsq.x), conditioning
 
@@ -283,8 +300,8 @@ def register(
     train, held = split_rows(len(measurements), holdout, seed)
     fitted = measurements.subset(train)
     _check_rows(fitted, tool_point)
-    new, x0, index = _start(model, x, fitted, tool_point)
-    x_new, lsq, jacobian, conditioning = _fit(new, x0, index, fitted)
+    new, x0, index, failed = _start(model, x, fitted, tool_point)
+    x_new, lsq, jacobian, conditioning = _fit(new, x0, index, fitted, failed)
     sigma = noise_sigma(lsq.fun, index.size)
     cov = _covariance(model, covariance, new, index, jacobian, sigma)
     flags = identified or {}

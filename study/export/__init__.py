@@ -19,6 +19,12 @@ from ._compliance import (
 from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
 from ._postures import POSTURES_FILE, joint_table_csv, write_training_postures
+from ._registration import (
+    calibration_identified,
+    registration_markdown,
+    registration_report,
+    write_registration,
+)
 from ._report import (
     LINEARISATION_POSES,
     OVERFIT_RATIO,
@@ -28,12 +34,6 @@ from ._report import (
     parameters_csv,
     verdict,
     write_calibration,
-)
-from ._registration import (
-    calibration_identified,
-    registration_markdown,
-    registration_report,
-    write_registration,
 )
 from ._study_markdown import study_markdown
 from ._urdf import calibrated_urdf_text

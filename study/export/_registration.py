@@ -128,4 +128,3 @@ def write_registration(
         shutil.copyfile(postures, folder / POSTURES_FILE)
     (folder / "report.md").write_text(registration_markdown(report), encoding="utf-8")
     return report
-

@@ -95,6 +95,41 @@ def non_unit_quaternion(text: str) -> str:
     return joined(table)
 
 
+def on_one_line(i: Inputs) -> str:
+    """The measured points moved onto one line (the joint angles as they were)."""
+    table = rows(i.good)
+    for k, row in enumerate(table[1:]):
+        row[6:9] = [repr(0.3 + 0.01 * k), repr(0.1 + 0.005 * k), "0.2"]
+    return joined(table)
+
+
+def wrist_only(i: Inputs, joint5_step: float = 0.0) -> str:
+    """One posture with only the last joint turning: the tool point stays put (noise apart).
+
+    With ``joint5_step`` (rad) joint 5 turns by that much from row to row: the tool
+    points then lie on a short arc, nearly one line.
+    """
+    table = rows(i.good)
+    out = [table[0]]
+    for k in range(POSES):
+        row = list(table[1])
+        row[4] = repr(float(row[4]) + joint5_step * k)
+        row[5] = repr(-3.0 + 0.2 * k)
+        row[6:9] = [
+            repr(float(v) + 1e-5 * ((k * c) % 3 - 1))
+            for c, v in zip((1, 2, 5), row[6:9], strict=True)
+        ]
+        out.append(row)
+    return joined(out)
+
+
+def without_frame(i: Inputs) -> str:
+    """The module's calibration's parameters.json without its frame."""
+    data = json.loads((i.calibration / "parameters.json").read_text(encoding="utf-8"))
+    del data["base_in_measurement_start"]
+    return json.dumps(data)
+
+
 BILLION_LAUGHS = """<?xml version="1.0"?>
 <!DOCTYPE lolz [
   <!ENTITY lol "lol">
@@ -140,6 +175,7 @@ class Case:
 
 CALIBRATE = ["calibrate", "--robot", "ur5", "--measurements", "BAD.csv", "--out", "OUT"]
 CALIBRATE += ["--method", "lm", "--quiet"]
+REGISTER = ["register", "--calibration", "{cal}", "--measurements", "BAD.csv", "--out", "OUT"]
 RUN = ["run", "study.toml", "--out", "OUT", "--quiet"]
 CHECK = ["check", "--robot", "robot/bad.toml", "--poses", "5"]
 
@@ -425,6 +461,54 @@ CASES = {
             "study calibrate: error: unrecognized arguments: --measurment-frame unknown; "
             "did you mean '--measurement-frame'? (see 'study calibrate --help')",
         ),
+    ),
+    # re-registration (the calibration: the module's, known frame, 30 rows)
+    "register-too-few-rows": Case(
+        REGISTER,
+        bad_csv(lambda i: joined(rows(i.good)[:4])),
+        ("BAD.csv: 3 rows to re-register; the frame (6 parameters) needs at least 4 rows",),
+    ),
+    "register-too-few-rows-marker": Case(
+        [*REGISTER, "--tool-point", "unknown"],
+        bad_csv(lambda i: joined(rows(i.good)[:6])),
+        (
+            "BAD.csv: 5 rows to re-register; the frame and the marker (9 parameters) need at least 6",
+        ),
+    ),
+    "register-one-point": Case(
+        REGISTER,
+        bad_csv(lambda i: one_configuration(i.good)),
+        ("BAD.csv: the 30 measured points are all one point; a frame needs at least 3 points not",),
+    ),
+    "register-collinear": Case(
+        REGISTER,
+        bad_csv(on_one_line),
+        ("BAD.csv: the 30 measured points lie on one line (spread", "measure rows spread in space"),
+    ),
+    "register-wrist-only": Case(
+        REGISTER,
+        bad_csv(wrist_only),
+        ("BAD.csv: the 30 rows do not fix the frame: the frame-only Jacobian has rank 3 of 6",),
+    ),
+    "register-nearly-one-line": Case(
+        REGISTER,
+        bad_csv(lambda i: wrist_only(i, 1e-3)),
+        ("BAD.csv: the 30 rows hardly fix the frame: the frame-only Jacobian's condition number",),
+    ),
+    "register-no-calibration": Case(
+        ["register", "--calibration", "nope", "--measurements", "BAD.csv", "--out", "OUT"],
+        bad_csv(lambda i: i.good),
+        ("nope/parameters.json: not found; expected a folder written by 'study calibrate'",),
+    ),
+    "register-no-frame": Case(
+        ["register", "--calibration", "cal", "--measurements", "BAD.csv", "--out", "OUT"],
+        lambda i: {"BAD.csv": i.good, "cal/parameters.json": without_frame(i)},
+        ("cal/parameters.json: malformed (KeyError: 'base_in_measurement_start')",),
+    ),
+    "register-other-robot": Case(
+        REGISTER,
+        bad_csv(lambda i: "q1,q2,q3,q4,q5,q6,q7,x,y,z\n0,0,0,0,0,0,0,0.5,0,0.2\n"),
+        ("BAD.csv: line 1, column 7: unknown column 'q7'", "(the calibration ", "is of the ur5"),
     ),
     # compensation
     "compensate-no-calibration": Case(

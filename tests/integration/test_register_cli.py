@@ -68,13 +68,58 @@ def report(folder: Path) -> dict:
 def sessions(folder: Path, robot: str, extra1: list[str], extra2: list[str], calibrate: list[str]):
     """Calibrate on station 1 (100 rows), measure 200 rows from station 2, split them."""
     common = ["simulate", "--robot", robot, "--noise-mm", str(NOISE_MM)]
-    run_cli([*common, "--poses", "100", "--seed", "1", "--device-pose", STATION_1, *extra1,
-             "--out", "a.csv"], folder, check=True)
-    run_cli(["calibrate", "--robot", robot, "--measurements", "a.csv", "--measurement-frame",
-             "unknown", "--method", "lm", "--cv", "0", "--quiet", *calibrate, "--out", "cal"],
-            folder, check=True)
-    run_cli([*common, "--poses", "200", "--seed", "2", f"--device-pose={STATION_2}", *extra2,
-             "--out", "b.csv"], folder, check=True)
+    run_cli(
+        [
+            *common,
+            "--poses",
+            "100",
+            "--seed",
+            "1",
+            "--device-pose",
+            STATION_1,
+            *extra1,
+            "--out",
+            "a.csv",
+        ],
+        folder,
+        check=True,
+    )
+    run_cli(
+        [
+            "calibrate",
+            "--robot",
+            robot,
+            "--measurements",
+            "a.csv",
+            "--measurement-frame",
+            "unknown",
+            "--method",
+            "lm",
+            "--cv",
+            "0",
+            "--quiet",
+            *calibrate,
+            "--out",
+            "cal",
+        ],
+        folder,
+        check=True,
+    )
+    run_cli(
+        [
+            *common,
+            "--poses",
+            "200",
+            "--seed",
+            "2",
+            f"--device-pose={STATION_2}",
+            *extra2,
+            "--out",
+            "b.csv",
+        ],
+        folder,
+        check=True,
+    )
     split_every_10th(folder / "b.csv", folder / "b_fit.csv", folder / "b_rest.csv")
 
 
@@ -94,8 +139,11 @@ def check_registration(folder: Path, new: str, p: int, marker_change_mm: float =
     off_mm = math.sqrt(np.mean(np.sum(off**2, axis=1))) * 1e3
     assert off_mm <= MOVE_FLOORS * NOISE_MM * math.sqrt(spread), off_mm
     for calibration, out in ((new, "p_new.csv"), ("cal", "p_old.csv")):
-        run_cli(["predict", "--calibration", calibration, "--measurements", "b_rest.csv",
-                 "--out", out], folder, check=True)
+        run_cli(
+            ["predict", "--calibration", calibration, "--measurements", "b_rest.csv", "--out", out],
+            folder,
+            check=True,
+        )
     new_rms = math.sqrt(np.mean(errors_mm(folder / "p_new.csv") ** 2))
     floor = NOISE_MM * math.sqrt(3 + spread)
     assert new_rms <= ERROR_RATIO * floor, (new_rms, floor)
@@ -120,8 +168,11 @@ def ur5(tmp_path_factory) -> Path:
 
 
 def test_register_recovers_the_station_move(ur5: Path):
-    done = run_cli(["register", "--calibration", "cal", "--measurements", "b_fit.csv",
-                    "--out", "new"], ur5, check=True)
+    done = run_cli(
+        ["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "new"],
+        ur5,
+        check=True,
+    )
     assert "the station moved" in done.stdout and "residual RMS" in done.stdout
     check_registration(ur5, "new", 6)
     old, new = parameters(ur5 / "cal"), parameters(ur5 / "new")
@@ -142,9 +193,24 @@ def test_register_recovers_the_station_move(ur5: Path):
 def test_register_with_the_marker_put_back(tmp_path: Path):
     marker1, marker2 = ["--marker-mm", MARKER_1], ["--marker-mm", MARKER_2]
     sessions(tmp_path, "ur5", marker1, marker2, ["--model", "complete", "--tool-point", "unknown"])
-    run_cli(["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--tool-point",
-             "unknown", "--out", "new"], tmp_path, check=True)
-    true = np.subtract([float(v) for v in MARKER_2.split(",")], [float(v) for v in MARKER_1.split(",")])
+    run_cli(
+        [
+            "register",
+            "--calibration",
+            "cal",
+            "--measurements",
+            "b_fit.csv",
+            "--tool-point",
+            "unknown",
+            "--out",
+            "new",
+        ],
+        tmp_path,
+        check=True,
+    )
+    true = np.subtract(
+        [float(v) for v in MARKER_2.split(",")], [float(v) for v in MARKER_1.split(",")]
+    )
     check_registration(tmp_path, "new", 9, float(np.linalg.norm(true)))
     marker = report(tmp_path / "new")["marker_mm"]
     change = np.subtract(marker["after"], marker["before"])
@@ -153,16 +219,34 @@ def test_register_with_the_marker_put_back(tmp_path: Path):
     floor = NOISE_MM * math.sqrt(3 * (9 / 60 + rank / 300))
     assert np.linalg.norm(change - true) <= MOVE_FLOORS * floor, (change, true)
     # without --tool-point unknown the old marker is kept: the rows are then not fitted
-    run_cli(["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "kept"],
-            tmp_path, check=True)
+    run_cli(
+        ["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "kept"],
+        tmp_path,
+        check=True,
+    )
     kept = report(tmp_path / "kept")["residuals"]["train"]["after"]["rms_mm"]
     assert kept > 10 * NOISE_MM * math.sqrt(3), kept
 
 
 def test_register_same_seed_same_bytes(ur5: Path):
     for out in ("d1", "d2"):
-        run_cli(["register", "--calibration", "cal", "--measurements", "b.csv", "--holdout",
-                 "0.3", "--seed", "3", "--out", out], ur5, check=True)
+        run_cli(
+            [
+                "register",
+                "--calibration",
+                "cal",
+                "--measurements",
+                "b.csv",
+                "--holdout",
+                "0.3",
+                "--seed",
+                "3",
+                "--out",
+                out,
+            ],
+            ur5,
+            check=True,
+        )
     files = sorted(p.name for p in (ur5 / "d1").iterdir())
     assert files == sorted(p.name for p in (ur5 / "d2").iterdir())
     for name in files:
@@ -174,16 +258,22 @@ def test_register_same_seed_same_bytes(ur5: Path):
 
 def test_register_a_serial_arm(tmp_path: Path):
     sessions(tmp_path, "z1", [], [], ["--model", "complete", "--tool-point", "unknown"])
-    run_cli(["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "new"],
-            tmp_path, check=True)
+    run_cli(
+        ["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "new"],
+        tmp_path,
+        check=True,
+    )
     check_registration(tmp_path, "new", 6)
 
 
 def test_register_a_compliant_calibration(tmp_path: Path):
     truth = ["--truth-compliance", "0,2e-5,2e-5,5e-5,5e-5,5e-5", "--payload-kg", "0:5"]
     sessions(tmp_path, "ur5", truth, truth, ["--model", "complete", "--compliance"])
-    run_cli(["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "new"],
-            tmp_path, check=True)
+    run_cli(
+        ["register", "--calibration", "cal", "--measurements", "b_fit.csv", "--out", "new"],
+        tmp_path,
+        check=True,
+    )
     assert (tmp_path / "new" / "compliance.json").is_file()
     assert "compliance" in report(tmp_path / "new")["model"]
     check_registration(tmp_path, "new", 6)
