@@ -187,7 +187,11 @@ def test_register_recovers_the_station_move(ur5: Path):
     new_block = np.array(cov_new["covariance"], dtype=float)[np.ix_(i_new, i_new)]
     assert np.array_equal(old_block, new_block)
     frame = [names.index(n) for n in names if n.startswith("frame_")]
-    assert np.all(np.diag(np.array(cov_new["covariance"], dtype=float))[frame] > 0)
+    full = np.array(cov_new["covariance"], dtype=float)
+    assert np.all(np.diag(full)[frame] > 0)
+    # a covariance: positive semi-definite, the frame's correlation to the arm included
+    values = np.linalg.eigvalsh(full)
+    assert values[0] >= -1e-9 * values[-1], values[0]
 
 
 def test_register_with_the_marker_put_back(tmp_path: Path):
