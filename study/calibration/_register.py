@@ -268,6 +268,35 @@ def _residuals(new, x_start, x, measurements, train, holdout) -> dict[str, dict[
     }
 
 
+def _result(new, xs, index, cov, identified, conditioning, lsq, measurements, rows, settings):
+    """The registered calibration as a :class:`CalibrationResult` (the files' source).
+
+    ``xs`` is (start, fitted x); ``rows`` (fitted, held-out) indices; ``settings`` the
+    registration's (linear least squares, the holdout and seed).
+    """
+    x0, x_new = xs
+    flags = identified or {}
+    refit = set(index.tolist())
+    return CalibrationResult(
+        model=new,
+        x=x_new,
+        std=np.full(new.n, np.nan) if cov is None else np.sqrt(np.clip(np.diag(cov), 0, None)),
+        identified=np.array(
+            [i in refit or flags.get(n, True) for i, n in enumerate(new.names)], dtype=bool
+        ),
+        identifiability=conditioning,
+        residuals=_residuals(new, x0, x_new, measurements, *rows),
+        noise_mm=noise_sigma(lsq.fun, index.size) * 1e3,
+        outlier_rows=[],
+        ga=None,
+        lm={"nfev": lsq.nfev, "status": lsq.status, "message": lsq.message, "loss": "linear"},
+        train_index=rows[0],
+        holdout_index=rows[1],
+        settings=settings,
+        covariance=cov,
+    )
+
+
 def register(
     model: KinematicModel,
     x: np.ndarray,
@@ -304,25 +333,10 @@ def register(
     x_new, lsq, jacobian, conditioning = _fit(new, x0, index, fitted, failed)
     sigma = noise_sigma(lsq.fun, index.size)
     cov = _covariance(model, covariance, new, index, jacobian, sigma)
-    flags = identified or {}
-    refit = set(index.tolist())
-    result = CalibrationResult(
-        model=new,
-        x=x_new,
-        std=np.full(new.n, np.nan) if cov is None else np.sqrt(np.clip(np.diag(cov), 0, None)),
-        identified=np.array(
-            [i in refit or flags.get(n, True) for i, n in enumerate(new.names)], dtype=bool
-        ),
-        identifiability=conditioning,
-        residuals=_residuals(new, x0, x_new, measurements, train, held),
-        noise_mm=sigma * 1e3,
-        outlier_rows=[],
-        ga=None,
-        lm={"nfev": lsq.nfev, "status": lsq.status, "message": lsq.message, "loss": "linear"},
-        train_index=train,
-        holdout_index=held,
-        settings=CalibrationSettings(method="lm", loss="linear", holdout=holdout, seed=seed),
-        covariance=cov,
+    rows = (train, held)
+    settings = CalibrationSettings(method="lm", loss="linear", holdout=holdout, seed=seed)
+    result = _result(
+        new, (x0, x_new), index, cov, identified, conditioning, lsq, measurements, rows, settings
     )
     before, after = model.measurement_frame_pose(x), new.measurement_frame_pose(x_new)
     marker = [i for i in index if not new.names[i].startswith("frame_")]
