@@ -176,7 +176,11 @@ def _lm_refined(
             fit_model, q, targets, stage.x, refined.identifiable, sigma, settings, rows
         )
         if np.all(again.std[added] < sigma[added]):
-            record = {**(again.record or {}), "added_at_fit": [fit_model.names[i] for i in added]}
+            record = {
+                **(again.record or {}),
+                "added_at_fit": [fit_model.names[i] for i in added],
+                "trace": (stage.record or {}).get("trace", []) + (again.record or {}).get("trace", []),
+            }
             return again._replace(record=record), refined
     return stage, report
 
@@ -215,11 +219,13 @@ def _lm_from(
     residual noise.
     """
     stage = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows)
+    start = "the GA's best" if np.any(x) else "nominal"
     if settings.method == "ga+lm" and np.any(x):
         plain = _lm_refined(fit_model, q, targets, np.zeros(x.size), report, sigma, settings, rows)
         if plain[0].noise < stage[0].noise:
-            return plain
-    return stage
+            stage, start = plain, "nominal (it ended lower than from the GA's best)"
+    fit = stage[0]
+    return fit._replace(record={**(fit.record or {}), "start": start}), stage[1]
 
 
 def _result(

@@ -41,7 +41,7 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -69,6 +69,8 @@ class LeastSquaresResult:
         nfev: residual evaluations; njev: Jacobian evaluations.
         status: 0 (evaluations exhausted), 1 (gtol), 2 (ftol) or 3 (xtol), as SciPy's.
         message: ``MESSAGES[status]``.
+        squares: Σ r² at the start and after each accepted step (the convergence plot's
+            trace; the plain sum whatever the loss).
     """
 
     x: np.ndarray
@@ -78,6 +80,7 @@ class LeastSquaresResult:
     njev: int
     status: int
     message: str
+    squares: tuple[float, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -132,9 +135,11 @@ class _Iterate:
     nfev: int = 1
     damping: float = -1.0  # below 0: not yet set (the first step sets it)
     grow: float = 2.0
+    squares: list[float] = field(default_factory=list)
 
     def accept(self, x: np.ndarray, r: np.ndarray, cost: float, weights: Weights) -> None:
         self.x, self.r, self.cost, self.weights = x, r, cost, weights
+        self.squares.append(float(r @ r))
 
 
 def _robust_cost(
@@ -245,7 +250,7 @@ def least_squares(
     r, cost, weights = evaluate(x)
     if weights is None:
         raise ValueError("the residuals at the start are not finite")
-    state = _Iterate(x, r, cost, weights)
+    state = _Iterate(x, r, cost, weights, squares=[float(r @ r)])
     njev, first, status = 0, None, 0
     while state.nfev < max_nfev:
         d1, curvature = state.weights
@@ -264,5 +269,12 @@ def least_squares(
         if status:
             break
     return LeastSquaresResult(
-        state.x, state.cost, state.r, state.nfev, njev, status, MESSAGES[status]
+        state.x,
+        state.cost,
+        state.r,
+        state.nfev,
+        njev,
+        status,
+        MESSAGES[status],
+        tuple(state.squares),
     )

@@ -181,12 +181,14 @@ def _robust_fit(
     record: dict[str, Any],
 ) -> tuple[np.ndarray, LeastSquaresResult, np.ndarray]:
     """The robust outlier search, then the plain refit: ``(x, result, keep)``, keep (N,) bool."""
-    x, _ = fit_rows(model, q, measured, x0, index, sigma)
+    x, result = fit_rows(model, q, measured, x0, index, sigma)
+    _trace(record, "least squares", result, len(q))
     scales = kind_sigmas(model.positions(q, x) - measured)
     rounds, settled = 0, False
     while rounds < ROBUST_ROUNDS and not settled:
         f_scale = ROBUST_SCALE_SIGMAS * scales
-        x, _ = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale)
+        x, result = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale)
+        _trace(record, f"robust ({settings.loss}) round {rounds + 1}", result, len(q))
         residuals = model.positions(q, x) - measured
         previous, scales = scales, kind_sigmas(residuals)
         settled = bool(np.max(np.abs(scales - previous) / previous) < SCALE_SETTLED)
@@ -199,7 +201,14 @@ def _robust_fit(
     if keep.sum() * POSITION_COLUMNS < len(index) + 1:
         keep[:] = True
     x, result = fit_rows(model, q[keep], measured[keep], x, index, sigma)
+    _trace(record, f"refit on {int(keep.sum())} inlier rows", result, int(keep.sum()))
     return x, result, keep
+
+
+def _trace(record: dict[str, Any], stage: str, result: LeastSquaresResult, rows: int) -> None:
+    """Append a fit's convergence to ``record["trace"]``: RMS |residual| per step, mm."""
+    rms_mm = [math.sqrt(s / max(rows, 1)) * 1e3 for s in result.squares]
+    record.setdefault("trace", []).append({"stage": stage, "rms_mm": rms_mm})
 
 
 def lm_stage(
@@ -230,6 +239,7 @@ def lm_stage(
     record: dict[str, Any] = {"loss": settings.loss}
     if settings.loss == "linear":
         x, result = fit_rows(model, q, measured, x0, index, sigma)
+        _trace(record, "least squares", result, len(q))
         keep = np.ones(len(q), bool)
     else:
         x, result, keep = _robust_fit(model, q, measured, x0, index, sigma, settings, record)

@@ -24,7 +24,14 @@ from study.calibration import (
     norm_stats_mm,
 )
 from study.compensation import STRATEGIES, solve_ik, tool_down_pose
-from study.export import calibration_report, study_markdown, write_calibration, write_json
+from study.export import (
+    calibration_report,
+    table1_csv,
+    write_calibration,
+    write_calibration_pages,
+    write_json,
+    write_study_pages,
+)
 from study.kinematics import sample_feasible
 from study.measurements import Measurements
 from study.models import build_model
@@ -369,26 +376,12 @@ def write_study(
     write_json(folder / "report.json", report)
     write_json(folder / "config.json", report["config"])
     write_json(folder / "timing.json", study.timing)
-    payload = any("payload_kg" in r for r in report["table1"])
-    lines = ["trial,point,target_x_mm,target_y_mm,target_z_mm,calibrated_mm,conventional_mm"]
-    lines[0] += ",payload_kg" if payload else ""
-    for r in report["table1"]:
-        lines.append(
-            ",".join(
-                [
-                    str(r["trial"]),
-                    r["point"],
-                    *map(repr, r["target_mm"]),
-                    repr(r["calibrated_mm"]),
-                    repr(r["conventional_mm"]),
-                    *([repr(r["payload_kg"])] if payload else []),
-                ]
-            )
-        )
-    (folder / "table1.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (folder / "table1.csv").write_text(table1_csv(report["table1"]), encoding="utf-8")
     calibration = folder / "calibration"
     calibration.mkdir()
-    write_calibration(calibration, study.robot, artefacts["measured"], artefacts["result"])
+    result = artefacts["result"]
+    part = write_calibration(calibration, study.robot, artefacts["measured"], result)
     if figures is not None:
         figures(folder, report, artefacts, study)
-    (folder / "report.md").write_text(study_markdown(report), encoding="utf-8")
+        write_calibration_pages(calibration, part, result.parameters())
+    write_study_pages(folder, report)

@@ -17,6 +17,7 @@ from ._compliance import (
     write_compliance,
 )
 from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
+from ._html import CALIBRATION_FIGURES, html_page, write_report_html
 from ._measurements import format_measurements, write_measurements
 from ._postures import POSTURES_FILE, joint_table_csv, write_training_postures
 from ._report import (
@@ -28,8 +29,9 @@ from ._report import (
     parameters_csv,
     verdict,
     write_calibration,
+    write_calibration_pages,
 )
-from ._study_markdown import study_markdown
+from ._study_markdown import study_markdown, table1_csv, write_study_pages
 from ._urdf import calibrated_urdf_text
 from ._urexport import (
     AXES,
@@ -50,6 +52,10 @@ from ._urexport import (
 )
 
 __all__ = [
+    "CALIBRATION_FIGURES",
+    "html_page",
+    "write_report_html",
+    "write_calibration_pages",
     "AXES",
     "COMPLIANCE_NAMESPACE",
     "add_compliance_elements",
@@ -88,6 +94,8 @@ __all__ = [
     "rpy_near",
     "save_figure",
     "study_markdown",
+    "table1_csv",
+    "write_study_pages",
     "ur_calibration_yaml",
     "ur_kinematics",
     "verdict",

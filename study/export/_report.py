@@ -3,7 +3,8 @@
 Files (see ``docs/cli/README.md``): ``calibrated.urdf``, ``parameters.json``, ``parameters.csv``,
 ``covariance.json`` (the parameters' covariance, :mod:`._covariance`), ``report.json``
 (same seed, same bytes), ``timing.json`` (wall times, kept apart),
-``report.md``, ``logbook.csv`` and ``convergence.png`` (when the GA ran), and
+``report.md`` and ``report.html`` (:mod:`._html`), ``logbook.csv`` (when the GA ran), the
+figures of :data:`CALIBRATION_FIGURES` (drawn by the caller's ``figures``), and
 ``compliance.json`` for a compliant model (:mod:`study.export._compliance`).
 """
 
@@ -23,6 +24,7 @@ from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
 from ._covariance import write_covariance
+from ._html import CALIBRATION_FIGURES, write_report_html
 from ._postures import write_training_postures
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
@@ -212,7 +214,14 @@ def parameters_csv(result) -> str:
     return out.getvalue()
 
 
-def markdown(report: dict, has_plot: bool) -> str:
+def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | None = None) -> str:
+    """The readable report of a calibration, with its figures (file names) and parameters.
+
+    Args:
+        report: :func:`calibration_report`'s dict.
+        figures: the figure files drawn in the folder, shown in :data:`CALIBRATION_FIGURES`'s order.
+        parameters: :meth:`~study.calibration.CalibrationResult.parameters`, tabled with σ.
+    """
     res = report["residuals"]
 
     def cell(v):
@@ -244,9 +253,23 @@ def markdown(report: dict, has_plot: bool) -> str:
         f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
         f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic).",
     ]
-    if has_plot:
-        lines += ["", "![GA convergence](convergence.png)"]
+    lines += _parameter_lines(parameters or [])
+    for name, caption in CALIBRATION_FIGURES:
+        if name in figures:
+            lines += ["", f"![{caption}]({name})"]
     return "\n".join(lines) + "\n"
+
+
+def _parameter_lines(parameters: list) -> list[str]:
+    """The fitted parameters with their σ, in mm, mrad or as fitted."""
+    shown = {"m": (1e3, "mm"), "rad": (1e3, "mrad")}
+    lines = ["", "## Parameters", "", "| name | value | σ | unit | fitted |", "|---|---|---|---|---|"]
+    for p in parameters:
+        factor, unit = shown.get(p["unit"], (1.0, p["unit"]))
+        std = "–" if p["std"] is None else f"{p['std'] * factor:.4g}"
+        fitted = "yes" if p["identified"] else "no (prior)"
+        lines.append(f"| {p['name']} | {p['value'] * factor:.4g} | {std} | {unit} | {fitted} |")
+    return lines
 
 
 def write_calibration(
@@ -255,7 +278,7 @@ def write_calibration(
     measurements,
     result,
     extra: dict | None = None,
-    figures: Callable[[Path, object], None] | None = None,
+    figures: Callable[[Path, object, object], None] | None = None,
 ) -> dict:
     """Write every calibration file into ``folder``; return the report.
 
@@ -264,8 +287,9 @@ def write_calibration(
         robot: the :class:`study.kinematics.Robot` calibrated.
         measurements: the :class:`study.measurements.Measurements` fitted.
         result: the :class:`study.calibration.CalibrationResult`.
-        figures: called as ``figures(folder, result)`` to draw the figures (e.g.
-            :func:`study.viz.calibration_figures`); None writes none.
+        figures: called as ``figures(folder, result, measurements)`` to draw the figures
+            (:func:`study.viz.calibration_figures`); None draws none. ``report.md`` and
+            ``report.html`` show those of :data:`CALIBRATION_FIGURES` it drew.
         extra: more report sections, e.g. ``model_choice`` (a
             :func:`study.crossval.choose_model` result) and ``cross_validation``.
     """
@@ -286,10 +310,17 @@ def write_calibration(
     if result.ga is not None:
         (folder / "logbook.csv").write_text(result.ga.logbook_csv(), encoding="utf-8")
     if figures is not None:
-        figures(folder, result)
-    has_plot = figures is not None and result.ga is not None
-    (folder / "report.md").write_text(markdown(report, has_plot), encoding="utf-8")
+        figures(folder, result, measurements)
+    write_calibration_pages(folder, report, result.parameters())
     return report
+
+
+def write_calibration_pages(folder: Path, report: dict, parameters: list) -> None:
+    """``report.md`` and ``report.html`` of a calibration folder, with the figures it holds."""
+    drawn = tuple(name for name, _ in CALIBRATION_FIGURES if (folder / name).is_file())
+    text = markdown(report, drawn, parameters)
+    (folder / "report.md").write_text(text, encoding="utf-8")
+    write_report_html(folder, f"Calibration of {report['robot']}", text)
 
 
 def _write_parameters(folder: Path, robot, result) -> None:

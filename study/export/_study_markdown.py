@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 
 def _row(label, stats, paper=None):
     cells = (
@@ -204,3 +206,24 @@ def _payload_lines(report: dict) -> list[str]:
         value = f"{row['compliance_rad_per_nm']:.3g}" if row else "–"
         lines.append(f"| {j} | {true} | {value} | {row['status'] if row else 'not fitted'} |")
     return lines
+
+
+def table1_csv(rows: list[dict]) -> str:
+    """Table 1 as CSV: one line per trial (targets in mm, and the payload if any has one)."""
+    payload = any("payload_kg" in r for r in rows)
+    lines = ["trial,point,target_x_mm,target_y_mm,target_z_mm,calibrated_mm,conventional_mm"]
+    lines[0] += ",payload_kg" if payload else ""
+    for r in rows:
+        cells = [str(r["trial"]), r["point"], *map(repr, r["target_mm"])]
+        cells += [repr(r["calibrated_mm"]), repr(r["conventional_mm"])]
+        lines.append(",".join(cells + ([repr(r["payload_kg"])] if payload else [])))
+    return "\n".join(lines) + "\n"
+
+
+def write_study_pages(folder: Path, report: dict) -> None:
+    """``report.md`` and the self-contained ``report.html`` of a study folder."""
+    from ._html import write_report_html
+
+    text = study_markdown(report)
+    (folder / "report.md").write_text(text, encoding="utf-8")
+    write_report_html(folder, f"Study {report['name']}", text)

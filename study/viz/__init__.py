@@ -1,32 +1,70 @@
 """Figures: matplotlib plots and the meshcat scene."""
 
-from ._demo import DEMO_Q_A, DEMO_Q_B, DEMO_TARGETS_M, demo_scene
-from ._framing import CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG, CAMERA_FOV_DEG
-from ._inputs import SceneFrame, SceneRobot, compensated_posture
-from ._legend import (
-    AXIS_COLORS,
-    ELLIPSOID_COLOR,
-    ERROR_COLOR,
-    GRID_CELL_M,
-    POINT_COLOR,
-    POSTURE_COLORS,
-    POSTURE_OPACITY,
-    TARGET_COLOR,
-)
-from ._meshes import CREASE_DEG, crease_normals
-from ._page import external_urls
+from typing import TYPE_CHECKING
+
+from ._calibration_plots import error_map_plot, errors_plot, parameters_plot
+from ._figure import new_figure
 from ._plan_plot import plan_plot
 from ._plots import (
-    convergence_plot,
     offsets_plot,
     sweep_plot,
     trials_plot,
     vision_plot,
     workspace_plot,
 )
-from ._scene import HALO_M, write_scene
-from ._screenshot import CHROMIUM_FLAGS, find_chromium, screenshot
-from ._study import calibration_figures, study_figures, study_scene
+from ._study import calibration_figures, convergence_plot, study_figures, study_scene
+
+if TYPE_CHECKING:
+    from ._demo import DEMO_Q_A, DEMO_Q_B, DEMO_TARGETS_M, demo_scene
+    from ._framing import CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG, CAMERA_FOV_DEG
+    from ._inputs import SceneFrame, SceneRobot, compensated_posture
+    from ._legend import (
+        AXIS_COLORS,
+        ELLIPSOID_COLOR,
+        ERROR_COLOR,
+        GRID_CELL_M,
+        POINT_COLOR,
+        POSTURE_COLORS,
+        POSTURE_OPACITY,
+        TARGET_COLOR,
+    )
+    from ._meshes import CREASE_DEG, crease_normals
+    from ._page import external_urls
+    from ._scene import HALO_M, write_scene
+    from ._screenshot import CHROMIUM_FLAGS, find_chromium, screenshot
+
+#: The scene's names, by module: imported on first use, since meshcat (imported by the
+#: scene modules) takes 0.2 s and a calibration's plots need none of it.
+_SCENE = {
+    "_demo": ("DEMO_Q_A", "DEMO_Q_B", "DEMO_TARGETS_M", "demo_scene"),
+    "_framing": ("CAMERA_AZIMUTH_DEG", "CAMERA_ELEVATION_DEG", "CAMERA_FOV_DEG"),
+    "_inputs": ("SceneFrame", "SceneRobot", "compensated_posture"),
+    "_legend": (
+        "AXIS_COLORS",
+        "ELLIPSOID_COLOR",
+        "ERROR_COLOR",
+        "GRID_CELL_M",
+        "POINT_COLOR",
+        "POSTURE_COLORS",
+        "POSTURE_OPACITY",
+        "TARGET_COLOR",
+    ),
+    "_meshes": ("CREASE_DEG", "crease_normals"),
+    "_page": ("external_urls",),
+    "_scene": ("HALO_M", "write_scene"),
+    "_screenshot": ("CHROMIUM_FLAGS", "find_chromium", "screenshot"),
+}
+
+
+def __getattr__(name: str):
+    """A scene name, its module imported now (see ``_SCENE``)."""
+    import importlib
+
+    for module, names in _SCENE.items():
+        if name in names:
+            return getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "plan_plot",
@@ -52,6 +90,10 @@ __all__ = [
     "calibration_figures",
     "compensated_posture",
     "convergence_plot",
+    "error_map_plot",
+    "errors_plot",
+    "new_figure",
+    "parameters_plot",
     "crease_normals",
     "demo_scene",
     "external_urls",

@@ -13,31 +13,24 @@ import numpy as np
 
 from study.export import save_figure
 
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from ._figure import AFTER_COLOR, BEFORE_COLOR, new_figure
 
 
 def trials_plot(report: dict, path: Path) -> None:
     """Per-trial deviations at each target, calibrated against conventional."""
-    plt = _pyplot()
     rows = report["table1"]
     labels = [f"{r['point']}{r['trial']}" for r in rows]
     x = np.arange(len(rows))
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, axes = new_figure(7.0, 3.9, margins_in=(0.7, 0.45, 0.15, 0.75))
+    ax = axes[0][0]
     ax.bar(
         x - 0.2,
         [r["conventional_mm"] for r in rows],
         0.4,
         label="conventional (nominal model)",
-        color="#d08030",
+        color=BEFORE_COLOR,
     )
-    ax.bar(x + 0.2, [r["calibrated_mm"] for r in rows], 0.4, label="calibrated", color="#3070e0")
+    ax.bar(x + 0.2, [r["calibrated_mm"] for r in rows], 0.4, label="calibrated", color=AFTER_COLOR)
     ax.axhline(
         report["paper"]["calibrated"]["mean_mm"],
         color="grey",
@@ -46,53 +39,29 @@ def trials_plot(report: dict, path: Path) -> None:
         label="paper, calibrated mean",
     )
     ax.set_xticks(x, labels)
-    ax.set(ylabel="position deviation, mm", title="Table 1: deviation per trial")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.set(ylabel="position deviation, mm")
+    ax.set_title("Table 1: deviation per trial", loc="left", fontsize=10, pad=22)
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, fontsize=8, frameon=False)
     save_figure(fig, path)
-    plt.close(fig)
 
 
 def workspace_plot(before_mm: np.ndarray, after_mm: np.ndarray, path: Path) -> None:
     """Distribution of the position error over random configurations, before and after."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
-    axes[0].hist(before_mm, bins=40, color="#d08030")
+    fig, grid = new_figure(8.0, 3.6, 1, 2, margins_in=(0.75, 0.55, 0.2, 0.65))
+    axes = grid[0]
+    axes[0].hist(before_mm, bins=40, color=BEFORE_COLOR)
     axes[0].set(title="nominal model", xlabel="position error, mm", ylabel="configurations")
-    axes[1].hist(after_mm * 1e3, bins=40, color="#3070e0")
+    axes[1].hist(after_mm * 1e3, bins=40, color=AFTER_COLOR)
     axes[1].set(title="calibrated model", xlabel="position error, µm")
     fig.suptitle(f"Error over {len(before_mm)} random configurations (noise free)")
-    fig.tight_layout()
     save_figure(fig, path)
-    plt.close(fig)
-
-
-def offsets_plot(result: CalibrationResult, x_reference: np.ndarray, path: Path) -> None:
-    """Recovered parameters against those of a noise-free many-pose fit, identifiable subspace."""
-    plt = _pyplot()
-    index = np.flatnonzero(result.identified)
-    milli = 1e3  # m -> mm and rad -> mrad alike
-    fig, ax = plt.subplots(figsize=(4.6, 4.2))
-    truth, found = x_reference[index] * milli, result.x[index] * milli
-    ax.errorbar(
-        truth, found, yerr=np.nan_to_num(result.std[index]) * milli, fmt="o", ms=4, capsize=2
-    )
-    limit = max(np.max(np.abs(truth)), np.max(np.abs(found)), 1e-6) * 1.1
-    ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
-    ax.set(
-        xlabel="true (noise-free fit), mm or mrad",
-        ylabel="recovered, mm or mrad",
-        title=f"{len(index)} identifiable parameters ({result.model.kind})",
-    )
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
 
 
 def vision_plot(vision: dict, path: Path, magnify: float = 100.0) -> None:
     """Pick errors over the conveyor plane, conventional and calibrated, as magnified arrows."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.8), sharey=True)
+    fig, grid = new_figure(8.0, 3.8, 1, 2, margins_in=(0.7, 0.5, 1.2, 0.6), gap_in=(0.3, 0.5))
+    axes = grid[0]
+    axes[1].sharey(axes[0])
     picks = {k: vision["_picks"][k] for k in ("conventional", "calibrated")}
     errors = {
         k: np.linalg.norm(np.asarray(p["reached_m"]) - np.asarray(p["objects_m"]), axis=1) * 1e3
@@ -117,62 +86,79 @@ def vision_plot(vision: dict, path: Path, magnify: float = 100.0) -> None:
         )
         ax.scatter(objects[:, 0], objects[:, 1], s=6, color="black")
         ax.set(title=f"{key}: mean {errors[key].mean():.3f} mm", xlabel="x, m", aspect="equal")
-    fig.colorbar(art, ax=axes, label="pick error, mm")
+    fig.colorbar(art, cax=fig.add_axes((1 - 1.0 / 8.0, 0.5 / 3.8, 0.15 / 8.0, 1 - 1.1 / 3.8)),
+                 label="pick error, mm")  # fmt: skip
     axes[0].set_ylabel("y, m")
     fig.suptitle(f"Pick loop errors on the conveyor plane (arrows ×{magnify:g})")
     save_figure(fig, path)
-    plt.close(fig)
 
 
-def convergence_plot(result: CalibrationResult, path: Path) -> None:
-    import matplotlib
+def offsets_plot(result: CalibrationResult, x_reference: np.ndarray, path: Path) -> None:
+    """Recovered parameters against a noise-free many-pose fit, one panel per unit."""
+    from ._calibration_plots import SHOWN_UNITS
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    log = result.ga.logbook
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    ax.semilogy(log.select("gen"), log.select("min"), label="best")
-    ax.semilogy(log.select("gen"), log.select("median"), label="median", alpha=0.7)
-    unit = "RMS position error, mm" if result.settings.fitness == "absolute" else "eq. 6 fitness"
-    ax.set(xlabel="generation", ylabel=unit, title="GA convergence")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
+    index = np.flatnonzero(result.identified)
+    units = np.array(result.model.units)[index]
+    kinds = [u for u in SHOWN_UNITS if u in set(units)] + sorted(set(units) - set(SHOWN_UNITS))
+    fig, grid = new_figure(3.9 * len(kinds) + 0.2, 4.2, 1, len(kinds), gap_in=(0.9, 0.5))
+    for ax, unit in zip(grid[0], kinds, strict=True):
+        factor, shown = SHOWN_UNITS.get(unit, (1.0, unit))
+        mine = index[units == unit]
+        truth, found = x_reference[mine] * factor, result.x[mine] * factor
+        ax.errorbar(truth, found, yerr=np.nan_to_num(result.std[mine]) * factor, fmt="o", ms=4,
+                    capsize=2, color=AFTER_COLOR)  # fmt: skip
+        limit = max(np.max(np.abs(truth)), np.max(np.abs(found)), 1e-9) * 1.1
+        ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
+        ax.set(xlabel=f"true (noise-free fit), {shown}", ylabel=f"recovered ± 1σ, {shown}",
+               title=f"{len(mine)} in {shown}")  # fmt: skip
+    fig.suptitle(f"{len(index)} identifiable parameters ({result.model.kind})", fontsize=10)
     save_figure(fig, path)
-    plt.close(fig)
+
+
+def _swept(configs: list) -> dict[str, list]:
+    """The config keys (``section.key``) whose values differ across ``configs``, with them."""
+    flat = []
+    for config in configs:
+        row = {}
+        for section, values in config.to_dict().items():
+            if isinstance(values, dict):
+                row.update({f"{section}.{k}": v for k, v in values.items()})
+            else:
+                row[section] = values
+        flat.append(row)
+    keys = [k for k in flat[0] if len({repr(r.get(k)) for r in flat}) > 1]
+    return {k: [r.get(k) for r in flat] for k in keys}
 
 
 def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
-    """Accuracy against number of poses and against noise, one line per method.
+    """Calibrated (solid) and nominal (dashed) mean deviation against each swept key.
 
-    Pass it as ``sweep_figure`` to :func:`study.experiment.run_sweep`.
+    One panel per swept key, its values on the x axis (in order; text values as
+    categories), one line per combination of the other swept keys. Pass it as
+    ``sweep_figure`` to :func:`study.experiment.run_sweep`.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
-    for ax, (key, label) in zip(axes, (("poses", "poses"), ("noise_mm", "noise, mm")), strict=True):
-        by_method: dict[str, list] = {}
-        for config, report in zip(configs, reports, strict=True):
-            method = f"{config.calibration.model}/{config.calibration.method}"
-            by_method.setdefault(method, []).append(
-                (getattr(config.device, key), report["summary"]["calibrated"]["mean_mm"])
-            )
-        for method, points in sorted(by_method.items()):
-            points.sort()
-            xs = sorted({p[0] for p in points})
-            ys = [
-                sum(v for x2, v in points if x2 == x) / sum(1 for x2, _ in points if x2 == x)
-                for x in xs
-            ]
-            ax.plot(xs, ys, "o-", label=method)
-        ax.set(
-            xlabel=label, ylabel="calibrated mean deviation, mm", title=f"accuracy against {label}"
-        )
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+    swept = _swept(configs) or {"run": list(range(len(configs)))}
+    fig, grid = new_figure(4.6 * len(swept) + 0.2, 4.0, 1, len(swept),
+                           margins_in=(0.75, 0.55, 0.2, 0.9), gap_in=(0.8, 0.5))  # fmt: skip
+    for ax, (key, values) in zip(grid[0], swept.items(), strict=True):
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        order = sorted({repr(v): v for v in values}.values(), key=lambda v: v if numeric else str(v))
+        position = {repr(v): (float(v) if numeric else i) for i, v in enumerate(order)}
+        lines: dict[str, list] = {}
+        for i, report in enumerate(reports):
+            others = ", ".join(f"{k}={v[i]}" for k, v in swept.items() if k != key)
+            lines.setdefault(others, []).append((position[repr(values[i])], report["summary"]))
+        for n, (others, points) in enumerate(sorted(lines.items())):
+            points.sort(key=lambda p: p[0])
+            xs = [p[0] for p in points]
+            color = f"C{n % 10}"
+            ax.plot(xs, [p[1]["calibrated"]["mean_mm"] for p in points], "o-", color=color,
+                    label=f"calibrated {others}".strip())  # fmt: skip
+            ax.plot(xs, [p[1]["conventional"]["mean_mm"] for p in points], "s--", color=color,
+                    label=f"nominal {others}".strip(), alpha=0.6)  # fmt: skip
+        if not numeric:
+            ax.set_xticks(list(position.values()), [str(v) for v in order])
+        ax.set_yscale("log")
+        ax.set(xlabel=key, ylabel="mean deviation at the targets, mm")
+        ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=7, frameon=False)
     save_figure(fig, path)
-    plt.close(fig)

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._plots import convergence_plot, offsets_plot, trials_plot, vision_plot, workspace_plot
+from ._calibration_plots import convergence_plot, error_map_plot, errors_plot, parameters_plot
+from ._plots import offsets_plot, trials_plot, vision_plot, workspace_plot
 
 #: The calibrated model's 95% ellipsoids are some 0.02 mm across: drawn x1000 (2 cm).
 ELLIPSOID_MAGNIFY = 1000.0
@@ -63,9 +64,27 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
     )
 
 
-def calibration_figures(folder: Path, result: CalibrationResult) -> None:
-    """The figures of a calibration folder: the GA's convergence, when a GA ran."""
-    if result.ga is not None:
+def calibration_figures(folder: Path, result: CalibrationResult, measurements) -> None:
+    """The figures of a calibration folder (names in :data:`study.export.CALIBRATION_FIGURES`).
+
+    ``errors.png`` (|error| per pose before and after, held-out rows marked, and the
+    spread against the noise), ``error_map.png`` (where the measured points are, by
+    error), ``parameters.png`` (the fit with σ) and ``convergence.png`` (every stage).
+    """
+    from study.calibration import model_inputs
+
+    model = result.model
+    poses = model_inputs(model, measurements)
+    measured = measurements.positions_m
+    before = measured - model.positions(poses, np.zeros(model.n))
+    after = measured - model.positions(poses, result.x)
+    holdout = np.zeros(len(measured), bool)
+    holdout[result.holdout_index] = True
+    errors_plot(before, after, holdout, result.noise_mm, folder / "errors.png")
+    error_map_plot(measured, after, holdout, folder / "error_map.png")
+    title = f"{model.describe().get('subset', model.kind)}: {int(result.identified.sum())} of {model.n} fitted"
+    parameters_plot(result.parameters(), title, folder / "parameters.png")
+    if result.ga is not None or (result.lm or {}).get("trace"):
         convergence_plot(result, folder / "convergence.png")
 
 
@@ -75,8 +94,9 @@ def study_figures(folder: Path, report: dict, artefacts: dict, study: Study) -> 
     Pass it as ``figures`` to :func:`study.experiment.run_study` or ``run_sweep``.
     """
     result = artefacts["result"]
-    calibration_figures(folder / "calibration", result)
-    calibration_figures(folder, result)
+    calibration_figures(folder / "calibration", result, artefacts["measured"])
+    if result.ga is not None or (result.lm or {}).get("trace"):
+        convergence_plot(result, folder / "convergence.png")
     trials_plot(report, folder / "trials.png")
     workspace_plot(artefacts["before"], artefacts["after"], folder / "workspace.png")
     offsets_plot(result, artefacts["x_reference"], folder / "offsets.png")

@@ -1,0 +1,59 @@
+"""Figures through matplotlib's object API: a ``Figure`` on the Agg canvas, fixed margins.
+
+No ``pyplot`` (its import and state machine cost a third of a second) and no tight
+layout (it measures every label's extent, 0.4 s on a small figure): each plot says its
+margins in inches, so that the layout costs nothing and does not move from run to run.
+matplotlib itself is imported on the first figure drawn, never on importing ``study``.
+
+Example:
+    >>> figure, axes = new_figure(4.0, 3.0)
+    >>> axes[0][0].plot([0, 1], [1, 2])[0].get_xydata().shape
+    (2, 2)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: Colours of the nominal model (before) and the calibrated one (after), in every plot.
+BEFORE_COLOR = "#d08030"
+AFTER_COLOR = "#3070e0"
+#: Margins of a figure, inches: left, bottom, right, top.
+MARGINS_IN = (0.8, 0.55, 0.2, 0.4)
+
+
+def new_figure(
+    width_in: float,
+    height_in: float,
+    rows: int = 1,
+    columns: int = 1,
+    margins_in: tuple[float, float, float, float] = MARGINS_IN,
+    gap_in: tuple[float, float] = (0.8, 0.6),
+) -> tuple[Any, Any]:
+    """A figure with a grid of axes and fixed margins: ``(figure, axes[rows][columns])``.
+
+    Args:
+        width_in, height_in: the figure's size, inches.
+        rows, columns: the grid of axes.
+        margins_in: left, bottom, right and top margins, inches (room for the labels).
+        gap_in: the horizontal and vertical gaps between axes, inches.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width_in, height_in))
+    FigureCanvasAgg(figure)
+    left, bottom, right, top = margins_in
+    inner_w = width_in - left - right
+    inner_h = height_in - bottom - top
+    axes_w = (inner_w - gap_in[0] * (columns - 1)) / columns
+    axes_h = (inner_h - gap_in[1] * (rows - 1)) / rows
+    figure.subplots_adjust(
+        left=left / width_in,
+        right=1 - right / width_in,
+        bottom=bottom / height_in,
+        top=1 - top / height_in,
+        wspace=gap_in[0] / axes_w if columns > 1 else 0.0,
+        hspace=gap_in[1] / axes_h if rows > 1 else 0.0,
+    )
+    return figure, figure.subplots(rows, columns, squeeze=False)
