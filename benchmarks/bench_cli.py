@@ -14,11 +14,16 @@ interleaved with its baseline; the table gives the best and the median wall time
   Pinocchio FK in a Python loop, a finite-difference Jacobian,
   ``scipy.optimize.least_squares`` over all 24 offsets; on 50 and 5 000 poses.
 * ``study run configs/paper.toml`` (target <= 30 s).
+* The default ``study calibrate`` (ga+lm, its figures and report.html) on 50 poses of
+  ``study simulate --truth factory-like:seed=1 --poses 50 --noise-mm 0.02 --seed 1``
+  (target <= 1.0 s), beside the same command in ``--baseline CHECKOUT`` (another
+  checkout, e.g. the main branch's, run with that folder as its working directory).
+  ``--default-only`` runs this case alone.
 
 The measurements are ``study simulate --truth offsets --noise-mm 0.02 --seed SEED``.
 
 Usage:
-    python benchmarks/bench_cli.py [--seed 0] [--repeats 3]
+    python benchmarks/bench_cli.py [--seed 0] [--repeats 3] [--baseline /work/main] [--default-only]
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ TARGET_GA_LM_S = 1.5
 TARGET_SPEEDUP = 5.0
 TARGET_RUN_S = 30.0
 TARGET_GA_LM_MM = 0.03
+TARGET_DEFAULT_S = 1.0
 
 REFERENCE = ROOT / "benchmarks" / "reference_calibration.py"
 
@@ -86,7 +92,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--skip-run", action="store_true", help="leave out study run")
+    parser.add_argument("--baseline", type=Path, help="a checkout to time the default case in")
+    parser.add_argument("--default-only", action="store_true", help="only the default case")
     args = parser.parse_args(argv)
+    if args.default_only:
+        default_case(args.repeats, args.baseline)
+        return
 
     blas = {k: v for k, v in os.environ.items() if k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
     print(
@@ -246,6 +257,25 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\n{'figure':<42} {'measured':<46} {'target':<22} met")
     for name, value, target, met in rows:
         print(f"{name:<42} {value:<46} {target:<22} {'yes' if met else 'NO'}")
+
+
+def default_case(repeats: int, baseline: Path | None) -> None:
+    """The default ``study calibrate`` on 50 factory-like poses, beside ``baseline``'s."""
+    with tempfile.TemporaryDirectory(prefix="bench-default-") as tmp:
+        m = Path(tmp) / "m.csv"
+        run(study("simulate", "--truth", "factory-like:seed=1", "--poses", "50",
+                  "--noise-mm", "0.02", "--seed", "1", "--out", str(m)), ROOT)  # fmt: skip
+        checkouts = {"this checkout": ROOT, **({"baseline": baseline} if baseline else {})}
+        times: dict[str, list[float]] = {name: [] for name in checkouts}
+        for _ in range(repeats):
+            for name, where in checkouts.items():
+                out = Path(tmp) / f"cal-{name.replace(' ', '_')}"
+                command = study("calibrate", "--measurements", str(m), "--out", str(out), "--force")
+                times[name].append(run(command, where)[0])
+        print(f"\n{'study calibrate (default), 50 poses':<40} {'wall time':<34} target")
+        for name, values in times.items():
+            print(f"{name + ' (' + str(checkouts[name]) + ')':<40} {summary(values):<34} "
+                  f"<= {TARGET_DEFAULT_S} s: {'yes' if min(values) <= TARGET_DEFAULT_S else 'NO'}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -179,7 +179,8 @@ def _lm_refined(
             record = {
                 **(again.record or {}),
                 "added_at_fit": [fit_model.names[i] for i in added],
-                "trace": (stage.record or {}).get("trace", []) + (again.record or {}).get("trace", []),
+                "trace": (stage.record or {}).get("trace", [])
+                + (again.record or {}).get("trace", []),
             }
             return again._replace(record=record), refined
     return stage, report

@@ -1,4 +1,4 @@
-"""``report.html``: a folder's report.md as one self-contained page a user can send.
+r"""``report.html``: a folder's report.md as one self-contained page a user can send.
 
 The markdown the reports are written in (headings, paragraphs, lists, tables, images,
 ``code``, *emphasis*) becomes HTML; each image is embedded as a base64 PNG (``data:``
@@ -6,7 +6,7 @@ URL), so the page needs no other file and no network. The 3-D scene, when the fo
 one, is linked relatively (``scene.html``): it is a page of its own.
 
 Example:
-    >>> page = html_page("T", "# Title\\n\\n| a | b |\\n|---|---|\\n| 1 | *2* |\\n", Path("."))
+    >>> page = html_page("T", "# Title\n\n| a | b |\n|---|---|\n| 1 | *2* |\n", Path("."))
     >>> "<td>1</td><td><em>2</em></td>" in page
     True
 """

@@ -263,7 +263,13 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
 def _parameter_lines(parameters: list) -> list[str]:
     """The fitted parameters with their σ, in mm, mrad or as fitted."""
     shown = {"m": (1e3, "mm"), "rad": (1e3, "mrad")}
-    lines = ["", "## Parameters", "", "| name | value | σ | unit | fitted |", "|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Parameters",
+        "",
+        "| name | value | σ | unit | fitted |",
+        "|---|---|---|---|---|",
+    ]
     for p in parameters:
         factor, unit = shown.get(p["unit"], (1.0, p["unit"]))
         std = "–" if p["std"] is None else f"{p['std'] * factor:.4g}"

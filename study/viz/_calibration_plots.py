@@ -38,7 +38,8 @@ def errors_plot(
     """|error| per pose before and after (held-out rows marked), and after's spread.
 
     Args:
-        before_m, after_m: shape (N, 3), measured minus predicted, nominal and calibrated, m.
+        before_m: shape (N, 3), measured minus predicted by the nominal model, m.
+        after_m: shape (N, 3), likewise by the calibrated model, m.
         holdout: shape (N,) bool, the rows held out of the fit.
         noise_mm: the estimated noise sigma per axis, mm (NaN: no noise curve).
         path: the PNG to write.
@@ -77,7 +78,9 @@ def errors_plot(
     save_figure(figure, path)
 
 
-def error_map_plot(points_m: np.ndarray, after_m: np.ndarray, holdout: np.ndarray, path: Path) -> None:
+def error_map_plot(
+    points_m: np.ndarray, after_m: np.ndarray, holdout: np.ndarray, path: Path
+) -> None:
     """The measured points seen from above (x-y) and from the side (x-z), coloured by |error| after.
 
     Args:
@@ -91,12 +94,20 @@ def error_map_plot(points_m: np.ndarray, after_m: np.ndarray, holdout: np.ndarra
     top = max(float(error.max(initial=0.0)), 1e-9)
     art = None
     for ax, (j, name) in zip(axes[0], ((1, "y"), (2, "z")), strict=True):
-        art = ax.scatter(points_m[:, 0], points_m[:, j], c=error, s=22, cmap="viridis", vmin=0, vmax=top)
+        art = ax.scatter(
+            points_m[:, 0], points_m[:, j], c=error, s=22, cmap="viridis", vmin=0, vmax=top
+        )
         if holdout.any():
-            ax.scatter(points_m[holdout, 0], points_m[holdout, j], s=60, label="held out", **HOLDOUT_MARKER)
+            ax.scatter(
+                points_m[holdout, 0], points_m[holdout, j], s=60, label="held out", **HOLDOUT_MARKER
+            )
             ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8, frameon=False)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set(xlabel="x, m", ylabel=f"{name}, m", title=f"{'top' if j == 1 else 'side'} view (x-{name})")
+        ax.set(
+            xlabel="x, m",
+            ylabel=f"{name}, m",
+            title=f"{'top' if j == 1 else 'side'} view (x-{name})",
+        )
         ax.grid(True, alpha=0.3)
     bar_axes = figure.add_axes((1 - 1.05 / 10.0, 0.55 / 4.4, 0.15 / 10.0, 1 - 1.0 / 4.4))
     figure.colorbar(art, cax=bar_axes, label="|measured − predicted| after, mm")
@@ -111,7 +122,10 @@ def parameters_plot(parameters: list[dict], title: str, path: Path) -> None:
         title: said above the panels.
         path: the PNG to write.
     """
-    units = sorted({p["unit"] for p in parameters}, key=lambda u: list(SHOWN_UNITS).index(u) if u in SHOWN_UNITS else 9)
+    units = sorted(
+        {p["unit"] for p in parameters},
+        key=lambda u: list(SHOWN_UNITS).index(u) if u in SHOWN_UNITS else 9,
+    )
     groups = [[p for p in parameters if p["unit"] == u] for u in units]
     height = 1.35 + 0.17 * max(len(g) for g in groups)
     figure, axes = new_figure(3.6 * len(units) + 0.3, height, 1, len(units),
@@ -159,7 +173,9 @@ def convergence_plot(result, path: Path) -> None:
     for n, stage in enumerate(trace):
         rms = stage["rms_mm"]
         xs = step + np.arange(len(rms))
-        label = stage["stage"] + (f" from {result.lm['start']}" if n == 0 and "start" in result.lm else "")
+        label = stage["stage"] + (
+            f" from {result.lm['start']}" if n == 0 and "start" in result.lm else ""
+        )
         ax.plot(xs, rms, "o-", ms=3, color=f"C{n % 10}", label=f"{label} ({len(rms) - 1} steps)")
         ax.axvline(step - 0.5, color="grey", lw=0.6, ls=":")
         step += len(rms)

@@ -33,8 +33,10 @@ def new_figure(
     """A figure with a grid of axes and fixed margins: ``(figure, axes[rows][columns])``.
 
     Args:
-        width_in, height_in: the figure's size, inches.
-        rows, columns: the grid of axes.
+        width_in: the figure's width, inches.
+        height_in: its height, inches.
+        rows: rows of axes.
+        columns: columns of axes.
         margins_in: left, bottom, right and top margins, inches (room for the labels).
         gap_in: the horizontal and vertical gaps between axes, inches.
     """

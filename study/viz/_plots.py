@@ -142,7 +142,9 @@ def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
                            margins_in=(0.75, 0.55, 0.2, 0.9), gap_in=(0.8, 0.5))  # fmt: skip
     for ax, (key, values) in zip(grid[0], swept.items(), strict=True):
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
-        order = sorted({repr(v): v for v in values}.values(), key=lambda v: v if numeric else str(v))
+        order = sorted(
+            {repr(v): v for v in values}.values(), key=lambda v: v if numeric else str(v)
+        )
         position = {repr(v): (float(v) if numeric else i) for i, v in enumerate(order)}
         lines: dict[str, list] = {}
         for i, report in enumerate(reports):
