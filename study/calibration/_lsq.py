@@ -268,13 +268,5 @@ def least_squares(
         )
         if status:
             break
-    return LeastSquaresResult(
-        state.x,
-        state.cost,
-        state.r,
-        state.nfev,
-        njev,
-        status,
-        MESSAGES[status],
-        tuple(state.squares),
-    )
+    result = (state.x, state.cost, state.r, state.nfev, njev, status, MESSAGES[status])
+    return LeastSquaresResult(*result, tuple(state.squares))

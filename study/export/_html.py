@@ -126,3 +126,21 @@ def write_report_html(folder: Path, title: str, markdown_text: str) -> None:
 
     with output_file(folder / "report.html", force=True) as temporary:
         temporary.write_text(html_page(title, markdown_text, folder), encoding="utf-8")
+
+
+def parameter_lines(parameters: list) -> list[str]:
+    """The fitted parameters with their σ, in mm, mrad or as fitted."""
+    shown = {"m": (1e3, "mm"), "rad": (1e3, "mrad")}
+    lines = [
+        "",
+        "## Parameters",
+        "",
+        "| name | value | σ | unit | fitted |",
+        "|---|---|---|---|---|",
+    ]
+    for p in parameters:
+        factor, unit = shown.get(p["unit"], (1.0, p["unit"]))
+        std = "–" if p["std"] is None else f"{p['std'] * factor:.4g}"
+        fitted = "yes" if p["identified"] else "no (prior)"
+        lines.append(f"| {p['name']} | {p['value'] * factor:.4g} | {std} | {unit} | {fitted} |")
+    return lines

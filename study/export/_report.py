@@ -24,7 +24,7 @@ from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
 from ._covariance import write_covariance
-from ._html import CALIBRATION_FIGURES, write_report_html
+from ._html import CALIBRATION_FIGURES, parameter_lines, write_report_html
 from ._postures import write_training_postures
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
@@ -253,29 +253,11 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
         f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
         f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic).",
     ]
-    lines += _parameter_lines(parameters or [])
+    lines += parameter_lines(parameters or [])
     for name, caption in CALIBRATION_FIGURES:
         if name in figures:
             lines += ["", f"![{caption}]({name})"]
     return "\n".join(lines) + "\n"
-
-
-def _parameter_lines(parameters: list) -> list[str]:
-    """The fitted parameters with their σ, in mm, mrad or as fitted."""
-    shown = {"m": (1e3, "mm"), "rad": (1e3, "mrad")}
-    lines = [
-        "",
-        "## Parameters",
-        "",
-        "| name | value | σ | unit | fitted |",
-        "|---|---|---|---|---|",
-    ]
-    for p in parameters:
-        factor, unit = shown.get(p["unit"], (1.0, p["unit"]))
-        std = "–" if p["std"] is None else f"{p['std'] * factor:.4g}"
-        fitted = "yes" if p["identified"] else "no (prior)"
-        lines.append(f"| {p['name']} | {p['value'] * factor:.4g} | {std} | {unit} | {fitted} |")
-    return lines
 
 
 def write_calibration(
