@@ -327,13 +327,13 @@ def _compliant_wrapper(args: argparse.Namespace, robot):
     """
     if not args.compliance:
         return None
-    from study.kinematics import GravityModel
+    from study.kinematics import GravityModel, model_source
     from study.models import CompliantModel
 
     from ._parser import payload_com_m
 
     com = payload_com_m(args, robot)
-    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {robot.spec.urdf_path}")
+    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
     return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
 
 

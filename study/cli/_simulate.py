@@ -167,7 +167,7 @@ def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndar
 def run(args: argparse.Namespace) -> int:
     """Measure a true robot at feasible (or planned) poses with a noisy device; write the CSV atomically."""
     from study.export import output_file, write_measurements
-    from study.kinematics import load_robot
+    from study.kinematics import NO_COLLISION_MODEL, TableRobot, load_robot
     from study.measurements import Measurements
     from study.simulation import (
         SERIAL_DEFAULT_TRUTH,
@@ -215,4 +215,6 @@ def run(args: argparse.Namespace) -> int:
         + (f", payloads {args.payload_kg} kg" if payload is not None else "")
         + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
     )
+    if isinstance(robot, TableRobot):
+        print(f"  note: {NO_COLLISION_MODEL} (built from its D-H table); joint limits only")
     return 0

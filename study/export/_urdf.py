@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from study.kinematics import parse_urdf, resolve_mesh
+from study.kinematics import TableRobot, parse_urdf, resolve_mesh, table_urdf
 
 
 def _format(values) -> str:
@@ -32,7 +32,8 @@ def calibrated_urdf_text(
 ) -> str:
     """The robot's URDF with the joint origins of a calibrated Pinocchio model.
 
-    Joint names, order, links, base and tool frames are kept; mesh references become
+    Joint names, order, links, base and tool frames are kept (a robot built from a D-H
+    table gets a URDF of its model, links without geometry or mass); mesh references become
     absolute paths to the files they resolved to, so they keep resolving wherever the
     URDF is written.
 
@@ -47,7 +48,10 @@ def calibrated_urdf_text(
             compliance in a ``<study:compliance>`` element (see
             :mod:`study.export._compliance`); None writes none.
     """
-    root = parse_urdf(robot.spec.urdf_path)
+    if isinstance(robot, TableRobot):  # no URDF: one written from the D-H table's model
+        root = table_urdf(robot, robot.model)
+    else:
+        root = parse_urdf(robot.spec.urdf_path)
     joints = {j.get("name"): j for j in root.findall("joint")}
     parent_of = {
         j.find("child").get("link"): j for j in joints.values() if j.find("child") is not None

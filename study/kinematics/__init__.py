@@ -1,4 +1,4 @@
-"""Kinematics: the D-H chain written once, the compiled batch, the Pinocchio robot, URDF checks, UR files."""
+"""Kinematics: the D-H chain written once, the compiled batch, the Pinocchio robot (from a URDF or a D-H table), URDF checks, UR files."""
 
 from ._chain import (
     batched_tool_positions,
@@ -8,6 +8,7 @@ from ._chain import (
     frame_poses,
     link_transform,
 )
+from ._collision import collision_pairs, generated_pairs, pairs_rule, srdf_path
 from ._dh import KINDS, N_JOINTS, UNITS, DHOffsets, DHTable, parameter_is_angle, parameter_names
 from ._dhderive import (
     MAX_REACH_RATIO,
@@ -17,6 +18,15 @@ from ._dhderive import (
     dh_from_chain,
     dh_links,
     tool_in_base_from_dh,
+)
+from ._dhtable import (
+    CONVENTIONS,
+    TableRobot,
+    TableSpec,
+    model_source,
+    read_table_spec,
+    table_model,
+    table_urdf,
 )
 from ._fastfk import (
     BACKEND_ENV,
@@ -32,7 +42,7 @@ from ._fastfk import (
     default_kernel,
     find_compiler,
 )
-from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible, srdf_path
+from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible
 from ._gravity import (
     DEFLECTION_ITERATIONS,
     MIN_ARM_MASS_KG,
@@ -43,7 +53,7 @@ from ._gravity import (
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._serial import SerialRobot, SerialSpec, read_serial_spec
-from ._serial_feasible import SerialFeasibility, feasibility_checker
+from ._serial_feasible import NO_COLLISION_MODEL, SerialFeasibility, feasibility_checker
 from ._transforms import (
     CASADI,
     MATRIX,
@@ -73,6 +83,17 @@ from ._ur import (
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
 
 __all__ = [
+    "CONVENTIONS",
+    "NO_COLLISION_MODEL",
+    "TableRobot",
+    "TableSpec",
+    "collision_pairs",
+    "generated_pairs",
+    "pairs_rule",
+    "read_table_spec",
+    "table_model",
+    "table_urdf",
+    "model_source",
     "SerialRobot",
     "SerialFeasibility",
     "feasibility_checker",

@@ -39,8 +39,6 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import coal
 import numpy as np
@@ -48,6 +46,7 @@ import pinocchio as pin
 
 from study.errors import ConfigError, RobotError
 
+from ._collision import collision_pairs, pairs_rule
 from ._dh import N_JOINTS
 
 PLANE_MARGIN_M = 0.05
@@ -114,24 +113,6 @@ class FeasibilityReport:
         }
 
 
-def srdf_path(robot) -> Path:
-    """The SRDF beside the robot's URDF: ``../srdf/<name>.srdf`` (example-robot-data) or next to it.
-
-    Raises:
-        RobotError: when there is none (then self-collision cannot be checked).
-    """
-    urdf = Path(robot.spec.urdf_path)
-    names = [f"{robot.name}.srdf", f"{urdf.stem}.srdf"]
-    for folder in (urdf.parent.parent / "srdf", urdf.parent):
-        for name in names:
-            if (folder / name).is_file():
-                return (folder / name).resolve()
-    raise RobotError(
-        f"{urdf}: no SRDF (looked for {' or '.join(names)} in ../srdf and beside it): "
-        "the pairs of links that always touch cannot be told from collisions"
-    )
-
-
 def _joint_axis(joint) -> np.ndarray:
     """The unit axis (3,) of a revolute joint, in its own frame."""
     name = joint.shortname()
@@ -149,25 +130,6 @@ def _transform(placement: pin.SE3) -> coal.Transform3s:
 def _box_placement(box: Box, base_in_world: np.ndarray) -> pin.SE3:
     center = base_in_world[:3, :3] @ np.asarray(box.center_m, float) + base_in_world[:3, 3]
     return pin.SE3(base_in_world[:3, :3].copy(), center)
-
-
-def collision_model(robot: Any, srdf: Any) -> pin.GeometryModel:
-    """The robot's collision meshes on its (reduced) model: every pair but the SRDF's (None: all).
-
-    Raises:
-        RobotError: the URDF's collision model cannot be built.
-    """
-    dirs = [str(p) for p in robot.spec.package_dirs]
-    try:
-        geom = pin.buildGeomFromUrdf(
-            robot.model, str(robot.spec.urdf_path), pin.COLLISION, package_dirs=dirs
-        )
-    except (RuntimeError, ValueError) as error:
-        raise RobotError(f"{robot.spec.urdf_path}: no collision model: {error}") from None
-    geom.addAllCollisionPairs()
-    if srdf is not None:
-        pin.removeCollisionPairs(robot.model, geom, str(srdf))
-    return geom
 
 
 class FeasibilityChecker:
@@ -204,7 +166,7 @@ class FeasibilityChecker:
         model = robot.model
         self.lower_rad = np.maximum(robot.lower_rad, model.lowerPositionLimit)
         self.upper_rad = np.minimum(robot.upper_rad, model.upperPositionLimit)
-        geom = collision_model(robot, srdf_path(robot))
+        geom, self.srdf = collision_pairs(robot)
         self.geometry, self.geometry_data = geom, geom.createData()
         self.data = model.createData()
         self.links = [
@@ -227,8 +189,8 @@ class FeasibilityChecker:
     def description(self) -> str:
         """The tests made, in words (for ``plan.json``)."""
         out = (
-            f"joint limits; self-collision (coal, pairs of {srdf_path(self.robot).name} "
-            f"disabled); {self.plane_margin_m * 100:g} cm above the mounting plane"
+            f"joint limits; self-collision (coal, {pairs_rule(self.srdf)}); "
+            f"{self.plane_margin_m * 100:g} cm above the mounting plane"
         )
         if self.obstacle is not None:
             out += "; the obstacle box"

@@ -354,12 +354,17 @@ def load_robot(name_or_path: str | Path = "ur5") -> Robot:
     spec_path = _resolve_spec_path(name_or_path).resolve()
     key = str(spec_path)
     if key not in _CACHE:
+        from ._dhtable import TableRobot, is_table_description, read_table_spec
         from ._serial import SerialRobot, is_serial_description, read_serial_spec
 
         if is_serial_description(spec_path):  # a [chain] table: any serial arm (no D-H)
             raw = tomllib.loads(spec_path.read_text(encoding="utf-8"))
             spec = read_serial_spec(spec_path, raw, _urdf_location, _payload_com(raw, spec_path))
             _CACHE[key] = SerialRobot(spec)  # type: ignore[assignment]
+        elif is_table_description(raw := tomllib.loads(spec_path.read_text(encoding="utf-8"))):
+            # a [dh_table]: the model built from the table, no URDF
+            table = read_table_spec(spec_path, raw, _payload_com(raw, spec_path))
+            _CACHE[key] = TableRobot(table)  # type: ignore[assignment]
         else:
             _CACHE[key] = Robot(read_spec(spec_path))
     return _CACHE[key]

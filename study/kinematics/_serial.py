@@ -79,7 +79,7 @@ class SerialSpec:
     payload_com_in_tool_m: np.ndarray | None = None
 
 
-def _limits(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+def limits_table(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
     limits = raw.get("limits")
     if limits is None:
         return None, None
@@ -124,7 +124,7 @@ def read_serial_spec(
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in locked.values()
     ):
         raise ConfigError(f"{where} [chain]: key 'locked' must be a table of joint = value")
-    lower, upper = _limits(raw, where, len(joints))
+    lower, upper = limits_table(raw, where, len(joints))
     urdf_path, package_dirs = locate(raw["urdf"], path)
     return SerialSpec(
         raw["name"],
@@ -243,8 +243,7 @@ class SerialRobot:
 
     def __init__(self, spec: SerialSpec):
         self.spec, self.name = spec, spec.name
-        check_urdf(spec.urdf_path, spec.package_dirs)
-        model = self.model = _reduced_model(spec)
+        model = self.model = self._build_model()
         where = str(spec.source)
         if tuple(model.names[1:]) != spec.joints or any(
             model.parents[i] != i - 1 for i in range(1, model.njoints)
@@ -277,6 +276,11 @@ class SerialRobot:
         self.tool_in_flange = align[-1].T @ model.frames[self.tool_frame_id].placement.homogeneous
         self.lower_rad = np.array(model.lowerPositionLimit) if spec.lower is None else spec.lower
         self.upper_rad = np.array(model.upperPositionLimit) if spec.upper is None else spec.upper
+
+    def _build_model(self) -> pin.Model:
+        """The chain's Pinocchio model: the URDF's, every other joint locked."""
+        check_urdf(self.spec.urdf_path, self.spec.package_dirs)
+        return _reduced_model(self.spec)
 
     @cached_property
     def nominal_links(self) -> list[np.ndarray]:

@@ -11,7 +11,9 @@ A configuration q (n,) of a :class:`~study.kinematics.SerialRobot` is feasible w
 Without an SRDF (example-robot-data's ``tiago_no_hand`` has none) the disabled pairs are
 made as MoveIt's setup assistant makes them: the links of one joint or of adjacent joints
 (they touch by construction) and the pairs in contact at the neutral configuration (the
-URDF's resting pose: a column that the torso lift slides in). On the TIAGo that leaves
+URDF's resting pose: a column that the torso lift slides in). A robot built from its
+D-H table (:class:`~study.kinematics.TableRobot`) has no collision model: only the joint
+limits are tested, and the description says so. On the TIAGo that leaves
 172 of 246 pairs, and about 9 % of uniform draws in the joint limits put the hand into
 the torso or the base; :attr:`SerialFeasibility.description` says which rule was used. The 6R checks of
 :class:`~study.kinematics.FeasibilityChecker` that assume a UR's geometry (the mounting
@@ -32,9 +34,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from study.errors import ConfigError, RobotError
+from study.errors import ConfigError
 
-from ._feasible import FeasibilityChecker, collision_model, srdf_path
+from ._collision import collision_pairs
+from ._dhtable import TableRobot
+from ._feasible import FeasibilityChecker
+
+#: What the reports say where a robot has no collision model.
+NO_COLLISION_MODEL = "self-collision not checked: the robot has no collision model"
 
 
 class SerialFeasibility:
@@ -52,23 +59,27 @@ class SerialFeasibility:
         model = robot.model
         self.lower_rad = np.maximum(robot.lower_rad, model.lowerPositionLimit)
         self.upper_rad = np.minimum(robot.upper_rad, model.upperPositionLimit)
-        try:
-            srdf = srdf_path(robot)
-        except RobotError:
-            srdf = None
-        self.srdf = srdf
-        geom = collision_model(robot, srdf) if srdf is not None else generated_pairs(robot)
-        self.geometry, self.geometry_data = geom, geom.createData()
         self.data = model.createData()
+        self.srdf = None
+        self.geometry: pin.GeometryModel | None = None
+        if isinstance(robot, TableRobot):  # built from a D-H table: no meshes to collide
+            return
+        geom, self.srdf = collision_pairs(robot)
+        self.geometry, self.geometry_data = geom, geom.createData()
 
     @property
     def self_collision(self) -> bool:
-        """Whether self-collision is tested (always: from the SRDF, or generated pairs)."""
+        """Whether self-collision is tested (not on a robot without a collision model).
+
+        From the SRDF or generated pairs; a :class:`~study.kinematics.TableRobot` has none.
+        """
         return self.geometry is not None
 
     @property
     def description(self) -> str:
         """The tests made, in words (for ``plan.json`` and messages)."""
+        if self.geometry is None:
+            return f"joint limits; {NO_COLLISION_MODEL}"
         if self.srdf is not None:
             return f"joint limits; self-collision (coal, pairs of {self.srdf.name} disabled)"
         return (
@@ -93,38 +104,6 @@ class SerialFeasibility:
             pin.updateGeometryPlacements(model, data, self.geometry, self.geometry_data)
             ok[k] = not pin.computeCollisions(self.geometry, self.geometry_data, True)
         return ok
-
-
-def generated_pairs(robot) -> pin.GeometryModel:
-    """The collision model of a URDF without an SRDF: adjacent and resting contacts disabled.
-
-    Every pair of collision objects, but those on one joint or on a joint and its parent,
-    and those in contact at the neutral configuration (see the module docstring).
-    """
-    model = robot.model
-    geom = collision_model(robot, None)
-    joint = [g.parentJoint for g in geom.geometryObjects]
-    adjacent = [
-        pin.CollisionPair(pair.first, pair.second)  # copies: removing shifts the vector
-        for pair in geom.collisionPairs
-        if len({joint[pair.first], joint[pair.second]}) == 1
-        or model.parents[joint[pair.first]] == joint[pair.second]
-        or model.parents[joint[pair.second]] == joint[pair.first]
-    ]
-    for pair in adjacent:
-        geom.removeCollisionPair(pair)
-    data, geometry_data = model.createData(), geom.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    pin.updateGeometryPlacements(model, data, geom, geometry_data)
-    pin.computeCollisions(geom, geometry_data, False)
-    resting = [
-        pin.CollisionPair(pair.first, pair.second)
-        for pair, result in zip(geom.collisionPairs, geometry_data.collisionResults, strict=True)
-        if result.isCollision()
-    ]
-    for pair in resting:
-        geom.removeCollisionPair(pair)
-    return geom
 
 
 def feasibility_checker(robot, tracker_m=None):

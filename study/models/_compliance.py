@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from study.kinematics import N_JOINTS, DHOffsets, GravityModel
+from study.kinematics import N_JOINTS, DHOffsets, GravityModel, model_source
 
 from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
@@ -104,7 +104,7 @@ class CompliantModel(Wrapper):
             np.zeros(3) if com_in_tool_m is None else np.asarray(com_in_tool_m, float)
         )
         self.gravity = GravityModel(
-            robot.model, robot.tool_frame_id, self.com_in_tool_m, str(robot.spec.urdf_path)
+            robot.model, robot.tool_frame_id, self.com_in_tool_m, str(model_source(robot))
         )
         self.fixed = tuple(sorted({int(j) for j in fixed}))
         self.unloaded = tuple(sorted({int(j) for j in unloaded}))
