@@ -69,7 +69,21 @@ UR10E_DEFAULT_KINEMATICS = {
     "wrist_2": (0, -0.11985, 0, np.pi / 2, 0, 0),
     "wrist_3": (0, 0.11655, 0, np.pi / 2, np.pi, np.pi),
 }
-DEFAULT_KINEMATICS = {"ur5": UR5_DEFAULT_KINEMATICS, "ur10e": UR10E_DEFAULT_KINEMATICS}
+# ur_description's default UR10 (CB) kinematics, from its standard D-H (d1 = 0.1273,
+# a2 = -0.612, a3 = -0.5723, d4 = 0.163941, d5 = 0.1157, d6 = 0.0922 m), written the same way.
+UR10_DEFAULT_KINEMATICS = {
+    "shoulder": (0, 0, 0.1273, 0, 0, 0),
+    "upper_arm": (0, 0, 0, np.pi / 2, 0, 0),
+    "forearm": (-0.612, 0, 0, 0, 0, 0),
+    "wrist_1": (-0.5723, 0, 0.163941, 0, 0, 0),
+    "wrist_2": (0, -0.1157, 0, np.pi / 2, 0, 0),
+    "wrist_3": (0, 0.0922, 0, np.pi / 2, np.pi, np.pi),
+}
+DEFAULT_KINEMATICS = {
+    "ur5": UR5_DEFAULT_KINEMATICS,
+    "ur10": UR10_DEFAULT_KINEMATICS,
+    "ur10e": UR10E_DEFAULT_KINEMATICS,
+}
 
 
 def _wrap(angle: float, reference: float) -> float:

@@ -11,6 +11,7 @@ from helpers import SHARED_DATA
 from study import load_robot
 from study.export import (
     AXES,
+    UR10_DEFAULT_KINEMATICS,
     UR10E_DEFAULT_KINEMATICS,
     calibration_hash,
     calibration_yaml_text,
@@ -51,7 +52,12 @@ def assert_same_positions(robot, model_a, model_b, rng):
 
 
 @pytest.mark.parametrize(
-    "name, defaults", [("ur5", UR5_DEFAULT_KINEMATICS), ("ur10e", UR10E_DEFAULT_KINEMATICS)]
+    "name, defaults",
+    [
+        ("ur5", UR5_DEFAULT_KINEMATICS),
+        ("ur10", UR10_DEFAULT_KINEMATICS),
+        ("ur10e", UR10E_DEFAULT_KINEMATICS),
+    ],
 )
 def test_nominal_model_gives_ur_description_defaults(name, defaults):
     robot = load_robot(name)
