@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers import REPO, run_cli, small_config_text
 
@@ -175,6 +176,26 @@ def bad_chain(old: str, new: str):
         text = (REPO / "robots" / "tiago.toml").read_text(encoding="utf-8")
         assert text.count(old) == 1, old
         return {"robot/bad.toml": text.replace(old, new), "BAD.csv": i.good}
+
+    return files
+
+
+def wam_rows() -> str:
+    """A measurement CSV of the nominal WAM (7 joints), 30 rows."""
+    wam = load_robot("wam")
+    q = wam.sample_configurations(POSES, np.random.default_rng(0))
+    lines = [",".join([f"q{j}" for j in range(1, 8)] + ["x", "y", "z"])]
+    lines += [",".join(f"{v:.12g}" for v in row) for row in np.hstack([q, wam.tool_position(q)])]
+    return "\n".join(lines) + "\n"
+
+
+def bad_table(old: str, new: str):
+    """robot/bad.toml: robots/wam.toml with ``old`` replaced by ``new`` (once), and a CSV."""
+
+    def files(i: Inputs) -> dict[str, str]:
+        text = (REPO / "robots" / "wam.toml").read_text(encoding="utf-8")
+        assert text.count(old) == 1, old
+        return {"robot/bad.toml": text.replace(old, new), "BAD.csv": wam_rows()}
 
     return files
 
@@ -386,6 +407,38 @@ CASES = {
         CALIBRATE_SERIAL,
         bad_chain('tool_frame = "wrist_ft_tool_link"', 'tool_frame = "arm_3_link"'),
         ("bad.toml: tool frame 'arm_3_link' is not on the last joint",),
+    ),
+    # robots from a D-H table (robots/wam.toml, a [dh_table])
+    "table-unknown-key": Case(
+        CALIBRATE_SERIAL,
+        bad_table('convention = "standard"', 'convention = "standard"\nd_mm = [0.0]'),
+        ("bad.toml [dh_table]: unknown key 'd_mm'; did you mean 'd_m'?",),
+    ),
+    "table-bad-convention": Case(
+        CALIBRATE_SERIAL,
+        bad_table('convention = "standard"', 'convention = "craig"'),
+        (
+            "bad.toml [dh_table]: key 'convention': expected one of standard, modified, "
+            "found 'craig'",
+        ),
+    ),
+    "table-short-column": Case(
+        CALIBRATE_SERIAL,
+        bad_table("a_m = [0.0, 0.0, 0.045, -0.045, 0.0, 0.0, 0.0]", "a_m = [0.0, 0.045]"),
+        ("bad.toml [dh_table]: key 'a_m' must be a list of 7 finite numbers, found [0.0, 0.045]",),
+    ),
+    "table-no-limits": Case(
+        CALIBRATE_SERIAL,
+        bad_table("[limits]", "[limit]"),
+        ("bad.toml: unknown key 'limit'; did you mean 'limits'?",),
+    ),
+    "table-compliance": Case(
+        [*CALIBRATE_SERIAL, "--compliance"],
+        bad_table("[limits]", "[limits]"),
+        (
+            "--compliance: ",
+            "bad.toml: the links carry no inertias (total mass 0 kg)",
+        ),
     ),
     # outputs
     "out-exists": Case(
