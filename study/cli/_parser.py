@@ -147,8 +147,14 @@ def refuse_serial(robot, what: str, instead: str) -> None:
     if not getattr(robot, "is_serial", False):
         return
     from study.errors import RobotError
+    from study.kinematics import TableRobot
 
+    origin = (
+        "from its D-H table ([dh_table], no URDF to check it against"
+        if isinstance(robot, TableRobot)
+        else "from its URDF ([chain], no typed D-H table"
+    )
     raise RobotError(
-        f"{robot.spec.source}: robot {robot.name!r} is a serial arm from its URDF ([chain], "
-        f"no typed D-H table): {what} is not supported for serial arms; {instead}"
+        f"{robot.spec.source}: robot {robot.name!r} is a serial arm {origin}): "
+        f"{what} is not supported for serial arms; {instead}"
     )

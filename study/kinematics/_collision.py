@@ -11,7 +11,7 @@ Example:
     >>> from study.kinematics import load_robot
     >>> geom, srdf = collision_pairs(load_robot("ur10"))
     >>> srdf is None, len(geom.collisionPairs)
-    (True, 15)
+    (True, 20)
 """
 
 from __future__ import annotations

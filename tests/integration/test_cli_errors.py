@@ -432,6 +432,11 @@ CASES = {
         bad_table("[limits]", "[limit]"),
         ("bad.toml: unknown key 'limit'; did you mean 'limits'?",),
     ),
+    "table-check": Case(
+        ["check", "--robot", "wam"],
+        expect=("wam.toml: robot 'wam' is a serial arm from its D-H table ([dh_table]",),
+        out=None,
+    ),
     "table-compliance": Case(
         [*CALIBRATE_SERIAL, "--compliance"],
         bad_table("[limits]", "[limits]"),
