@@ -23,6 +23,13 @@ def _origin(element, placement: np.ndarray) -> None:
     origin.set("rpy", _format(pin.rpy.matrixToRpy(placement[:3, :3])))
 
 
+def _nominal_urdf(robot):
+    """The robot's URDF (root element); a robot from a D-H table gets one of its model."""
+    if isinstance(robot, TableRobot):
+        return table_urdf(robot, robot.model)
+    return parse_urdf(robot.spec.urdf_path)
+
+
 def calibrated_urdf_text(
     robot,
     model,
@@ -48,10 +55,7 @@ def calibrated_urdf_text(
             compliance in a ``<study:compliance>`` element (see
             :mod:`study.export._compliance`); None writes none.
     """
-    if isinstance(robot, TableRobot):  # no URDF: one written from the D-H table's model
-        root = table_urdf(robot, robot.model)
-    else:
-        root = parse_urdf(robot.spec.urdf_path)
+    root = _nominal_urdf(robot)
     joints = {j.get("name"): j for j in root.findall("joint")}
     parent_of = {
         j.find("child").get("link"): j for j in joints.values() if j.find("child") is not None

@@ -179,7 +179,10 @@ def read_table_spec(path: Path, raw: dict, payload_com: np.ndarray | None = None
         raw.get("base_frame", "base"),
         raw.get("tool_frame", "tool"),
         table["convention"],
-        *columns,
+        columns[0],
+        columns[1],
+        columns[2],
+        columns[3],
         kinds,
         joints,
         _transform(table, "base", section),
@@ -277,7 +280,7 @@ class TableRobot(SerialRobot):
         spec: the validated description (:func:`read_table_spec`).
     """
 
-    def __init__(self, spec: TableSpec):  # type: ignore[override]
+    def __init__(self, spec: TableSpec):
         self.convention = spec.convention
         super().__init__(spec)  # type: ignore[arg-type]
 
