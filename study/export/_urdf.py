@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from study.kinematics import parse_urdf, resolve_mesh
+from study.kinematics import TableRobot, parse_urdf, resolve_mesh, table_urdf
 
 
 def _format(values) -> str:
@@ -23,6 +23,13 @@ def _origin(element, placement: np.ndarray) -> None:
     origin.set("rpy", _format(pin.rpy.matrixToRpy(placement[:3, :3])))
 
 
+def _nominal_urdf(robot):
+    """The robot's URDF (root element); a robot from a D-H table gets one of its model."""
+    if isinstance(robot, TableRobot):
+        return table_urdf(robot, robot.model)
+    return parse_urdf(robot.spec.urdf_path)
+
+
 def calibrated_urdf_text(
     robot,
     model,
@@ -32,7 +39,8 @@ def calibrated_urdf_text(
 ) -> str:
     """The robot's URDF with the joint origins of a calibrated Pinocchio model.
 
-    Joint names, order, links, base and tool frames are kept; mesh references become
+    Joint names, order, links, base and tool frames are kept (a robot built from a D-H
+    table gets a URDF of its model, links without geometry or mass); mesh references become
     absolute paths to the files they resolved to, so they keep resolving wherever the
     URDF is written.
 
@@ -47,7 +55,7 @@ def calibrated_urdf_text(
             compliance in a ``<study:compliance>`` element (see
             :mod:`study.export._compliance`); None writes none.
     """
-    root = parse_urdf(robot.spec.urdf_path)
+    root = _nominal_urdf(robot)
     joints = {j.get("name"): j for j in root.findall("joint")}
     parent_of = {
         j.find("child").get("link"): j for j in joints.values() if j.find("child") is not None
