@@ -11,7 +11,10 @@ from ._checks import (
 from ._container import Measurements
 from ._groups import POSTURE_GROUPS, RANGE_MARGIN, REPEAT_TOL, group_rms_mm, posture_groups
 from ._mapping import (
+    ANGLE_UNITS,
     COLUMN_KEYS,
+    DECIMALS,
+    DELIMITERS,
     FIGAROH_UR10E_MAPPING,
     IGNORE_ALL,
     JOINT_KEYS,
@@ -24,16 +27,21 @@ from ._mapping import (
     ROTVEC_KEYS,
     RPY_CONVENTIONS,
     RPY_KEYS,
+    STD_KEYS,
+    TEMPERATURE_KEY,
+    TIME_KEY,
     UNIT_TO_M,
     Mapping,
-    available_mappings,
     joint_keys,
-    read_mapping,
 )
+from ._mapping_read import available_mappings, read_mapping
 from ._reader import FRAMES, read_measurements
 
 __all__ = [
+    "ANGLE_UNITS",
     "COLUMN_KEYS",
+    "DECIMALS",
+    "DELIMITERS",
     "FIGAROH_UR10E_MAPPING",
     "FRAMES",
     "IGNORE_ALL",
@@ -58,6 +66,9 @@ __all__ = [
     "ROTVEC_KEYS",
     "RPY_CONVENTIONS",
     "RPY_KEYS",
+    "STD_KEYS",
+    "TEMPERATURE_KEY",
+    "TIME_KEY",
     "UNIT_TO_M",
     "available_mappings",
     "group_rms_mm",

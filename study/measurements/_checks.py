@@ -35,7 +35,27 @@ def _check_quaternions(quats: np.ndarray, rows: np.ndarray, columns, where: str)
         )
 
 
-def _joint_limit_check(q: np.ndarray, rows: np.ndarray, joints, robot, where: str) -> None:
+def _revolute(robot, n: int) -> np.ndarray:
+    """Shape (n,) bool: which joints are revolute (all, without a robot)."""
+    kinds = getattr(robot, "joint_kinds", ("revolute",) * n)
+    return np.array([kind != "prismatic" for kind in kinds], dtype=bool)
+
+
+def _check_stds(std: np.ndarray, rows: np.ndarray, columns, unit: str, where: str) -> None:
+    """Standard deviations must be > 0 (finiteness is the tokenizer's)."""
+    bad = np.argwhere(~(std > 0.0))
+    if bad.size:
+        i, j = bad[0]
+        more = _more(int((~(std > 0.0)).any(axis=1).sum()))
+        raise MeasurementError(
+            f"{where}: line {rows[i]}, {columns[j].label()}: found {std[i, j]:g} {unit}{more}; "
+            f"expected a standard deviation > 0 {unit}"
+        )
+
+
+def _joint_limit_check(
+    q: np.ndarray, rows: np.ndarray, joints, robot, where: str, angle_unit: str = "rad"
+) -> None:
     lower = np.asarray(robot.model.lowerPositionLimit, dtype=float)
     upper = np.asarray(robot.model.upperPositionLimit, dtype=float)
     bad = (q < lower - JOINT_LIMIT_TOL_RAD) | (q > upper + JOINT_LIMIT_TOL_RAD)
@@ -45,16 +65,22 @@ def _joint_limit_check(q: np.ndarray, rows: np.ndarray, joints, robot, where: st
     value = q[i, j]
     n_rows = int(bad.any(axis=1).sum())
     more = _more(n_rows)
-    prismatic = getattr(robot, "joint_kinds", ("revolute",) * q.shape[1])[j] == "prismatic"
-    unit = "m" if prismatic else "rad"
+    prismatic = not _revolute(robot, q.shape[1])[j]
+    unit = "m" if prismatic else angle_unit
     degrees = not prismatic and abs(value) > 2 * np.pi and lower[j] <= np.deg2rad(value) <= upper[j]
+    degrees = degrees and angle_unit == "rad"
     millimetres = prismatic and abs(value) > 1.0 and lower[j] <= value * 1e-3 <= upper[j]
-    hint = "; looks like degrees? expected rad" if degrees else ""
+    hint = (
+        "; looks like degrees? expected rad, or angle_unit = 'deg' in a column mapping"
+        if degrees
+        else ""
+    )
     hint += "; looks like millimetres? expected m" if millimetres else ""
+    shown = (lambda v: np.rad2deg(v)) if unit == "deg" else (lambda v: v)
     raise MeasurementError(
-        f"{where}: line {rows[i]}, {joints[j].label()}: found {value:.6g} {unit}{more}; expected "
-        f"within the URDF limits [{lower[j]:.6g}, {upper[j]:.6g}] {unit} of {robot.name}'s "
-        f"{'prismatic ' if prismatic else ''}joint {robot.joint_names[j]!r}{hint}"
+        f"{where}: line {rows[i]}, {joints[j].label()}: found {shown(value):.6g} {unit}{more}; "
+        f"expected within the URDF limits [{shown(lower[j]):.6g}, {shown(upper[j]):.6g}] {unit} "
+        f"of {robot.name}'s {'prismatic ' if prismatic else ''}joint {robot.joint_names[j]!r}{hint}"
     )
 
 

@@ -61,6 +61,31 @@ def _payload(value: ArrayLike | None, n: int, rows: np.ndarray, source: str) -> 
     return payload
 
 
+def _optional_rows(
+    value: ArrayLike | None, width: int, n: int, rows: np.ndarray, name: str, source: str
+) -> np.ndarray | None:
+    """Shape (N,) (width 0) or (N, width) read-only finite values, or None."""
+    if value is None:
+        return None
+    array = _frozen_array(value, width or None, name, source) if width else None
+    if array is None:
+        array = _frozen_array(np.reshape(np.asarray(value, float), (-1, 1)), 1, name, source)
+    if array.shape[0] != n:
+        raise MeasurementError(f"{source}: {name} has {array.shape[0]} rows; expected {n} (as q)")
+    if name == "position_std_m":
+        bad = np.argwhere(~(array > 0.0))
+        if bad.size:
+            i, j = bad[0]
+            raise MeasurementError(
+                f"{source}: line {int(rows[i])}: {name} of {'xyz'[j]} is {array[i, j]:g}; "
+                "expected a standard deviation > 0 m"
+            )
+    if width == 0:
+        array = array[:, 0].copy()
+        array.setflags(write=False)
+    return array
+
+
 @dataclass(frozen=True, eq=False)
 class Measurements:
     """Measured poses: joint angles and tool points, with where each came from.
@@ -79,6 +104,13 @@ class Measurements:
             not dropped. Default (None): computed from ``q``.
         payload_kg: shape (N,), the mass at the tool when each pose was measured, kg,
             >= 0. Default (None): zeros (no payload).
+        position_std_m: shape (N, 3), the stated standard deviation of each measured
+            coordinate, m, > 0; or None (not stated). A fit weights rows by it together
+            with the model error it estimates (see ``docs/measurements.md``).
+        temperature_c: shape (N,), the temperature at each row, deg C, or None. Read and
+            carried, not modelled yet.
+        time_s: shape (N,), when each row was measured, s (any origin), or None. Read
+            and carried, not modelled yet.
     """
 
     q: np.ndarray
@@ -88,6 +120,9 @@ class Measurements:
     source: str = "<memory>"
     duplicates: tuple[tuple[int, int], ...] | None = None
     payload_kg: np.ndarray | None = None
+    position_std_m: np.ndarray | None = None
+    temperature_c: np.ndarray | None = None
+    time_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         source = str(self.source)
@@ -121,6 +156,9 @@ class Measurements:
         )
         payload = _payload(self.payload_kg, n, rows, source)
         for name, value in (
+            ("position_std_m", _optional_rows(self.position_std_m, 3, n, rows, "position_std_m", source)),
+            ("temperature_c", _optional_rows(self.temperature_c, 0, n, rows, "temperature_c", source)),
+            ("time_s", _optional_rows(self.time_s, 0, n, rows, "time_s", source)),
             ("payload_kg", payload),
             ("q", q),
             ("positions_m", positions),
@@ -139,13 +177,28 @@ class Measurements:
         quaternions: ArrayLike | None = None,
         source: str = "<memory>",
         payload_kg: ArrayLike | None = None,
+        position_std_m: ArrayLike | None = None,
+        temperature_c: ArrayLike | None = None,
+        time_s: ArrayLike | None = None,
     ) -> Measurements:
         """Measurements from arrays.
 
         Shapes and units: q (N, n) rad (m for prismatic joints), positions (N, 3) m,
-        quaternions (N, 4), payloads (N,) kg.
+        quaternions (N, 4), payloads (N,) kg, standard deviations (N, 3) m,
+        temperatures (N,) deg C, times (N,) s.
         """
-        return cls(q, positions_m, quaternions, None, source, None, payload_kg)
+        return cls(
+            q,
+            positions_m,
+            quaternions,
+            None,
+            source,
+            None,
+            payload_kg,
+            position_std_m,
+            temperature_c,
+            time_s,
+        )
 
     @property
     def has_payload(self) -> bool:
@@ -185,13 +238,18 @@ class Measurements:
                 f"{self.source}: subset index {int(idx.max() if idx.max() >= n else idx.min())} "
                 f"is out of range; expected -{n} <= index < {n}"
             )
-        quats = None if self.quaternions is None else self.quaternions[idx]
+        def pick(array: np.ndarray | None) -> np.ndarray | None:
+            return None if array is None else array[idx]
+
         return Measurements(
             self.q[idx],
             self.positions_m[idx],
-            quats,
+            pick(self.quaternions),
             self.rows[idx],
             self.source,
             None,
             self.payload_kg[idx],
+            pick(self.position_std_m),
+            pick(self.temperature_c),
+            pick(self.time_s),
         )

@@ -51,156 +51,61 @@ from study.validation import did_you_mean
 if TYPE_CHECKING:
     from study.kinematics import Robot
 
-from ._checks import _check_quaternions, _joint_limit_check, _position_check
+from ._checks import (
+    _check_quaternions,
+    _check_stds,
+    _joint_limit_check,
+    _position_check,
+    _revolute,
+)
 from ._container import Measurements, _find_duplicates
+from ._layout import _check_header, _expected_header, _Layout, _layout, _raw_data_line, _separator_hint
+from ._mapping_read import read_mapping
 from ._mapping import (
-    COLUMN_KEYS,
-    IGNORE_ALL,
-    JOINT_KEYS,
-    ORIENTATION_COLUMNS,
     PAYLOAD_KEY,
     POSITION_KEYS,
     QUATERNION_KEYS,
     ROTVEC_KEYS,
     RPY_CONVENTIONS,
     RPY_KEYS,
+    STD_KEYS,
+    TEMPERATURE_KEY,
+    TIME_KEY,
     Mapping,
     joint_keys,
-    read_mapping,
 )
-from ._tokens import (
-    _Column,
-    _is_number,
-    _lines,
-    _listing,
-    _number,
-    _plain_numbers,
-    _read_text,
-    _short,
-)
+from ._tokens import _Column, _lines, _number, _plain_numbers, _read_text, _short
 
 FRAMES = ("base", "device")
 
 
-def _expected_header() -> str:
-    return ",".join(JOINT_KEYS + POSITION_KEYS) + "[," + ",".join(QUATERNION_KEYS) + "]"
-
-
-def _check_header(header: list[str], line: int, where: str) -> None:
-    if all(_is_number(cell) for cell in header):
-        raise MeasurementError(
-            f"{where}: line {line}: found numbers ({_short(','.join(header))}) where the header "
-            f"row should be; expected a header naming the columns, e.g. {_expected_header()}"
-        )
-    seen: dict[str, int] = {}
-    for i, name in enumerate(header, start=1):
-        if not name:
-            raise MeasurementError(
-                f"{where}: line {line}, column {i}: empty column name; expected a name for "
-                "every column (a trailing comma?)"
-            )
-        if name in seen:
-            raise MeasurementError(
-                f"{where}: line {line}: column {name!r} appears twice (columns {seen[name]} "
-                f"and {i}); expected each column once"
-            )
-        seen[name] = i
-
-
-def _separator_hint(header: list[str]) -> str:
-    if len(header) == 1:
-        for sep, label in ((";", "';'"), ("\t", "tab")):
-            if sep in header[0]:
-                return f"; the file looks {label}-separated, expected ','"
-    return ""
-
-
-def _find_column(
-    key: str,
-    header: list[str],
-    index: dict[str, int],
-    mapping: Mapping,
-    robot,
-    line: int,
-    where: str,
-) -> _Column:
-    name = mapping.column(key)
-    joint = key[0] == "q" and key[1:].isdigit()
-    if joint and key not in mapping.columns and name not in index and robot is not None:
-        urdf_name = robot.joint_names[int(key[1:]) - 1]
-        if urdf_name in index:
-            name = urdf_name
-    if name in index:
-        return _Column(key, name, index[name])
-    origin = f" for {key} (mapping {mapping.source})" if name != key else ""
-    taken = {mapping.column(k) for k in COLUMN_KEYS}
-    hint = did_you_mean(name, [h for h in header if h not in taken])
-    raise MeasurementError(
-        f"{where}: line {line}: missing column {name!r}{origin}{hint}; "
-        f"found columns {_listing(header)}{_separator_hint(header)}; "
-        f"expected {_expected_header()}, or a column mapping"
-    )
-
-
-def _layout(header: list[str], line: int, mapping: Mapping, robot, where: str):
-    """The used columns: joints (6), positions (3), orientation (0, 3 or 4), its kind, payload."""
-    index = {name: i for i, name in enumerate(header)}
-
-    def find(keys):
-        return [_find_column(k, header, index, mapping, robot, line, where) for k in keys]
-
-    n_joints = getattr(robot, "n_joints", len(JOINT_KEYS))  # a SerialRobot: any number
-    joints, positions = find(joint_keys(n_joints)), find(POSITION_KEYS)
-    kind = mapping.orientation
-    if kind == "auto":
-        present = [k for k in QUATERNION_KEYS if mapping.column(k) in index]
-        kind = "quaternion" if present else "none"
-    orientation = [] if kind == "none" else find(ORIENTATION_COLUMNS[kind])
-    payload = find((PAYLOAD_KEY,)) if mapping.column(PAYLOAD_KEY) in index else []
-    used: dict[int, str] = {}
-    for c in joints + positions + orientation + payload:
-        if c.index in used:
-            raise MeasurementError(
-                f"{where}: line {line}, column {c.index + 1}: column {c.name!r} would be read "
-                f"for both {used[c.index]} and {c.key} (mapping {mapping.source}); expected "
-                "one column per key"
-            )
-        used[c.index] = c.key
-    if IGNORE_ALL not in mapping.ignore:
-        ignored = set(mapping.ignore)
-        for i, name in enumerate(header):
-            if i not in used and name not in ignored:
-                raise MeasurementError(
-                    f"{where}: line {line}, column {i + 1}: unknown column {name!r}"
-                    f"{did_you_mean(name, COLUMN_KEYS)}; expected {_expected_header()}; "
-                    "to skip it, list it under 'ignore' in a column mapping"
-                )
-    return joints, positions, orientation, kind, (payload[0] if payload else None)
-
-
-def _units(kind: str, mapping: Mapping) -> dict[str, str]:
-    units = dict.fromkeys(joint_keys(99), "rad") | dict.fromkeys(POSITION_KEYS, mapping.unit)
+def _units(mapping: Mapping) -> dict[str, str]:
+    """The unit each key's cells are in, for messages."""
+    units = dict.fromkeys(joint_keys(99), mapping.angle_unit)
+    units |= dict.fromkeys(POSITION_KEYS + STD_KEYS, mapping.unit)
     units |= dict.fromkeys(QUATERNION_KEYS, "") | {PAYLOAD_KEY: "kg"}
+    units |= {TEMPERATURE_KEY: "deg C", TIME_KEY: "s"}
     return units | dict.fromkeys(RPY_KEYS + ROTVEC_KEYS, "rad")
 
 
-def _parse_rows(rows_iter, width: int, columns: list[_Column], units: dict, where: str):
+def _parse_rows(rows_iter, width: int, columns: list[_Column], mapping: Mapping, where: str):
     """Shape (N, len(columns)) values and (N,) line numbers of the data rows."""
     cells, lines = [], []
+    units = _units(mapping)
     for number, fields in rows_iter:
         if len(fields) != width:
-            hint = _separator_hint(fields) if width > 1 else ""
+            hint = _separator_hint(fields, mapping) if width > 1 else ""
             raise MeasurementError(
                 f"{where}: line {number}: found {len(fields)} fields; expected {width} "
                 f"(one per header column){hint}"
             )
         cells.append([fields[c.index] for c in columns])
         lines.append(number)
-    values = _plain_numbers(cells)
+    values = _plain_numbers(cells, mapping.decimal)
     if values is None:  # something to report: find the first bad cell, row by row
         values = [
             [
-                _number(cell, number, c, where, units[c.key])
+                _number(cell, number, c, where, units[c.key], mapping.decimal)
                 for cell, c in zip(row, columns, strict=True)
             ]
             for row, number in zip(cells, lines, strict=True)
@@ -297,7 +202,7 @@ def read_measurements(
         )
     mapping = Mapping() if mapping is None else read_mapping(mapping)
     text = _read_text(Path(path), "a measurement CSV file")
-    lines = _lines(text, where)
+    lines = _lines(text, where, mapping.delimiter)
     first = next(lines, None)
     if first is None:
         raise MeasurementError(
@@ -306,17 +211,62 @@ def read_measurements(
         )
     header_line, header = first
     _check_header(header, header_line, where)
-    joints, positions, orientation, kind, payload = _layout(
-        header, header_line, mapping, robot, where
+    sample = _raw_data_line(text) if len(header) == 1 else ""
+    layout = _layout(header, header_line, mapping, robot, where, sample)
+    data = _check_payload_cells(list(lines), layout.payload, where)
+    values, rows = _parse_rows(data, len(header), layout.columns(), mapping, where)
+    parts = _Parts(values)
+    q = _joint_angles(parts.take(len(layout.joints)), mapping, robot)
+    p = parts.point(layout) * mapping.scale_to_m
+    quats = _orientations(
+        layout.kind, parts.take(len(layout.orientation)), rows, layout.orientation, mapping, where
     )
-    columns = joints + positions + orientation + ([payload] if payload else [])
-    data = _check_payload_cells(list(lines), payload, where)
-    values, rows = _parse_rows(data, len(header), columns, _units(kind, mapping), where)
-    nq = len(joints)
-    q, p = values[:, :nq], values[:, nq : nq + 3] * mapping.scale_to_m
-    mass = values[:, -1] if payload else None
-    quats = _orientations(kind, values[:, nq + 3 :], rows, orientation, mapping, where)
+    std = parts.take(len(layout.stds))
+    if layout.stds:
+        _check_stds(std, rows, layout.stds, mapping.unit, where)
+    optional = [
+        parts.take(1)[:, 0] if c is not None else None
+        for c in (layout.payload, layout.temperature, layout.time)
+    ]
     if robot is not None:
-        _joint_limit_check(q, rows, joints, robot, where)
+        _joint_limit_check(q, rows, layout.joints, robot, where, mapping.angle_unit)
         _position_check(p, rows, robot, frame, mapping, where)
-    return Measurements(q, p, quats, rows, where, _find_duplicates(q, rows), mass)
+    return Measurements(
+        q,
+        p,
+        quats,
+        rows,
+        where,
+        _find_duplicates(q, rows),
+        optional[0],
+        std * mapping.scale_to_m if layout.stds else None,
+        optional[1],
+        optional[2],
+    )
+
+
+class _Parts:
+    """Takes the value array's columns in the order of :meth:`_Layout.columns`."""
+
+    def __init__(self, values: np.ndarray):
+        self.values, self.at = values, 0
+
+    def take(self, count: int) -> np.ndarray:
+        out = self.values[:, self.at : self.at + count]
+        self.at += count
+        return out
+
+    def point(self, layout: _Layout) -> np.ndarray:
+        """Shape (N, 3): each axis the sum of its parts, in the file's unit."""
+        axes = [self.take(len(parts)) for parts in layout.positions]
+        if all(axis.shape[1] == 1 for axis in axes):
+            return np.concatenate(axes, axis=1)  # one column each: no sum, the same bits
+        return np.column_stack([axis.sum(axis=1) for axis in axes])
+
+
+def _joint_angles(q: np.ndarray, mapping: Mapping, robot) -> np.ndarray:
+    """Joint values in rad (m for prismatic joints): degrees converted where declared."""
+    if mapping.angle_unit == "rad":
+        return q
+    revolute = _revolute(robot, q.shape[1])
+    return np.where(revolute[None, :], np.deg2rad(q), q)

@@ -18,6 +18,8 @@ import numpy as np
 from study.errors import MeasurementError
 
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: A number with a decimal comma (``21,68``, ``-0,5e-3``), as many spreadsheets export.
+_COMMA_NUMBER = re.compile(r"[+-]?[0-9]*,[0-9]+(?:[eE][+-]?[0-9]+)?")
 
 
 def _short(value: object, limit: int = 40) -> str:
@@ -74,31 +76,32 @@ class _Column:
         return f"column {self.name!r} ({self.key})"
 
 
-def _split(line: str, number: int, where: str) -> list[str]:
-    """The stripped comma-separated fields of one line (double quotes allowed)."""
+def _split(line: str, number: int, where: str, delimiter: str = ",") -> list[str]:
+    """The stripped fields of one line, split at ``delimiter`` (double quotes allowed)."""
     if "\r" in line:
         raise MeasurementError(
             f"{where}: line {number}: carriage return inside a line; "
             "expected \\n or \\r\\n line endings"
         )
     if '"' not in line:  # what the CSV reader would return, without making one per line
-        return [f.strip() for f in line.split(",")]
+        return [f.strip() for f in line.split(delimiter)]
     try:
-        fields = next(csv.reader([line], strict=True))
+        fields = next(csv.reader([line], delimiter=delimiter, strict=True))
     except (csv.Error, StopIteration) as error:
+        named = "comma" if delimiter == "," else repr(delimiter).replace("'\\t'", "tab")
         raise MeasurementError(
             f"{where}: line {number}: malformed CSV ({error}); "
-            "expected comma-separated fields, quotes closed"
+            f"expected {named}-separated fields, quotes closed"
         ) from None
     return [f.strip() for f in fields]
 
 
-def _lines(text: str, where: str):
+def _lines(text: str, where: str, delimiter: str = ","):
     """Yield (1-based line number, fields) for each non-blank line."""
     for number, line in enumerate(text.split("\n"), start=1):
         line = line[:-1] if line.endswith("\r") else line
         if line.strip():
-            yield number, _split(line, number, where)
+            yield number, _split(line, number, where, delimiter)
 
 
 def _is_number(cell: str) -> bool:
@@ -109,7 +112,26 @@ def _is_number(cell: str) -> bool:
     return True
 
 
-def _number(cell: str, line: int, column: _Column, where: str, unit: str) -> float:
+def _decimal_comma_hint(cell: str) -> str:
+    """A hint for a number written with a decimal comma in a file read with '.'."""
+    return "; looks like a decimal comma? declare decimal = ',' in the column mapping" if (
+        _COMMA_NUMBER.fullmatch(cell)
+    ) else ""
+
+
+def _number(
+    cell: str, line: int, column: _Column, where: str, unit: str, decimal: str = "."
+) -> float:
+    """The value of one cell, or a one-line error naming the line and the column."""
+    found = "an empty cell" if not cell else _short(cell)
+    if decimal == ",":
+        if "." in cell:
+            raise MeasurementError(
+                f"{where}: line {line}, {column.label()}: found {found}; expected a decimal "
+                f"number{f' in {unit}' if unit else ''} with a decimal comma (the mapping "
+                "declares decimal = ',')"
+            )
+        cell = cell.replace(",", ".")
     if _NUMBER.fullmatch(cell):
         value = float(cell)
         if math.isfinite(value):
@@ -127,23 +149,29 @@ def _number(cell: str, line: int, column: _Column, where: str, unit: str) -> flo
             f"{where}: line {line}, {column.label()}: found {_short(cell)}; "
             "expected a finite number (NaN and inf are not measurements)"
         )
-    found = "an empty cell" if not cell else _short(cell)
+    hint = _decimal_comma_hint(cell) if decimal == "." else ""
     raise MeasurementError(
         f"{where}: line {line}, {column.label()}: found {found}; "
-        f"expected a decimal number{f' in {unit}' if unit else ''}"
+        f"expected a decimal number{f' in {unit}' if unit else ''}{hint}"
     )
 
 
-def _plain_numbers(cells: list[list[str]]) -> np.ndarray | None:
+def _plain_numbers(cells: list[list[str]], decimal: str = ".") -> np.ndarray | None:
     """The cells as floats if every one is a finite plain decimal number, else None.
 
     ``float`` (and NumPy's conversion, which follows it) accepts exactly what
     :data:`_NUMBER` does, plus ``nan``/``inf`` (not finite), underscores and non-ASCII
     digits, which are ruled out here: the same values as :func:`_number` cell by cell, at
-    a fraction of the cost.
+    a fraction of the cost. With ``decimal=","`` the cells' commas are read as points
+    (a cell holding a point is left to :func:`_number` to refuse).
     """
     flat = [cell for row in cells for cell in row]
-    joined = ",".join(flat)
+    joined = ";".join(flat)
+    if decimal == ",":
+        if "." in joined:
+            return None
+        flat = [cell.replace(",", ".") for cell in flat]
+        joined = ";".join(flat)
     if not joined.isascii() or "_" in joined:
         return None
     try:

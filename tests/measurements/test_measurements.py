@@ -309,7 +309,7 @@ def test_the_fast_number_path_reads_what_the_cell_by_cell_path_reads(tmp_path, m
     rows = [",".join(forms[(i + k) % len(forms)] for k in range(9)) for i in range(len(forms))]
     path = write(tmp_path, HEADER + "\n" + "\n".join(rows) + "\n")
     fast = read_measurements(path)
-    monkeypatch.setattr(measurements_module, "_plain_numbers", lambda cells: None)
+    monkeypatch.setattr(measurements_module, "_plain_numbers", lambda cells, decimal=".": None)
     slow = read_measurements(path)
     np.testing.assert_array_equal(fast.q, slow.q)
     np.testing.assert_array_equal(fast.positions_m, slow.positions_m)
