@@ -42,6 +42,7 @@ from ._robust import StageFit, lm_stage
 from ._settings import CalibrationSettings
 from ._split import split_rows
 from ._stats import error_stats_mm, noise_sigma
+from ._weights import RowWeighted, model_error_variance, row_weights, weighted_targets
 
 #: A re-analysis at the fit may add parameters only while the problem stays this well
 #: conditioned: near-parallel joints otherwise "see" D-H d offsets that walk to hundreds
@@ -181,6 +182,40 @@ def _lm_refined(
     return stage, report
 
 
+def _weighted_refit(
+    fit_model: Any,
+    q: np.ndarray,
+    targets: np.ndarray,
+    fitted: tuple[StageFit, IdentifiabilityReport],
+    sigma: np.ndarray,
+    settings: CalibrationSettings,
+    rows: np.ndarray,
+    std_m: np.ndarray,
+) -> tuple[StageFit, IdentifiabilityReport]:
+    """The least-squares stage again, rows weighted by their stated σ and the model error.
+
+    ``fitted`` is the unweighted fit, whose noise gives the model-error variance τ² and
+    whose solution is the start (:mod:`study.calibration._weights`). Equal weights (every
+    row's variance the same) leave the fit as it is.
+    """
+    stage, report = fitted
+    tau2 = model_error_variance(stage.noise, std_m)
+    weights = row_weights(std_m, tau2)
+    record = {
+        "model_error_mm": math.sqrt(tau2) * 1e3,
+        "stated_std_median_mm": float(np.median(std_m)) * 1e3,
+        "weight_min": float(weights.min()) if weights.size else 1.0,
+        "weight_max": float(weights.max()) if weights.size else 1.0,
+    }
+    if not np.all(weights == 1.0):
+        poses = np.column_stack([q, weights])
+        stage, report = _lm_refined(
+            RowWeighted(fit_model), poses, weighted_targets(targets, weights), stage.x,
+            report, sigma, settings, rows,
+        )  # fmt: skip
+    return stage._replace(record={**(stage.record or {}), "row_weights": record}), report
+
+
 def _residual_table(
     model: Any, q: np.ndarray, measured: np.ndarray, x: np.ndarray, splits: dict[str, np.ndarray]
 ) -> dict[str, dict[str, Any]]:
@@ -270,6 +305,8 @@ def calibrate(
     Args:
         robot: a :class:`study.kinematics.Robot`.
         measurements: a :class:`study.measurements.Measurements` (positions in the base frame).
+            With ``position_std_m``, the least-squares stage is redone with row weights
+            from those σ and the model error (:mod:`study.calibration._weights`).
         settings: :class:`CalibrationSettings`.
         model: a :class:`study.models.Parameterization` (default: ``dh``), e.g.
             from :func:`study.models.build_model`.
@@ -308,6 +345,11 @@ def calibrate(
         stage, report = _lm_from(
             fit_model, q, targets, x, report, sigma, settings, measurements.rows[train]
         )
+        if measurements.position_std_m is not None:  # stated σ: the weighted fit
+            stage, report = _weighted_refit(
+                fit_model, q, targets, (stage, report), sigma, settings,
+                measurements.rows[train], measurements.position_std_m[train],
+            )  # fmt: skip
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measurements.positions_m[train]).ravel()
