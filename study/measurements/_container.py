@@ -156,8 +156,14 @@ class Measurements:
         )
         payload = _payload(self.payload_kg, n, rows, source)
         for name, value in (
-            ("position_std_m", _optional_rows(self.position_std_m, 3, n, rows, "position_std_m", source)),
-            ("temperature_c", _optional_rows(self.temperature_c, 0, n, rows, "temperature_c", source)),
+            (
+                "position_std_m",
+                _optional_rows(self.position_std_m, 3, n, rows, "position_std_m", source),
+            ),
+            (
+                "temperature_c",
+                _optional_rows(self.temperature_c, 0, n, rows, "temperature_c", source),
+            ),
             ("time_s", _optional_rows(self.time_s, 0, n, rows, "time_s", source)),
             ("payload_kg", payload),
             ("q", q),
@@ -238,6 +244,7 @@ class Measurements:
                 f"{self.source}: subset index {int(idx.max() if idx.max() >= n else idx.min())} "
                 f"is out of range; expected -{n} <= index < {n}"
             )
+
         def pick(array: np.ndarray | None) -> np.ndarray | None:
             return None if array is None else array[idx]
 

@@ -114,6 +114,13 @@ class _Layout:
         return self.joints + parts + self.orientation + self.stds + optional
 
 
+def _found(header: list[str], limit: int = 60) -> str:
+    """The header's columns for a message; one unsplit field cut to ``limit`` characters."""
+    if len(header) > 1 or len(header[0]) <= limit:
+        return _listing(header)
+    return header[0][: limit - 3] + "..."
+
+
 class _Finder:
     """Finds the column(s) of a key in a header, or raises naming what is there."""
 
@@ -142,7 +149,7 @@ class _Finder:
         hint = did_you_mean(name, [h for h in self.header if h not in taken])
         raise MeasurementError(
             f"{self.where}: line {self.line}: missing column {name!r}{origin}{hint}; "
-            f"found columns {_listing(self.header) if len(self.header) > 1 else _short(self.header[0], 60)}"
+            f"found columns {_found(self.header)}"
             f"{_separator_hint(self.header, mapping, self.sample)}; "
             f"expected {_expected_header()}, or a column mapping"
         )

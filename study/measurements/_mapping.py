@@ -37,7 +37,15 @@ COLUMN_KEYS = (
     + STD_KEYS
     + (TEMPERATURE_KEY, TIME_KEY)
 )
-OPTION_KEYS = ("unit", "angle_unit", "orientation", "rpy_convention", "delimiter", "decimal", "ignore")
+OPTION_KEYS = (
+    "unit",
+    "angle_unit",
+    "orientation",
+    "rpy_convention",
+    "delimiter",
+    "decimal",
+    "ignore",
+)
 ORIENTATIONS = ("auto", "none", "quaternion", "rpy", "rotvec")
 # Both names give R = Rz(yaw) Ry(pitch) Rx(roll); SciPy's sequence for it is extrinsic "xyz".
 RPY_CONVENTIONS = {"xyz-extrinsic": "xyz", "zyx-intrinsic": "xyz"}
@@ -98,7 +106,7 @@ class Mapping:
         rpy_convention: for ``"rpy"``: ``"xyz-extrinsic"`` (alias ``"zyx-intrinsic"``), that is
             R = Rz(yaw) Ry(pitch) Rx(roll), as ``pinocchio.rpy.rpyToMatrix``.
         delimiter: the field separator: ``","`` (default), ``";"``, ``"|"`` or a tab
-            (``"\t"``; names ``"comma"``, ``"semicolon"``, ``"tab"`` also taken).
+            (``"tab"``, ``"comma"``, ``"semicolon"``: names also taken).
         decimal: the decimal mark of the used number cells: ``"."`` (default) or ``","``
             (names ``"point"``, ``"comma"``); a decimal comma needs another delimiter.
         ignore: file columns to skip; ``"*"`` skips every column not used.
@@ -128,7 +136,9 @@ class Mapping:
                 )
             names = _names_of(value)
             if names is None or (len(names) > 1 and key not in POSITION_KEYS):
-                summed = " (a list of columns summed: x, y or z only)" if key in POSITION_KEYS else ""
+                summed = (
+                    " (a list of columns summed: x, y or z only)" if key in POSITION_KEYS else ""
+                )
                 raise MeasurementError(
                     f"{where}: key {key!r}: found {_short(value)}; expected a non-empty "
                     f"column name{summed or ' (a list of columns is summed for x, y, z only)'}"
@@ -268,5 +278,3 @@ FIGAROH_UR10E_MAPPING = Mapping(
 )
 """The mapping of FIGAROH's UR10e file (``configs/mappings/figaroh_ur10e.toml``): positions
 in m in the camera's frame (read with ``frame="device"``), phi columns as pinocchio RPY."""
-
-

@@ -59,8 +59,14 @@ from ._checks import (
     _revolute,
 )
 from ._container import Measurements, _find_duplicates
-from ._layout import _check_header, _expected_header, _Layout, _layout, _raw_data_line, _separator_hint
-from ._mapping_read import read_mapping
+from ._layout import (
+    _check_header,
+    _expected_header,
+    _Layout,
+    _layout,
+    _raw_data_line,
+    _separator_hint,
+)
 from ._mapping import (
     PAYLOAD_KEY,
     POSITION_KEYS,
@@ -74,6 +80,7 @@ from ._mapping import (
     Mapping,
     joint_keys,
 )
+from ._mapping_read import read_mapping
 from ._tokens import _Column, _lines, _number, _plain_numbers, _read_text, _short
 
 FRAMES = ("base", "device")

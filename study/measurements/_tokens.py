@@ -114,9 +114,11 @@ def _is_number(cell: str) -> bool:
 
 def _decimal_comma_hint(cell: str) -> str:
     """A hint for a number written with a decimal comma in a file read with '.'."""
-    return "; looks like a decimal comma? declare decimal = ',' in the column mapping" if (
-        _COMMA_NUMBER.fullmatch(cell)
-    ) else ""
+    return (
+        "; looks like a decimal comma? declare decimal = ',' in the column mapping"
+        if (_COMMA_NUMBER.fullmatch(cell))
+        else ""
+    )
 
 
 def _number(

@@ -84,6 +84,20 @@ def millimetres(text: str) -> str:
     return joined(table)
 
 
+def semicolons_decimal_commas(text: str) -> str:
+    """The file as a spreadsheet in a decimal-comma locale exports it."""
+    return "\n".join(line.replace(",", ";").replace(".", ",") for line in text.splitlines()) + "\n"
+
+
+def with_columns(text: str, names: list[str], value: str, line: int, bad: str) -> str:
+    """``text`` with columns ``names`` holding ``value``, ``bad`` in each at ``line``."""
+    table = rows(text)
+    table[0] += names
+    for number, row in enumerate(table[1:], start=2):
+        row += [bad if number == line else value] * len(names)
+    return joined(table)
+
+
 def one_configuration(text: str) -> str:
     table = rows(text)
     return joined([table[0]] + [table[1]] * POSES)
@@ -258,6 +272,48 @@ CASES = {
         (r"BAD\.csv.*rank-deficient.*cannot see d_\w+\[\d\]",),
         out="new/deeper/OUT",
         regex=True,
+    ),
+    "csv-decimal-commas-without-mapping": Case(
+        CALIBRATE,
+        bad_csv(lambda i: semicolons_decimal_commas(i.good)),
+        (
+            "BAD.csv: line 1: missing column 'q1'",
+            "looks ';'-separated with decimal commas (e.g. '",
+            "declare delimiter = ';' and decimal = ','",
+        ),
+    ),
+    "csv-decimal-comma-not-declared": Case(
+        [*CALIBRATE, "--mapping", "delimiter=;"],
+        bad_csv(lambda i: semicolons_decimal_commas(i.good)),
+        (
+            "BAD.csv: line 2, column 'q1': found '",
+            "looks like a decimal comma? declare decimal = ','",
+        ),
+    ),
+    "csv-degrees-beyond-limits": Case(
+        [*CALIBRATE, "--mapping", "angle_unit=deg"],
+        bad_csv(lambda i: set_cell(i.good, 3, "q3", "400")),
+        (
+            "BAD.csv: line 3, column 'q3': found 400 deg; expected within the URDF limits [-180, 180] deg",
+        ),
+    ),
+    "csv-summed-column-bad-cell": Case(
+        [*CALIBRATE, "--mapping", "x=x+dx"],
+        bad_csv(lambda i: with_columns(i.good, ["dx"], "0.0", 4, "abc")),
+        ("BAD.csv: line 4, column 'dx' (x): found 'abc'; expected a decimal number in m",),
+    ),
+    "csv-std-not-positive": Case(
+        CALIBRATE,
+        bad_csv(lambda i: with_columns(i.good, ["sx", "sy", "sz"], "1e-5", 3, "0")),
+        ("BAD.csv: line 3, column 'sx': found 0 m", "expected a standard deviation > 0 m"),
+    ),
+    "mapping-bad-angle-unit": Case(
+        [*CALIBRATE, "--mapping", "angle_unit=degree"],
+        bad_csv(lambda i: i.good),
+        (
+            "mapping 'angle_unit=degree': key 'angle_unit': found 'degree'",
+            "expected one of 'rad', 'deg'",
+        ),
     ),
     "csv-bom-crlf-accepted": Case(
         CALIBRATE,
