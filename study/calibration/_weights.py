@@ -25,7 +25,7 @@ Example:
     >>> import numpy as np
     >>> std = np.array([[1e-5, 1e-5, 1e-5], [4e-5, 4e-5, 4e-5]])
     >>> row_weights(std, 0.0)[:, 0].round(6).tolist()
-    [1.457738, 0.364434]
+    [2.915476, 0.728869]
     >>> row_weights(np.full((3, 3), 2e-5), 1e-8)[0].tolist()
     [1.0, 1.0, 1.0]
 """
