@@ -216,6 +216,26 @@ def _weighted_refit(
     return stage._replace(record={**(stage.record or {}), "row_weights": record}), report
 
 
+def _lm_weighted(
+    fit_model: Any,
+    q: np.ndarray,
+    targets: np.ndarray,
+    x: np.ndarray,
+    report: IdentifiabilityReport,
+    sigma: np.ndarray,
+    settings: CalibrationSettings,
+    measurements: Any,
+    train: np.ndarray,
+) -> tuple[StageFit, IdentifiabilityReport]:
+    """:func:`_lm_from`, then with stated σ (``position_std_m``) the weighted refit."""
+    rows = measurements.rows[train]
+    fitted = _lm_from(fit_model, q, targets, x, report, sigma, settings, rows)
+    if measurements.position_std_m is None:
+        return fitted
+    std_m = measurements.position_std_m[train]
+    return _weighted_refit(fit_model, q, targets, fitted, sigma, settings, rows, std_m)
+
+
 def _residual_table(
     model: Any, q: np.ndarray, measured: np.ndarray, x: np.ndarray, splits: dict[str, np.ndarray]
 ) -> dict[str, dict[str, Any]]:
@@ -342,14 +362,9 @@ def calibrate(
         timing["ga_s"] = time.perf_counter() - clock
     if "lm" in settings.method:
         clock = time.perf_counter()
-        stage, report = _lm_from(
-            fit_model, q, targets, x, report, sigma, settings, measurements.rows[train]
+        stage, report = _lm_weighted(
+            fit_model, q, targets, x, report, sigma, settings, measurements, train
         )
-        if measurements.position_std_m is not None:  # stated σ: the weighted fit
-            stage, report = _weighted_refit(
-                fit_model, q, targets, (stage, report), sigma, settings,
-                measurements.rows[train], measurements.position_std_m[train],
-            )  # fmt: skip
         timing["lm_s"] = time.perf_counter() - clock
     else:
         residual = (model.positions(q, x) - measurements.positions_m[train]).ravel()

@@ -222,6 +222,19 @@ def read_measurements(
     layout = _layout(header, header_line, mapping, robot, where, sample)
     data = _check_payload_cells(list(lines), layout.payload, where)
     values, rows = _parse_rows(data, len(header), layout.columns(), mapping, where)
+    return _assemble(values, rows, layout, mapping, robot, frame, where)
+
+
+def _assemble(
+    values: np.ndarray,
+    rows: np.ndarray,
+    layout: _Layout,
+    mapping: Mapping,
+    robot,
+    frame: str,
+    where: str,
+) -> Measurements:
+    """The measurements from the parsed values (N, columns), in SI units, checked."""
     parts = _Parts(values)
     q = _joint_angles(parts.take(len(layout.joints)), mapping, robot)
     p = parts.point(layout) * mapping.scale_to_m
