@@ -27,7 +27,7 @@ def _mapping_from_table(table: dict, source: str) -> Mapping:
     """A :class:`Mapping` from a TOML-like table (column keys flat or under ``columns``)."""
     where = f"mapping {source}"
     allowed = COLUMN_KEYS + OPTION_KEYS + ("columns", "description")
-    columns: dict[str, str] = {}
+    columns: dict[str, str | tuple[str, ...]] = {}
     for key, value in table.items():
         if not isinstance(key, str) or (key not in allowed and not is_column_key(key)):
             raise MeasurementError(
