@@ -25,8 +25,8 @@ from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
 from ._covariance import write_covariance
-from ._html import CALIBRATION_FIGURES, parameter_lines, write_report_html
 from ._postures import write_training_postures
+from ._report_page import write_calibration_pages
 from ._urdf import calibrated_urdf_text
 from ._urexport import DEFAULT_KINEMATICS, ur_calibration_yaml
 
@@ -228,52 +228,6 @@ def parameters_csv(result) -> str:
     return out.getvalue()
 
 
-def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | None = None) -> str:
-    """The readable report of a calibration, with its figures (file names) and parameters.
-
-    Args:
-        report: :func:`calibration_report`'s dict.
-        figures: the figure files drawn in the folder, shown in :data:`CALIBRATION_FIGURES`'s order.
-        parameters: :meth:`~study.calibration.CalibrationResult.parameters`, tabled with σ.
-    """
-    res = report["residuals"]
-
-    def cell(v):
-        return "–" if v is None else f"{v:.4f}"
-
-    lines = [
-        f"# Calibration of {report['robot']}",
-        "",
-        f"- measurements: `{report['measurements']['file']}` ({report['measurements']['rows']} rows, "
-        f"{report['measurements']['holdout_rows']} held out)",
-        f"- model: {report['model'].get('subset', report['model']['kind'])} ({report['identifiability']['rank']} of "
-        f"{report['identifiability']['n_parameters']} parameters identifiable, condition number "
-        f"{report['identifiability']['condition_number']:.3g}); method: {report['method']}, seed {report['seed']}",
-        "",
-        "| rows | before RMS mm | after RMS mm | after mean mm | after max mm |",
-        "|---|---|---|---|---|",
-    ]
-    for label in ("train", "holdout"):
-        b, a = res[label]["before"], res[label]["after"]
-        if a["rows"]:
-            lines.append(
-                f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | {cell(a['mean_mm'])} | {cell(a['max_mm'])} |"
-            )
-    lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
-    check = report["first_order_check"]
-    lines += [
-        "",
-        f"First-order model check: largest |ΔP − N·Δx| {check['max_remainder_mm']:.3g} mm over "
-        f"{check['poses']} poses (displacement up to {check['max_displacement_mm']:.3g} mm); "
-        f"ratio at half step {check['remainder_ratio']:.3g} (4 = quadratic).",
-    ]
-    lines += parameter_lines(parameters or [])
-    for name, caption in CALIBRATION_FIGURES:
-        if name in figures:
-            lines += ["", f"![{caption}]({name})"]
-    return "\n".join(lines) + "\n"
-
-
 def write_calibration(
     folder: Path,
     robot,
@@ -315,14 +269,6 @@ def write_calibration(
         figures(folder, result, measurements)
     write_calibration_pages(folder, report, result.parameters())
     return report
-
-
-def write_calibration_pages(folder: Path, report: dict, parameters: list) -> None:
-    """``report.md`` and ``report.html`` of a calibration folder, with the figures it holds."""
-    drawn = tuple(name for name, _ in CALIBRATION_FIGURES if (folder / name).is_file())
-    text = markdown(report, drawn, parameters)
-    (folder / "report.md").write_text(text, encoding="utf-8")
-    write_report_html(folder, f"Calibration of {report['robot']}", text)
 
 
 def _write_parameters(folder: Path, robot, result) -> None:
