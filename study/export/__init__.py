@@ -31,12 +31,11 @@ from ._report import (
     OVERFIT_RATIO,
     calibration_report,
     load_calibration,
-    markdown,
     parameters_csv,
     verdict,
     write_calibration,
-    write_calibration_pages,
 )
+from ._report_page import markdown, write_calibration_pages
 from ._study_markdown import study_markdown, table1_csv, write_study_pages
 from ._urdf import calibrated_urdf_text
 from ._urexport import (
