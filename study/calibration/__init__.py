@@ -21,7 +21,15 @@ from ._identifiability import (
 from ._information import AICC_SUPPORT, aicc, effective_parameters, gcv_rms_mm, information_row
 from ._lsq import DAMPING_START, GRAM_RCOND, LOSSES, MESSAGES, LeastSquaresResult, least_squares
 from ._map import MAP_NOISE_M, map_stage
+from ._newmeasure import (
+    cv_residuals,
+    cv_summary,
+    fitted_residuals,
+    leftover_variance,
+    sigma_new_mm,
+)
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
+from ._residual_map import HYPER_ROWS, ResidualMap, features, fit_residual_map
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
@@ -55,6 +63,15 @@ from ._uncertainty import (
 )
 
 __all__ = [
+    "HYPER_ROWS",
+    "ResidualMap",
+    "features",
+    "fit_residual_map",
+    "cv_residuals",
+    "cv_summary",
+    "fitted_residuals",
+    "leftover_variance",
+    "sigma_new_mm",
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
     "SERIAL_RULE",

@@ -66,6 +66,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "torques; the model is then complete unless --model says otherwise",
     )
     add_payload_com(p)
+    p.add_argument(
+        "--residual-map",
+        action="store_true",
+        help="also fit a Gaussian-process map of the residual in joint space (sin/cos of the "
+        "joints), kept in residual_map.npz, applied by predict and compensate; its gain is "
+        "cross-validated on the training rows",
+    )
     _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
@@ -244,6 +251,8 @@ def run(args: argparse.Namespace) -> int:
     from study.measurements import read_measurements
     from study.viz import calibration_figures
 
+    from ._newmeasure import leftover_fit
+
     start = time.perf_counter()
     robot = load_robot(args.robot)
     if args.model is None:
@@ -256,9 +265,12 @@ def run(args: argparse.Namespace) -> int:
     )
     settings = settings_from_args(args)
     with output_folder(args.out, args.force) as folder:
-        result, extra = _fit(args, robot, measurements, settings)
+        result, extra, factory = _fit(args, robot, measurements, settings)
+        leftover = leftover_fit(args, robot, measurements, result, factory)
+        extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
         report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
+        leftover.write(folder)
     _print_summary(args, robot, measurements, report)
     if (result.lm or {}).get("status") == 0:
         print(
@@ -270,7 +282,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace, robot, measurements, settings):
-    """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
+    """Choose the model, calibrate, cross-validate: ``(result, extra report sections, factory)``."""
     from study.calibration import (
         FAST_SETTINGS,
         calibrate_model,
@@ -300,14 +312,14 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     extra = {}
     if choice is not None:
         extra["model_choice"] = choice
+    factory = (
+        (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
+        if choice is None
+        else choice["factory"]
+    )
+    if wrap is not None:
+        factory = _wrapped(factory, wrap)
     if args.cv > 1 and len(train) <= CV_MAX_ROWS:
-        factory = (
-            (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
-            if choice is None
-            else choice["factory"]
-        )
-        if wrap is not None:
-            factory = _wrapped(factory, wrap)
         extra["cross_validation"] = kfold_residuals(
             robot,
             measurements.subset(train),
@@ -316,7 +328,7 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             k=min(args.cv, len(train)),
             seed=args.seed,
         )
-    return result, extra
+    return result, extra, factory
 
 
 def _compliant_wrapper(args: argparse.Namespace, robot):
@@ -344,6 +356,8 @@ def _wrapped(factory, wrap):
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
     """The residuals before and after, the model chosen, the cross-validation, the notes."""
+    from ._newmeasure import summary_lines
+
     res = report["residuals"]
     print(
         f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
@@ -373,5 +387,7 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
                 f"{joint['compliance_rad_per_nm']:.4g} rad/Nm"
                 + (f" ± {std:.2g}" if std is not None else "")
             )
+    for line in summary_lines(report):
+        print(line)
     for note in report["notes"]:
         print(f"  note: {note}")

@@ -103,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     from study.export import load_calibration, load_covariance
     from study.models import frame_notes
 
+    from ._newmeasure import compensated_with_map, sigma_new
+
     robot, model, x = load_calibration(args.calibration)
     if args.strategy == "first-order":
         refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
@@ -111,9 +113,16 @@ def run(args: argparse.Namespace) -> int:
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
     q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)
-    q_calibrated = compensate(
-        robot, model, x, pose, args.strategy, label, args.payload_kg, position_only=free
+    q_calibrated, map_variance = compensated_with_map(
+        args.calibration,
+        model,
+        x,
+        pose,
+        lambda aimed: compensate(
+            robot, model, x, aimed, args.strategy, label, args.payload_kg, position_only=free
+        ),
     )
+    new = sigma_new(args.calibration, model, x, covariance, q_calibrated, map_variance)
     notes = frame_notes(model)
     for note in notes:
         print(f"study compensate: warning: {note}", file=sys.stderr)
@@ -130,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
                 "joint_names": robot.joint_names,
                 "notes": notes,
                 **_sigma(model, x, covariance, q_calibrated),
+                "residual_map": map_variance is not None,
+                "new_measurement_sigma_mm": None if new is None else float(new[0]),
             },
             indent=2,
         )

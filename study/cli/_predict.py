@@ -26,7 +26,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--out",
         required=True,
         help="the CSV to write: line, predicted x,y,z (m), error_mm, the predicted "
-        "uncertainty sigma_mm, sx_mm, sy_mm, sz_mm (when the folder has covariance.json) and "
+        "uncertainty sigma_mm, sx_mm, sy_mm, sz_mm (when the folder has covariance.json), "
+        "sigma_new_mm (a new measurement's, when it has new_measurement.json) and "
         "posture_group: repeated, new or out of range against the calibration's training "
         "postures (when the folder has training_postures.csv)",
     )
@@ -35,10 +36,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _sigma_columns(folder, model, x, q) -> tuple[list[str], np.ndarray | None]:
-    """The predicted-uncertainty columns' names and values (N, 4), mm, or none for old folders."""
+def _sigma_columns(folder, model, x, q, map_variance=None) -> tuple[list[str], np.ndarray | None]:
+    """The predicted-uncertainty columns' names and values (N, 4 or 5), mm, or none for old folders.
+
+    ``sigma_mm`` and its axes (the model's prediction), then ``sigma_new_mm`` (a new
+    measurement there: :mod:`study.cli._newmeasure`) when the folder has
+    ``new_measurement.json``.
+    """
     from study.calibration import axis_sigma_mm, point_covariance, sigma_mm_from_covariance
     from study.export import COVARIANCE_FILE, load_covariance
+
+    from ._newmeasure import sigma_new
 
     covariance = load_covariance(folder, model.names)
     if covariance is None:
@@ -46,7 +54,11 @@ def _sigma_columns(folder, model, x, q) -> tuple[list[str], np.ndarray | None]:
         return [], None
     point = point_covariance(model, x, covariance, q)
     values = np.column_stack([sigma_mm_from_covariance(point), axis_sigma_mm(point)])
-    return ["sigma_mm", "sx_mm", "sy_mm", "sz_mm"], values
+    names = ["sigma_mm", "sx_mm", "sy_mm", "sz_mm"]
+    new = sigma_new(folder, model, x, covariance, q, map_variance)
+    if new is None:
+        return names, values
+    return [*names, "sigma_new_mm"], np.column_stack([values, new])
 
 
 def _groups(folder, q: np.ndarray) -> np.ndarray | None:
@@ -84,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     from study.export import load_calibration, output_file
     from study.measurements import read_measurements
 
+    from ._newmeasure import map_correction
+
     robot, model, x = load_calibration(args.calibration)
     frame = "device" if model.measurement_frame == "unknown" else "base"
     try:
@@ -96,9 +110,15 @@ def run(args: argparse.Namespace) -> int:
             f"{error} (the calibration {args.calibration} is of the {robot.name}, joints "
             f"{', '.join(joints)})"
         ) from None
-    predicted = model.positions(model_inputs(model, measurements), x)
+    poses = model_inputs(model, measurements)
+    predicted = model.positions(poses, x)
+    mapped = map_correction(args.calibration, measurements.q)
+    if mapped is not None:  # the residual map's correction, in the measuring frame
+        predicted = predicted + mapped[0]
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
-    names, sigma = _sigma_columns(args.calibration, model, x, measurements.q)
+    names, sigma = _sigma_columns(
+        args.calibration, model, x, poses, None if mapped is None else mapped[1]
+    )
     groups = _groups(args.calibration, measurements.q)
     with output_file(args.out, args.force) as temporary:
         group_column = [] if groups is None else ["posture_group"]
@@ -114,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
         if sigma is None
         else f", predicted sigma RMS {np.sqrt(np.mean(sigma[:, 0] ** 2)):.4f} mm"
     )
+    if sigma is not None and "sigma_new_mm" in names:
+        ratio = np.mean((error_mm / sigma[:, -1]) ** 2)
+        summary += f", sigma_new RMS {np.sqrt(np.mean(sigma[:, -1] ** 2)):.4f} mm (mean (e/sigma_new)^2 {ratio:.3g})"
     print(
         f"wrote {args.out}: {len(measurements)} rows, RMS error {np.sqrt(np.mean(error_mm**2)):.4f} mm, "
         f"max {error_mm.max():.4f} mm{summary}{_group_summary(groups, error_mm)}"

@@ -18,6 +18,14 @@ from ._compliance import (
 )
 from ._covariance import COVARIANCE_FILE, load_covariance, write_covariance
 from ._measurements import format_measurements, write_measurements
+from ._newmeasure import (
+    NEW_MEASUREMENT_FILE,
+    RESIDUAL_MAP_FILE,
+    load_new_measurement,
+    load_residual_map,
+    write_new_measurement,
+    write_residual_map,
+)
 from ._postures import POSTURES_FILE, joint_table_csv, write_training_postures
 from ._report import (
     LINEARISATION_POSES,
@@ -50,6 +58,12 @@ from ._urexport import (
 )
 
 __all__ = [
+    "NEW_MEASUREMENT_FILE",
+    "RESIDUAL_MAP_FILE",
+    "load_new_measurement",
+    "load_residual_map",
+    "write_new_measurement",
+    "write_residual_map",
     "AXES",
     "COMPLIANCE_NAMESPACE",
     "add_compliance_elements",

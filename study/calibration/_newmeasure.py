@@ -1,0 +1,147 @@
+"""The uncertainty of a new measurement: the model's part plus what the fit leaves.
+
+``sigma_mm`` (:mod:`._uncertainty`) is the uncertainty of the fitted model's prediction:
+on a simulated, geometric truth the error of a prediction. A user of a real arm asks
+where the tool will be *measured*; that includes the noise and the error the model does
+not capture. Per axis a,
+
+    σ_new,a²(q) = Σ_aa(q) + σ_map,a²(q) + τ_a²,
+
+Σ(q) = J·C·Jᵀ the model's part, σ_map² the residual map's posterior variance (when the
+calibration has one, :mod:`._residual_map`) and τ_a² the leftover: estimated by k-fold
+cross-validation on the training rows only (:func:`cv_residuals`). A held-out residual
+r of a fold's fit carries the fold model's own error, whose variance is about
+k/(k−1)·Σ_aa (fitted on (k−1)/k of the rows), and the fold map's; so
+
+    τ_a² = max(0, mean(r_a²) − k/(k−1)·mean(Σ_aa) − mean(σ_map,a²)),
+
+the means over the training rows. ``sigma_new_mm`` = √(Σ_a σ_new,a²): E[|e|²/σ_new²] = 1
+for a new measured point.
+
+Example (a simulated UR5, geometric truth, 0.05 mm noise per axis):
+    >>> import numpy as np
+    >>> from study import load_robot
+    >>> from study.measurements import Measurements
+    >>> from study.models import Parameterization
+    >>> robot = load_robot("ur5")
+    >>> rng = np.random.default_rng(0)
+    >>> q = robot.sample_configurations(60, rng)
+    >>> data = Measurements.from_arrays(q, robot.tool_position(q) + rng.normal(0, 5e-5, (60, 3)))
+    >>> cv = cv_residuals(robot, data, lambda r, m: Parameterization(r, "dh"), k=5)
+    >>> tau = leftover_variance(cv, np.zeros((60, 3)))
+    >>> bool(np.all(np.sqrt(tau) < 1e-4))
+    True
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ._calibrate import model_inputs
+from ._compliant import calibrate_model
+from ._crossval import FAST_SETTINGS, ModelFactory
+from ._residual_map import fit_residual_map
+from ._settings import CalibrationSettings
+from ._split import fold_indices
+
+
+def fitted_residuals(robot: Any, measurements: Any, model: Any, settings: CalibrationSettings):
+    """Fit ``model`` on all rows: ``(fitted model, x, residuals measured − predicted (N, 3) m)``."""
+    result = calibrate_model(robot, measurements, settings, model)
+    fitted, x = result.model, result.x
+    predicted = fitted.positions(model_inputs(fitted, measurements), x)
+    return fitted, x, measurements.positions_m - predicted
+
+
+def cv_residuals(
+    robot: Any,
+    measurements: Any,
+    factory: ModelFactory,
+    k: int = 5,
+    seed: int = 0,
+    settings: CalibrationSettings = FAST_SETTINGS,
+    residual_map: tuple | None = None,
+) -> dict[str, Any]:
+    """K-fold held-out residual vectors of a candidate, and of it with a residual map.
+
+    Args:
+        robot: the robot.
+        measurements: the training rows.
+        factory: ``(robot, measurements) -> model``.
+        k: the number of folds.
+        seed: seeds the folds.
+        settings: the folds' fit (least squares).
+        residual_map: the map's fixed hyperparameters ``(constant, length_scales,
+            noise)`` (each fold's map is fitted to that fold's in-sample residuals), or
+            None: no map.
+
+    Returns:
+        ``residual_m`` (N, 3) held-out, measured − predicted; with a map also
+        ``map_residual_m`` (N, 3) after the fold's map and ``map_variance_m2`` (N, 3) its
+        posterior variance; ``k``, ``seed``, ``rows``.
+    """
+    n = len(measurements)
+    residual = np.zeros((n, 3))
+    after, variance = np.zeros((n, 3)), np.zeros((n, 3))
+    for fold in fold_indices(n, k, seed):
+        rows = measurements.subset(np.setdiff1d(np.arange(n), fold))
+        model, x, inside = fitted_residuals(robot, rows, factory(robot, rows), settings)
+        held = measurements.subset(fold)
+        residual[fold] = held.positions_m - model.positions(model_inputs(model, held), x)
+        if residual_map is not None:
+            joints = held.q.shape[1]
+            fitted = fit_residual_map(rows.q, inside, hyper=residual_map, n_joints=joints)
+            mean, variance[fold] = fitted.predict(held.q)
+            after[fold] = residual[fold] - mean
+    out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
+    if residual_map is not None:
+        out |= {"map_residual_m": after, "map_variance_m2": variance}
+    return out
+
+
+def leftover_variance(cv: dict[str, Any], model_variance_m2: np.ndarray) -> np.ndarray:
+    """τ² per axis (3,), m²: the CV residuals' variance the model (and map) do not explain.
+
+    Args:
+        cv: a :func:`cv_residuals` result (with a map: the residuals after it).
+        model_variance_m2: (N, 3) the full fit's Σ_aa at the training rows.
+    """
+    k = cv["k"]
+    mapped = "map_residual_m" in cv
+    residual = cv["map_residual_m"] if mapped else cv["residual_m"]
+    explained = k / (k - 1) * np.mean(np.nan_to_num(model_variance_m2), axis=0)
+    if mapped:
+        explained = explained + np.mean(cv["map_variance_m2"], axis=0)
+    return np.clip(np.mean(residual**2, axis=0) - explained, 0.0, None)
+
+
+def sigma_new_mm(
+    point_covariance: np.ndarray, tau2_m2: np.ndarray, map_variance_m2: np.ndarray | None = None
+) -> np.ndarray:
+    """σ_new (N,), mm: √(trace Σ + Σ_a τ_a² + Σ_a σ_map,a²) (see the module docstring)."""
+    model = np.trace(np.nan_to_num(point_covariance), axis1=1, axis2=2)
+    total = model + float(np.sum(tau2_m2))
+    if map_variance_m2 is not None:
+        total = total + np.sum(map_variance_m2, axis=1)
+    return np.sqrt(np.clip(total, 0.0, None)) * 1e3
+
+
+def cv_summary(cv: dict[str, Any]) -> dict[str, Any]:
+    """The CV figures, mm: mean and RMS |e| without the map, and with it where there is one."""
+    norms = np.linalg.norm(cv["residual_m"], axis=1) * 1e3
+    out = {
+        "k": cv["k"],
+        "seed": cv["seed"],
+        "rows": cv["rows"],
+        "mean_mm": float(np.mean(norms)),
+        "rms_mm": float(np.sqrt(np.mean(norms**2))),
+    }
+    if "map_residual_m" in cv:
+        mapped = np.linalg.norm(cv["map_residual_m"], axis=1) * 1e3
+        out |= {
+            "with_map_mean_mm": float(np.mean(mapped)),
+            "with_map_rms_mm": float(np.sqrt(np.mean(mapped**2))),
+        }
+    return out

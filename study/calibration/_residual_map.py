@@ -1,0 +1,174 @@
+"""A residual map: a Gaussian process over joint space for what the fitted model leaves.
+
+The residual r(q) = measured − predicted (3 axes, m) of a calibrated model is regressed
+on the features φ(q) = (sin q₁..sin qₙ, cos q₁..cos qₙ) (periodic in every joint, so a
+joint that turns more than once is seen at the same angle) with scikit-learn's
+:class:`~sklearn.gaussian_process.GaussianProcessRegressor`: kernel c·RBF(ℓ₁..ℓ₂ₙ) +
+white noise, the outputs standardised (``normalize_y``). The hyperparameters are
+maximum-marginal-likelihood on at most :data:`HYPER_ROWS` seeded training rows; the
+weights α on all of them with the hyperparameters fixed.
+
+:class:`ResidualMap` is that GP as plain numbers (training inputs, α, the kernel's
+hyperparameters, the output scaling): it rebuilds the kernel with fixed hyperparameters
+and predicts the correction's mean and its posterior variance (the latent function's,
+without the white noise, which the leftover variance τ² carries). It never needs a
+pickle.
+
+Example:
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> q = rng.uniform(-np.pi, np.pi, (60, 2))
+    >>> r = 1e-4 * np.column_stack([np.sin(q[:, 0]), np.cos(q[:, 1]), 0 * q[:, 0]])
+    >>> fitted = fit_residual_map(q, r + rng.normal(0, 1e-6, r.shape), seed=0)
+    >>> mean, var = fitted.predict(q)
+    >>> bool(np.sqrt(np.mean((mean - r) ** 2)) < 1e-5), var.shape
+    (True, (60, 3))
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+#: Hyperparameters are fitted on at most this many training rows (seeded subsample).
+HYPER_ROWS = 800
+#: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
+JITTER = 1e-10
+
+
+def features(q: np.ndarray, n_joints: int) -> np.ndarray:
+    """Shape (N, 2·n_joints): sin and cos of the first ``n_joints`` columns of q (rad)."""
+    angles = np.atleast_2d(np.asarray(q, float))[:, :n_joints]
+    return np.column_stack([np.sin(angles), np.cos(angles)])
+
+
+def _kernel(constant: float, length_scales: np.ndarray, noise: float | None) -> Any:
+    """The kernel c·RBF(ℓ) (+ white noise), every hyperparameter fixed."""
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    latent = ConstantKernel(constant, "fixed") * RBF(np.asarray(length_scales), "fixed")
+    return latent if noise is None else latent + WhiteKernel(noise, "fixed")
+
+
+@dataclass(frozen=True)
+class ResidualMap:
+    """A fitted GP residual map as plain data (see the module docstring).
+
+    Attributes:
+        inputs: (M, 2n) the training features.
+        alpha: (M, 3) the dual weights (standardised outputs).
+        constant: the kernel's signal variance c (standardised units).
+        length_scales: (2n,) the RBF length scales.
+        noise: the white-noise variance (standardised units).
+        y_mean: (3,) the outputs' mean, m.
+        y_std: (3,) the outputs' scale, m.
+    """
+
+    inputs: np.ndarray
+    alpha: np.ndarray
+    constant: float
+    length_scales: np.ndarray
+    noise: float
+    y_mean: np.ndarray
+    y_std: np.ndarray
+
+    @property
+    def n_joints(self) -> int:
+        """The joints the map reads."""
+        return self.inputs.shape[1] // 2
+
+    @cached_property
+    def _cholesky(self) -> np.ndarray:
+        """The lower Cholesky factor of K(X, X) + noise + jitter."""
+        gram = _kernel(self.constant, self.length_scales, self.noise)(self.inputs)
+        gram[np.diag_indices_from(gram)] += JITTER
+        return np.linalg.cholesky(gram)
+
+    def predict(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The correction's mean (N, 3), m, and its posterior variance (N, 3), m², at q."""
+        phi = features(q, self.n_joints)
+        cross = _kernel(self.constant, self.length_scales, None)(phi, self.inputs)
+        mean = cross @ self.alpha * self.y_std + self.y_mean
+        v = np.linalg.solve(self._cholesky, cross.T)
+        latent = np.clip(self.constant - np.sum(v * v, axis=0), 0.0, None)
+        return mean, latent[:, None] * self.y_std**2
+
+    def describe(self) -> dict[str, Any]:
+        """The kernel and its hyperparameters, for report.json."""
+        return {
+            "kernel": "ConstantKernel * RBF(anisotropic) + WhiteKernel on sin/cos of the joints",
+            "rows": int(self.inputs.shape[0]),
+            "signal_variance": float(self.constant),
+            "length_scales": np.asarray(self.length_scales).tolist(),
+            "noise_variance": float(self.noise),
+            "output_scale_mm": (np.asarray(self.y_std) * 1e3).tolist(),
+        }
+
+
+def _hyperparameters(phi: np.ndarray, y: np.ndarray, seed: int) -> tuple[float, np.ndarray, float]:
+    """Maximum marginal likelihood (c, ℓ, noise) on at most :data:`HYPER_ROWS` rows."""
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    rows = np.arange(len(phi))
+    if len(rows) > HYPER_ROWS:
+        rows = np.sort(np.random.default_rng(seed).choice(len(phi), HYPER_ROWS, replace=False))
+    kernel = ConstantKernel(1.0, (1e-3, 1e2)) * RBF(
+        np.ones(phi.shape[1]), (1e-1, 1e2)
+    ) + WhiteKernel(0.5, (1e-4, 2.0))
+    gp = GaussianProcessRegressor(kernel, normalize_y=True, random_state=seed)
+    with warnings.catch_warnings():  # a length scale at its bound: that joint does not matter
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gp.fit(phi[rows], y[rows])
+    fitted = gp.kernel_
+    return (
+        float(fitted.k1.k1.constant_value),
+        np.atleast_1d(np.asarray(fitted.k1.k2.length_scale, float)),
+        float(fitted.k2.noise_level),
+    )
+
+
+def fit_residual_map(
+    q: np.ndarray,
+    residual_m: np.ndarray,
+    seed: int = 0,
+    hyper: tuple[float, np.ndarray, float] | None = None,
+    n_joints: int | None = None,
+) -> ResidualMap:
+    """Fit a :class:`ResidualMap` to residuals (measured − predicted) at poses q.
+
+    Args:
+        q: (N, n) or (N, n + 1) joint angles, rad (a payload column is ignored).
+        residual_m: (N, 3), m.
+        seed: seeds the hyperparameters' subsample.
+        hyper: fixed ``(constant, length_scales, noise)`` (e.g. a cross-validation's
+            folds reuse the whole training set's); None fits them.
+        n_joints: the joint columns of q (default: all but none).
+
+    Returns:
+        The map; its prediction equals scikit-learn's to rounding.
+    """
+    from sklearn.gaussian_process import GaussianProcessRegressor
+
+    q = np.atleast_2d(np.asarray(q, float))
+    phi = features(q, q.shape[1] if n_joints is None else n_joints)
+    y = np.asarray(residual_m, float)
+    constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
+    gp = GaussianProcessRegressor(
+        _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=JITTER
+    )
+    gp.fit(phi, y)
+    return ResidualMap(
+        inputs=phi,
+        alpha=np.asarray(gp.alpha_, float),
+        constant=constant,
+        length_scales=np.asarray(scales, float),
+        noise=noise,
+        y_mean=np.asarray(gp._y_train_mean, float),
+        y_std=np.asarray(gp._y_train_std, float),
+    )

@@ -1,0 +1,156 @@
+"""The leftover variance and the residual map: fitted by ``calibrate``, used by ``predict`` and ``compensate``.
+
+``calibrate`` cross-validates the chosen model on the training rows (5 folds, least
+squares), with ``--residual-map`` also a Gaussian-process map of the residual fitted in
+each fold, and keeps τ² (:mod:`study.calibration._newmeasure`) in
+``new_measurement.json`` and the map in ``residual_map.npz``. ``predict`` adds the map's
+correction to the predicted points and writes ``sigma_new_mm``; ``compensate`` aims at
+the target minus the correction and reports σ_new at the pose it commands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Folds of the cross-validation that estimates τ² (fewer when there are fewer rows).
+NEW_MEASUREMENT_FOLDS = 5
+#: Fixed-point steps of a compensation through the residual map (the map varies slowly).
+MAP_STEPS = 3
+
+
+@dataclass
+class Leftover:
+    """What ``calibrate`` adds: report sections and the files behind them."""
+
+    sections: dict[str, Any] = field(default_factory=dict)
+    tau2_m2: np.ndarray | None = None
+    residual_map: Any = None
+
+    def write(self, folder: Path) -> None:
+        """Write ``new_measurement.json`` (and ``residual_map.npz``) into ``folder``."""
+        from study.export import write_new_measurement, write_residual_map
+
+        if self.tau2_m2 is not None:
+            write_new_measurement(folder, self.tau2_m2, self.sections["new_measurement"])
+        if self.residual_map is not None:
+            write_residual_map(folder, self.residual_map)
+
+
+def _model_variance(result, train) -> np.ndarray:
+    """Σ_aa (N, 3), m², of the full fit at the training rows (zero without a covariance)."""
+    from study.calibration import model_inputs, point_covariance
+
+    if result.covariance is None:
+        return np.zeros((len(train), 3))
+    point = point_covariance(
+        result.model, result.x, result.covariance, model_inputs(result.model, train)
+    )
+    return np.nan_to_num(np.diagonal(point, axis1=1, axis2=2))
+
+
+def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
+    """Cross-validate the chosen model (and the map) on the training rows: τ², the map."""
+    from study.calibration import (
+        FAST_SETTINGS,
+        cv_residuals,
+        cv_summary,
+        fit_residual_map,
+        leftover_variance,
+        model_inputs,
+    )
+
+    train = measurements.subset(result.train_index)
+    k = min(NEW_MEASUREMENT_FOLDS, len(train))
+    if k < 2:
+        return Leftover()
+    fitted_map, hyper = None, None
+    if args.residual_map:
+        inside = train.positions_m - result.model.positions(
+            model_inputs(result.model, train), result.x
+        )
+        fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
+        hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
+    cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    tau2 = leftover_variance(cv, _model_variance(result, train))
+    summary = cv_summary(cv)
+    sections: dict[str, Any] = {
+        "new_measurement": {
+            "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
+            "cross_validation": summary,
+            "rule": "tau^2 = mean(r^2) - k/(k-1) mean(J C J^T) [- mean map variance], per axis",
+        }
+    }
+    if fitted_map is not None:
+        sections["residual_map"] = fitted_map.describe() | {
+            "cv_mean_mm_without": summary["mean_mm"],
+            "cv_mean_mm_with": summary["with_map_mean_mm"],
+            "cv_gain_mm": summary["mean_mm"] - summary["with_map_mean_mm"],
+        }
+    return Leftover(sections, tau2, fitted_map)
+
+
+def summary_lines(report: dict) -> list[str]:
+    """The printed lines of the leftover and the map."""
+    lines = []
+    new = report.get("new_measurement")
+    if new:
+        tau = ", ".join(f"{v:.4f}" for v in new["leftover_sigma_mm_per_axis"])
+        cv = new["cross_validation"]
+        lines.append(
+            f"  new-measurement uncertainty: leftover sigma per axis ({tau}) mm from "
+            f"{cv['k']}-fold CV (mean |e| {cv['mean_mm']:.4f} mm)"
+        )
+    if report.get("residual_map"):
+        mapped = report["residual_map"]
+        lines.append(
+            f"  residual map ({mapped['rows']} rows): CV mean |e| "
+            f"{mapped['cv_mean_mm_without']:.4f} -> {mapped['cv_mean_mm_with']:.4f} mm"
+        )
+    return lines
+
+
+def map_correction(folder, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The folder's residual map at joint angles q: ``(mean (N, 3) m, variance (N, 3) m²)``."""
+    from study.export import load_residual_map
+
+    fitted = load_residual_map(folder)
+    if fitted is None:
+        return None
+    return fitted.predict(np.atleast_2d(q)[:, : fitted.n_joints])
+
+
+def sigma_new(folder, model, x, covariance, q, map_variance) -> np.ndarray | None:
+    """σ_new (N,), mm, at poses q (the model's inputs), or None for a folder without τ²."""
+    from study.calibration import point_covariance, sigma_new_mm
+    from study.export import load_new_measurement
+
+    tau2 = load_new_measurement(folder)
+    if tau2 is None or covariance is None:
+        return None
+    return sigma_new_mm(point_covariance(model, x, covariance, q), tau2, map_variance)
+
+
+def compensated_with_map(folder, model, x, pose, solve) -> tuple[np.ndarray, np.ndarray | None]:
+    """``solve(pose)`` aimed at the target minus the map's correction (in the base frame).
+
+    Returns:
+        The joint angles and the map's variance there (None: the folder has no map).
+    """
+    from study.export import load_residual_map
+
+    fitted = load_residual_map(folder)
+    q = solve(pose)
+    if fitted is None:
+        return q, None
+    rotation = model.measurement_frame_pose(x)[:3, :3]  # the base frame in the device's
+    variance = None
+    for _ in range(MAP_STEPS):
+        mean, variance = fitted.predict(np.atleast_2d(q)[:, : fitted.n_joints])
+        aimed = pose.copy()
+        aimed[:3, 3] = pose[:3, 3] - rotation.T @ mean[0]
+        q = solve(aimed)
+    return q, variance

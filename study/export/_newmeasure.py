@@ -1,0 +1,140 @@
+"""What a calibration folder keeps for a new measurement's uncertainty, and its residual map.
+
+``new_measurement.json``: the leftover variance τ² per axis (m²) that k-fold
+cross-validation on the training rows found (:mod:`study.calibration._newmeasure`), so
+that ``predict`` and ``compensate`` give σ_new. ``residual_map.npz``: a
+:class:`study.calibration.ResidualMap` as plain arrays (training inputs, dual weights,
+hyperparameters, output scaling), read with ``allow_pickle=False``: a folder received
+from someone else runs no code. A tampered or truncated file is a one-line
+:class:`~study.errors.ConfigError`.
+
+Example:
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from study.calibration import fit_residual_map
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> rng = np.random.default_rng(0)
+    >>> q = rng.uniform(-3, 3, (30, 6))
+    >>> fitted = fit_residual_map(q, 1e-4 * np.sin(q[:, :3]), seed=0)
+    >>> write_residual_map(folder, fitted)
+    >>> again = load_residual_map(folder)
+    >>> bool(np.abs(again.predict(q)[0] - fitted.predict(q)[0]).max() < 1e-12)
+    True
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from study.errors import ConfigError
+
+from ._atomic import write_json
+
+NEW_MEASUREMENT_FILE = "new_measurement.json"
+RESIDUAL_MAP_FILE = "residual_map.npz"
+#: The arrays of ``residual_map.npz`` and their number of dimensions.
+_ARRAYS = {
+    "inputs": 2,
+    "alpha": 2,
+    "constant": 0,
+    "length_scales": 1,
+    "noise": 0,
+    "y_mean": 1,
+    "y_std": 1,
+}
+
+
+def write_new_measurement(folder: Path, tau2_m2: np.ndarray, summary: dict[str, Any]) -> None:
+    """Write ``new_measurement.json``: τ² per axis (m²) and the CV it came from."""
+    write_json(
+        Path(folder) / NEW_MEASUREMENT_FILE,
+        {
+            "leftover_variance_m2_per_axis": np.asarray(tau2_m2, float),
+            "leftover_sigma_mm_per_axis": np.sqrt(np.asarray(tau2_m2, float)) * 1e3,
+            "cross_validation": summary,
+        },
+    )
+
+
+def load_new_measurement(folder: Path | str) -> np.ndarray | None:
+    """τ² per axis (3,), m², from ``new_measurement.json``; None when the folder has none.
+
+    Raises:
+        ConfigError: the file is malformed (not JSON, a key missing, not 3 values >= 0).
+    """
+    path = Path(folder) / NEW_MEASUREMENT_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        tau2 = np.array(data["leftover_variance_m2_per_axis"], dtype=float)
+    except (KeyError, TypeError, ValueError) as error:
+        raise ConfigError(f"{path}: malformed ({type(error).__name__}: {error})") from None
+    if tau2.shape != (3,) or not np.all(np.isfinite(tau2)) or np.any(tau2 < 0):
+        raise ConfigError(f"{path}: expected 3 finite variances >= 0 (m²), one per axis")
+    return tau2
+
+
+def write_residual_map(folder: Path, fitted: Any) -> None:
+    """Write ``residual_map.npz``: the map's arrays, uncompressed, no objects."""
+    arrays = {name: np.asarray(getattr(fitted, name), float) for name in _ARRAYS}
+    with open(Path(folder) / RESIDUAL_MAP_FILE, "wb") as handle:
+        np.savez(handle, **arrays)
+
+
+def _check_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Refuse arrays of the wrong shapes or with non-finite values."""
+    for name, ndim in _ARRAYS.items():
+        if arrays[name].ndim != ndim or not np.all(np.isfinite(arrays[name])):
+            raise ConfigError(f"{path}: array {name!r} is not a finite {ndim}-D array")
+    rows, width = arrays["inputs"].shape
+    consistent = (
+        arrays["alpha"].shape == (rows, 3)
+        and arrays["length_scales"].shape == (width,)
+        and width % 2 == 0
+        and arrays["y_mean"].shape == arrays["y_std"].shape == (3,)
+        and float(arrays["constant"]) > 0
+        and float(arrays["noise"]) >= 0
+        and np.all(arrays["length_scales"] > 0)
+    )
+    if not consistent:
+        raise ConfigError(
+            f"{path}: the arrays do not fit together (inputs {arrays['inputs'].shape}, "
+            f"alpha {arrays['alpha'].shape}, length_scales {arrays['length_scales'].shape})"
+        )
+
+
+def load_residual_map(folder: Path | str) -> Any:
+    """The folder's :class:`study.calibration.ResidualMap`, or None when it has none.
+
+    Raises:
+        ConfigError: the file is not a readable NPZ of the expected float arrays.
+    """
+    from study.calibration import ResidualMap
+
+    path = Path(folder) / RESIDUAL_MAP_FILE
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: np.asarray(data[name], dtype=float) for name in _ARRAYS}
+    except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+        raise ConfigError(
+            f"{path}: not a readable residual map ({type(error).__name__}: {error}); "
+            "expected the arrays 'study calibrate --residual-map' writes"
+        ) from None
+    _check_arrays(path, arrays)
+    return ResidualMap(
+        inputs=arrays["inputs"],
+        alpha=arrays["alpha"],
+        constant=float(arrays["constant"]),
+        length_scales=arrays["length_scales"],
+        noise=float(arrays["noise"]),
+        y_mean=arrays["y_mean"],
+        y_std=arrays["y_std"],
+    )
