@@ -29,7 +29,7 @@ from ._newmeasure import (
     sigma_new_mm,
 )
 from ._options import CALIBRATION_KEYS, GA_KEYS, MODEL_KEYS, calibration_settings_from
-from ._residual_map import HYPER_ROWS, ResidualMap, features, fit_residual_map
+from ._residual_map import HYPER_ROWS, MAP_JITTER, ResidualMap, features, fit_residual_map
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
@@ -64,6 +64,7 @@ from ._uncertainty import (
 
 __all__ = [
     "HYPER_ROWS",
+    "MAP_JITTER",
     "ResidualMap",
     "features",
     "fit_residual_map",

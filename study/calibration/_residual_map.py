@@ -37,7 +37,7 @@ import numpy as np
 #: Hyperparameters are fitted on at most this many training rows (seeded subsample).
 HYPER_ROWS = 800
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
-JITTER = 1e-10
+MAP_JITTER = 1e-10
 
 
 def features(q: np.ndarray, n_joints: int) -> np.ndarray:
@@ -85,7 +85,7 @@ class ResidualMap:
     def _cholesky(self) -> np.ndarray:
         """The lower Cholesky factor of K(X, X) + noise + jitter."""
         gram = _kernel(self.constant, self.length_scales, self.noise)(self.inputs)
-        gram[np.diag_indices_from(gram)] += JITTER
+        gram[np.diag_indices_from(gram)] += MAP_JITTER
         return np.linalg.cholesky(gram)
 
     def predict(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,7 +160,7 @@ def fit_residual_map(
     y = np.asarray(residual_m, float)
     constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
     gp = GaussianProcessRegressor(
-        _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=JITTER
+        _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=MAP_JITTER
     )
     gp.fit(phi, y)
     return ResidualMap(

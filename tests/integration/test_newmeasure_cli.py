@@ -1,0 +1,101 @@
+"""sigma_new_mm and the residual map through the command line, on a simulated UR5 cell.
+
+The truth is geometric (a factory-like UR5), the device's noise 0.05 mm per axis: a
+``complete`` fit leaves only noise, so the leftover σ per axis is the noise and a fresh
+*measured* point's |e|²/σ_new² averages 1 within a χ² bound for the rows involved.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import run_cli
+
+NOISE_MM = 0.05
+TRAIN, FRESH = 120, 300
+#: 4 standard errors of mean(|e|²/σ²): the fresh rows' χ²₃/3 spread plus τ²'s own
+#: estimation error from the training rows.
+RATIO_BOUND = 4 * math.sqrt(2 / (3 * FRESH) + 2 / (3 * TRAIN))
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("cell")
+    sim = ["simulate", "--robot", "ur5", "--truth", "factory-like:seed=3"]
+    sim += ["--noise-mm", str(NOISE_MM)]
+    run_cli([*sim, "--poses", str(TRAIN), "--seed", "1", "--out", "train.csv"], folder, True)
+    run_cli([*sim, "--poses", str(FRESH), "--seed", "2", "--out", "fresh.csv"], folder, True)
+    base = ["calibrate", "--measurements", "train.csv", "--model", "complete"]
+    base += ["--method", "lm", "--quiet", "--cv", "0"]
+    run_cli([*base, "--out", "cal"], folder, True)
+    run_cli([*base, "--residual-map", "--out", "calmap"], folder, True)
+    return folder
+
+
+def _ratio(folder: Path, calibration: str) -> tuple[float, dict]:
+    out = f"pred_{calibration}.csv"
+    run_cli(["predict", "--calibration", calibration, "--measurements", "fresh.csv", "--out", out], folder, True)
+    rows = list(csv.DictReader((folder / out).open(encoding="utf-8")))
+    error = np.array([float(r["error_mm"]) for r in rows])
+    sigma = np.array([float(r["sigma_new_mm"]) for r in rows])
+    return float(np.mean((error / sigma) ** 2)), json.loads((folder / calibration / "report.json").read_text())
+
+
+def test_sigma_new_holds_on_fresh_measured_rows(cell: Path):
+    ratio, report = _ratio(cell, "cal")
+    assert abs(ratio - 1) < RATIO_BOUND, ratio
+    tau = np.array(report["new_measurement"]["leftover_sigma_mm_per_axis"])
+    # τ per axis is the noise: relative spread of a σ from n rows is 1/√(2n)
+    assert np.all(np.abs(tau / NOISE_MM - 1) < 4 / math.sqrt(2 * TRAIN)), tau
+    # sigma_mm (the model's part alone) is far too small for a measured point
+    rows = list(csv.DictReader((cell / "pred_cal.csv").open(encoding="utf-8")))
+    e = np.array([float(r["error_mm"]) for r in rows])
+    s = np.array([float(r["sigma_mm"]) for r in rows])
+    assert np.mean((e / s) ** 2) > 3
+
+
+def test_residual_map_on_geometric_data_keeps_sigma_new(cell: Path):
+    ratio, report = _ratio(cell, "calmap")
+    assert abs(ratio - 1) < RATIO_BOUND, ratio
+    mapped = report["residual_map"]
+    assert mapped["rows"] == TRAIN
+    # no structure to find: the map gains nothing beyond the noise's spread in CV
+    assert mapped["cv_gain_mm"] < 4 * NOISE_MM / math.sqrt(TRAIN)
+
+
+def test_compensate_through_the_map(cell: Path):
+    done = {}
+    for calibration in ("cal", "calmap"):
+        args = ["compensate", "--calibration", calibration, "--target", "0.4,0.1,0.3"]
+        done[calibration] = json.loads(run_cli(args, cell, True).stdout)
+    assert done["cal"]["residual_map"] is False and done["calmap"]["residual_map"] is True
+    for answer in done.values():
+        assert answer["new_measurement_sigma_mm"] > answer["predicted_sigma_mm"]
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "tampered"])
+def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    for path in (cell / "calmap").iterdir():
+        if path.is_file():
+            (folder / path.name).write_bytes(path.read_bytes())
+    npz = folder / "residual_map.npz"
+    if damage == "garbage":
+        npz.write_bytes(b"not a zip at all")
+    elif damage == "truncated":
+        npz.write_bytes(npz.read_bytes()[: len(npz.read_bytes()) // 2])
+    else:  # an array swapped for one of the wrong shape
+        arrays = dict(np.load(npz, allow_pickle=False))
+        arrays["alpha"] = arrays["alpha"][:-1]
+        np.savez(npz, **arrays)
+    args = ["predict", "--calibration", str(folder), "--measurements", str(cell / "fresh.csv")]
+    done = run_cli([*args, "--out", str(tmp_path / "p.csv")], tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "residual_map.npz" in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    assert not (tmp_path / "p.csv").exists()
