@@ -78,7 +78,7 @@ def test_compensate_through_the_map(cell: Path):
         assert answer["new_measurement_sigma_mm"] > answer["predicted_sigma_mm"]
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "tampered"])
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "tampered", "leftover"])
 def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     folder = tmp_path / "cal"
     folder.mkdir()
@@ -86,7 +86,10 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
         if path.is_file():
             (folder / path.name).write_bytes(path.read_bytes())
     npz = folder / "residual_map.npz"
-    if damage == "garbage":
+    named = "new_measurement.json" if damage == "leftover" else npz.name
+    if damage == "leftover":
+        (folder / named).write_text('{"a": 1}', encoding="utf-8")
+    elif damage == "garbage":
         npz.write_bytes(b"not a zip at all")
     elif damage == "truncated":
         npz.write_bytes(npz.read_bytes()[: len(npz.read_bytes()) // 2])
@@ -97,5 +100,5 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     args = ["predict", "--calibration", str(folder), "--measurements", str(cell / "fresh.csv")]
     done = run_cli([*args, "--out", str(tmp_path / "p.csv")], tmp_path)
     assert done.returncode == 2, done.stderr
-    assert "residual_map.npz" in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    assert named in done.stderr and done.stderr.count("\n") == 1, done.stderr
     assert not (tmp_path / "p.csv").exists()
