@@ -73,6 +73,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "joints), kept in residual_map.npz, applied by predict and compensate; its gain is "
         "cross-validated on the training rows",
     )
+    p.add_argument(
+        "--harmonics",
+        type=non_negative_int,
+        default=0,
+        help="K: fit K harmonics of each joint's own angle (transmission errors, "
+        "q_i + sum_k a_ik cos(k q_i) + b_ik sin(k q_i)) with the model (default 0: none)",
+    )
     _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
@@ -291,6 +298,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         split_rows,
     )
 
+    from ._newmeasure import with_harmonics
+
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
@@ -304,7 +313,7 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         args.cv_repeats,
         args.model_choice,
     )
-    wrap = _compliant_wrapper(args, robot)
+    wrap = with_harmonics(args.harmonics, _compliant_wrapper(args, robot))
     if wrap is not None:
         model = wrap(model)
     # a compliant model (--compliance, or auto's choice) is fitted with its clipping

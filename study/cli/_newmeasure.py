@@ -40,6 +40,19 @@ class Leftover:
             write_residual_map(folder, self.residual_map)
 
 
+def with_harmonics(order: int, wrap):
+    """``wrap`` (a model wrapper or None) preceded by K = ``order`` joint harmonics (0: none)."""
+    if order == 0:
+        return wrap
+    from study.models import HarmonicModel
+
+    def harmonic(model):
+        model = model if isinstance(model, HarmonicModel) else HarmonicModel(model, order)
+        return model if wrap is None else wrap(model)
+
+    return harmonic
+
+
 def _model_variance(result, train) -> np.ndarray:
     """Σ_aa (N, 3), m², of the full fit at the training rows (zero without a covariance)."""
     from study.calibration import model_inputs, point_covariance

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from study.errors import CompensationError
+from study.models import HarmonicModel
 
 IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
 IK_ITERATIONS = 200
@@ -222,6 +223,12 @@ def compensate(
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
+    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
+        geometry = parameterization.base, x[: parameterization.n_base]
+        q_link = compensate(
+            robot, *geometry, tool_in_base, strategy, label, payload_kg, position_only
+        )
+        return parameterization.encoder_angles(q_link, x)
     if hasattr(parameterization, "compliance"):
         geometry = parameterization.base, parameterization.geometric(x)
         q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)

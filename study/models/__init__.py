@@ -15,6 +15,7 @@ from ._errormodel import (
     linearisation_check,
     measured_points_by_pinocchio,
 )
+from ._harmonic import HARMONIC_PRIOR, HarmonicModel
 from ._orientation import WithOrientation
 from ._parameterization import (
     ERROR_AXES,
@@ -40,6 +41,8 @@ from ._serial_registry import (
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
+    "HARMONIC_PRIOR",
+    "HarmonicModel",
     "AtPoses",
     "CANDIDATES",
     "COMPLIANCE_NAMES",

@@ -153,6 +153,16 @@ def model_from_description(
     :class:`SubsetParameterization` of one when the dict lists ``free_parameters``;
     either wrapped in a :class:`~study.models.CompliantModel` when it has ``compliance``.
     """
+    if "harmonics" in described and "compliance" not in described:
+        from ._harmonic import HarmonicModel
+
+        rest = {k: v for k, v in described.items() if k != "harmonics"}
+        harmonics = described["harmonics"]
+        return HarmonicModel(
+            model_from_description(robot, rest, base_in_measurement),
+            harmonics["order"],
+            harmonics["joints"],
+        )
     if "compliance" in described:
         rest = {k: v for k, v in described.items() if k != "compliance"}
         compliance = described["compliance"]

@@ -13,7 +13,9 @@ from study.export import load_residual_map, write_residual_map
 def _data(n=80, seed=0):
     rng = np.random.default_rng(seed)
     q = rng.uniform(-np.pi, np.pi, (n, 6))
-    smooth = 1e-4 * np.column_stack([np.sin(q[:, 1]), np.cos(q[:, 2] + q[:, 3]), np.sin(2 * q[:, 4])])
+    smooth = 1e-4 * np.column_stack(
+        [np.sin(q[:, 1]), np.cos(q[:, 2] + q[:, 3]), np.sin(2 * q[:, 4])]
+    )
     return q, smooth, smooth + rng.normal(0, 1e-5, (n, 3))
 
 

@@ -39,11 +39,17 @@ def cell(tmp_path_factory) -> Path:
 
 def _ratio(folder: Path, calibration: str) -> tuple[float, dict]:
     out = f"pred_{calibration}.csv"
-    run_cli(["predict", "--calibration", calibration, "--measurements", "fresh.csv", "--out", out], folder, True)
+    run_cli(
+        ["predict", "--calibration", calibration, "--measurements", "fresh.csv", "--out", out],
+        folder,
+        True,
+    )
     rows = list(csv.DictReader((folder / out).open(encoding="utf-8")))
     error = np.array([float(r["error_mm"]) for r in rows])
     sigma = np.array([float(r["sigma_new_mm"]) for r in rows])
-    return float(np.mean((error / sigma) ** 2)), json.loads((folder / calibration / "report.json").read_text())
+    return float(np.mean((error / sigma) ** 2)), json.loads(
+        (folder / calibration / "report.json").read_text()
+    )
 
 
 def test_sigma_new_holds_on_fresh_measured_rows(cell: Path):

@@ -1,0 +1,185 @@
+"""Transmission errors that depend on the joint angle: :class:`HarmonicModel`.
+
+A gear train's error repeats with the joint's turn: the link sits at
+
+    q_i ← q_i + Σ_k (a_ik cos(k q_i) + b_ik sin(k q_i)),   k = 1..K,
+
+for each joint i (rad). The wrapped model (any :class:`~study.models.KinematicModel`:
+``dh``, ``complete``, a subset, a serial arm's, a compliant one) is evaluated at those
+angles. The parameters are the wrapped model's, then ``harmonic_j{i}_cos{k}_rad`` and
+``harmonic_j{i}_sin{k}_rad``. ∂P/∂a_ik = (∂P/∂q_i)(q')·cos(k q_i): the joint's column of
+the position Jacobian, by central differences of the wrapped model's positions (exact
+enough for Gauss-Newton whatever the wrapped model is). A constant (k = 0) term would be
+the joint's zero offset; k ≥ 1 terms average to zero over a turn, and the
+identifiability analysis says which the poses separate.
+
+A payload column (q of shape (N, n + 1), a compliant base) passes through untouched.
+
+Example:
+    >>> import numpy as np
+    >>> from study import load_robot
+    >>> from study.models import Parameterization
+    >>> model = HarmonicModel(Parameterization(load_robot("ur5"), "complete"), 2)
+    >>> model.n, model.names[-1]
+    (66, 'harmonic_j6_sin2_rad')
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from study.kinematics import DHOffsets
+
+from ._protocol import AtPoses, KinematicModel
+from ._wrapper import Wrapper
+
+#: Prior σ of a harmonic amplitude, rad (a few mrad: a geared joint's transmission error).
+HARMONIC_PRIOR = 2e-3
+#: Fixed-point steps of :meth:`HarmonicModel.encoder_angles`.
+ENCODER_STEPS = 8
+#: Step of the central differences for ∂P/∂q, rad.
+JOINT_STEP = 1e-6
+
+
+class HarmonicModel(Wrapper):
+    """A model whose joints carry angle harmonics: see the module docstring.
+
+    Args:
+        base: the wrapped model.
+        order: K, the highest harmonic (>= 1).
+        n_joints: the joints (default: the robot's).
+    """
+
+    def __init__(self, base: KinematicModel, order: int, n_joints: int | None = None):
+        self.base = base
+        self.order = int(order)
+        joints = getattr(base.robot, "joint_names", None)
+        self.n_joints = int(n_joints if n_joints is not None else len(joints or ()) or 6)
+        self.n_base = base.n
+        self.names = tuple(base.names) + tuple(
+            f"harmonic_j{i + 1}_{kind}{k}_rad"
+            for i in range(self.n_joints)
+            for k in range(1, self.order + 1)
+            for kind in ("cos", "sin")
+        )
+        count = len(self.names) - self.n_base
+        self.units = tuple(base.units) + ("rad",) * count
+        self.is_angle = np.r_[np.asarray(base.is_angle), np.ones(count, bool)]
+        self.n = self.n_base + count
+
+    def _basis(self, q: np.ndarray) -> np.ndarray:
+        """Shape (N, n_joints, 2K): cos(k q_i), sin(k q_i) interleaved per k."""
+        angles = np.asarray(q, float)[:, : self.n_joints, None]
+        k = np.arange(1, self.order + 1)
+        out = np.empty(angles.shape[:2] + (2 * self.order,))
+        out[..., 0::2] = np.cos(k * angles)
+        out[..., 1::2] = np.sin(k * angles)
+        return out
+
+    def shifted(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The poses with each joint moved by its harmonics (a payload column kept)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        amplitudes = np.asarray(x, float)[self.n_base :].reshape(self.n_joints, -1)
+        out = q.copy()
+        out[:, : self.n_joints] += np.einsum("njk,jk->nj", self._basis(q), amplitudes)
+        return out
+
+    def encoder_angles(self, q_link: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The encoder angles (n_joints,) whose shifted angles are ``q_link``: q = q_link − h(q).
+
+        A fixed point: the harmonics' slope is a few mrad, so each step gains three digits.
+        """
+        q = np.array(q_link, float)[None, : self.n_joints]
+        for _ in range(ENCODER_STEPS):
+            q = q_link[None, : self.n_joints] - (self.shifted(q, x) - q)
+        return q[0]
+
+    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, 3): the measured points at poses q."""
+        return self.base.positions(self.shifted(q, x), np.asarray(x, float)[: self.n_base])
+
+    def joint_jacobians(self, q: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Shape (N, 3, n_joints): ∂P/∂q of the wrapped model at q, central differences."""
+        out = np.empty((q.shape[0], 3, self.n_joints))
+        for i in range(self.n_joints):
+            step = np.zeros(q.shape[1])
+            step[i] = JOINT_STEP
+            ahead, behind = self.base.positions(q + step, xb), self.base.positions(q - step, xb)
+            out[:, :, i] = (ahead - behind)[:, :3] / (2 * JOINT_STEP)
+        return out
+
+    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, 3, n): the wrapped model's columns at the shifted poses, then the harmonics'."""
+        q = np.atleast_2d(np.asarray(q, float))
+        xb = np.asarray(x, float)[: self.n_base]
+        moved = self.shifted(q, x)
+        joint = self.joint_jacobians(moved, xb)
+        columns = joint[:, :, :, None] * self._basis(q)[:, None, :, :]
+        return np.concatenate(
+            [self.base.jacobians(moved, xb)[:, :3], columns.reshape(q.shape[0], 3, -1)], axis=2
+        )
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """This model at fixed poses q."""
+        q = np.atleast_2d(np.asarray(q, float))
+        return AtPoses(lambda x: self.positions(q, x), lambda x: self.jacobians(q, x))
+
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """Parameter sets (P, n) to positions (P, N, 3), for the GA: first order in the harmonics."""
+        q = np.atleast_2d(np.asarray(q, float))
+        positions_of = self.base.batch(q)
+        joint = self.joint_jacobians(q, np.zeros(self.n_base))
+        basis = self._basis(q)
+
+        def evaluate(x: np.ndarray) -> np.ndarray:
+            x = np.atleast_2d(np.asarray(x, float))
+            amplitudes = x[:, self.n_base :].reshape(len(x), self.n_joints, -1)
+            shift = np.einsum("njk,pjk->pnj", basis, amplitudes)
+            return positions_of(x[:, : self.n_base]) + np.einsum("nkj,pnj->pnk", joint, shift)
+
+        return evaluate
+
+    def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
+        """Shape (n,): the wrapped model's prior sigmas, then :data:`HARMONIC_PRIOR`."""
+        return np.r_[
+            self.base.prior_sigma(length_m, angle_rad),
+            np.full(self.n - self.n_base, HARMONIC_PRIOR),
+        ]
+
+    def map_sigma(self) -> np.ndarray | None:
+        """The wrapped model's MAP prior σ, the harmonics held by :data:`HARMONIC_PRIOR`; or None."""
+        sigma = getattr(self.base, "map_sigma", lambda: None)()
+        return (
+            None if sigma is None else np.r_[sigma, np.full(self.n - self.n_base, HARMONIC_PRIOR)]
+        )
+
+    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """The wrapped model's link transforms for x (the harmonics are not in them)."""
+        return self.base.links(np.asarray(x, float)[: self.n_base])
+
+    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
+        """The wrapped model's rigid Pinocchio model (the harmonics are not in it)."""
+        return self.base.pinocchio_model(np.asarray(x, float)[: self.n_base])
+
+    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
+        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
+        return self.base.measurement_frame_pose(np.asarray(x, float)[: self.n_base])
+
+    def offsets(self, x: np.ndarray) -> DHOffsets | None:
+        """The D-H offsets in x (``dh`` model), else None."""
+        return self.base.offsets(np.asarray(x, float)[: self.n_base])
+
+    def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
+        """The poses the wrapped model takes (with payloads for a compliant one)."""
+        inputs = getattr(self.base, "inputs", None)
+        return q if inputs is None else inputs(q, payload_kg)
+
+    def describe(self) -> dict[str, Any]:
+        """The wrapped model's description, with the harmonics'."""
+        out = dict(self.base.describe())
+        out.update(n_parameters=self.n, harmonics={"order": self.order, "joints": self.n_joints})
+        return out

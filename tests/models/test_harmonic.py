@@ -1,0 +1,124 @@
+"""Joint-angle harmonics as a model wrapper: Jacobian, round trip, recovery of a known truth."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from helpers import position_jacobian_fd, run_cli
+
+from study import load_robot
+from study.calibration import CalibrationSettings, calibrate
+from study.export import write_measurements
+from study.measurements import Measurements
+from study.models import (
+    MEMBERS,
+    CompliantModel,
+    HarmonicModel,
+    KinematicModel,
+    Parameterization,
+    model_from_description,
+)
+
+NOISE_M = 2e-5
+POSES = 150
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("ur5")
+
+
+def _truth(robot, seed=0):
+    """A complete-model UR5 whose joints 1-5 carry 0.5 mrad harmonics, k = 1, 2."""
+    model = HarmonicModel(Parameterization(robot, "complete"), 2)
+    rng = np.random.default_rng(seed)
+    x = np.zeros(model.n)
+    x[: model.n_base] = rng.normal(0, 2e-4, model.n_base)
+    amplitudes = rng.normal(0, 5e-4, (6, 4))
+    amplitudes[5] = 0.0  # joint 6 turns the tool point about itself: unseen
+    x[model.n_base :] = amplitudes.ravel()
+    return model, x
+
+
+def _measured(robot, model, x, poses, seed):
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(poses, rng)
+    points = model.positions(q, x) + rng.normal(0, NOISE_M, (poses, 3))
+    return Measurements.from_arrays(q, points, source="<harmonic truth>")
+
+
+def test_members_and_jacobian(robot):
+    model, x = _truth(robot)
+    assert isinstance(model, KinematicModel) and all(hasattr(model, m) for m in MEMBERS)
+    q = robot.sample_configurations(4, np.random.default_rng(1))
+    numeric = position_jacobian_fd(model, q, x)
+    assert np.abs(model.jacobians(q, x) - numeric).max() < 1e-6
+
+
+def test_description_round_trip(robot):
+    model, x = _truth(robot)
+    for built in (model, CompliantModel(model)):
+        again = model_from_description(robot, built.describe())
+        assert again.names == built.names
+        q = robot.sample_configurations(3, np.random.default_rng(2))
+        xx = np.r_[x, np.zeros(built.n - model.n)]
+        assert np.abs(again.positions(q, xx) - built.positions(q, xx)).max() < 1e-15
+
+
+def test_known_harmonics_recovered_within_their_floor(robot):
+    truth, x_true = _truth(robot)
+    data = _measured(robot, truth, x_true, POSES, seed=3)
+    settings = CalibrationSettings(method="lm", loss="linear")
+    result = calibrate(
+        robot,
+        data,
+        settings,
+        model=HarmonicModel(Parameterization(robot, "complete"), 2),
+        progress=False,
+    )
+    harmonic = np.arange(truth.n_base, truth.n)
+    seen = harmonic[result.identified[harmonic]]
+    assert len(seen) >= 16  # joints 1-5 (joint 1's first harmonic may overlap the frame)
+    z = (result.x[seen] - x_true[seen]) / result.std[seen]
+    assert np.all(np.abs(z) < 5), z
+
+
+def test_cli_calibrate_predict_compensate(robot, tmp_path):
+    truth, x_true = _truth(robot)
+    write_measurements(tmp_path / "train.csv", _measured(robot, truth, x_true, POSES, seed=4))
+    write_measurements(tmp_path / "fresh.csv", _measured(robot, truth, x_true, 100, seed=5))
+    for name, extra in (("plain", []), ("harm", ["--harmonics", "2"])):
+        args = ["calibrate", "--measurements", "train.csv", "--model", "complete", "--method", "lm"]
+        run_cli([*args, *extra, "--cv", "0", "--quiet", "--out", name], tmp_path, True)
+        run_cli(
+            [
+                "predict",
+                "--calibration",
+                name,
+                "--measurements",
+                "fresh.csv",
+                "--out",
+                f"{name}.csv",
+            ],
+            tmp_path,
+            True,
+        )
+    errors = {
+        name: np.loadtxt(tmp_path / f"{name}.csv", delimiter=",", skiprows=1, usecols=4)
+        for name in ("plain", "harm")
+    }
+    floor_mm = NOISE_M * 1e3 * np.sqrt(3)
+    # the harmonic fit reaches the noise floor on fresh rows; the plain one does not
+    assert np.sqrt(np.mean(errors["harm"] ** 2)) < 1.5 * floor_mm
+    assert np.sqrt(np.mean(errors["plain"] ** 2)) > 3 * floor_mm
+    parameters = json.loads((tmp_path / "harm" / "parameters.json").read_text())
+    assert parameters["model"]["harmonics"] == {"order": 2, "joints": 6}
+    done = run_cli(
+        ["compensate", "--calibration", "harm", "--target", "0.4,0.1,0.3"], tmp_path, True
+    )
+    answer = json.loads(done.stdout)
+    q = np.array(answer["q_calibrated_rad"])
+    reached = truth.positions(q[None], x_true)[0]
+    assert np.linalg.norm(reached - [0.4, 0.1, 0.3]) < 5 * floor_mm * 1e-3
