@@ -17,6 +17,7 @@ import argparse
 import sys
 import time
 
+from ._newmeasure import add_beyond_geometry
 from ._parser import (
     add_force,
     add_payload_com,
@@ -66,20 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "torques; the model is then complete unless --model says otherwise",
     )
     add_payload_com(p)
-    p.add_argument(
-        "--residual-map",
-        action="store_true",
-        help="also fit a Gaussian-process map of the residual in joint space (sin/cos of the "
-        "joints), kept in residual_map.npz, applied by predict and compensate; its gain is "
-        "cross-validated on the training rows",
-    )
-    p.add_argument(
-        "--harmonics",
-        type=non_negative_int,
-        default=0,
-        help="K: fit K harmonics of each joint's own angle (transmission errors, "
-        "q_i + sum_k a_ik cos(k q_i) + b_ik sin(k q_i)) with the model (default 0: none)",
-    )
+    add_beyond_geometry(p)
     _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)

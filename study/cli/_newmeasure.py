@@ -40,6 +40,26 @@ class Leftover:
             write_residual_map(folder, self.residual_map)
 
 
+def add_beyond_geometry(p) -> None:
+    """``calibrate``'s ``--residual-map`` and ``--harmonics``."""
+    from ._parser import non_negative_int
+
+    p.add_argument(
+        "--residual-map",
+        action="store_true",
+        help="also fit a Gaussian-process map of the residual in joint space (sin/cos of the "
+        "joints), kept in residual_map.npz, applied by predict and compensate; its gain is "
+        "cross-validated on the training rows",
+    )
+    p.add_argument(
+        "--harmonics",
+        type=non_negative_int,
+        default=0,
+        help="K: fit K harmonics of each joint's own angle (transmission errors, "
+        "q_i + sum_k a_ik cos(k q_i) + b_ik sin(k q_i)) with the model (default 0: none)",
+    )
+
+
 def with_harmonics(order: int, wrap):
     """``wrap`` (a model wrapper or None) preceded by K = ``order`` joint harmonics (0: none)."""
     if order == 0:

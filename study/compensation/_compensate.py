@@ -201,18 +201,17 @@ def compensate(
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
-    A compliant model (:class:`study.models.CompliantModel`) is compensated in two steps:
-    the link angles q_link that put its geometry on target (by ``strategy``), then the
-    encoder angles q = q_link + C·g(q_link, payload) at which the joints, twisting under
-    gravity and the payload, put the links there (exact: it is the deflection's own
-    equation q_link = q − C·g(q_link)).
+    A :class:`study.models.HarmonicModel` puts its links on target, then inverts the shift;
+    a :class:`study.models.CompliantModel` puts its geometry on target (q_link, by
+    ``strategy``), then commands q = q_link + C·g(q_link, payload), at which the joints,
+    twisting under gravity and the payload, put the links there (exact: the deflection's
+    own equation q_link = q − C·g(q_link)).
 
     Args:
         robot: the :class:`study.robot.Robot`.
         parameterization: the calibrated model's :class:`study.parameterization.Parameterization`.
         x: its identified parameters (n,).
         tool_in_base: (4, 4) the commanded tool pose, m, base frame.
-        label: how error messages name the target.
         strategy: ``"ik"`` or ``"first-order"``.
         label: the target's name in messages.
         payload_kg: the mass at the tool, kg (a compliant model only).
@@ -224,11 +223,9 @@ def compensate(
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
     if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
+        args = (tool_in_base, strategy, label, payload_kg, position_only)
         geometry = parameterization.base, x[: parameterization.n_base]
-        q_link = compensate(
-            robot, *geometry, tool_in_base, strategy, label, payload_kg, position_only
-        )
-        return parameterization.encoder_angles(q_link, x)
+        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
     if hasattr(parameterization, "compliance"):
         geometry = parameterization.base, parameterization.geometric(x)
         q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
