@@ -132,10 +132,12 @@ def test_predict_writes_sigma_and_old_folders_still_load(calibration, tmp_path):
         check=True,
     )
     lines = (tmp_path / "p.csv").read_text().splitlines()
-    assert lines[0] == "line,x,y,z,error_mm,sigma_mm,sx_mm,sy_mm,sz_mm,posture_group"
+    header = "line,x,y,z,error_mm,sigma_mm,sx_mm,sy_mm,sz_mm,sigma_new_mm,posture_group"
+    assert lines[0] == header
     values = np.array([[float(v) for v in line.split(",")[:-1]] for line in lines[1:]])
-    sigma, axes = values[:, 5], values[:, 6:]
+    sigma, axes, new = values[:, 5], values[:, 6:9], values[:, 9]
     assert np.all(sigma > 0) and np.allclose(sigma**2, np.sum(axes**2, axis=1))
+    assert np.all(new > sigma)  # a new measurement adds what the fit leaves
     old = tmp_path / "old"
     shutil.copytree(calibration / "cal", old)
     (old / "covariance.json").unlink()
