@@ -17,6 +17,7 @@ import argparse
 import sys
 import time
 
+from ._newmeasure import add_beyond_geometry
 from ._parser import (
     add_force,
     add_payload_com,
@@ -68,6 +69,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "torques; the model is then complete unless --model says otherwise",
     )
     add_payload_com(p)
+    add_beyond_geometry(p)
     _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
@@ -246,6 +248,8 @@ def run(args: argparse.Namespace) -> int:
     from study.measurements import read_measurements
     from study.viz import calibration_figures
 
+    from ._newmeasure import leftover_fit
+
     start = time.perf_counter()
     robot = load_robot(args.robot)
     if args.model is None:
@@ -258,9 +262,12 @@ def run(args: argparse.Namespace) -> int:
     )
     settings = settings_from_args(args)
     with output_folder(args.out, args.force) as folder:
-        result, extra = _fit(args, robot, measurements, settings)
+        result, extra, factory = _fit(args, robot, measurements, settings)
+        leftover = leftover_fit(args, robot, measurements, result, factory)
+        extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
         report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
+        leftover.write(folder)
     _print_summary(args, robot, measurements, report)
     if (result.lm or {}).get("status") == 0:
         print(
@@ -272,7 +279,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace, robot, measurements, settings):
-    """Choose the model, calibrate, cross-validate: ``(result, extra report sections)``."""
+    """Choose the model, calibrate, cross-validate: ``(result, extra report sections, factory)``."""
     from study.calibration import (
         FAST_SETTINGS,
         calibrate_model,
@@ -280,6 +287,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         model_for,
         split_rows,
     )
+
+    from ._newmeasure import with_harmonics
 
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
@@ -294,7 +303,7 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         args.cv_repeats,
         args.model_choice,
     )
-    wrap = _compliant_wrapper(args, robot)
+    wrap = with_harmonics(args.harmonics, _compliant_wrapper(args, robot))
     if wrap is not None:
         model = wrap(model)
     # a compliant model (--compliance, or auto's choice) is fitted with its clipping
@@ -302,14 +311,14 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     extra = {}
     if choice is not None:
         extra["model_choice"] = choice
+    factory = (
+        (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
+        if choice is None
+        else choice["factory"]
+    )
+    if wrap is not None:
+        factory = _wrapped(factory, wrap)
     if args.cv > 1 and len(train) <= CV_MAX_ROWS:
-        factory = (
-            (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
-            if choice is None
-            else choice["factory"]
-        )
-        if wrap is not None:
-            factory = _wrapped(factory, wrap)
         extra["cross_validation"] = kfold_residuals(
             robot,
             measurements.subset(train),
@@ -318,7 +327,7 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
             k=min(args.cv, len(train)),
             seed=args.seed,
         )
-    return result, extra
+    return result, extra, factory
 
 
 def _compliant_wrapper(args: argparse.Namespace, robot):
@@ -346,6 +355,8 @@ def _wrapped(factory, wrap):
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
     """The residuals before and after, the model chosen, the cross-validation, the notes."""
+    from ._newmeasure import summary_lines
+
     res = report["residuals"]
     print(
         f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
@@ -375,5 +386,7 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
                 f"{joint['compliance_rad_per_nm']:.4g} rad/Nm"
                 + (f" ± {std:.2g}" if std is not None else "")
             )
+    for line in summary_lines(report):
+        print(line)
     for note in report["notes"]:
         print(f"  note: {note}")
