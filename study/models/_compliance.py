@@ -2,8 +2,11 @@
 
 The encoders read q; the links sit at q_link = q − C·g(q_link, m), C = diag(c₁..cₙ) the
 joint compliances (rad/Nm; m/N for a prismatic joint), g the gravity torques of the arm carrying m kg at its tool
-(:class:`study.kinematics.GravityModel`, Pinocchio on the URDF's inertias). The measured
-point is the wrapped geometric model's at q_link. The parameters are the wrapped
+(:class:`study.kinematics.GravityModel`, Pinocchio on the URDF's inertias), on the nominal
+geometry: a fitted placement error moves the point, not the masses, so the compliances
+carry the first-order mismatch as a bias (docs/method.md: 0.5 % to 0.8 % on a TIAGo
+with 1 mm / 1 mrad placement errors). The measured point is the wrapped geometric
+model's at q_link. The parameters are the wrapped
 model's, then ``compliance_j1_rad_per_nm`` .. ``compliance_jn_rad_per_nm`` (n = 6 on a
 UR; any serial arm's joint count; ``compliance_jk_m_per_n`` for a prismatic joint).
 

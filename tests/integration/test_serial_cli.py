@@ -236,8 +236,8 @@ def test_a_compliant_serial_truth_is_simulated_and_recovered(tmp_path):
     The truth's geometry is nominal (placement errors of size 0), so its gravity torques
     are the fit's: nothing but the compliances to find. With placement errors the fit's
     torques, computed on the nominal geometry, differ from the truth's by their first
-    order (0.4 % on arm_2, 0.8 % on arm_3 here); the noisy fits of the compliance
-    benchmark and tests/models/test_compliance_serial.py judge the rest against the floor.
+    order (0.4 % on arm_2, 0.8 % on arm_3 here): tests/models/test_compliance_serial.py
+    computes that bias and judges noisy fits against it and the floor.
     """
     truth = [0, 0, 5e-4, 2e-3, 0, 0, 0, 0]  # rad/Nm: arm_2 and arm_3 twist, as the real one's
     text = ",".join(f"{c:g}" for c in truth)

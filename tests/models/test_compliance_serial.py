@@ -19,12 +19,14 @@ from study.measurements import Measurements
 from study.models import (
     MIN_TORQUE_SPAN_NM,
     CompliantModel,
+    SerialParameterization,
     build_serial_model,
     compliant_serial_model,
     serial_candidates,
     serial_model,
     with_payload,
 )
+from study.simulation import TrueRobot, draw_placement_errors, serial_truth
 
 NOISE_M = 1e-4
 #: A compliant TIAGo: the shoulder (arm_2, joint 3) and arm_3 (joint 4) twist, as the real
@@ -123,3 +125,96 @@ def test_the_compliant_candidates_need_inertias(tiago):
     for i in range(massless.njoints):
         massless.inertias[i] = pin.Inertia.Zero()
     assert not has_inertias(massless)
+
+
+def _compliant_truth(robot, placement_errors):
+    """The simulator's compliant TIAGo: these placement errors (the serial complete
+    model's, known frame and tool), arm_2 and arm_3 twisting."""
+    placed = SerialParameterization(robot, "known", "known")
+    return TrueRobot(robot, placed.pinocchio_model(placement_errors), "test").with_compliance(
+        COMPLIANCE
+    )
+
+
+def _fitted_model(robot, q):
+    """The compliant model ``calibrate --model complete --compliance`` fits on poses q."""
+    return compliant_serial_model(
+        robot, Measurements.from_arrays(q, np.zeros((len(q), 3))), "known", "known"
+    )
+
+
+def _first_order_bias(truth, model, identified, q, placement_errors):
+    """Shape (n,): what the fit makes of the nominal geometry's torques, to first order.
+
+    The fit computes the gravity torques on the nominal geometry, the truth on its own
+    (its placements off by millimetres: the masses sit elsewhere). Where the truth's
+    links would sit under the nominal torques, its point moves by Δ (the truth's
+    geometry, :class:`study.kinematics.GravityModel` of the nominal robot, no fitted
+    model involved); least squares takes −J⁺·Δ of it into the parameters, J the
+    model's Jacobian at the truth (its free placement components, its compliances).
+    """
+    nominal = GravityModel(truth.robot.model, truth.robot.tool_frame_id)
+    q_link = nominal.link_angles(q, np.zeros(len(q)), COMPLIANCE)
+    moved = truth.robot.tool_pose(q_link, model=truth.model)[:, :3, 3]
+    miss = (moved - truth.tool_position(q)).ravel()
+    full = model.base.base
+    star = np.r_[placement_errors[[full.names.index(n) for n in model.base.names]], COMPLIANCE]
+    free = np.flatnonzero(identified)
+    inputs = model.inputs(q, np.zeros(len(q)))
+    jacobian = model.jacobians(inputs, star)[:, :3, free].reshape(miss.size, -1)
+    bias = np.zeros(model.n)
+    bias[free] = -np.linalg.lstsq(jacobian, miss, rcond=None)[0]
+    return bias
+
+
+def _default_truth(tiago):
+    """The default simulated TIAGo (placement errors, seed 1) twisting, and its errors."""
+    truth = serial_truth(tiago, "placement-errors:seed=1", np.random.default_rng(0))
+    truth = truth.with_compliance(COMPLIANCE)
+    full = SerialParameterization(tiago, "known", "known")
+    errors = draw_placement_errors(full, np.random.default_rng(1), 1e-3, 1e-3)
+    check = tiago.sample_configurations(5, np.random.default_rng(0))
+    assert np.allclose(  # the draw of the truth's seed 1
+        _compliant_truth(tiago, errors).tool_position(check), truth.tool_position(check), atol=1e-12
+    )
+    return truth, errors
+
+
+def test_the_compliance_bias_of_a_misplaced_truth_is_its_first_order_mismatch(tiago):
+    """Noise-free rows of the default TIAGo: the compliances come out off the truth by
+    the first-order bias (0.46 % on arm_2, 0.77 % on arm_3 here), to within 2 % of it
+    (0.1 % and 0.2 % here; the rest is second order): the bias the noisy test allows is
+    the one the fit really has, and its reason the one given."""
+    truth, errors = _default_truth(tiago)
+    q = tiago.sample_configurations(60, np.random.default_rng(5))
+    exact = truth.tool_position(q)
+    measurements = Measurements.from_arrays(q, exact)
+    result = calibrate_compliant(tiago, measurements, LM, _fitted_model(tiago, q), progress=False)
+    model = result.model
+    bias = _first_order_bias(truth, model, result.identified, q, errors)[model.n_base :]
+    offset = model.compliance(result.x) - COMPLIANCE
+    assert np.all(np.abs(offset[2:4] - bias[2:4]) < 0.02 * np.abs(bias[2:4])), (offset, bias)
+
+
+def test_compliances_recovered_with_noise_within_four_sigma_of_the_truth_plus_its_bias(tiago):
+    """Five noise draws (seeds fixed in advance) of the default simulated TIAGo (every
+    placement off by 1 mm / 1 mrad per component), 60 poses at 0.1 mm: arm_2's and
+    arm_3's compliances within 4 σ̂ of the truth shifted by its computed first-order bias
+    (:func:`_first_order_bias`, about 0.5 σ on arm_2 and 0.85 σ on arm_3). σ̂ is a
+    t-scaled σ with ~145 degrees of freedom, P(|t| > 4) ≈ 1e-4: 10 such z-scores exceed
+    4 by chance with probability about 1e-3.
+    """
+    truth, errors = _default_truth(tiago)
+    for seed in range(11, 16):
+        rng = np.random.default_rng(seed)
+        q = tiago.sample_configurations(60, rng)
+        exact = truth.tool_position(q)
+        noisy = Measurements.from_arrays(q, exact + rng.normal(0, NOISE_M, exact.shape))
+        result = calibrate_compliant(tiago, noisy, LM, _fitted_model(tiago, q), progress=False)
+        model = result.model
+        bias = _first_order_bias(truth, model, result.identified, q, errors)
+        fitted = model.compliance(result.x)
+        for j in (2, 3):
+            k = model.n_base + j
+            z = (fitted[j] - COMPLIANCE[j] - bias[k]) / result.std[k]
+            assert abs(z) < 4.0, (seed, j + 1, z, bias[k] / result.std[k])
