@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from study.calibration import CalibrationSettings, calibrate
 from study.errors import ConfigError
@@ -199,8 +200,21 @@ def test_planned_beats_fifty_random(space):
     assert space.criteria(planned)["targets_mm"] <= np.median(random50)
 
 
+#: Calibrations in the Monte-Carlo of the predicted σ, and its family-wise false-alarm rate.
+MONTE_CARLO_RUNS = 60
+MONTE_CARLO_ALPHA = 1e-3
+
+
 def test_predicted_sigma_matches_monte_carlo(robot, model, space):
-    """Calibrations at the planned poses: E[|e|²/σ²] at A and B is 1 within 4 standard errors."""
+    """Calibrations at the planned poses: the mean of |e|²/σ² over the runs at A and B is 1.
+
+    With the noise σ_n known (the design's), the error at a target is to first order
+    N(0, Σ), σ² = trace Σ, so |e|²/σ² is Σ_k w_k χ²₁ with weights w_k = λ_k/trace Σ
+    summing to 1: mean 1, variance 2·Σw² ≤ 2. The sum over R independent runs is at most
+    as spread as χ²_R, whose quantiles bound its mean (conservatively, at these far
+    tails), two-sided, Bonferroni over the two targets: fixed by R and α alone. With
+    R = 60 that is about 0.5 to 1.8: σ × 2 puts the mean near 0.25, σ × 0.6 near 2.8.
+    """
     planned = exchange(space, greedy(space, 15))
     q = space.candidates_q[planned]
     sigma = space.predicted_sigma_m(planned)  # (T,)
@@ -208,16 +222,17 @@ def test_predicted_sigma_matches_monte_carlo(robot, model, space):
     device = MeasuringDevice(noise_m=NOISE_M)
     settings = CalibrationSettings(method="lm", loss="linear")
     ratios = []
-    for run in range(12):
+    for run in range(MONTE_CARLO_RUNS):
         positions, _, _ = device.measure(truth.tool_pose(q), np.random.default_rng(100 + run))
         result = calibrate(
             robot, Measurements.from_arrays(q, positions), settings, model, progress=False
         )
         error = model.positions(space.targets_q, result.x) - truth.tool_position(space.targets_q)
         ratios.append(np.sum(error**2, axis=1) / sigma**2)
-    ratio = np.mean(ratios, axis=1)  # per run, mean over the targets
-    standard_error = np.std(ratio, ddof=1) / np.sqrt(len(ratio))
-    assert abs(np.mean(ratio) - 1.0) < 4 * standard_error
+    mean = np.mean(ratios, axis=0)  # per target, over the runs
+    tail = MONTE_CARLO_ALPHA / (2 * mean.size)
+    low, high = chi2.ppf([tail, 1 - tail], MONTE_CARLO_RUNS) / MONTE_CARLO_RUNS
+    assert np.all((mean > low) & (mean < high)), (low, high, mean)
     assert np.max(np.sqrt(ratios)) < 5.0
 
 
