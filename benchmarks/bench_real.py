@@ -85,6 +85,9 @@ SETS = {
             ("registration", ("--model", "frame+tool")),
             ("complete", ("--model", "complete", "--method", "lm")),
             ("complete+compliance", ("--model", "complete", "--compliance", "--method", "lm")),
+            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
+            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
+            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
             ("auto (default)", ("--model", "auto")),
         ),
     ),
@@ -100,6 +103,9 @@ SETS = {
             ("registration", ("--model", "registration")),
             ("dh", ("--model", "dh", "--method", "lm")),
             ("complete", ("--model", "complete", "--method", "lm")),
+            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
+            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
+            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
             ("auto (default)", ("--model", "auto")),
         ),
     ),
@@ -118,6 +124,9 @@ SETS = {
             ("registration", ("--model", "frame+tool")),
             ("complete", ("--model", "complete", "--method", "lm")),
             ("complete+compliance", ("--model", "complete", "--compliance", "--method", "lm")),
+            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
+            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
+            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
             ("auto (default)", ("--model", "auto")),
         ),
     ),
@@ -336,11 +345,13 @@ def shared_file(name: str) -> Path:
     return path
 
 
-def run_set(spec: RealSet, work: Path) -> list[dict]:
+def run_set(spec: RealSet, work: Path, only: list[str] | None = None) -> list[dict]:
     """Every model row of one set (and the re-registered row where the protocol has one)."""
     source = shared_file(spec.train_file)
     rows = []
     for label, flags in spec.models:
+        if only and not any(label.startswith(o) for o in only):
+            continue
         folder = work / spec.name / label.split()[0]
         folder.mkdir(parents=True, exist_ok=True)
         row = _run_model(spec, flags, source, folder, label.split()[0])
@@ -387,13 +398,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", nargs="*", default=list(SETS), choices=list(SETS))
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--models", nargs="*", help="only the model rows whose label starts so")
     args = parser.parse_args()
     os.environ.setdefault("PYTHONHASHSEED", "0")
     results = {}
     with tempfile.TemporaryDirectory(prefix="bench_real_") as tmp:
         for name in args.sets:
             print(f"{name}: {SETS[name].protocol}", flush=True)
-            results[name] = run_set(SETS[name], Path(tmp))
+            results[name] = run_set(SETS[name], Path(tmp), args.models)
     print_table(results)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
