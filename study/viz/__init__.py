@@ -17,12 +17,19 @@ from ._study import calibration_figures, convergence_plot, study_figures, study_
 if TYPE_CHECKING:
     from ._demo import DEMO_Q_A, DEMO_Q_B, DEMO_TARGETS_M, demo_scene
     from ._framing import CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG, CAMERA_FOV_DEG
-    from ._inputs import SceneFrame, SceneRobot, compensated_posture
+    from ._inputs import (
+        SceneFrame,
+        SceneMarker,
+        SceneRobot,
+        compensated_posture,
+        tool_marker,
+    )
     from ._legend import (
         AXIS_COLORS,
         ELLIPSOID_COLOR,
         ERROR_COLOR,
         GRID_CELL_M,
+        MARKER_COLOR,
         POINT_COLOR,
         POSTURE_COLORS,
         POSTURE_OPACITY,
@@ -38,12 +45,19 @@ if TYPE_CHECKING:
 _SCENE = {
     "_demo": ("DEMO_Q_A", "DEMO_Q_B", "DEMO_TARGETS_M", "demo_scene"),
     "_framing": ("CAMERA_AZIMUTH_DEG", "CAMERA_ELEVATION_DEG", "CAMERA_FOV_DEG"),
-    "_inputs": ("SceneFrame", "SceneRobot", "compensated_posture"),
+    "_inputs": (
+        "SceneFrame",
+        "SceneMarker",
+        "SceneRobot",
+        "compensated_posture",
+        "tool_marker",
+    ),
     "_legend": (
         "AXIS_COLORS",
         "ELLIPSOID_COLOR",
         "ERROR_COLOR",
         "GRID_CELL_M",
+        "MARKER_COLOR",
         "POINT_COLOR",
         "POSTURE_COLORS",
         "POSTURE_OPACITY",
@@ -81,14 +95,17 @@ __all__ = [
     "ERROR_COLOR",
     "GRID_CELL_M",
     "HALO_M",
+    "MARKER_COLOR",
     "POINT_COLOR",
     "POSTURE_COLORS",
     "POSTURE_OPACITY",
     "SceneFrame",
+    "SceneMarker",
     "SceneRobot",
     "TARGET_COLOR",
     "calibration_figures",
     "compensated_posture",
+    "tool_marker",
     "convergence_plot",
     "error_map_plot",
     "errors_plot",

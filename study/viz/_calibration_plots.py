@@ -8,6 +8,7 @@ orange the nominal model (before), blue the calibrated one (after).
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from ._figure import AFTER_COLOR, BEFORE_COLOR, new_figure
 
 #: How each parameter unit is shown: (factor from SI, axis unit).
 SHOWN_UNITS = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/Nm": (1e6, "µrad/Nm")}
+LEGEND_CHARS = 40  # a legend line in the convergence plot's 3.3 in right margin, at 8 pt
 HOLDOUT_MARKER = dict(marker="D", facecolors="none", edgecolors="black", linewidths=0.8)
 
 
@@ -176,7 +178,8 @@ def convergence_plot(result, path: Path) -> None:
         label = stage["stage"] + (
             f" from {result.lm['start']}" if n == 0 and "start" in result.lm else ""
         )
-        ax.plot(xs, rms, "o-", ms=3, color=f"C{n % 10}", label=f"{label} ({len(rms) - 1} steps)")
+        label = textwrap.fill(f"{label} ({len(rms) - 1} steps)", LEGEND_CHARS)  # in the margin
+        ax.plot(xs, rms, "o-", ms=3, color=f"C{n % 10}", label=label)
         ax.axvline(step - 0.5, color="grey", lw=0.6, ls=":")
         step += len(rms)
     ax.set_yscale("log")

@@ -47,6 +47,38 @@ class SceneFrame:
     color: int
 
 
+@dataclass(frozen=True)
+class SceneMarker:
+    """A fitted marker (``--tool-point unknown``): a point on the tool, drawn to scale.
+
+    It is drawn as a sphere on a stem from the tool frame's origin, node
+    ``markers/<label>``: where the marker sits on the tool, not an error.
+
+    Attributes:
+        label: shown as the tree node, e.g. ``"A marker"``.
+        point_m: the marker in the base frame, shape (3,), m.
+        tool_origin_m: the origin of the tool frame it is fixed to, base frame (3,), m.
+    """
+
+    label: str
+    point_m: np.ndarray
+    tool_origin_m: np.ndarray
+
+
+def tool_marker(
+    robot: Robot, calibrated_model: pin.Model, label: str, q: np.ndarray
+) -> SceneMarker:
+    """The fitted marker at ``q``: the calibrated model's measured point, on the nominal tool.
+
+    The calibrated model's tool frame is the measured point (the marker); the stem starts
+    at the nominal tool frame's origin at the same ``q``. (The fitted marker's offset
+    along the last joint's axis is not told apart from that joint's ``d`` offset: only
+    the point as a whole is meaningful.)
+    """
+    point = robot.tool_pose(q, model=calibrated_model)[:3, 3]
+    return SceneMarker(label, point, robot.tool_pose(q)[:3, 3])
+
+
 def compensated_posture(
     robot: Robot, calibrated_model: pin.Model, name: str, q: np.ndarray
 ) -> tuple[SceneRobot, list[SceneFrame]]:
@@ -103,11 +135,13 @@ def to_world(base_in_world: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ base_in_world[:3, :3].T + base_in_world[:3, 3]
 
 
-def check_postures(robot: Robot, postures: list[SceneRobot], frames: list[SceneFrame]) -> None:
-    """Refuse a posture that is not ``robot.model.nq`` finite angles, or a non-finite frame.
+def check_postures(
+    robot: Robot, postures: list[SceneRobot], frames: list[SceneFrame], markers=()
+) -> None:
+    """Refuse a posture that is not ``robot.model.nq`` finite angles, or a non-finite frame or marker.
 
     Raises:
-        ValueError: naming the posture or frame.
+        ValueError: naming the posture, frame or marker.
     """
     for posture in postures:
         q = np.asarray(posture.q, dtype=float)
@@ -119,6 +153,12 @@ def check_postures(robot: Robot, postures: list[SceneRobot], frames: list[SceneF
         pose = np.asarray(frame.pose_in_base, dtype=float)
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise ValueError(f"frame {frame.label!r}: pose_in_base must be a finite (4, 4) matrix")
+    for marker in markers:
+        ends = np.array([marker.point_m, marker.tool_origin_m], dtype=float)
+        if ends.shape != (2, 3) or not np.all(np.isfinite(ends)):
+            raise ValueError(
+                f"marker {marker.label!r}: point_m and tool_origin_m must be finite (3,)"
+            )
 
 
 def check_points(

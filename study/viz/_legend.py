@@ -2,13 +2,14 @@
 
 The legend is a ``<style>`` and a ``<div id="study-legend">`` that the page draws at
 its top left: the title, a swatch per robot posture, a dot per tool frame, the targets,
-the error bars with their magnification, the point cloud, the grid's cell size.
+the error bars with their magnification, the fitted markers, the point cloud, the grid's cell size.
 Labels are HTML-escaped.
 """
 
 from __future__ import annotations
 
 import html as html_lib
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,6 +19,7 @@ AXIS_COLORS = (0xE53935, 0x43A047, 0x1E88E5)  # x, y, z
 TARGET_COLOR = 0xFFC107
 ERROR_COLOR = 0xFF1493
 ELLIPSOID_COLOR = 0x00BCD4
+MARKER_COLOR = 0x8E24AA
 POINT_COLOR = (0.9, 0.9, 0.9)
 GRID_CELL_M = 0.1  # meshcat's grid (20 m, 40 cells) is scaled to cells of this size
 
@@ -65,11 +67,11 @@ def legend(
     colors: list[tuple[int, float]],
     frames: list,
     n_targets: int,
-    errors_m: np.ndarray | None,
-    magnify: float,
+    arrows: tuple[np.ndarray | None, float, str],
     n_points: int,
     ellipsoid_m: np.ndarray | None = None,
     ellipsoid_magnify: float = 1.0,
+    markers: Sequence = (),
 ) -> str:
     """The legend: a ``<style>`` and a ``<div id="study-legend">``, labels HTML-escaped.
 
@@ -80,11 +82,12 @@ def legend(
         colors: see ``postures``.
         frames: the :class:`SceneFrame` drawn.
         n_targets: how many targets are drawn.
-        errors_m: the error of each target, shape (K,), m, or None.
-        magnify: the factor the errors are drawn at.
+        arrows: ``(errors_m, magnify, label)``: the length of each target's arrow (K,),
+            m, or None; the factor they are drawn at; what they are (``"errors"``).
         n_points: how many points the point cloud has.
         ellipsoid_m: the largest semi-axis of each 95% ellipsoid drawn (K,), m, or None.
         ellipsoid_magnify: the factor the ellipsoids are drawn at.
+        markers: the :class:`SceneMarker` drawn (to scale).
 
     Returns:
         HTML text, ending in a newline.
@@ -104,10 +107,15 @@ def legend(
     if n_targets:
         rows.append('<div class="h">targets</div>')
         rows.append(_swatch("dot", TARGET_COLOR, f"{n_targets} targets"))
+    errors_m, magnify, label = arrows
     if errors_m is not None and len(errors_m):
         mm = errors_m * 1e3
-        text = f"errors &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"
+        text = f"{e(label)} &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"
         rows.append(_swatch("bar", ERROR_COLOR, text))
+    if markers:
+        mm = [1e3 * np.linalg.norm(np.subtract(m.point_m, m.tool_origin_m)) for m in markers]
+        text = f"fitted marker, {max(mm):.1f} mm from the tool frame's origin (to scale)"
+        rows.append(_swatch("dot", MARKER_COLOR, text))
     if ellipsoid_m is not None and len(ellipsoid_m):
         mm = ellipsoid_m * 1e3
         text = f"95% ellipsoids &times;{ellipsoid_magnify:g} (largest semi-axis {mm.max():.3f} mm)"

@@ -100,7 +100,8 @@ def offsets_plot(result: CalibrationResult, x_reference: np.ndarray, path: Path)
     index = np.flatnonzero(result.identified)
     units = np.array(result.model.units)[index]
     kinds = [u for u in SHOWN_UNITS if u in set(units)] + sorted(set(units) - set(SHOWN_UNITS))
-    fig, grid = new_figure(3.9 * len(kinds) + 0.2, 4.2, 1, len(kinds), gap_in=(0.9, 0.5))
+    fig, grid = new_figure(3.9 * len(kinds) + 0.2, 4.4, 1, len(kinds),
+                           margins_in=(0.8, 0.55, 0.2, 0.75), gap_in=(0.9, 0.5))  # fmt: skip
     for ax, unit in zip(grid[0], kinds, strict=True):
         factor, shown = SHOWN_UNITS.get(unit, (1.0, unit))
         mine = index[units == unit]
@@ -111,7 +112,8 @@ def offsets_plot(result: CalibrationResult, x_reference: np.ndarray, path: Path)
         ax.plot([-limit, limit], [-limit, limit], color="grey", lw=1)
         ax.set(xlabel=f"true (noise-free fit), {shown}", ylabel=f"recovered ± 1σ, {shown}",
                title=f"{len(mine)} in {shown}")  # fmt: skip
-    fig.suptitle(f"{len(index)} identifiable parameters ({result.model.kind})", fontsize=10)
+    fig.suptitle(f"{len(index)} identifiable parameters ({result.model.kind})", fontsize=10,
+                 x=0.02, ha="left", y=1 - 0.08 / 4.4, va="top")  # fmt: skip
     save_figure(fig, path)
 
 
@@ -130,6 +132,39 @@ def _swept(configs: list) -> dict[str, list]:
     return {k: [r.get(k) for r in flat] for k in keys}
 
 
+#: Words for the units at the end of a config key (SI inside, these units at the edges).
+_UNITS = {"_mm": "mm", "_deg": "degrees", "_kg": "kg", "_m": "m", "_rad": "rad", "_s": "s"}
+
+
+def swept_label(key: str) -> str:
+    """An axis label for a swept config key: its name in words, its unit, the key.
+
+    Example:
+        >>> swept_label("device.noise_mm")
+        'noise, mm (device.noise_mm)'
+        >>> swept_label("calibration.compliance")
+        'compliance (calibration.compliance)'
+    """
+    name = key.rsplit(".", 1)[-1]
+    unit = next((u for suffix, u in _UNITS.items() if name.endswith(suffix)), "")
+    if unit:
+        name = name[: name.rindex("_")]
+    words = name.replace("_", " ")
+    return f"{words}, {unit} ({key})" if unit else f"{words} ({key})"
+
+
+def _plain(value: float, _position: int) -> str:
+    """A log axis's tick as a plain number (0.05, not 5×10⁻²); minor ticks 2 and 5 only."""
+    mantissa = value / 10 ** np.floor(np.log10(value)) if value > 0 else 0.0
+    return f"{value:g}" if round(mantissa) in (1, 2, 5) else ""
+
+
+def _plain_formatter():
+    from matplotlib.ticker import FuncFormatter
+
+    return FuncFormatter(_plain)
+
+
 def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
     """Calibrated (solid) and nominal (dashed) mean deviation against each swept key.
 
@@ -138,6 +173,7 @@ def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
     ``sweep_figure`` to :func:`study.experiment.run_sweep`.
     """
     swept = _swept(configs) or {"run": list(range(len(configs)))}
+    plain = _plain_formatter()
     fig, grid = new_figure(4.6 * len(swept) + 0.2, 4.0, 1, len(swept),
                            margins_in=(0.75, 0.55, 0.2, 0.9), gap_in=(0.8, 0.5))  # fmt: skip
     for ax, (key, values) in zip(grid[0], swept.items(), strict=True):
@@ -158,9 +194,15 @@ def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
                     label=f"calibrated {others}".strip())  # fmt: skip
             ax.plot(xs, [p[1]["conventional"]["mean_mm"] for p in points], "s--", color=color,
                     label=f"nominal {others}".strip(), alpha=0.6)  # fmt: skip
+            for x, (_, summary) in zip(xs, points, strict=True):
+                ax.annotate(f"{summary['calibrated']['mean_mm']:.3g}", (x, summary["calibrated"]["mean_mm"]),
+                            xytext=(7, -3), textcoords="offset points", fontsize=7, color=color)  # fmt: skip
         if not numeric:
-            ax.set_xticks(list(position.values()), [str(v) for v in order])
+            ax.set_xticks(list(position.values()), [str(v).lower() for v in order])
+            ax.set_xlim(-0.5, len(order) - 0.5)
         ax.set_yscale("log")
-        ax.set(xlabel=key, ylabel="mean deviation at the targets, mm")
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(plain)
+        ax.set(xlabel=swept_label(key), ylabel="mean deviation at the targets, mm")
         ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=7, frameon=False)
     save_figure(fig, path)

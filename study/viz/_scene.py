@@ -83,18 +83,27 @@ from study.errors import OutputError
 from study.export import output_file
 
 from ._framing import camera_script, frame_camera, scene_direction
-from ._inputs import SceneFrame, SceneRobot, check_points, check_postures, node_names, to_world
+from ._inputs import (
+    SceneFrame,
+    SceneMarker,
+    SceneRobot,
+    check_points,
+    check_postures,
+    node_names,
+    to_world,
+)
 from ._legend import (
     AXIS_COLORS,
     ELLIPSOID_COLOR,
     ERROR_COLOR,
     GRID_CELL_M,
+    MARKER_COLOR,
     POINT_COLOR,
     TARGET_COLOR,
     legend,
     posture_colors,
 )
-from ._meshes import ShadedMesh, arrows, ellipsoids, overlay, spheres
+from ._meshes import ShadedMesh, arrows, ellipsoids, merge, overlay, sphere, spheres, tube
 from ._page import StaticWindow
 from ._robot import draw_robot, geometry_model
 
@@ -102,6 +111,7 @@ HALO_M = 0.03  # frames whose origins are closer than this are drawn as concentr
 AXIS_M, AXIS_RADIUS_M = 0.1, 0.004  # a tool frame's triad
 TARGET_RADIUS_M, ERROR_RADIUS_M = 0.009, 0.0035
 POINT_SIZE_M = 0.006
+MARKER_RADIUS_M, MARKER_STEM_RADIUS_M = 0.006, 0.002  # a fitted marker: ball and stem, to scale
 _CYLINDER_TO_AXIS = (  # meshcat cylinders lie along y: turn them onto x, y, z
     np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
     np.eye(3),
@@ -122,6 +132,8 @@ def write_scene(
     title: str = "",
     covariances_m2: np.ndarray | None = None,
     ellipsoid_magnify: float | None = None,
+    markers: Sequence[SceneMarker] = (),
+    error_label: str = "errors",
 ) -> Path:
     """Write a self-contained HTML page showing the robot, tool frames, targets and errors.
 
@@ -133,13 +145,17 @@ def write_scene(
         targets_m: target positions in the base frame, shape (K, 3), m.
         reached_m: the positions reached for each target, base frame, shape (K, 3), m;
             needs ``targets_m``. Each error is drawn from the target to
-            ``target + magnify * (reached - target)``.
+            ``target + magnify * (reached - target)``: pass a measured position (or the
+            simulated truth's) against the position predicted, never a fitted marker's
+            offset (draw that with ``markers``).
         magnify: the factor applied to the errors (stated in the legend), > 0.
         points_m: an optional point cloud in the base frame, shape (N, 3), m.
         point_colors: RGB in [0, 1] of each point, shape (N, 3) (default light grey).
         title: a line at the top of the legend and the page's title.
         covariances_m2: per target, its position's covariance (K, 3, 3), m²: a 95% ellipsoid.
         ellipsoid_magnify: the 95% ellipsoids' factor (default: magnify).
+        markers: fitted markers (:class:`SceneMarker`), drawn to scale on the tool.
+        error_label: what the arrows are, in the legend (``"errors"``: measured − predicted).
 
     Returns:
         ``path``, as a :class:`~pathlib.Path`.
@@ -149,8 +165,8 @@ def write_scene(
         OutputError: the page cannot be written.
         ValueError: an argument has the wrong shape or a non-finite value.
     """
-    path, postures, frames = Path(path), list(postures), list(frames)
-    check_postures(robot, postures, frames)
+    path, postures, frames, markers = Path(path), list(postures), list(frames), list(markers)
+    check_postures(robot, postures, frames, markers)
     targets, reached, points, colors = check_points(
         targets_m, reached_m, magnify, points_m, point_colors
     )
@@ -158,7 +174,7 @@ def write_scene(
     vis = meshcat.Visualizer(window=StaticWindow())
     palette = posture_colors(len(postures))
     extent = [base_in_world[:3, 3], *_draw_postures(vis, robot, postures, palette)]
-    origins = _draw_frames(vis, base_in_world, frames)
+    origins = _draw_frames(vis, base_in_world, frames) + _draw_markers(vis, base_in_world, markers)
     targets_world, errors_m, drawn = _draw_targets(vis, base_in_world, targets, reached, magnify)
     factor = float(ellipsoid_magnify or magnify)
     sizes = _draw_ellipsoids(vis, base_in_world, targets, covariances_m2, factor)
@@ -166,7 +182,8 @@ def write_scene(
     toward = scene_direction(base_in_world, targets_world, origins)
     script = camera_script(vis, *frame_camera(np.array(extent), toward, base_in_world))
     n_targets, n_points = (0 if a is None else len(a) for a in (targets, points))
-    key = legend(title, postures, palette, frames, n_targets, errors_m, magnify, n_points, sizes, factor)  # fmt: skip
+    arrows_key = (errors_m, magnify, error_label)
+    key = legend(title, postures, palette, frames, n_targets, arrows_key, n_points, sizes, factor, markers)  # fmt: skip
     _save(path, _page(vis, title, key + script))
     return path
 
@@ -219,6 +236,20 @@ def _draw_frames(vis, base_in_world: np.ndarray, frames: list[SceneFrame]) -> li
         radius, opacity = 0.008 + 0.005 * rank, (1.0 if rank == 0 else max(0.5 - 0.1 * rank, 0.2))
         node["origin"].set_object(mg.Sphere(radius), overlay(frame.color, opacity))
     return origins
+
+
+def _draw_markers(vis, base_in_world: np.ndarray, markers: list[SceneMarker]) -> list[np.ndarray]:
+    """Each marker as a sphere on a stem from its tool frame's origin, to scale; returns the points."""
+    drawn: list[np.ndarray] = []
+    for marker, name in zip(markers, node_names([m.label for m in markers]), strict=True):
+        point, origin = to_world(base_in_world, np.array([marker.point_m, marker.tool_origin_m]))
+        ball, normals, faces = sphere(MARKER_RADIUS_M)
+        parts = [(ball + point, normals, faces)]
+        if np.linalg.norm(point - origin) > MARKER_RADIUS_M:
+            parts.append(tube(origin, point, MARKER_STEM_RADIUS_M))
+        vis[f"markers/{name}"].set_object(ShadedMesh(*merge(parts)), overlay(MARKER_COLOR))
+        drawn += [point, origin]
+    return drawn
 
 
 def _draw_targets(vis, base_in_world, targets, reached, magnify: float):

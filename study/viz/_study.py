@@ -20,7 +20,11 @@ ELLIPSOID_MAGNIFY = 1000.0
 
 
 def study_scene(path: Path, study: Study, artefacts: dict) -> None:
-    """The 3-D scene of a study: the robot at each target, three tool frames, the errors."""
+    """The 3-D scene of a study: the robot at each target, three tool frames, the errors.
+
+    The errors are measured minus predicted: where the hidden true robot puts its tool at
+    the joint angles the nominal model commands for a target, minus that target.
+    """
     from ._inputs import TRUE_COLOR, SceneFrame, compensated_posture
     from ._scene import write_scene
 
@@ -61,6 +65,7 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
         title=f"study {study.config.name}: nominal-model errors; points by residual after (≤ {residual.max() * 1e3:.3f} mm)",
         covariances_m2=covariances,
         ellipsoid_magnify=ELLIPSOID_MAGNIFY,
+        error_label="nominal-model errors (the true tool at the nominal command − target)",
     )
 
 
