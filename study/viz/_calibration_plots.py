@@ -15,7 +15,7 @@ import numpy as np
 
 from study.export import save_figure
 
-from ._figure import AFTER_COLOR, BEFORE_COLOR, new_figure
+from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure
 
 #: How each parameter unit is shown: (factor from SI, axis unit).
 SHOWN_UNITS = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/Nm": (1e6, "µrad/Nm")}
@@ -58,7 +58,7 @@ def errors_plot(
     floor = noise_mm * math.sqrt(3.0)
     if math.isfinite(floor) and floor > 0:
         ax.axhline(floor, color="grey", ls="--", lw=1, label=f"noise floor σ√3 = {floor:.3g} mm")
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set(xlabel="pose (row of the file, in order)", ylabel="|measured − predicted|, mm")
     _legend_above(ax, 2)
     ax = axes[0][1]
@@ -182,7 +182,7 @@ def convergence_plot(result, path: Path) -> None:
         ax.plot(xs, rms, "o-", ms=3, color=f"C{n % 10}", label=label)
         ax.axvline(step - 0.5, color="grey", lw=0.6, ls=":")
         step += len(rms)
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set(xlabel="step: GA generation, then least-squares iteration",
            ylabel="RMS |measured − predicted|, mm")  # fmt: skip
     ax.grid(True, which="both", alpha=0.3)

@@ -59,3 +59,31 @@ def new_figure(
         hspace=gap_in[1] / axes_h if rows > 1 else 0.0,
     )
     return figure, figure.subplots(rows, columns, squeeze=False)
+
+
+def _plain(value: float, _position: int = 0) -> str:
+    """A log axis's tick as a plain number (0.05, not 5×10⁻²): at 1, 2 and 5 per decade."""
+    import math
+
+    if value <= 0:
+        return ""
+    mantissa = value / 10 ** math.floor(math.log10(value))
+    return f"{value:g}" if round(mantissa) in (1, 2, 5) else ""
+
+
+def log_axis(axis: Any, minor_labels: bool = False) -> None:
+    """A logarithmic y axis labelled in plain numbers (no mathtext to parse and lay out).
+
+    Args:
+        axis: a matplotlib ``Axes``.
+        minor_labels: also label the minor ticks at 2 and 5 (for axes of few decades).
+
+    Example:
+        >>> _plain(0.05), _plain(100.0), _plain(3.0)
+        ('0.05', '100', '')
+    """
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    axis.set_yscale("log")
+    axis.yaxis.set_major_formatter(FuncFormatter(_plain))
+    axis.yaxis.set_minor_formatter(FuncFormatter(_plain) if minor_labels else NullFormatter())

@@ -13,7 +13,7 @@ import numpy as np
 
 from study.export import save_figure
 
-from ._figure import AFTER_COLOR, BEFORE_COLOR, new_figure
+from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure
 
 
 def trials_plot(report: dict, path: Path) -> None:
@@ -153,18 +153,6 @@ def swept_label(key: str) -> str:
     return f"{words}, {unit} ({key})" if unit else f"{words} ({key})"
 
 
-def _plain(value: float, _position: int) -> str:
-    """A log axis's tick as a plain number (0.05, not 5×10⁻²); minor ticks 2 and 5 only."""
-    mantissa = value / 10 ** np.floor(np.log10(value)) if value > 0 else 0.0
-    return f"{value:g}" if round(mantissa) in (1, 2, 5) else ""
-
-
-def _plain_formatter():
-    from matplotlib.ticker import FuncFormatter
-
-    return FuncFormatter(_plain)
-
-
 def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
     """Calibrated (solid) and nominal (dashed) mean deviation against each swept key.
 
@@ -173,7 +161,6 @@ def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
     ``sweep_figure`` to :func:`study.experiment.run_sweep`.
     """
     swept = _swept(configs) or {"run": list(range(len(configs)))}
-    plain = _plain_formatter()
     fig, grid = new_figure(4.6 * len(swept) + 0.2, 4.0, 1, len(swept),
                            margins_in=(0.75, 0.55, 0.2, 0.9), gap_in=(0.8, 0.5))  # fmt: skip
     for ax, (key, values) in zip(grid[0], swept.items(), strict=True):
@@ -200,9 +187,7 @@ def sweep_plot(configs: list, reports: list[dict], path: Path) -> None:
         if not numeric:
             ax.set_xticks(list(position.values()), [str(v).lower() for v in order])
             ax.set_xlim(-0.5, len(order) - 0.5)
-        ax.set_yscale("log")
-        ax.yaxis.set_major_formatter(plain)
-        ax.yaxis.set_minor_formatter(plain)
+        log_axis(ax, minor_labels=True)
         ax.set(xlabel=swept_label(key), ylabel="mean deviation at the targets, mm")
         ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=7, frameon=False)
     save_figure(fig, path)
