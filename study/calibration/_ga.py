@@ -287,6 +287,28 @@ def _replace(
         hall.update([population.individuals[i] for i in better])
 
 
+class _NoBar:
+    """A progress bar that shows nothing (tqdm, 0.05 s to import, only when shown)."""
+
+    def update(self, n: int) -> None:  # noqa: D102
+        pass
+
+    def set_postfix(self, **values: Any) -> None:  # noqa: D102
+        pass
+
+    def close(self) -> None:  # noqa: D102
+        pass
+
+
+def _progress_bar(total: int, progress: bool) -> Any:
+    """The GA's progress bar (tqdm's) over ``total`` generations; a silent one without ``progress``."""
+    if not progress:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="GA", unit="gen", leave=False)
+
+
 def _evolve(
     population: _Population,
     hall: Any,
@@ -297,13 +319,11 @@ def _evolve(
     progress: bool,
 ) -> tuple[int, str]:
     """Run generations until a stop: ``(generations run, stopped_by)``."""
-    from tqdm import tqdm
-
     toolbox = _toolbox(settings)
     elite = min(max(settings.elite, 0), settings.population)
     sigma_start, sigma_end = settings.mutation_sigma
     stopped_by, generation = "generations", 0
-    bar = tqdm(total=settings.generations, desc="GA", unit="gen", disable=not progress, leave=False)
+    bar = _progress_bar(settings.generations, progress)
     best_so_far, improved_at = hall[0].fitness.values[0], 0
     while generation < settings.generations:
         best = hall[0].fitness.values[0]
