@@ -61,6 +61,26 @@ def _swatch(kind: str, color: int, text: str, opacity: float = 1.0) -> str:
     return f'<div><span class="{kind}" style="{style}"></span>{text}</div>'
 
 
+def _measure_rows(arrows: tuple, markers: Sequence, ellipsoids: tuple) -> list[str]:
+    """The legend rows of the arrows, the fitted markers and the 95% ellipsoids."""
+    rows = []
+    errors_m, magnify, label = arrows
+    if errors_m is not None and len(errors_m):
+        mm = errors_m * 1e3
+        text = f"{html_lib.escape(label)} &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"  # fmt: skip
+        rows.append(_swatch("bar", ERROR_COLOR, text))
+    if markers:
+        mm = [1e3 * np.linalg.norm(np.subtract(m.point_m, m.tool_origin_m)) for m in markers]
+        text = f"fitted marker, {max(mm):.1f} mm from the tool frame's origin (to scale)"
+        rows.append(_swatch("dot", MARKER_COLOR, text))
+    radii_m, factor = ellipsoids
+    if radii_m is not None and len(radii_m):
+        mm = radii_m * 1e3
+        text = f"95% ellipsoids &times;{factor:g} (largest semi-axis {mm.max():.3f} mm)"
+        rows.append(_swatch("dot", ELLIPSOID_COLOR, text))
+    return rows
+
+
 def legend(
     title: str,
     postures: list,
@@ -69,8 +89,7 @@ def legend(
     n_targets: int,
     arrows: tuple[np.ndarray | None, float, str],
     n_points: int,
-    ellipsoid_m: np.ndarray | None = None,
-    ellipsoid_magnify: float = 1.0,
+    ellipsoids: tuple[np.ndarray | None, float] = (None, 1.0),
     markers: Sequence = (),
 ) -> str:
     """The legend: a ``<style>`` and a ``<div id="study-legend">``, labels HTML-escaped.
@@ -85,8 +104,7 @@ def legend(
         arrows: ``(errors_m, magnify, label)``: the length of each target's arrow (K,),
             m, or None; the factor they are drawn at; what they are (``"errors"``).
         n_points: how many points the point cloud has.
-        ellipsoid_m: the largest semi-axis of each 95% ellipsoid drawn (K,), m, or None.
-        ellipsoid_magnify: the factor the ellipsoids are drawn at.
+        ellipsoids: ``(largest semi-axis of each 95% ellipsoid (K,), m, or None, factor)``.
         markers: the :class:`SceneMarker` drawn (to scale).
 
     Returns:
@@ -107,19 +125,7 @@ def legend(
     if n_targets:
         rows.append('<div class="h">targets</div>')
         rows.append(_swatch("dot", TARGET_COLOR, f"{n_targets} targets"))
-    errors_m, magnify, label = arrows
-    if errors_m is not None and len(errors_m):
-        mm = errors_m * 1e3
-        text = f"{e(label)} &times;{magnify:g} (max {mm.max():.2f} mm, mean {mm.mean():.2f} mm)"
-        rows.append(_swatch("bar", ERROR_COLOR, text))
-    if markers:
-        mm = [1e3 * np.linalg.norm(np.subtract(m.point_m, m.tool_origin_m)) for m in markers]
-        text = f"fitted marker, {max(mm):.1f} mm from the tool frame's origin (to scale)"
-        rows.append(_swatch("dot", MARKER_COLOR, text))
-    if ellipsoid_m is not None and len(ellipsoid_m):
-        mm = ellipsoid_m * 1e3
-        text = f"95% ellipsoids &times;{ellipsoid_magnify:g} (largest semi-axis {mm.max():.3f} mm)"
-        rows.append(_swatch("dot", ELLIPSOID_COLOR, text))
+    rows += _measure_rows(arrows, markers, ellipsoids)
     if n_points:
         rows.append(f'<div><span class="dot small"></span>{n_points} points</div>')
     hints = "drag: orbit &middot; right-drag: pan &middot; wheel: zoom"

@@ -143,19 +143,17 @@ def write_scene(
         postures: robot postures, nodes ``robots/<label>`` (the first opaque, others not).
         frames: tool frames to draw as RGB triads, nodes ``frames/<label>``.
         targets_m: target positions in the base frame, shape (K, 3), m.
-        reached_m: the positions reached for each target, base frame, shape (K, 3), m;
-            needs ``targets_m``. Each error is drawn from the target to
-            ``target + magnify * (reached - target)``: pass a measured position (or the
-            simulated truth's) against the position predicted, never a fitted marker's
-            offset (draw that with ``markers``).
+        reached_m: per target, a measured (or the simulated truth's) position against the
+            predicted target, base frame, (K, 3), m; drawn ``magnify`` times from the target.
+            Never a fitted marker's offset: that is drawn with ``markers``.
         magnify: the factor applied to the errors (stated in the legend), > 0.
         points_m: an optional point cloud in the base frame, shape (N, 3), m.
         point_colors: RGB in [0, 1] of each point, shape (N, 3) (default light grey).
         title: a line at the top of the legend and the page's title.
         covariances_m2: per target, its position's covariance (K, 3, 3), m²: a 95% ellipsoid.
         ellipsoid_magnify: the 95% ellipsoids' factor (default: magnify).
-        markers: fitted markers (:class:`SceneMarker`), drawn to scale on the tool.
-        error_label: what the arrows are, in the legend (``"errors"``: measured − predicted).
+        markers: fitted markers (:class:`SceneMarker`), drawn on the tool to scale.
+        error_label: what the arrows are, for the legend (``"errors"``).
 
     Returns:
         ``path``, as a :class:`~pathlib.Path`.
@@ -167,25 +165,20 @@ def write_scene(
     """
     path, postures, frames, markers = Path(path), list(postures), list(frames), list(markers)
     check_postures(robot, postures, frames, markers)
-    targets, reached, points, colors = check_points(
-        targets_m, reached_m, magnify, points_m, point_colors
-    )
+    targets, reached, points, colors = check_points(targets_m, reached_m, magnify, points_m, point_colors)  # fmt: skip
     base_in_world = np.asarray(robot.base_in_world, dtype=float)
     vis = meshcat.Visualizer(window=StaticWindow())
     palette = posture_colors(len(postures))
     extent = [base_in_world[:3, 3], *_draw_postures(vis, robot, postures, palette)]
     origins = _draw_frames(vis, base_in_world, frames) + _draw_markers(vis, base_in_world, markers)
     targets_world, errors_m, drawn = _draw_targets(vis, base_in_world, targets, reached, magnify)
-    factor = float(ellipsoid_magnify or magnify)
-    sizes = _draw_ellipsoids(vis, base_in_world, targets, covariances_m2, factor)
+    sizes = _draw_ellipsoids(vis, base_in_world, targets, covariances_m2, factor := float(ellipsoid_magnify or magnify))  # fmt: skip
     extent += origins + drawn + _draw_points(vis, base_in_world, points, colors)
     toward = scene_direction(base_in_world, targets_world, origins)
     script = camera_script(vis, *frame_camera(np.array(extent), toward, base_in_world))
     n_targets, n_points = (0 if a is None else len(a) for a in (targets, points))
-    arrows_key = (errors_m, magnify, error_label)
-    key = legend(title, postures, palette, frames, n_targets, arrows_key, n_points, sizes, factor, markers)  # fmt: skip
-    _save(path, _page(vis, title, key + script))
-    return path
+    key = legend(title, postures, palette, frames, n_targets, (errors_m, magnify, error_label), n_points, (sizes, factor), markers)  # fmt: skip
+    return _save(path, _page(vis, title, key + script))
 
 
 def _draw_postures(vis, robot, postures: list[SceneRobot], palette) -> list[np.ndarray]:
@@ -327,8 +320,8 @@ def _page(vis, title: str, body_end: str) -> str:
     return page.replace("</body>", body_end + "</body>", 1)
 
 
-def _save(path: Path, page: str) -> None:
-    """Write ``page`` (UTF-8) to ``path`` atomically; its folder must exist.
+def _save(path: Path, page: str) -> Path:
+    """Write ``page`` (UTF-8) to ``path`` atomically (its folder must exist); return ``path``.
 
     Raises:
         OutputError: the folder is missing, ``path`` is a folder, or the OS refuses.
@@ -340,3 +333,4 @@ def _save(path: Path, page: str) -> None:
             temporary.write_text(page, encoding="utf-8")
     except OSError as error:
         raise OutputError(f"{path}: cannot write the scene: {error.strerror}") from None
+    return path
