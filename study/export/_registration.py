@@ -5,8 +5,9 @@ The same files as ``study calibrate`` writes (``parameters.json``, ``parameters.
 a UR ``calibration.yaml``, for a compliant model ``compliance.json``), written by the same
 functions from the registration's :class:`study.calibration.CalibrationResult`; the
 calibration's ``training_postures.csv`` is copied (the arm was fitted on those postures,
-so ``study predict``'s posture groups judge against them). ``report.json`` and
-``report.md`` say it is a re-registration: of which folder, from which rows, the station's
+so ``study predict``'s posture groups judge against them), and so is its
+``new_measurement.json`` (the leftover variance of the arm model, for ``sigma_new``). ``report.json`` and
+``report.md`` and ``report.html`` say it is a re-registration: of which folder, from which rows, the station's
 move and the residual.
 """
 
@@ -21,6 +22,8 @@ from study.models import frame_notes
 
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
+from ._html import write_report_html
+from ._newmeasure import NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE
 from ._postures import POSTURES_FILE
 from ._report import _compliance, _write_models, _write_parameters
 
@@ -45,7 +48,14 @@ def registration_report(source: Path | str, robot, measurements, registration) -
         f"only {', '.join(registration.refitted)} were fitted to these rows.",
         "covariance: the calibration's arm block is kept; the frame's own (from these rows' "
         "noise) is added, with the frame's correlation to the arm it was fitted on.",
+        "sigma_new: the calibration's leftover variance (new_measurement.json, per axis of its "
+        "measuring frame) is carried over unchanged.",
     ]
+    if (Path(source) / RESIDUAL_MAP_FILE).is_file():
+        notes.append(
+            f"the calibration's residual map ({RESIDUAL_MAP_FILE}) is not carried over: it "
+            "corrects in the old station's frame; predictions use the arm model alone."
+        )
     return clean(
         {
             "robot": robot.name,
@@ -123,8 +133,10 @@ def write_registration(
     summary = _compliance(result)
     if summary:
         write_compliance(folder, summary)
-    postures = Path(source) / POSTURES_FILE
-    if postures.is_file():
-        shutil.copyfile(postures, folder / POSTURES_FILE)
-    (folder / "report.md").write_text(registration_markdown(report), encoding="utf-8")
+    for name in (POSTURES_FILE, NEW_MEASUREMENT_FILE):  # the arm's postures and leftover variance
+        if (Path(source) / name).is_file():
+            shutil.copyfile(Path(source) / name, folder / name)
+    text = registration_markdown(report)
+    (folder / "report.md").write_text(text, encoding="utf-8")
+    write_report_html(folder, f"Re-registration of {report['robot']}", text)
     return report

@@ -192,6 +192,12 @@ def test_register_recovers_the_station_move(ur5: Path):
     # a covariance: positive semi-definite, the frame's correlation to the arm included
     values = np.linalg.eigvalsh(full)
     assert values[0] >= -1e-9 * values[-1], values[0]
+    # sigma_new is the calibration's: its leftover variance carried over, report.html written
+    assert (ur5 / "new" / "new_measurement.json").read_bytes() == (
+        ur5 / "cal" / "new_measurement.json"
+    ).read_bytes()
+    assert "sigma_new_mm" in (ur5 / "p_new.csv").read_text(encoding="utf-8").splitlines()[0]
+    assert (ur5 / "new" / "report.html").is_file()
 
 
 def test_register_with_the_marker_put_back(tmp_path: Path):
