@@ -34,8 +34,8 @@ from ._tokens import _COMMA_NUMBER, _Column, _is_number, _listing, _short
 _SEPARATORS = ((";", "';'"), ("\t", "tab"), (",", "','"), ("|", "'|'"))
 
 
-def _expected_header() -> str:
-    return ",".join(JOINT_KEYS + POSITION_KEYS) + "[," + ",".join(QUATERNION_KEYS) + "]"
+def _expected_header(n_joints: int = len(JOINT_KEYS)) -> str:
+    return ",".join(joint_keys(n_joints) + POSITION_KEYS) + "[," + ",".join(QUATERNION_KEYS) + "]"
 
 
 def _check_header(header: list[str], line: int, where: str) -> None:
@@ -129,6 +129,9 @@ class _Finder:
         self.line, self.where, self.sample = line, where, sample
         self.index = {name: i for i, name in enumerate(header)}
 
+    def _joints(self) -> int:
+        return 6 if self.robot is None else len(self.robot.joint_names)
+
     def has(self, key: str) -> bool:
         return all(name in self.index for name in self.mapping.names(key))
 
@@ -145,13 +148,17 @@ class _Finder:
         if name in index:
             return _Column(key, name, index[name])
         origin = f" for {key} (mapping {mapping.source})" if name != key else ""
+        mapped = sum(1 for k in mapping.columns if k[0] == "q" and k[1:].isdigit())
+        if joint and self.robot is not None and mapped and mapped != self._joints():
+            origin += f" (the robot {self.robot.name} has {self._joints()} joints, "
+            origin += f"the mapping {mapping.source} names {mapped})"
         taken = {n for k in COLUMN_KEYS for n in mapping.names(k)}
         hint = did_you_mean(name, [h for h in self.header if h not in taken])
         raise MeasurementError(
             f"{self.where}: line {self.line}: missing column {name!r}{origin}{hint}; "
             f"found columns {_found(self.header)}"
             f"{_separator_hint(self.header, mapping, self.sample)}; "
-            f"expected {_expected_header()}, or a column mapping"
+            f"expected {_expected_header(self._joints())}, or a column mapping"
         )
 
 

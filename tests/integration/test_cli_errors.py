@@ -501,6 +501,21 @@ CASES = {
         ("bad.toml: tool frame 'arm_3_link' is not on the last joint",),
     ),
     # robots from a D-H table (robots/wam.toml, a [dh_table])
+    "robot-mapping-joints": Case(
+        ["calibrate", "--robot", "wam", "--measurements", "BAD.csv", "--mapping", "jacobi_ur5"]
+        + ["--measurement-frame", "unknown", "--out", "OUT", "--quiet"],
+        bad_csv(
+            lambda i: (
+                "step_order,x_t,y_t,z_t,x_dif,y_dif,z_dif,"
+                + ",".join(f"joint_{j}" for j in range(1, 7))
+                + "\n0,500,0,100,0.1,0.1,0.1,0,10,0,20,0,10\n"
+            )
+        ),
+        (
+            "BAD.csv: line 1: missing column 'q7' (the robot wam has 7 joints, the mapping ",
+            "jacobi_ur5.toml names 6)",
+        ),
+    ),
     "table-unknown-key": Case(
         CALIBRATE_SERIAL,
         bad_table('convention = "standard"', 'convention = "standard"\nd_mm = [0.0]'),
