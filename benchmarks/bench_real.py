@@ -350,7 +350,7 @@ def run_set(spec: RealSet, work: Path, only: list[str] | None = None) -> list[di
     source = shared_file(spec.train_file)
     rows = []
     for label, flags in spec.models:
-        if only and not any(label.startswith(o) for o in only):
+        if only and label.split()[0] not in only:
             continue
         folder = work / spec.name / label.split()[0]
         folder.mkdir(parents=True, exist_ok=True)
@@ -398,7 +398,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", nargs="*", default=list(SETS), choices=list(SETS))
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
-    parser.add_argument("--models", nargs="*", help="only the model rows whose label starts so")
+    parser.add_argument(
+        "--models", nargs="*", help="only these model rows (first word of the label)"
+    )
     args = parser.parse_args()
     os.environ.setdefault("PYTHONHASHSEED", "0")
     results = {}

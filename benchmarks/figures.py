@@ -91,7 +91,8 @@ def _predicted_rms(folder: Path) -> dict[str, float]:
 
 def _real(name: str) -> Callable[[Path], dict[str, float]]:
     def read(folder: Path) -> dict[str, float]:
-        rows = json.loads((folder / "real.json").read_text())[name]
+        path = folder if folder.suffix == ".json" else folder / "real.json"
+        rows = json.loads(path.read_text()).get(name, [])
         out = {}
         for row in rows:
             key = row["model"].split()[0].replace("+", "_")
@@ -178,6 +179,12 @@ def run_figure(figure: Figure) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--real", action="store_true", help="also rerun bench_real.py's sets")
+    parser.add_argument(
+        "--real-json",
+        type=Path,
+        help="read the real sets' rows from this bench_real.py --json file instead of rerunning "
+        "(rows merge into the entries already there)",
+    )
     parser.add_argument("--only", nargs="*", help="only these figure names")
     parser.add_argument("--check", action="store_true", help="exit 1 if a number differs")
     args = parser.parse_args()
@@ -186,9 +193,15 @@ def main() -> None:
     old = json.loads(FIGURES_FILE.read_text()) if FIGURES_FILE.is_file() else {}
     new = dict(old)
     for figure in FIGURES:
-        if (figure.real and not args.real) or (args.only and figure.name not in args.only):
+        real = args.real or args.real_json is not None
+        if (figure.real and not real) or (args.only and figure.name not in args.only):
             continue
-        values = run_figure(figure)
+        if figure.real and args.real_json is not None:
+            values = {**old.get(figure.name, {}).get("values", {}), **figure.read(args.real_json)}
+            if not values:
+                continue
+        else:
+            values = run_figure(figure)
         new[figure.name] = {
             "commands": list(figure.commands),
             "seed": figure.seed,
