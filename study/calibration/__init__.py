@@ -1,5 +1,6 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
+from ._auto import AUTO_RULE, HARMONIC_ORDERS, keep_residual_map, map_parameters
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
@@ -92,6 +93,10 @@ __all__ = [
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
     "SERIAL_RULE",
+    "AUTO_RULE",
+    "HARMONIC_ORDERS",
+    "keep_residual_map",
+    "map_parameters",
     "CHI2_95_3DOF",
     "axis_sigma_mm",
     "ellipsoid_axes",

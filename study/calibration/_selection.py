@@ -25,6 +25,7 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import CANDIDATES, build_model
 
+from ._auto import AUTO_RULE, staged_choice, with_compliance
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
 from ._information import AICC_SUPPORT, information_row
@@ -324,9 +325,8 @@ def model_for(
             unknown frame's Kabsch start), and ``auto`` chooses on them; None: all rows.
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
-        rule: how ``auto`` chooses (:data:`RULES`); None: the family's default,
-            ``"one_se"`` (5-fold CV and the one-SE rule) for the D-H models,
-            :data:`study.calibration.SERIAL_RULE` for a serial arm's.
+        rule: how ``auto`` chooses (:data:`RULES`); None: the one rule of every arm,
+            :data:`study.calibration.AUTO_RULE` (:mod:`study.calibration._auto`).
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -338,7 +338,7 @@ def model_for(
         return serial_model_for(
             robot, measurements, name, *frames, train, seed, repeats, choose_model, rule
         )
-    rule = "one_se" if rule is None else rule
+    rule = AUTO_RULE if rule is None else rule
     rows = measurements if train is None else measurements.subset(train)
     if name in ("dh", "complete"):
         return build_model(robot, rows, name, measurement_frame, tool_point), None
@@ -352,6 +352,6 @@ def model_for(
         candidates = {
             kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
         }
-    k = min(5, len(rows))
-    choice = choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
+    options = {"k": min(5, len(rows)), "seed": seed, "rule": rule, "repeats": repeats}
+    choice = staged_choice(robot, rows, with_compliance(robot, candidates), choose_model, **options)
     return choice["factory"](robot, rows), choice

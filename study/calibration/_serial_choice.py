@@ -23,8 +23,10 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import SERIAL_MODELS, serial_candidates, serial_model
 
-#: How ``auto`` chooses a serial arm's model by default (see the module docstring).
-SERIAL_RULE = "aicc"
+from ._auto import AUTO_RULE, staged_choice
+
+#: How ``auto`` chooses a serial arm's model by default: the one rule of every arm.
+SERIAL_RULE = AUTO_RULE
 #: Names of the D-H models' CLI choices and the serial model each stands for.
 ALIASES = {"frame+tool": "registration", "theta+frame+tool": "offsets"}
 SERIAL_CHOICES = (*SERIAL_MODELS, "auto")
@@ -72,8 +74,9 @@ def serial_model_for(
         label: _with_frames(factory, measurement_frame, tool_point)
         for label, factory in serial_candidates(robot).items()
     }
-    k, rule = min(5, len(rows)), SERIAL_RULE if rule is None else rule
-    choice = choose(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
+    rule = SERIAL_RULE if rule is None else rule
+    options = {"k": min(5, len(rows)), "seed": seed, "rule": rule, "repeats": repeats}
+    choice = staged_choice(robot, rows, candidates, choose, **options)
     return choice["factory"](robot, rows), choice
 
 

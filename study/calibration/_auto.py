@@ -1,0 +1,181 @@
+"""``--model auto``: one candidate family and one rule, the same for every arm.
+
+The candidates, in stages, each judged on the training rows only by the one rule
+:data:`AUTO_RULE` (overridden by ``--model-choice``):
+
+1. the geometric candidates: a D-H arm's (:data:`study.models.CANDIDATES` with an unknown
+   frame, else ``dh`` and ``complete``) or a serial arm's
+   (:func:`study.models.serial_candidates` without compliance);
+2. the stage-1 choice G against G with each non-geometric term: G+compliance (the
+   joints' compliances under gravity, where the URDF carries inertias, UR arms
+   included: a serial arm's from its own registry, a D-H arm's a
+   :class:`study.models.CompliantModel` wrapper), G+harmonicsK with K =
+   :data:`HARMONIC_ORDERS` harmonics of each joint's angle
+   (:class:`study.models.HarmonicModel`), and G+compliance+harmonics2;
+3. the residual map (``calibrate``'s final stage, :func:`keep_residual_map`): kept only
+   when the same rule prefers it over the chosen parametric model.
+
+Within each stage the rule keeps the simplest candidate the data support: for AICc the
+fewest fitted parameters within 2 of the lowest, for ``one_se`` the fewest within one
+standard error of the lowest k-fold CV RMS. Why AICc: docs/method.md, "One rule for
+``--model auto``" (simulated cells with known geometric, harmonic and compliant truths).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from study.kinematics import has_inertias
+
+from ._information import AICC_SUPPORT, aicc
+
+#: The one rule of ``--model auto`` for every arm (see the module docstring).
+AUTO_RULE = "aicc"
+#: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
+HARMONIC_ORDERS = (2, 4)
+#: The geometric candidates a D-H arm's stage 1 also tries with compliance.
+COMPLIANT_BASES = ("dh", "complete", "dh+frame+tool", "complete+frame+tool")
+#: The suffix of a candidate with the joints' compliances.
+COMPLIANT = "+compliance"
+
+
+def compliant_factory(factory: Any, com_in_tool_m: Any) -> Any:
+    """``factory``'s models wrapped in a :class:`study.models.CompliantModel`."""
+    from study.models import CompliantModel
+
+    def build(robot: Any, measurements: Any) -> Any:
+        return CompliantModel(factory(robot, measurements), com_in_tool_m)
+
+    return build
+
+
+def harmonic_factory(factory: Any, order: int) -> Any:
+    """``factory``'s models with K = ``order`` joint harmonics (inside any compliance)."""
+    from study.models import CompliantModel, HarmonicModel
+
+    def build(robot: Any, measurements: Any) -> Any:
+        model = factory(robot, measurements)
+        if isinstance(model, CompliantModel):  # harmonics of the encoder angle, then the twist
+            return CompliantModel(
+                HarmonicModel(model.base, order), model.com_in_tool_m, model.fixed, model.unloaded
+            )
+        return HarmonicModel(model, order)
+
+    return build
+
+
+def with_compliance(robot: Any, candidates: dict[str, Any]) -> dict[str, Any]:
+    """A D-H arm's candidates plus ``NAME+compliance`` of :data:`COMPLIANT_BASES` (inertias only)."""
+    if not has_inertias(robot.model):
+        return dict(candidates)
+    com = robot.spec.payload_com_in_tool_m
+    out = dict(candidates)
+    for name in COMPLIANT_BASES:
+        if name in candidates:
+            out[name + COMPLIANT] = compliant_factory(candidates[name], com)
+    return out
+
+
+def geometric(candidates: dict[str, Any]) -> dict[str, Any]:
+    """Stage 1's candidates: those without compliance."""
+    return {name: f for name, f in candidates.items() if not name.endswith(COMPLIANT)}
+
+
+def term_candidates(name: str, candidates: dict[str, Any]) -> dict[str, Any]:
+    """Stage 2's candidates: the geometric choice ``name`` with each non-geometric term.
+
+    ``name``, ``name+compliance`` (when ``candidates`` has it), and each with K =
+    :data:`HARMONIC_ORDERS` harmonics (K > 2 without compliance, to save fits).
+    """
+    base = {name: candidates[name]}
+    if name + COMPLIANT in candidates:
+        base[name + COMPLIANT] = candidates[name + COMPLIANT]
+    out = dict(base)
+    for label, factory in base.items():
+        for k in HARMONIC_ORDERS:
+            if k == HARMONIC_ORDERS[0] or label == name:
+                out[f"{label}+harmonics{k}"] = harmonic_factory(factory, k)
+    return out
+
+
+def staged_choice(
+    robot: Any, rows: Any, candidates: dict[str, Any], choose: Any, **options: Any
+) -> dict[str, Any]:
+    """Stages 1 and 2 of the module docstring, each by ``choose`` with the same options.
+
+    Args:
+        robot: the robot.
+        rows: the training rows.
+        candidates: the geometric candidates and their ``NAME+compliance`` variants.
+        choose: :func:`study.calibration.choose_model`.
+        options: its ``k``, ``seed``, ``rule``, ``repeats``.
+
+    Returns:
+        The final choice: the stage-2 result, its ``table`` the stage-1 rows then the
+        stage-2 candidates', with ``stages`` (the names chosen at each stage).
+    """
+    first = choose(robot, rows, geometric(candidates), **options)
+    name = first["chosen"]
+    if name == "nominal":  # nothing fitted: no joint to carry the terms
+        return first | {"stages": [name]}
+    second = choose(robot, rows, term_candidates(name, candidates), **options)
+    known = {row["name"] for row in first["table"]}
+    table = first["table"] + [row for row in second["table"] if row["name"] not in known]
+    return second | {"table": table, "stages": [name, second["chosen"]]}
+
+
+def map_parameters(fitted: Any, q: np.ndarray) -> float:
+    """The residual map's effective number of parameters on its rows: 3 · tr(H).
+
+    H = K_f (K_f + σ_n² I)⁻¹, the GP's smoother on the standardised outputs (the same
+    for the three axes), K_f the latent kernel at the training rows.
+    """
+    from ._residual_map import _kernel, features
+
+    phi = features(q, fitted.n_joints)
+    latent = _kernel(fitted.constant, fitted.length_scales, None)(phi)
+    eigen = np.clip(np.linalg.eigvalsh(latent), 0.0, None)
+    return 3.0 * float(np.sum(eigen / (eigen + fitted.noise)))
+
+
+def keep_residual_map(
+    rule: str, residual_m: np.ndarray, p_model: float, fitted: Any, q: np.ndarray, cv: dict
+) -> dict[str, Any]:
+    """Stage 3: whether the rule prefers the model with the residual map to it without.
+
+    ``aicc`` (and ``gcv``): the in-sample AICc of the residuals after the map, with the
+    map's effective parameters (:func:`map_parameters`) added to the model's, must be more
+    than 2 below the model's alone. ``one_se`` (and ``min``): the k-fold CV RMS with the
+    map (hyperparameters fixed from the fit on every training row) must be more than one
+    standard error below the CV RMS without it.
+
+    Args:
+        rule: the rule.
+        residual_m: (N, 3) the chosen model's in-sample residuals on the training rows.
+        p_model: its effective number of parameters.
+        fitted: the map fitted on those residuals.
+        q: (N, n) the rows' joint angles.
+        cv: :func:`study.calibration.cv_residuals` with the map.
+
+    Returns:
+        ``{"rule", "keep", "without", "with"}`` (the two figures the rule compared).
+    """
+    if rule in ("aicc", "gcv"):
+        mean, _ = fitted.predict(q)
+        p_map = map_parameters(fitted, q)
+        without = aicc(residual_m, p_model)
+        with_map = aicc(residual_m - mean, p_model + p_map)
+        keep = math.isfinite(with_map) and with_map < without - AICC_SUPPORT
+        figures = {"aicc_without": without, "aicc_with": with_map, "map_parameters": p_map}
+    else:
+        before = np.sum(np.square(cv["residual_m"]), axis=1)
+        after = np.sum(np.square(cv["map_residual_m"]), axis=1)
+        se = float(np.std(after - before, ddof=1) / math.sqrt(len(after)) / 2)
+        without, with_map = math.sqrt(before.mean()), math.sqrt(after.mean())
+        # the SE of the RMS from the SE of the mean square (delta method)
+        keep = with_map + se / max(with_map, 1e-30) < without
+        figures = {"cv_rms_mm_without": without * 1e3, "cv_rms_mm_with": with_map * 1e3}
+    return {"rule": rule, "keep": bool(keep), **figures}
