@@ -101,13 +101,19 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
     if k < 2:
         return Leftover()
     fitted_map, hyper = None, None
-    if args.residual_map:
+    staged = args.model == "auto" and not args.residual_map  # auto's stage 3: the rule decides
+    if args.residual_map or staged:
         inside = train.positions_m - result.model.positions(
             model_inputs(result.model, train), result.x
         )
         fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
         hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
     cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    choice = None
+    if staged:
+        choice = _map_stage(args, result, train, inside, fitted_map, cv)
+        if not choice["keep"]:
+            fitted_map, cv = None, _without_map(cv)
     tau2 = leftover_variance(cv, _model_variance(result, train))
     summary = cv_summary(cv)
     sections: dict[str, Any] = {
@@ -117,6 +123,8 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
             "rule": "tau^2 = mean(r^2) - k/(k-1) mean(J C J^T) [- mean map variance], per axis",
         }
     }
+    if choice is not None:
+        sections["residual_map_choice"] = choice
     if fitted_map is not None:
         sections["residual_map"] = fitted_map.describe() | {
             "cv_mean_mm_without": summary["mean_mm"],
@@ -124,6 +132,20 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
             "cv_gain_mm": summary["mean_mm"] - summary["with_map_mean_mm"],
         }
     return Leftover(sections, tau2, fitted_map)
+
+
+def _map_stage(args, result, train, inside, fitted_map, cv) -> dict[str, Any]:
+    """``--model auto``'s stage 3: keep the residual map only if the rule prefers it."""
+    from study.calibration import AUTO_RULE, effective_parameters, keep_residual_map
+
+    rule = args.model_choice or AUTO_RULE
+    p_model = effective_parameters(result)
+    return keep_residual_map(rule, inside, p_model, fitted_map, train.q, cv)
+
+
+def _without_map(cv: dict[str, Any]) -> dict[str, Any]:
+    """A :func:`cv_residuals` result without its map's columns."""
+    return {key: value for key, value in cv.items() if not key.startswith("map_")}
 
 
 def summary_lines(report: dict) -> list[str]:
@@ -137,6 +159,10 @@ def summary_lines(report: dict) -> list[str]:
             f"  new-measurement uncertainty: leftover sigma per axis ({tau}) mm from "
             f"{cv['k']}-fold CV (mean |e| {cv['mean_mm']:.4f} mm)"
         )
+    stage = report.get("residual_map_choice")
+    if stage:
+        verdict = "kept" if stage["keep"] else "not kept"
+        lines.append(f"  residual map ({stage['rule']}, --model auto's last stage): {verdict}")
     if report.get("residual_map"):
         mapped = report["residual_map"]
         lines.append(

@@ -1,0 +1,180 @@
+"""Which rule should ``--model auto`` use? Simulated cells whose truth is known.
+
+    python benchmarks/bench_choice.py [--robots ur5,z1] [--rows 50,150,300] [--seeds 0]
+        [--rules aicc,one_se] [--fresh 500]
+
+A cell: a robot (the UR5, a D-H arm, known frame and tool; the Z1, a serial arm), a
+truth, N training rows (uniform joint samples, 0.02 mm noise per axis) and a seed. The
+truths (every one the complete model with 0.2 mm / 0.2 mrad link errors, seeded):
+
+- ``geometric``: nothing else (the rule must choose no compliance, harmonics or map);
+- ``harmonic``: plus K = 2 harmonics of joints 1-5 (0.5 mrad each, as in
+  tests/models/test_harmonic.py);
+- ``compliant``: plus compliances (0, 1, 1, 2, 2, 0) × 1e-5 rad/Nm under gravity.
+
+Each rule runs ``--model auto``'s staged choice (:func:`study.calibration.model_for`,
+``rule=``; one_se with one fold assignment) on the training rows. Every candidate either
+rule's table names is then fitted on the training rows and judged on ``--fresh`` new
+poses against the truth (no noise): the score of a rule in a cell is the fresh-row RMS of
+what it chose over the best candidate's (1 = it chose the best). Printed: one line per
+cell and rule, then per rule the mean and worst ratio and the non-geometric terms chosen
+on geometric truths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import time
+
+import numpy as np
+
+from study import load_robot
+from study.calibration import FAST_SETTINGS, calibrate_model, model_for, model_inputs
+from study.calibration._auto import harmonic_factory, with_compliance
+from study.calibration._selection import _known_frame
+from study.measurements import Measurements
+from study.models import CompliantModel, HarmonicModel, serial_candidates, serial_model
+
+NOISE_M = 2e-5
+COMPLIANCE = np.array([0.0, 1.0, 1.0, 2.0, 2.0, 0.0]) * 1e-5
+
+
+def _geometric_truth(robot, rows):
+    if robot.is_serial:
+        return serial_model(robot, rows, "complete", "known", "known")
+    return _known_frame("complete", "known", "known")(robot, rows)
+
+
+def truth_of(robot, kind: str, seed: int, rows):
+    """(model, x) of the truth ``kind`` on ``robot``."""
+    rng = np.random.default_rng(1000 + seed)
+    base = _geometric_truth(robot, rows)
+    xb = rng.normal(0, 2e-4, base.n)
+    if kind == "geometric":
+        return base, xb
+    if kind == "harmonic":
+        model = HarmonicModel(base, 2)
+        amplitudes = rng.normal(0, 5e-4, (model.n_joints, 4))
+        amplitudes[5:] = 0.0  # joint 6 turns the tool point about itself
+        return model, np.r_[xb, amplitudes.ravel()]
+    model = CompliantModel(base, robot.spec.payload_com_in_tool_m)
+    return model, np.r_[xb, COMPLIANCE[: model.n_joints]]
+
+
+def _points(model, x, q):
+    return model.positions(model_inputs(model, Measurements.from_arrays(q, q[:, :3])), x)
+
+
+def cell_data(robot, kind, n, seed, fresh):
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(n + fresh, rng)
+    probe = Measurements.from_arrays(q[:n], np.zeros((n, 3)), source="probe")
+    model, x = truth_of(robot, kind, seed, probe)
+    points = _points(model, x, q)
+    noisy = points[:n] + rng.normal(0, NOISE_M, (n, 3))
+    train = Measurements.from_arrays(q[:n], noisy, source=f"<{kind} truth>")
+    return train, q[n:], points[n:]
+
+
+def pool(robot):
+    """name -> factory of every base candidate (geometric and +compliance)."""
+    if robot.is_serial:
+        return {
+            name: (lambda f: lambda r, m: f(r, m, measurement_frame="known", tool_point="known"))(f)
+            for name, f in serial_candidates(robot).items()
+        }
+    base = {k: _known_frame(k, "known", "known") for k in ("dh", "complete")}
+    return with_compliance(robot, base)
+
+
+def factory_of(name, candidates):
+    match = re.fullmatch(r"(.*)\+harmonics(\d+)", name)
+    if match:
+        return harmonic_factory(candidates[match[1]], int(match[2]))
+    return candidates[name]
+
+
+def fresh_rms_mm(robot, train, factory, q, truth_points):
+    model, x = factory(robot, train), np.zeros(0)
+    if model.n:
+        result = calibrate_model(robot, train, FAST_SETTINGS, model)
+        model, x = result.model, result.x
+    probe = Measurements.from_arrays(q, truth_points)
+    predicted = model.positions(model_inputs(model, probe), x)
+    return float(np.sqrt(np.mean(np.sum((predicted - truth_points) ** 2, axis=1)))) * 1e3
+
+
+def run_cell(robot, kind, n, seed, rules, fresh):
+    train, q, truth_points = cell_data(robot, kind, n, seed, fresh)
+    chosen, seconds = {}, {}
+    for rule in rules:
+        start = time.perf_counter()
+        _, choice = model_for(robot, train, "auto", seed=seed, repeats=1, rule=rule)
+        chosen[rule], seconds[rule] = choice["chosen"], time.perf_counter() - start
+        names = [row["name"] for row in choice["table"]]
+        chosen.setdefault("_names", set()).update(names)
+    candidates = pool(robot)
+    scores = {
+        name: fresh_rms_mm(robot, train, factory_of(name, candidates), q, truth_points)
+        for name in sorted(chosen.pop("_names"))
+    }
+    best = min(scores, key=scores.get)
+    return [
+        {
+            "robot": robot.name,
+            "truth": kind,
+            "rows": n,
+            "seed": seed,
+            "rule": rule,
+            "chosen": chosen[rule],
+            "fresh_mm": scores[chosen[rule]],
+            "best": best,
+            "best_mm": scores[best],
+            "ratio": scores[chosen[rule]] / scores[best],
+            "seconds": seconds[rule],
+        }
+        for rule in rules
+    ]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--robots", default="ur5,z1")
+    p.add_argument("--truths", default="geometric,harmonic,compliant")
+    p.add_argument("--rows", default="50,150,300")
+    p.add_argument("--seeds", default="0")
+    p.add_argument("--rules", default="aicc,one_se")
+    p.add_argument("--fresh", type=int, default=500)
+    a = p.parse_args()
+    rules = a.rules.split(",")
+    lines = []
+    for name in a.robots.split(","):
+        robot = load_robot(name)
+        for kind in a.truths.split(","):
+            for n in (int(v) for v in a.rows.split(",")):
+                for seed in (int(v) for v in a.seeds.split(",")):
+                    for line in run_cell(robot, kind, n, seed, rules, a.fresh):
+                        lines.append(line)
+                        print(
+                            "| {robot} | {truth} | {rows} | {seed} | {rule} | {chosen} | "
+                            "{fresh_mm:.4f} | {best} | {best_mm:.4f} | {ratio:.3f} | "
+                            "{seconds:.0f} |".format(**line),
+                            flush=True,
+                        )
+    for rule in rules:
+        mine = [line for line in lines if line["rule"] == rule]
+        ratios = [line["ratio"] for line in mine]
+        wrong = [
+            line["chosen"]
+            for line in mine
+            if line["truth"] == "geometric" and re.search(r"compliance|harmonics", line["chosen"])
+        ]
+        print(
+            f"{rule}: mean ratio {np.mean(ratios):.3f}, worst {max(ratios):.3f}, "
+            f"non-geometric terms chosen on geometric truths: {wrong or 'none'}"
+        )
+
+
+if __name__ == "__main__":
+    main()
