@@ -33,6 +33,7 @@ from study import load_robot
 from study.calibration import FAST_SETTINGS, calibrate_model, model_for, model_inputs
 from study.calibration._auto import harmonic_factory, with_compliance
 from study.calibration._selection import _known_frame
+from study.calibration._serial_choice import _with_frames
 from study.measurements import Measurements
 from study.models import CompliantModel, HarmonicModel, serial_candidates, serial_model
 
@@ -81,8 +82,7 @@ def pool(robot):
     """name -> factory of every base candidate (geometric and +compliance)."""
     if robot.is_serial:
         return {
-            name: (lambda f: lambda r, m: f(r, m, measurement_frame="known", tool_point="known"))(f)
-            for name, f in serial_candidates(robot).items()
+            name: _with_frames(f, "known", "known") for name, f in serial_candidates(robot).items()
         }
     base = {k: _known_frame(k, "known", "known") for k in ("dh", "complete")}
     return with_compliance(robot, base)
