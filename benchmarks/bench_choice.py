@@ -34,6 +34,7 @@ from study.calibration import FAST_SETTINGS, calibrate_model, model_for, model_i
 from study.calibration._auto import harmonic_factory, with_compliance
 from study.calibration._selection import _known_frame
 from study.calibration._serial_choice import _with_frames
+from study.kinematics import SerialRobot
 from study.measurements import Measurements
 from study.models import CompliantModel, HarmonicModel, serial_candidates, serial_model
 
@@ -42,7 +43,7 @@ COMPLIANCE = np.array([0.0, 1.0, 1.0, 2.0, 2.0, 0.0]) * 1e-5
 
 
 def _geometric_truth(robot, rows):
-    if robot.is_serial:
+    if isinstance(robot, SerialRobot):
         return serial_model(robot, rows, "complete", "known", "known")
     return _known_frame("complete", "known", "known")(robot, rows)
 
@@ -80,7 +81,7 @@ def cell_data(robot, kind, n, seed, fresh):
 
 def pool(robot):
     """name -> factory of every base candidate (geometric and +compliance)."""
-    if robot.is_serial:
+    if isinstance(robot, SerialRobot):
         return {
             name: _with_frames(f, "known", "known") for name, f in serial_candidates(robot).items()
         }

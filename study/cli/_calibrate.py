@@ -141,11 +141,11 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         "--model-choice",
         choices=("aicc", "gcv", "one_se"),
         default=None,
-        help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
-        "simplest within one standard error of the best (default for the D-H models); "
-        "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
-        "(default for a serial arm's, robots with [chain]); gcv, within one standard "
-        "error of the lowest generalised cross-validation",
+        help="how --model auto chooses on the training rows, at each of its stages "
+        "(geometry; compliance and harmonics; the residual map): aicc, the fewest fitted "
+        "parameters within 2 of the lowest small-sample AIC (default, every arm); one_se, "
+        "5-fold CV, the simplest within one standard error of the best; gcv, within one "
+        "standard error of the lowest generalised cross-validation",
     )
     p.add_argument(
         "--cv-repeats",

@@ -108,3 +108,20 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     assert done.returncode == 2, done.stderr
     assert named in done.stderr and done.stderr.count("\n") == 1, done.stderr
     assert not (tmp_path / "p.csv").exists()
+
+
+def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
+    """``--model auto``'s stages on a geometric truth: no compliance, no harmonics, no map."""
+    args = ["calibrate", "--measurements", "train.csv", "--model", "auto", "--method", "lm"]
+    run_cli([*args, "--quiet", "--cv", "0", "--out", "calauto"], cell, True)
+    report = json.loads((cell / "calauto" / "report.json").read_text())
+    choice = report["model_choice"]
+    names = {row["name"] for row in choice["table"]}
+    assert {"complete+compliance", "complete+harmonics2"} <= names or {
+        "dh+compliance",
+        "dh+harmonics2",
+    } <= names
+    assert not any(term in choice["chosen"] for term in ("compliance", "harmonics"))
+    stage = report["residual_map_choice"]
+    assert stage["rule"] == choice["rule"] == "aicc" and stage["keep"] is False
+    assert not (cell / "calauto" / "residual_map.npz").exists()

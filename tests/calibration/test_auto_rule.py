@@ -1,0 +1,98 @@
+"""``--model auto``'s one rule: no non-geometric term on data without it, the term on data with it.
+
+Simulated cells (known truths, 0.02 mm noise per axis) as in benchmarks/bench_choice.py:
+the complete model with 0.2 mm / 0.2 mrad link errors, plus K = 2 joint harmonics or
+joint compliances under gravity, or nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from study import load_robot
+from study.calibration import (
+    AUTO_RULE,
+    SERIAL_RULE,
+    fit_residual_map,
+    keep_residual_map,
+    model_for,
+    model_inputs,
+)
+from study.kinematics import SerialRobot
+from study.measurements import Measurements
+from study.models import CompliantModel, HarmonicModel, Parameterization, serial_model
+
+NOISE_M = 2e-5
+
+
+def _truth(robot, kind, rows, seed=0):
+    rng = np.random.default_rng(100 + seed)
+    if isinstance(robot, SerialRobot):
+        base = serial_model(robot, rows, "complete", "known", "known")
+    else:
+        base = Parameterization(robot, "complete")
+    xb = rng.normal(0, 2e-4, base.n)
+    if kind == "harmonic":
+        model = HarmonicModel(base, 2)
+        amplitudes = rng.normal(0, 5e-4, (model.n_joints, 4))
+        amplitudes[5:] = 0.0  # joint 6 turns the tool point about itself: unseen
+        return model, np.r_[xb, amplitudes.ravel()]
+    if kind == "compliant":
+        model = CompliantModel(base, robot.spec.payload_com_in_tool_m)
+        scale = 5e-5 if isinstance(robot, SerialRobot) else 2e-5  # the Z1's torques are a few Nm
+        return model, np.r_[xb, scale * np.array([0, 1, 1, 1, 1, 0.0])]
+    return base, xb
+
+
+def _cell(robot, kind, n, seed=0):
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(n, rng)
+    rows = Measurements.from_arrays(q, np.zeros((n, 3)), source="probe")
+    model, x = _truth(robot, kind, rows, seed)
+    points = model.positions(model_inputs(model, rows), x) + rng.normal(0, NOISE_M, (n, 3))
+    return Measurements.from_arrays(q, points, source=f"<{kind} truth>")
+
+
+def _terms(name):
+    return {term for term in ("compliance", "harmonics") if term in name}
+
+
+def test_one_rule_for_every_arm():
+    assert SERIAL_RULE == AUTO_RULE == "aicc"
+
+
+@pytest.mark.parametrize(
+    ("robot_name", "kind", "expected"),
+    [
+        ("z1", "geometric", set()),
+        ("z1", "compliant", {"compliance"}),
+        ("z1", "harmonic", {"harmonics"}),
+        ("ur5", "geometric", set()),
+        ("ur5", "compliant", {"compliance"}),
+    ],
+)
+def test_auto_chooses_a_term_only_where_the_truth_has_it(robot_name, kind, expected):
+    robot = load_robot(robot_name)
+    _, choice = model_for(robot, _cell(robot, kind, 120), "auto")
+    names = {row["name"] for row in choice["table"]}
+    # every arm's auto considers compliance (the URDFs have inertias) and harmonics
+    assert any("compliance" in n for n in names) and any("harmonics" in n for n in names)
+    assert choice["rule"] == AUTO_RULE  # the default of every arm
+    assert _terms(choice["chosen"]) == expected, choice["chosen"]
+    assert choice["stages"][-1] == choice["chosen"]
+
+
+def _map_decision(signal_m, seed=0):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (150, 6))
+    smooth = signal_m * np.column_stack([np.sin(q[:, 1]), np.cos(q[:, 2]), np.sin(q[:, 3])])
+    residual = smooth + rng.normal(0, NOISE_M, smooth.shape)
+    fitted = fit_residual_map(q, residual, seed)
+    return keep_residual_map("aicc", residual, 25.0, fitted, q, {})
+
+
+def test_the_residual_map_is_kept_only_for_a_smooth_residual():
+    assert not _map_decision(0.0)["keep"]
+    kept = _map_decision(5 * NOISE_M)
+    assert kept["keep"] and kept["aicc_with"] < kept["aicc_without"] - 2
