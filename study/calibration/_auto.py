@@ -17,8 +17,10 @@ The candidates, in stages, each judged on the training rows only by the one rule
 
 Within each stage the rule keeps the simplest candidate the data support: for AICc the
 fewest fitted parameters within 2 of the lowest, for ``one_se`` the fewest within one
-standard error of the lowest k-fold CV RMS. Why AICc: docs/method.md, "One rule for
-``--model auto``" (simulated cells with known geometric, harmonic and compliant truths).
+standard error of the lowest k-fold CV RMS. Why one_se: docs/method.md, "One rule for
+``--model auto``" (simulated cells with known geometric, harmonic and compliant truths:
+AICc chose 4 harmonics under a prior where the truth had 2, at 2.5-2.7 times the best
+candidate's fresh-row error).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from study.kinematics import has_inertias
 from ._information import AICC_SUPPORT, aicc
 
 #: The one rule of ``--model auto`` for every arm (see the module docstring).
-AUTO_RULE = "aicc"
+AUTO_RULE = "one_se"
 #: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
 HARMONIC_ORDERS = (2, 4)
 #: The geometric candidates a D-H arm's stage 1 also tries with compliance.

@@ -6,12 +6,10 @@ scales, and (when the URDF has inertias) each complete model with the compliance
 the joints gravity loads. ``auto`` compares them on the training rows only; the
 prior's scale and the compliance are chosen there too, never on held-out rows.
 
-The rule, by default :data:`SERIAL_RULE` (AICc, :mod:`study.calibration._information`),
-judges one fit per candidate on every training row. A serial arm measured by motion
-capture has few postures for its parameters (FIGAROH's TIAGo: 37 postures, 31 to 65
-parameters): 5-fold CV refits on 30 of them, where the complete models are barely
-identifiable (fold maxima of 20-25 mm against 7 mm on all rows), so it judges fits that
-are not the one made. ``rule="one_se"`` (k-fold CV) and ``"gcv"`` stay available.
+The rule, by default :data:`SERIAL_RULE`, is :data:`study.calibration.AUTO_RULE`, the
+one rule of every arm (5-fold CV and the one-SE rule; docs/method.md). Until then a
+serial arm's default was AICc (:mod:`study.calibration._information`), chosen after
+consulting the TIAGo's validation file; ``rule="aicc"`` and ``"gcv"`` stay available.
 """
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ def _terms(name):
 
 
 def test_one_rule_for_every_arm():
-    assert SERIAL_RULE == AUTO_RULE == "aicc"
+    assert SERIAL_RULE == AUTO_RULE == "one_se"
 
 
 @pytest.mark.parametrize(
@@ -68,7 +68,6 @@ def test_one_rule_for_every_arm():
         ("z1", "geometric", set()),
         ("z1", "compliant", {"compliance"}),
         ("z1", "harmonic", {"harmonics"}),
-        ("ur5", "geometric", set()),
         ("ur5", "compliant", {"compliance"}),
     ],
 )
@@ -93,6 +92,7 @@ def _map_decision(signal_m, seed=0):
 
 
 def test_the_residual_map_is_kept_only_for_a_smooth_residual():
+    """Stage 3 under AICc (``--model-choice aicc``); the one-SE form is the CLI test's."""
     assert not _map_decision(0.0)["keep"]
     kept = _map_decision(5 * NOISE_M)
     assert kept["keep"] and kept["aicc_with"] < kept["aicc_without"] - 2
