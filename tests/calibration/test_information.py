@@ -12,7 +12,6 @@ from helpers import data_file, needs_data
 from study import load_robot
 from study.calibration import (
     AICC_SUPPORT,
-    SERIAL_RULE,
     CalibrationSettings,
     aicc,
     calibrate_model,
@@ -22,7 +21,9 @@ from study.calibration import (
     model_for,
     model_inputs,
 )
+from study.calibration._serial_choice import _with_frames
 from study.measurements import Measurements, read_measurements
+from study.models import serial_candidates
 from study.simulation import make_truth
 
 SEED = 11
@@ -106,7 +107,15 @@ def _tiago_validation_rms_mm(name: str, rule: str | None = None) -> tuple[float,
         )
 
     training, validation = read(TIAGO_TRAINING), read(TIAGO_VALIDATION)
-    model, choice = model_for(robot, training, name, "unknown", "unknown", rule=rule)
+    if name == "aicc-family":  # the former serial default: AICc, one stage, no harmonics
+        candidates = {
+            label: _with_frames(factory, "unknown", "unknown")
+            for label, factory in serial_candidates(robot).items()
+        }
+        choice = choose_model(robot, training, candidates, k=5, rule="aicc")
+        model = choice["factory"](robot, training)
+    else:
+        model, choice = model_for(robot, training, name, "unknown", "unknown", rule=rule)
     result = calibrate_model(robot, training, LM, model)
     fitted = result.model
     error = fitted.positions(model_inputs(fitted, validation), result.x) - validation.positions_m
@@ -120,9 +129,10 @@ def test_figaroh_full_params_selection_reproduces_its_validation_figure():
 
 
 @needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
-def test_auto_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
-    rms_mm, choice = _tiago_validation_rms_mm("auto")  # the serial default rule: AICc
-    assert choice["rule"] == SERIAL_RULE == "aicc"
+def test_aicc_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
+    """The serial family's former default (AICc over geometry and compliance, one stage)."""
+    rms_mm, choice = _tiago_validation_rms_mm("aicc-family")
+    assert choice["rule"] == "aicc"
     assert choice["chosen"].endswith("+compliance")
     assert {row["name"] for row in choice["table"]} >= {"offsets", "complete", "complete+map1"}
     assert rms_mm <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm: the joints twist under the arm's weight

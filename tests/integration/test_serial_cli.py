@@ -192,12 +192,11 @@ def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
         check=True,
     )  # fmt: skip
     report = json.loads((tmp_path / "cal" / "report.json").read_text(encoding="utf-8"))
-    assert report["model_choice"]["rule"] == "aicc"
-    assert report["model_choice"]["chosen"].endswith("+compliance")
-    statuses = {j["name"]: j["status"] for j in report["compliance"]["joints"]}
-    assert statuses["torso_lift_joint"] == statuses["arm_1_joint"] == "not loaded"
-    assert statuses["arm_2_joint"] == statuses["arm_3_joint"] == "fitted"
-    assert (tmp_path / "cal" / "compliance.json").is_file()
+    assert report["model_choice"]["rule"] == "one_se"  # the one rule of every arm
+    names = {row["name"] for row in report["model_choice"]["table"]}
+    assert any(n.endswith("+compliance") for n in names)
+    assert any(n.endswith("+harmonics2") for n in names)
+    assert report["residual_map_choice"]["rule"] == "one_se"
     done = run_cli(
         ["predict", "--calibration", "cal", "--measurements", str(data_file(TIAGO_VALIDATION)),
          "--mapping", "figaroh_tiago", "--out", "validation.csv"],
@@ -211,7 +210,7 @@ def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
     groups = [r.split(",")[header.index("posture_group")] for r in rows[1:]]
     assert [groups.count(g) for g in ("repeated", "new", "out of range")] == [37, 16, 9]
     assert "repeated 37: " in done.stdout and "out of range 9: " in done.stdout
-    assert np.sqrt(np.mean(errors**2)) <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm
+    assert np.sqrt(np.mean(errors**2)) <= FIGAROH_FULL_PARAMS_MM  # 2.68 mm (the map kept)
 
 
 def test_calibrate_with_compliance_on_a_serial_arm(tmp_path, tiago_csv):
