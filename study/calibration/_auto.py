@@ -19,7 +19,7 @@ Within each stage the rule keeps the simplest candidate the data support: for AI
 fewest fitted parameters within 2 of the lowest, for ``one_se`` the fewest within one
 standard error of the lowest k-fold CV RMS. Why one_se: docs/method.md, "One rule for
 ``--model auto``" (simulated cells with known geometric, harmonic and compliant truths:
-AICc chose 4 harmonics under a prior where the truth had 2, at 2.5-2.7 times the best
+AICc chose 4 harmonics under a prior where the truth had 2, at 2.5-2.9 times the best
 candidate's fresh-row error).
 """
 
