@@ -33,6 +33,7 @@ import numpy as np
 from study.kinematics import has_inertias
 
 from ._information import AICC_SUPPORT, aicc
+from ._stats import rms_standard_error
 
 #: The one rule of ``--model auto`` for every arm (see the module docstring).
 AUTO_RULE = "one_se"
@@ -150,9 +151,10 @@ def keep_residual_map(
 
     ``aicc`` (and ``gcv``): the in-sample AICc of the residuals after the map, with the
     map's effective parameters (:func:`map_parameters`) added to the model's, must be more
-    than 2 below the model's alone. ``one_se`` (and ``min``): the k-fold CV RMS with the
-    map (hyperparameters fixed from the fit on every training row) must be more than one
-    standard error below the CV RMS without it.
+    than 2 below the model's alone. ``one_se`` (and ``min``): as the other stages judge,
+    the CV RMS without the map must lie beyond one standard error (of the CV RMS with
+    it) of the k-fold CV RMS with the map (hyperparameters fixed from the fit on every
+    training row, so the folds' maps are a little optimistic).
 
     Args:
         rule: the rule.
@@ -173,11 +175,14 @@ def keep_residual_map(
         keep = math.isfinite(with_map) and with_map < without - AICC_SUPPORT
         figures = {"aicc_without": without, "aicc_with": with_map, "map_parameters": p_map}
     else:
-        before = np.sum(np.square(cv["residual_m"]), axis=1)
-        after = np.sum(np.square(cv["map_residual_m"]), axis=1)
-        se = float(np.std(after - before, ddof=1) / math.sqrt(len(after)) / 2)
-        without, with_map = math.sqrt(before.mean()), math.sqrt(after.mean())
-        # the SE of the RMS from the SE of the mean square (delta method)
-        keep = with_map + se / max(with_map, 1e-30) < without
-        figures = {"cv_rms_mm_without": without * 1e3, "cv_rms_mm_with": with_map * 1e3}
+        # as stages 1 and 2 judge: the simpler (no map) unless it is beyond one standard
+        # error of the CV RMS with the map (delta method, as repeated_kfold's)
+        without, _ = rms_standard_error(np.sum(np.square(cv["residual_m"]), axis=1))
+        with_map, se = rms_standard_error(np.sum(np.square(cv["map_residual_m"]), axis=1))
+        keep = with_map + se < without
+        figures = {
+            "cv_rms_mm_without": without * 1e3,
+            "cv_rms_mm_with": with_map * 1e3,
+            "cv_rms_se_mm_with": se * 1e3,
+        }
     return {"rule": rule, "keep": bool(keep), **figures}
