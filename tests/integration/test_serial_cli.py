@@ -182,7 +182,7 @@ FIGAROH_FULL_PARAMS_MM = 3.07  # FIGAROH's published validation norm RMSE of ful
 
 
 @needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
-def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
+def test_the_issue_command_on_its_validation_session(tmp_path):
     """Issue 17's command: auto on the training file, then predict the validation file."""
     frames = ["--measurement-frame", "unknown", "--tool-point", "unknown"]
     run_cli(
