@@ -25,6 +25,7 @@ import numpy as np
 from study.errors import IdentificationError
 from study.models import CANDIDATES, build_model
 
+from ._auto import AUTO_RULE, STAGED, staged_choice, with_compliance
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
 from ._information import AICC_SUPPORT, information_row
@@ -326,7 +327,10 @@ def model_for(
         repeats: its fold assignments averaged.
         rule: how ``auto`` chooses (:data:`RULES`); None: the family's default,
             ``"one_se"`` (5-fold CV and the one-SE rule) for the D-H models,
-            :data:`study.calibration.SERIAL_RULE` for a serial arm's.
+            :data:`study.calibration.SERIAL_RULE` for a serial arm's; ``"staged"``: the
+            one staged rule of every arm (:mod:`study.calibration._auto`: geometry, then
+            compliance and harmonics, then the residual map, each by
+            :data:`study.calibration.AUTO_RULE`), opt-in until it is fast at real scale.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -352,6 +356,16 @@ def model_for(
         candidates = {
             kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
         }
-    k = min(5, len(rows))
-    choice = choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
+    choice = _choose(robot, rows, candidates, seed, rule, repeats)
     return choice["factory"](robot, rows), choice
+
+
+def _choose(robot, rows, candidates: dict, seed: int, rule: str, repeats: int) -> dict:
+    """``auto``'s choice by ``rule``: the family's (:func:`choose_model`) or the staged one."""
+    k = min(5, len(rows))
+    if rule == STAGED:
+        options = {"k": k, "seed": seed, "rule": AUTO_RULE, "repeats": repeats}
+        return staged_choice(
+            robot, rows, with_compliance(robot, candidates), choose_model, **options
+        )
+    return choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)

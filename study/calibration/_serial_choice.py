@@ -6,12 +6,11 @@ scales, and (when the URDF has inertias) each complete model with the compliance
 the joints gravity loads. ``auto`` compares them on the training rows only; the
 prior's scale and the compliance are chosen there too, never on held-out rows.
 
-The rule, by default :data:`SERIAL_RULE` (AICc, :mod:`study.calibration._information`),
-judges one fit per candidate on every training row. A serial arm measured by motion
-capture has few postures for its parameters (FIGAROH's TIAGo: 37 postures, 31 to 65
-parameters): 5-fold CV refits on 30 of them, where the complete models are barely
-identifiable (fold maxima of 20-25 mm against 7 mm on all rows), so it judges fits that
-are not the one made. ``rule="one_se"`` (k-fold CV) and ``"gcv"`` stay available.
+The rule, by default :data:`SERIAL_RULE` (AICc, :mod:`study.calibration._information`,
+chosen after consulting the TIAGo's validation file), judges one fit per candidate on
+every training row. ``rule="staged"`` is the one staged rule of every arm
+(:mod:`study.calibration._auto`, docs/method.md), opt-in until it is fast at real-data
+scale; ``"one_se"`` (k-fold CV) and ``"gcv"`` stay available.
 """
 
 from __future__ import annotations
@@ -22,6 +21,8 @@ import numpy as np
 
 from study.errors import IdentificationError
 from study.models import SERIAL_MODELS, serial_candidates, serial_model
+
+from ._auto import AUTO_RULE, STAGED, staged_choice
 
 #: How ``auto`` chooses a serial arm's model by default (see the module docstring).
 SERIAL_RULE = "aicc"
@@ -72,8 +73,12 @@ def serial_model_for(
         label: _with_frames(factory, measurement_frame, tool_point)
         for label, factory in serial_candidates(robot).items()
     }
-    k, rule = min(5, len(rows)), SERIAL_RULE if rule is None else rule
-    choice = choose(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
+    rule, k = SERIAL_RULE if rule is None else rule, min(5, len(rows))
+    if rule == STAGED:
+        options = {"k": k, "seed": seed, "rule": AUTO_RULE, "repeats": repeats}
+        choice = staged_choice(robot, rows, candidates, choose, **options)
+    else:
+        choice = choose(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
     return choice["factory"](robot, rows), choice
 
 

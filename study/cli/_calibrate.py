@@ -139,13 +139,15 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
     """How ``--model auto`` chooses: ``--model-choice``, ``--cv-repeats``."""
     p.add_argument(
         "--model-choice",
-        choices=("aicc", "gcv", "one_se"),
+        choices=("aicc", "gcv", "one_se", "staged"),
         default=None,
         help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
         "simplest within one standard error of the best (default for the D-H models); "
         "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
         "(default for a serial arm's, robots with [chain]); gcv, within one standard "
-        "error of the lowest generalised cross-validation",
+        "error of the lowest generalised cross-validation; staged, the one rule of every "
+        "arm (one_se at each stage: geometry; compliance and harmonics; the residual "
+        "map), opt-in: slow above a few hundred rows",
     )
     p.add_argument(
         "--cv-repeats",
