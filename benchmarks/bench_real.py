@@ -72,6 +72,13 @@ class RealSet:
     register_every: int = 0  # > 0: also re-register on every n-th judged row
 
 
+#: The rows of the model terms beyond the geometry (issue: a row per term).
+TERMS = (
+    ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
+    ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
+    ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
+)
+
 SETS = {
     "ur5": RealSet(
         "ur5",
@@ -85,9 +92,7 @@ SETS = {
             ("registration", ("--model", "frame+tool")),
             ("complete", ("--model", "complete", "--method", "lm")),
             ("complete+compliance", ("--model", "complete", "--compliance", "--method", "lm")),
-            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
-            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
-            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
+            *TERMS,
             ("auto (default)", ("--model", "auto")),
         ),
     ),
@@ -103,9 +108,7 @@ SETS = {
             ("registration", ("--model", "registration")),
             ("dh", ("--model", "dh", "--method", "lm")),
             ("complete", ("--model", "complete", "--method", "lm")),
-            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
-            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
-            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
+            *TERMS,
             ("auto (default)", ("--model", "auto")),
         ),
     ),
@@ -124,9 +127,7 @@ SETS = {
             ("registration", ("--model", "frame+tool")),
             ("complete", ("--model", "complete", "--method", "lm")),
             ("complete+compliance", ("--model", "complete", "--compliance", "--method", "lm")),
-            ("complete+harmonics2", ("--model", "complete", "--harmonics", "2", "--method", "lm")),
-            ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
-            ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
+            *TERMS,
             ("auto (default)", ("--model", "auto")),
         ),
     ),
