@@ -359,8 +359,9 @@ def run_set(spec: RealSet, work: Path, only: list[str] | None = None) -> list[di
         row["model"] = label
         rows.append(row)
         print(
-            f"  {spec.name} {label}: {row['mean_mm']:.4f} mean, {row['rms_mm']:.4f} RMS mm "
-            f"({row['seconds']} s)",
+            f"  {spec.name} {label}: {row['mean_mm']:.4f} mean, {row['rms_mm']:.4f} RMS mm, "
+            f"train CV {_fmt(row['train_cv_mm'], 4)}, E[e2/s_new2] "
+            f"{_fmt(row['e2_over_sigma_new2'], 2)} ({row['seconds']} s)",
             flush=True,
         )
         if spec.register_every and label.startswith("auto"):
