@@ -128,6 +128,15 @@ def frame_notes(parameterization: Any) -> list[str]:
                 "the base frame is reached only up to their true errors; calibrate with a known "
                 "frame (--measurement-frame known) to compensate in the base frame"
             )
+        elif parameterization.kind == "complete":
+            notes.append(
+                "the calibration's measurement frame was unknown: the data cannot tell the "
+                "frame's pose from joint 1's whole placement error (its zero, its shift along "
+                "and across its axis, its tilt), so the base frame rests on the nominal joint 1, "
+                "and a target given in the base frame is reached only up to joint 1's true "
+                "placement error (millimetres on a real arm); calibrate with a known frame "
+                "(--measurement-frame known) to compensate in the base frame"
+            )
         else:
             notes.append(
                 "the calibration's measurement frame was unknown: the data cannot tell the "

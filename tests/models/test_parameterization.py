@@ -170,3 +170,13 @@ def test_every_model_is_a_kinematic_model(robot, rng):
         assert len(model.names) == len(model.units) == model.is_angle.size == model.n
         assert model.prior_sigma(1e-3, 1e-3).shape == (model.n,)
     assert not isinstance(object(), KinematicModel)
+
+
+def test_the_unknown_frame_note_names_what_the_model_cannot_tell(robot):
+    """With the complete model joint 1's whole placement is confounded with the frame, not its zero alone."""
+    from study.models import Parameterization, frame_notes
+
+    complete = frame_notes(Parameterization(robot, "complete", measurement_frame="unknown"))
+    dh = frame_notes(Parameterization(robot, "dh", measurement_frame="unknown"))
+    assert "joint 1's whole placement error" in complete[0]
+    assert "joint 1's own zero" in dh[0] and "whole placement" not in dh[0]
