@@ -385,7 +385,8 @@ def print_table(results: dict[str, list[dict]]) -> None:
     for name, rows in results.items():
         spec = SETS[name]
         published, what = PUBLISHED[name]
-        fitted = [r for r in rows if r["train_cv_mm"] is not None]
+        # the map's own CV gain is in report.json's residual_map section, not the model's CV
+        fitted = [r for r in rows if r["train_cv_mm"] is not None and "map" not in r["model"]]
         best = min(fitted, key=lambda r: r["train_cv_mm"])["model"] if fitted else None
         for row in rows:
             mark = " (best by train CV)" if row["model"] == best else ""

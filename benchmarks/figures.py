@@ -148,7 +148,7 @@ FIGURES = (
     *(
         Figure(
             f"real_{name}",
-            (f"python {ROOT}/benchmarks/bench_real.py --sets {name} --json real.json",),
+            (f"python benchmarks/bench_real.py --sets {name} --json real.json",),
             _real(name),
             1,
             real=True,
@@ -166,7 +166,7 @@ def run_figure(figure: Figure) -> dict[str, float]:
             shell = (
                 line.replace("study ", f"{sys.executable} -m study ", 1)
                 if line.startswith("study ")
-                else line.replace("python ", f"{sys.executable} ", 1)
+                else line.replace("python benchmarks/", f"{sys.executable} {ROOT}/benchmarks/", 1)
             )
             done = subprocess.run(
                 shell, shell=True, cwd=tmp, env=env, capture_output=True, text=True

@@ -30,7 +30,8 @@ def results_rows(text: str) -> list[tuple[list[str], dict[int, list[str]]]]:
         tag = TAG.search(line)
         if tag is None:
             continue
-        cells = [c.strip() for c in line[: tag.start()].strip().strip("|").split("|")]
+        row = line[: tag.start()].strip().strip("|")
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", row)]  # an escaped \| stays in its cell
         keys = {}
         for part in tag.group(1).split():
             column, names = part.split("=", 1)
