@@ -26,6 +26,7 @@ from ._html import write_report_html
 from ._newmeasure import NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE
 from ._postures import POSTURES_FILE
 from ._report import _compliance, _write_models, _write_parameters
+from ._report_page import residual_lines
 
 
 def calibration_identified(folder: Path | str) -> dict[str, bool]:
@@ -99,16 +100,8 @@ def registration_markdown(report: dict) -> str:
         f"- the station moved {move['distance_mm']:.3f} mm ({t} mm, the new device's origin "
         f"in the old frame) and turned {move['rotation_deg']:.4f} deg",
         "",
-        "| rows | start RMS mm | after RMS mm | after mean mm | after max mm |",
-        "|---|---|---|---|---|",
+        *residual_lines(res, "start"),
     ]
-    for label in ("train", "holdout"):
-        b, a = res[label]["before"], res[label]["after"]
-        if a["rows"]:
-            lines.append(
-                f"| {label} ({a['rows']}) | {b['rms_mm']:.4f} | {a['rms_mm']:.4f} | "
-                f"{a['mean_mm']:.4f} | {a['max_mm']:.4f} |"
-            )
     lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     return "\n".join(lines) + "\n"
 

@@ -7,6 +7,26 @@ from pathlib import Path
 from ._html import CALIBRATION_FIGURES, parameter_lines, write_report_html
 
 
+def residual_lines(residuals: dict, first: str) -> list[str]:
+    """The table of RMS ``first`` (before, start) and after, mean and max, per split with rows."""
+
+    def cell(v):
+        return "–" if v is None else f"{v:.4f}"
+
+    lines = [
+        f"| rows | {first} RMS mm | after RMS mm | after mean mm | after max mm |",
+        "|---|---|---|---|---|",
+    ]
+    for label in ("train", "holdout"):
+        b, a = residuals[label]["before"], residuals[label]["after"]
+        if a["rows"]:
+            lines.append(
+                f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | "
+                f"{cell(a['mean_mm'])} | {cell(a['max_mm'])} |"
+            )
+    return lines
+
+
 def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | None = None) -> str:
     """The readable report of a calibration, with its figures (file names) and parameters.
 
@@ -16,10 +36,6 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
         parameters: :meth:`~study.calibration.CalibrationResult.parameters`, tabled with σ.
     """
     res = report["residuals"]
-
-    def cell(v):
-        return "–" if v is None else f"{v:.4f}"
-
     lines = [
         f"# Calibration of {report['robot']}",
         "",
@@ -29,15 +45,8 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
         f"{report['identifiability']['n_parameters']} parameters identifiable, condition number "
         f"{report['identifiability']['condition_number']:.3g}); method: {report['method']}, seed {report['seed']}",
         "",
-        "| rows | before RMS mm | after RMS mm | after mean mm | after max mm |",
-        "|---|---|---|---|---|",
+        *residual_lines(res, "before"),
     ]
-    for label in ("train", "holdout"):
-        b, a = res[label]["before"], res[label]["after"]
-        if a["rows"]:
-            lines.append(
-                f"| {label} ({a['rows']}) | {cell(b['rms_mm'])} | {cell(a['rms_mm'])} | {cell(a['mean_mm'])} | {cell(a['max_mm'])} |"
-            )
     lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     check = report["first_order_check"]
     lines += [
