@@ -25,7 +25,7 @@ from ._compliance import write_compliance
 from ._html import write_report_html
 from ._newmeasure import NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE
 from ._postures import POSTURES_FILE
-from ._report import _compliance, _write_models, _write_parameters
+from ._report import _compliance, _write_models, _write_parameters, measurements_section
 from ._report_page import residual_lines
 
 
@@ -61,13 +61,7 @@ def registration_report(source: Path | str, robot, measurements, registration) -
         {
             "robot": robot.name,
             "re_registration_of": str(source),
-            "measurements": {
-                "file": str(measurements.source),
-                "rows": len(measurements),
-                "training_rows": len(result.train_index),
-                "holdout_rows": len(result.holdout_index),
-                "duplicate_rows": [list(pair) for pair in measurements.duplicates],
-            },
+            "measurements": measurements_section(measurements, result),
             "model": result.model.describe(),
             "refitted": list(registration.refitted),
             "seed": result.settings.seed,

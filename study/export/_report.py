@@ -117,6 +117,17 @@ def _fit_notes(result, rows: int, n_fit: int) -> list[str]:
     return notes
 
 
+def measurements_section(measurements, result) -> dict:
+    """The report's ``measurements``: the file, its rows, the split and the duplicate rows."""
+    return {
+        "file": str(measurements.source),
+        "rows": len(measurements),
+        "training_rows": len(result.train_index),
+        "holdout_rows": len(result.holdout_index),
+        "duplicate_rows": [list(pair) for pair in measurements.duplicates],
+    }
+
+
 def calibration_report(robot, measurements, result) -> dict:
     """The JSON-ready report of one calibration (no wall times)."""
     settings = result.settings
@@ -126,13 +137,7 @@ def calibration_report(robot, measurements, result) -> dict:
     return clean(
         {
             "robot": robot.name,
-            "measurements": {
-                "file": str(measurements.source),
-                "rows": len(measurements),
-                "training_rows": len(result.train_index),
-                "holdout_rows": len(result.holdout_index),
-                "duplicate_rows": [list(pair) for pair in measurements.duplicates],
-            },
+            "measurements": measurements_section(measurements, result),
             "model": result.model.describe(),
             "method": "map" if (result.lm or {}).get("loss") == "map" else settings.method,
             "seed": settings.seed,
