@@ -48,12 +48,26 @@ COMMANDS = (
 )
 
 
+def _version() -> str:
+    """The installed package's version (pyproject.toml's), or ``unknown`` from a bare checkout."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("study")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``study`` parser: one subparser per command, each setting ``func`` to its ``run``."""
     parser = OneLineParser(
         prog="study",
-        description="Kinematic calibration of a 6R arm (the paper's GA, least squares, compensation).",
+        description=(
+            "Kinematic calibration of a serial arm from measured tool positions (the paper's GA, "
+            "least squares, model choice, compensation, planning)."
+        ),
     )
+    parser.add_argument("--version", action="version", version=f"study {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)

@@ -45,3 +45,12 @@ def test_help_texts_point_only_to_what_the_user_has():
     assert not [t for t in texts if "docs/" in t or re.search(r"\w\.md\b", t)]
     pages = {m for t in texts for m in re.findall(r"study help ([\w/-]+)", t)}
     assert "measurements" in pages and pages <= set(doc_topics())
+
+
+def test_version_prints_the_packages_version(capsys):
+    """``study --version`` prints pyproject.toml's version, and exits 0."""
+    import tomllib
+
+    expected = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"study {expected['version']}"
