@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from ._parser import add_robot, positive_int, refuse_serial
+from ._parser import add_robot, positive_int, require_dh_table
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from study.models import SymbolicModel, first_order_check
 
     robot = load_robot(args.robot)
-    refuse_serial(
+    require_dh_table(
         robot,
         "study check (D-H vs URDF, the CasADi D-H model)",
         "study calibrate takes it with --model dh (its derived D-H table), registration, offsets, "

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from ._parser import add_calibration, floats_type, non_negative, refuse_serial
+from ._parser import add_calibration, floats_type, non_negative, require_dh_table
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -55,11 +55,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def _target_pose(
-    args: argparse.Namespace, reach_m: float, serial: bool = False
+    args: argparse.Namespace, reach_m: float, position_only: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The target's pose in the base frame, (4, 4), m, and its roll, pitch, yaw, (3,), rad.
 
-    A serial arm without ``--rpy``: the position only (rpy None, the pose's rotation unused).
+    ``position_only`` (an arm without a typed D-H table, whose tool's z axis need not be
+    its approach) and no ``--rpy``: the position only (rpy None, the rotation unused).
 
     Raises:
         CompensationError: a target in m far beyond the arm's reach (millimetres?).
@@ -77,7 +78,7 @@ def _target_pose(
         )
     pose = np.eye(4)
     pose[:3, 3] = args.target * scale
-    if args.rpy is None and serial:  # the position only: rpy None
+    if args.rpy is None and position_only:  # the position only: rpy None
         return pose, None
     rpy = np.deg2rad(args.rpy) if args.rpy is not None else np.array([np.pi, 0.0, 0.0])
     pose[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
@@ -107,9 +108,9 @@ def run(args: argparse.Namespace) -> int:
 
     robot, model, x = load_calibration(args.calibration)
     if args.strategy == "first-order":
-        refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
+        require_dh_table(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
-    pose, rpy = _target_pose(args, robot.reach_m, getattr(robot, "is_serial", False))
+    pose, rpy = _target_pose(args, robot.reach_m, position_only=robot.dh is None)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
     q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)

@@ -137,26 +137,26 @@ def payload_com_m(args: argparse.Namespace, robot=None) -> np.ndarray | None:
     return None if robot is None else robot.spec.payload_com_in_tool_m
 
 
-def refuse_serial(robot, what: str, instead: str) -> None:
-    """Refuse ``what`` for a serial arm described by its ``[chain]`` (no D-H table).
+def require_dh_table(robot, what: str, instead: str) -> None:
+    """Refuse ``what`` for a robot without a typed D-H table (``robot.dh`` is None).
 
     Raises:
-        RobotError: ``robot`` is a :class:`study.kinematics.SerialRobot`; the one line
-            names the robot, its file, what is not supported and ``instead``.
+        RobotError: the one line names the robot, its file, what needs a D-H table and
+            ``instead``.
     """
-    if not getattr(robot, "is_serial", False):
+    if robot.dh is not None:
         return
     from study.errors import RobotError
     from study.kinematics import TableRobot
 
     origin = (
-        "from its D-H table ([dh_table], no URDF to check it against"
+        "built from its [dh_table], no URDF to check it against"
         if isinstance(robot, TableRobot)
-        else "from its URDF ([chain], no typed D-H table"
+        else "a [chain] from its URDF"
     )
     raise RobotError(
-        f"{robot.spec.source}: robot {robot.name!r} is a serial arm {origin}): "
-        f"{what} is not supported for serial arms; {instead}"
+        f"{robot.spec.source}: robot {robot.name!r} has no typed D-H table ({origin}): "
+        f"{what} needs one; {instead}"
     )
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._parser import add_force, add_robot, floats, floats_type, positive_int, refuse_serial
+from ._parser import add_force, add_robot, floats, floats_type, positive_int, require_dh_table
 
 
 def named_point(text: str) -> tuple[str, np.ndarray]:
@@ -68,7 +68,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--tracker-m",
         type=floats_type(3, "--tracker-m"),
         help="x,y,z of the tracker in the base frame, m: also test the line of sight and "
-        "the marker's incidence (default: no tracker tests; 6R D-H arms only)",
+        "the marker's incidence (default: the robot file's [workcell] tracker_position_m, "
+        "else no tracker tests; needs the robot's collision meshes: not a [dh_table] robot)",
     )
     p.add_argument("--seed", type=int, default=0, help="seeds candidates, baseline and GA")
     add_force(p, "plan")
@@ -140,9 +141,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--poses {args.poses}: expected at most --candidates {args.candidates}")
     robot = load_robot(args.robot)
     if args.model == "dh":
-        refuse_serial(robot, "--model dh (a D-H table)", "plan for --model complete")
-    if args.tracker_m is not None:
-        refuse_serial(robot, "--tracker-m (the 6R line-of-sight tests)", "plan without it")
+        require_dh_table(robot, "--model dh (a D-H table)", "plan for --model complete")
     try:
         result = plan(
             robot,

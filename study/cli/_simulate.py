@@ -16,22 +16,20 @@ from ._parser import (
     positive_int,
 )
 
-#: ``--truth`` for a 6R D-H arm when none is given: one robot whatever ``--seed``.
-UR_DEFAULT_TRUTH = "factory-like:seed=1"
-
 
 def _truth_help() -> str:
-    """The help of ``--truth``: the truth specs, the real calibrations and where they are read."""
+    """The help of ``--truth``: the truth kinds, what each needs, the real calibrations."""
     from study.resources import DATA_ENV
-    from study.simulation import FACTORY_FILES, SERIAL_DEFAULT_TRUTH, SERIAL_TRUTH_SPEC
+    from study.simulation import FACTORY_FILES, TRUTH_KINDS
 
     return (
-        "factory-like[:seed=..,scale=..] (a UR5 drawn with real UR5s' link errors), "
-        "offsets[:length_mm=..,angle_deg=..] (random D-H offsets) or factory:NAME, a real "
-        f"UR5 calibration ({', '.join(FACTORY_FILES)}, read from ${DATA_ENV}) or a .yaml path "
-        "(default factory-like:seed=1: one robot whatever --seed); a serial arm from its "
-        f"URDF ([chain]): {SERIAL_TRUTH_SPEC}, seeded errors on every joint placement "
-        f"(default {SERIAL_DEFAULT_TRUTH})"
+        f"the hidden true robot: {'; '.join(TRUTH_KINDS.values())}. factory-like: a UR5 drawn "
+        "with real UR5s' link errors; offsets: random D-H offsets; factory:NAME: "
+        f"{', '.join(FACTORY_FILES)} (read from ${DATA_ENV}) or a .yaml path; "
+        "placement-errors: seeded errors on every joint placement. A robot file with a [dh] "
+        "table has a 6R D-H table; a [chain] or [dh_table] one has not (default: "
+        "factory-like:seed=1 with a 6R D-H table, else placement-errors:seed=1, one robot "
+        "whatever --seed)"
     )
 
 
@@ -45,9 +43,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument(
         "--poses",
         type=positive_int,
-        help="measured configurations, drawn feasible: in the joint limits, no self-collision, "
-        "5 cm above the mounting plane (a serial arm: in the joint limits, no self-collision "
-        "where its URDF has an SRDF) (default 50)",
+        help="measured configurations, drawn feasible: in the joint limits, no self-collision "
+        "(where the robot has a collision model), above the mounting plane where the robot "
+        "file's [workcell] declares one (the URs': 5 cm above z = 0) (default 50)",
     )
     p.add_argument(
         "--poses-from",
@@ -142,16 +140,16 @@ def _measured_frame(args: argparse.Namespace, tool_in_base: np.ndarray) -> np.nd
 def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndarray:
     """The configurations to measure (N, n_joints), rad: feasible draws, or a plan's rows."""
     from study.errors import ConfigError, MeasurementError
-    from study.kinematics import N_JOINTS, feasibility_checker, sample_feasible
+    from study.kinematics import FeasibilityChecker, sample_feasible
 
     if args.poses_from is None:
         n = 50 if args.poses is None else args.poses
-        return sample_feasible(robot, n, rng, feasibility_checker(robot))
+        return sample_feasible(robot, n, rng, FeasibilityChecker(robot))
     if args.poses is not None:
         raise ConfigError("--poses and --poses-from: give one (the plan sets the poses)")
     from study.planning import read_plan
 
-    q = read_plan(args.poses_from, getattr(robot, "n_joints", N_JOINTS))
+    q = read_plan(args.poses_from, robot.n_joints)
     lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
     outside = np.argwhere((q < lower) | (q > upper))
     if outside.size:
@@ -167,25 +165,23 @@ def _poses(args: argparse.Namespace, robot, rng: np.random.Generator) -> np.ndar
 def run(args: argparse.Namespace) -> int:
     """Measure a true robot at feasible (or planned) poses with a noisy device; write the CSV atomically."""
     from study.export import output_file, write_measurements
-    from study.kinematics import NO_COLLISION_MODEL, TableRobot, load_robot
+    from study.kinematics import NO_COLLISION_MODEL, load_robot
     from study.measurements import Measurements
     from study.simulation import (
-        SERIAL_DEFAULT_TRUTH,
         MeasuringDevice,
+        default_truth,
         draw_payloads,
         make_truth,
         payload_range,
-        serial_truth,
     )
 
     from ._parser import payload_com_m
 
     robot = load_robot(args.robot)
     _check_compliance_count(args.truth_compliance, robot)
-    serial = getattr(robot, "is_serial", False)
-    spec = args.truth or (SERIAL_DEFAULT_TRUTH if serial else UR_DEFAULT_TRUTH)
+    spec = args.truth or default_truth(robot)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)]
-    truth = (serial_truth if serial else make_truth)(robot, spec, streams[0])
+    truth = make_truth(robot, spec, streams[0])
     if args.truth_compliance is not None:
         truth = truth.with_compliance(args.truth_compliance, payload_com_m(args, robot))
     q = _poses(args, robot, streams[1])
@@ -215,6 +211,6 @@ def run(args: argparse.Namespace) -> int:
         + (f", payloads {args.payload_kg} kg" if payload is not None else "")
         + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
     )
-    if isinstance(robot, TableRobot):
+    if not robot.has_collision_model:
         print(f"  note: {NO_COLLISION_MODEL} (built from its D-H table); joint limits only")
     return 0

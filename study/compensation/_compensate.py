@@ -156,12 +156,13 @@ def solve_ik(
     Raises:
         CompensationError: no solution within the tolerance, or outside the joint limits.
     """
-    if q_seed is None and getattr(robot, "is_serial", False):
+    typed_dh = robot.dh is not None  # a UR's D-H frames: the seed towards the target
+    if q_seed is None and not typed_dh:
         return _solve_serial(robot, model, tool_in_base, label, position_only)
     data = model.createData()
     target_in_world = pin.SE3(robot.base_in_world @ tool_in_base)
     q = _seed_towards(tool_in_base[:3, 3]) if q_seed is None else np.array(q_seed, dtype=float)
-    frame, serial = robot.tool_frame_id, getattr(robot, "is_serial", False)
+    frame = robot.tool_frame_id
     error_norm = np.inf
     for _ in range(IK_ITERATIONS):
         error, jacobian = _error_and_jacobian(model, data, q, frame, target_in_world, position_only)
@@ -169,7 +170,7 @@ def solve_ik(
         if error_norm < IK_TOL:
             break
         q = q + ik_step(jacobian, error)
-        if serial:  # a redundant arm: stay inside the limits, the other joints take over
+        if not typed_dh:  # any other arm: stay inside the limits, the other joints take over
             q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
     position = tool_in_base[:3, 3] * 1e3
     if not error_norm < 1e-8:
@@ -231,10 +232,10 @@ def compensate(
         q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
         torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
         return q_link + parameterization.compliance(x) * torque
-    if strategy == "first-order" and getattr(robot, "is_serial", False):
+    if strategy == "first-order" and robot.dh is None:
         raise CompensationError(
-            f"--strategy first-order: not supported for serial arms (its error model is the "
-            f"D-H one); robot {robot.name!r} compensates with --strategy ik"
+            f"--strategy first-order: needs a typed D-H table (its error model is the D-H "
+            f"one); robot {robot.name!r} has none: it compensates with --strategy ik"
         )
     seed = solve_ik(robot, robot.model, tool_in_base, label=label, position_only=position_only)
     if strategy == "ik":

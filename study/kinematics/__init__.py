@@ -42,7 +42,13 @@ from ._fastfk import (
     default_kernel,
     find_compiler,
 )
-from ._feasible import Box, FeasibilityChecker, FeasibilityReport, sample_feasible
+from ._feasible import (
+    NO_COLLISION_MODEL,
+    Box,
+    FeasibilityChecker,
+    FeasibilityReport,
+    sample_feasible,
+)
 from ._gravity import (
     DEFLECTION_ITERATIONS,
     MIN_ARM_MASS_KG,
@@ -53,7 +59,6 @@ from ._gravity import (
 from ._jacobian import tool_point_jacobians
 from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
 from ._serial import SerialRobot, SerialSpec, read_serial_spec
-from ._serial_feasible import NO_COLLISION_MODEL, SerialFeasibility, feasibility_checker
 from ._transforms import (
     CASADI,
     MATRIX,
@@ -81,6 +86,7 @@ from ._ur import (
     ur_yaml_chain,
 )
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
+from ._workcell import Workcell, read_workcell
 
 __all__ = [
     "CONVENTIONS",
@@ -95,8 +101,8 @@ __all__ = [
     "table_urdf",
     "model_source",
     "SerialRobot",
-    "SerialFeasibility",
-    "feasibility_checker",
+    "Workcell",
+    "read_workcell",
     "SerialSpec",
     "read_serial_spec",
     "Box",

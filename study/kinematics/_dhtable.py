@@ -54,10 +54,20 @@ from study.errors import ConfigError
 from study.validation import Field, check_keys, check_type, check_value
 
 from ._serial import SerialRobot, limits_table
+from ._workcell import Workcell, read_workcell
 
 CONVENTIONS = ("standard", "modified")
 JOINT_KINDS = ("revolute", "prismatic")
-_SPEC_KEYS = {"name", "description", "base_frame", "tool_frame", "dh_table", "limits", "payload"}
+_SPEC_KEYS = {
+    "name",
+    "description",
+    "base_frame",
+    "tool_frame",
+    "dh_table",
+    "limits",
+    "payload",
+    "workcell",
+}
 _TABLE_KEYS = {
     "convention",
     "alpha_rad",
@@ -105,6 +115,7 @@ class TableSpec:
     source: Path
     payload_com_in_tool_m: np.ndarray | None = None
     limit_margin: float = 0.0
+    workcell: Workcell | None = None
 
 
 def is_table_description(raw: dict) -> bool:
@@ -191,6 +202,7 @@ def read_table_spec(path: Path, raw: dict, payload_com: np.ndarray | None = None
         upper,
         path,
         payload_com,
+        workcell=read_workcell(raw, path),
     )
 
 
@@ -279,6 +291,8 @@ class TableRobot(SerialRobot):
     Args:
         spec: the validated description (:func:`read_table_spec`).
     """
+
+    has_collision_model = False
 
     def __init__(self, spec: TableSpec):
         self.convention = spec.convention

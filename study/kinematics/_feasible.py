@@ -1,20 +1,20 @@
-"""Feasible configurations: joint limits, self-collision, the mounting plane, a tracker's view.
+"""Feasible configurations, for every arm: joint limits, self-collision, and the cell where declared.
 
-A configuration q (6,) is feasible when
+A configuration q (n,) of any robot of :mod:`study.kinematics` is feasible when
 
 (a) it is within the joint limits (the robot description's sampling limits, inside the
     URDF's);
-(b) no two links collide: Pinocchio with coal on the URDF's collision meshes, every pair
-    except those the SRDF disables;
-(c) every link but the base and shoulder stays ``plane_margin_m`` (5 cm) above the
-    mounting plane, z = 0 of the base frame. The test is on the collision meshes' vertices
-    (the lowest point of a mesh is a vertex), not on link origins. The upper arm's shoulder
-    housing turns in place at the shoulder's height (its bottom is 3 cm above the plane on
-    a UR5, whatever q): its vertices within ``HOUSING_RADIUS_M`` of the shoulder-lift joint
-    are exempt;
+(b) where the robot has a collision model (its URDF's meshes; a robot built from its D-H
+    table has none, and the description says so), no two links collide: Pinocchio with
+    coal, every pair except those the SRDF disables, or without an SRDF the generated
+    pairs (:func:`study.kinematics.collision_pairs`);
+(c) where the robot file declares a mounting plane (``[workcell] plane_height_m``, see
+    :mod:`study.kinematics._workcell`), every link but the base and the first joint's
+    stays ``clearance_m`` above it, tested on the meshes' vertices
+    (:class:`study.kinematics._plane.PlaneTest`);
 (d) optionally, no link touches an obstacle box (e.g. a conveyor), given in the base frame;
 
-and, for a tracker at ``tracker_m`` (3,) in the base frame,
+and, for a tracker (``[workcell] tracker_position_m``, or ``tracker_m``) in the base frame,
 
 (e) the line of sight from the marker (the tool point) to the tracker passes through no
     link and no obstacle: a capsule of radius ``sight_radius_m`` from ``SIGHT_START_M``
@@ -22,6 +22,9 @@ and, for a tracker at ``tracker_m`` (3,) in the base frame,
     marker mount (a geometry without a mesh on the last joint) is left out;
 (f) the marker's incidence angle, between the tool's z axis (the SMR's axis) and the
     direction to the tracker, is within ``incidence_deg`` (30° by default).
+
+The UR files of ``robots/`` declare their plane (z = 0, 5 cm, the shoulder housing's
+0.1 m exempt); a robot file without ``[workcell]`` gets (a) and (b) only.
 
 Example:
     >>> import numpy as np
@@ -34,6 +37,9 @@ Example:
     >>> poses = sample_feasible(robot, 5, np.random.default_rng(0))
     >>> poses.shape, bool(checker.feasible(poses).all())
     ((5, 6), True)
+    >>> z1 = FeasibilityChecker(load_robot("z1"))
+    >>> z1.self_collision, z1.plane is None
+    (True, True)
 """
 
 from __future__ import annotations
@@ -47,16 +53,16 @@ import pinocchio as pin
 from study.errors import ConfigError, RobotError
 
 from ._collision import collision_pairs, pairs_rule
-from ._dh import N_JOINTS
+from ._plane import PlaneTest
+from ._workcell import Workcell
 
-PLANE_MARGIN_M = 0.05
-HOUSING_RADIUS_M = 0.1
-INCIDENCE_DEG = 30.0
 SIGHT_RADIUS_M = 0.005
 #: The line of sight starts this far past the marker's centre (a 1.5" SMR has a 19 mm radius).
 SIGHT_START_M = 0.02
 #: How many draws per wanted pose ``sample_feasible`` makes at most before it gives up.
 MAX_DRAWS_PER_POSE = 200
+#: What the reports say where a robot has no collision model.
+NO_COLLISION_MODEL = "self-collision not checked: the robot has no collision model"
 
 
 @dataclass(frozen=True)
@@ -113,16 +119,6 @@ class FeasibilityReport:
         }
 
 
-def _joint_axis(joint) -> np.ndarray:
-    """The unit axis (3,) of a revolute joint, in its own frame."""
-    name = joint.shortname()
-    if name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
-        return np.eye(3)["XYZ".index(name[-1])]
-    if name == "JointModelRevoluteUnaligned":
-        return np.asarray(joint.extract().axis, float)
-    raise RobotError(f"joint {name}: the feasibility checker handles revolute joints only")
-
-
 def _transform(placement: pin.SE3) -> coal.Transform3s:
     return coal.Transform3s(placement.rotation, placement.translation)
 
@@ -133,29 +129,39 @@ def _box_placement(box: Box, base_in_world: np.ndarray) -> pin.SE3:
 
 
 class FeasibilityChecker:
-    """Tells which configurations q (N, 6) a cell can measure (see the module docstring).
+    """Tells which configurations q (N, n) of any arm a cell can measure (module docstring).
 
     Args:
-        robot: a :class:`study.kinematics.Robot` with collision meshes and an SRDF.
-        plane_margin_m: clearance above z = 0 of the base frame, m.
+        robot: a robot of :mod:`study.kinematics` (its ``workcell`` and
+            ``has_collision_model`` say which tests apply).
+        workcell: the cell (default: the robot file's ``[workcell]``, None if it has none).
         obstacle: an optional :class:`Box` in the base frame.
-        tracker_m: (3,) the tracker's position in the base frame, m (None: no sight tests).
-        incidence_deg: the marker's acceptance half-angle, degrees.
+        tracker_m: (3,) a tracker's position in the base frame, m (default: the workcell's;
+            None there too: no sight tests).
+        incidence_deg: the marker's acceptance half-angle, degrees (default: the workcell's).
         sight_radius_m: radius of the line of sight's capsule, m.
         marker_in_tool_m: (3,) the marker's centre in the tool frame (default: its origin).
+
+    Raises:
+        RobotError: a plane, an obstacle or a tracker for a robot without a collision model.
     """
 
     def __init__(
         self,
         robot,
-        plane_margin_m: float = PLANE_MARGIN_M,
+        workcell: Workcell | None = None,
         obstacle: Box | None = None,
         tracker_m=None,
-        incidence_deg: float = INCIDENCE_DEG,
+        incidence_deg: float | None = None,
         sight_radius_m: float = SIGHT_RADIUS_M,
         marker_in_tool_m=None,
     ):
-        self.robot, self.plane_margin_m, self.obstacle = robot, plane_margin_m, obstacle
+        self.robot, self.obstacle = robot, obstacle
+        cell = self.workcell = robot.workcell if workcell is None else workcell
+        if tracker_m is None and cell is not None:
+            tracker_m = cell.tracker_position_m
+        if incidence_deg is None:
+            incidence_deg = Workcell().incidence_deg if cell is None else cell.incidence_deg
         self.incidence_deg, self.sight_radius_m = incidence_deg, sight_radius_m
         self.tracker_m = None if tracker_m is None else np.asarray(tracker_m, float).reshape(3)
         self.marker_in_tool_m = (
@@ -164,19 +170,36 @@ class FeasibilityChecker:
             else np.asarray(marker_in_tool_m, float).reshape(3)
         )
         model = robot.model
+        self.n_joints = int(model.nq)
         self.lower_rad = np.maximum(robot.lower_rad, model.lowerPositionLimit)
         self.upper_rad = np.minimum(robot.upper_rad, model.upperPositionLimit)
+        self.data = model.createData()
+        self.geometry: pin.GeometryModel | None = None
+        self.srdf, self.links, self.plane = None, [], None
+        needs_meshes = [
+            what
+            for what, asked in (
+                ("the mounting plane", cell is not None and cell.plane_height_m is not None),
+                ("an obstacle", obstacle is not None),
+                ("a tracker's line of sight", self.tracker_m is not None),
+            )
+            if asked
+        ]
+        if not robot.has_collision_model:
+            if needs_meshes:
+                raise RobotError(
+                    f"{robot.spec.source}: robot {robot.name!r} has no collision model (built "
+                    f"from its D-H table): {', '.join(needs_meshes)} cannot be tested; "
+                    "remove it or describe the robot by its URDF"
+                )
+            return
         geom, self.srdf = collision_pairs(robot)
         self.geometry, self.geometry_data = geom, geom.createData()
-        self.data = model.createData()
         self.links = [
             i for i, g in enumerate(geom.geometryObjects) if hasattr(g.geometry, "vertices")
         ]
-        self._vertices = self._plane_vertices()
-        self._placements = [model.jointPlacements[i].homogeneous for i in range(1, N_JOINTS + 1)]
-        self._axes = [_joint_axis(model.joints[i]) for i in range(1, N_JOINTS + 1)]
-        world_in_base = np.linalg.inv(robot.base_in_world)
-        self._z_row = world_in_base[2]
+        if cell is not None and cell.plane_height_m is not None:
+            self.plane = PlaneTest(robot, geom, cell)
         self._obstacle = None
         if obstacle is not None:
             shape = coal.Box(*map(float, obstacle.size_m))
@@ -186,64 +209,25 @@ class FeasibilityChecker:
             self._tracker_world = base[:3, :3] @ self.tracker_m + base[:3, 3]
 
     @property
+    def self_collision(self) -> bool:
+        """Whether self-collision is tested (not on a robot without a collision model)."""
+        return self.geometry is not None
+
+    @property
     def description(self) -> str:
-        """The tests made, in words (for ``plan.json``)."""
-        out = (
-            f"joint limits; self-collision (coal, {pairs_rule(self.srdf)}); "
-            f"{self.plane_margin_m * 100:g} cm above the mounting plane"
-        )
+        """The tests made, in words (for ``plan.json`` and messages)."""
+        if self.geometry is None:
+            return f"joint limits; {NO_COLLISION_MODEL}"
+        out = f"joint limits; self-collision (coal, {pairs_rule(self.srdf)})"
+        if self.plane is not None:
+            out += f"; {self.plane.clearance_m * 100:g} cm above the mounting plane"
+            if self.plane.height_m != 0:
+                out += f" (z = {self.plane.height_m:g} m)"
         if self.obstacle is not None:
             out += "; the obstacle box"
         if self.tracker_m is not None:
             out += f"; line of sight to the tracker, incidence within {self.incidence_deg:g} deg"
         return out
-
-    def _plane_vertices(self) -> dict[int, np.ndarray]:
-        """Per link geometry past the shoulder, the mesh vertices (V, 3) the plane test uses."""
-        out: dict[int, np.ndarray] = {}
-        for i in self.links:
-            g = self.geometry.geometryObjects[i]
-            if g.parentJoint <= 1:
-                continue
-            vertices = np.asarray(g.geometry.vertices(), float)
-            vertices = vertices @ g.placement.rotation.T + g.placement.translation
-            if g.parentJoint == 2:  # in joint 2's frame: drop the shoulder housing
-                vertices = vertices[np.linalg.norm(vertices, axis=1) > HOUSING_RADIUS_M]
-            out[g.parentJoint] = np.vstack([out.get(g.parentJoint, np.zeros((0, 3))), vertices])
-        # The lowest point of a point set is on its convex hull: keep the hull's vertices.
-        from scipy.spatial import ConvexHull
-
-        return {joint: v[ConvexHull(v).vertices] for joint, v in out.items()}
-
-    def joint_frames(self, q: np.ndarray) -> np.ndarray:
-        """Shape (N, 6, 4, 4): the joint frames in the world for q (N, 6), in one NumPy batch.
-
-        Each joint frame is its parent's, times its URDF placement, times the rotation q_i
-        about the joint's axis (Rodrigues). ``tests/test_feasible.py`` checks it against
-        Pinocchio's ``oMi``.
-        """
-        n = len(q)
-        frames = np.empty((n, N_JOINTS, 4, 4))
-        parent = np.broadcast_to(np.eye(4), (n, 4, 4))
-        for i in range(N_JOINTS):
-            axis = self._axes[i]
-            c, s = np.cos(q[:, i])[:, None, None], np.sin(q[:, i])[:, None, None]
-            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-            turn = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-            turn[:, :3, :3] = np.eye(3) + s * k + (1 - c) * (k @ k)
-            frames[:, i] = parent @ self._placements[i] @ turn
-            parent = frames[:, i]
-        return frames
-
-    def lowest_z(self, q: np.ndarray) -> np.ndarray:
-        """Shape (N,): the lowest plane-tested vertex over the base's z = 0, for q (N, 6), m."""
-        frames = self.joint_frames(q)
-        low = np.full(len(q), np.inf)
-        for joint, vertices in self._vertices.items():
-            z_local = np.einsum("k,nkj->nj", self._z_row[:3], frames[:, joint - 1, :3, :3])
-            offset = frames[:, joint - 1, :3, 3] @ self._z_row[:3] + self._z_row[3]
-            low = np.minimum(low, np.min(z_local @ vertices.T, axis=1) + offset)
-        return low
 
     def _hits(self, shape, transform: coal.Transform3s, skip_base: bool) -> bool:
         """Whether a coal shape placed in the world touches any link's mesh."""
@@ -287,23 +271,28 @@ class FeasibilityChecker:
         return bool(blocked), incidence
 
     def check(self, q: np.ndarray, short_circuit: bool = False) -> FeasibilityReport:
-        """Test configurations q (N, 6), rad: a :class:`FeasibilityReport`.
+        """Test configurations q (N, n), rad (m for a prismatic joint): a :class:`FeasibilityReport`.
 
         Args:
-            q: shape (N, 6), the configurations, rad.
+            q: shape (N, n), the configurations.
             short_circuit: skip the later tests of a configuration that failed one (the
                 report then flags only its first failure: limits, plane, self-collision,
                 obstacle, sight). Three times faster on uniform draws.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        if q.ndim != 2 or q.shape[1] != N_JOINTS:
-            raise ConfigError(f"configurations: expected shape (N, {N_JOINTS}), found {q.shape}")
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
+            raise ConfigError(
+                f"configurations: expected shape (N, {self.n_joints}), found {q.shape}"
+            )
         n = len(q)
         in_limits = np.all((q >= self.lower_rad) & (q <= self.upper_rad), axis=1)
         collide, obstacle, blocked = (np.zeros(n, bool) for _ in range(3))
         incidence = np.full(n, np.nan)
+        low = np.zeros(n, bool) if self.plane is None else self.plane.too_low(q)
+        report = (in_limits, collide, low, obstacle, blocked, incidence, self.incidence_deg)
+        if self.geometry is None:  # no collision model: the joint limits only
+            return FeasibilityReport(*report)
         model, data, geom, gdata = self.robot.model, self.data, self.geometry, self.geometry_data
-        low = self.lowest_z(q) < self.plane_margin_m
         for k, qk in enumerate(q):
             if short_circuit and (not in_limits[k] or low[k]):
                 continue
@@ -317,12 +306,10 @@ class FeasibilityChecker:
             if self.tracker_m is not None and not (short_circuit and obstacle[k]):
                 pin.updateFramePlacement(model, data, self.robot.tool_frame_id)
                 blocked[k], incidence[k] = self._sight()
-        return FeasibilityReport(
-            in_limits, collide, low, obstacle, blocked, incidence, self.incidence_deg
-        )
+        return FeasibilityReport(*report)
 
     def feasible(self, q: np.ndarray) -> np.ndarray:
-        """Shape (N,) bool: which configurations q (N, 6) pass every test."""
+        """Shape (N,) bool: which configurations q (N, n) pass every test."""
         return self.check(q, short_circuit=True).feasible
 
 
@@ -330,11 +317,11 @@ def sample_feasible(robot, n: int, rng: np.random.Generator, checker=None) -> np
     """Draw n feasible configurations, uniform within the joint limits (rejection sampling).
 
     Args:
-        robot: a :class:`study.kinematics.Robot` or :class:`study.kinematics.SerialRobot`.
+        robot: a robot of :mod:`study.kinematics`.
         n: how many.
         rng: the generator (the same seed gives the same poses).
-        checker: the tests (default: :class:`FeasibilityChecker` with its defaults; a
-            serial arm's: :func:`study.kinematics.feasibility_checker`).
+        checker: the tests (default: :class:`FeasibilityChecker` of the robot, its file's
+            ``[workcell]`` included).
 
     Returns:
         Shape (n, n_joints), rad (m for a prismatic joint), in the order drawn.

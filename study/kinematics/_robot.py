@@ -16,6 +16,8 @@ A robot description is a TOML file in ``robots/`` (or anywhere, by path)::
     d_m = [...]
     [payload]                           # optional: where a carried product's mass sits
     com_in_tool_mm = [0.0, 0.0, 50.0]   # its centre of mass in the tool frame (default origin)
+    [workcell]                          # optional: the mounting plane, a tracker (_workcell.py)
+    plane_height_m = 0.0
 
 Loading finds, once, the constant transform between each D-H frame and its URDF joint
 frame (``dh_to_joint``), and checks that the D-H chain reproduces the URDF's tool frame.
@@ -47,6 +49,7 @@ from study.validation import check_keys, check_type
 from ._chain import frame_poses, link_transform
 from ._dh import N_JOINTS, DHOffsets, DHTable
 from ._urdf import check_urdf
+from ._workcell import Workcell, read_workcell
 
 CHAIN_TOL_M = 1e-7
 
@@ -65,6 +68,7 @@ class RobotSpec:
     dh: DHTable
     source: Path
     payload_com_in_tool_m: np.ndarray | None = None
+    workcell: Workcell | None = None
 
 
 _SPEC_KEYS = {
@@ -76,6 +80,7 @@ _SPEC_KEYS = {
     "dh",
     "description",
     "payload",
+    "workcell",
 }
 
 
@@ -170,6 +175,7 @@ def read_spec(name_or_path: str | Path) -> RobotSpec:
         table,
         path,
         _payload_com(raw, path),
+        read_workcell(raw, path),
     )
 
 
@@ -190,8 +196,15 @@ class Robot:
             table does not reproduce the URDF's tool frame.
     """
 
+    #: Whether the robot has collision meshes (its URDF's): self-collision, plane, sight.
+    has_collision_model: bool = True
+    #: The joints, all revolute (as a :class:`~study.kinematics.SerialRobot` declares them).
+    n_joints: int = N_JOINTS
+    joint_kinds: tuple[str, ...] = ("revolute",) * N_JOINTS
+
     def __init__(self, spec: RobotSpec):
         self.spec = spec
+        self.workcell: Workcell | None = spec.workcell
         self.name = spec.name
         self.dh = spec.dh
         self.lower_rad = spec.lower_rad
@@ -266,6 +279,11 @@ class Robot:
             + np.sum(np.abs(self.dh.d_m))
             + np.linalg.norm(self.tool_in_flange[:3, 3])
         )
+
+    @cached_property
+    def nominal_links(self) -> list[np.ndarray]:
+        """The six D-H links (4, 4) at q = 0: the chain :meth:`model_with_links` realises."""
+        return self.link_transforms()
 
     # --- building models -------------------------------------------------------------
     def link_transforms(self, offsets: DHOffsets | None = None) -> list[np.ndarray]:

@@ -45,6 +45,7 @@ from study.errors import ConfigError, RobotError
 from study.validation import check_keys, check_type
 
 from ._urdf import check_urdf
+from ._workcell import Workcell, read_workcell
 
 _SPEC_KEYS = {
     "name",
@@ -55,6 +56,7 @@ _SPEC_KEYS = {
     "limits",
     "description",
     "payload",
+    "workcell",
 }
 #: Links between consecutive aligned frames are checked against Pinocchio to this, m.
 SERIAL_CHAIN_TOL_M = 1e-9
@@ -77,6 +79,8 @@ class SerialSpec:
     limit_margin: float = 0.0
     #: (3,) the payload's centre of mass in the tool frame, m (``[payload]``), or None.
     payload_com_in_tool_m: np.ndarray | None = None
+    #: The ``[workcell]`` (mounting plane, tracker), or None.
+    workcell: Workcell | None = None
 
 
 def limits_table(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -139,6 +143,7 @@ def read_serial_spec(
         path,
         float(margin),
         payload_com,
+        read_workcell(raw, path),
     )
 
 
@@ -240,9 +245,12 @@ class SerialRobot:
 
     dh = None
     is_serial = True
+    #: Whether the robot has collision meshes (its URDF's): self-collision, plane, sight.
+    has_collision_model: bool = True
 
     def __init__(self, spec: SerialSpec):
         self.spec, self.name = spec, spec.name
+        self.workcell: Workcell | None = spec.workcell
         model = self.model = self._build_model()
         where = str(spec.source)
         if tuple(model.names[1:]) != spec.joints or any(

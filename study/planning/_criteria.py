@@ -123,13 +123,14 @@ def reach_point(robot, position_m, label: str = "target") -> np.ndarray:
 def plan_targets(robot, targets_m: dict | None = None) -> tuple[dict, np.ndarray]:
     """The targets (name -> (3,) m) and their poses (T, n): given, else the robot's default.
 
-    A 6R D-H arm's default is the paper's A and B, and a target puts the tool there
-    pointing down. A serial arm from its URDF (whose workspace need not hold A and B,
-    and whose tool frame's z axis need not be its approach) has one default target,
-    ``mid``: the tool where the middle of the joint limits puts it; a given target puts
-    its tool there in any orientation (:func:`reach_point`).
+    A robot with a typed D-H table (``robot.dh``, a UR's frames) has the paper's A and B
+    for default, and a target puts the tool there pointing down. Any other arm (whose
+    workspace need not hold A and B, and whose tool frame's z axis need not be its
+    approach) has one default target, ``mid``: the tool where the middle of the joint
+    limits puts it; a given target puts its tool there in any orientation
+    (:func:`reach_point`).
     """
-    if getattr(robot, "is_serial", False):
+    if robot.dh is None:
         if targets_m is None:
             q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
             return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]

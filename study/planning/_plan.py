@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from study.errors import ConfigError
-from study.kinematics import feasibility_checker, sample_feasible
+from study.kinematics import FeasibilityChecker, sample_feasible
 from study.models import Parameterization, SerialParameterization
 
 from ._criteria import CRITERIA, NOISE_M, DesignSpace, plan_targets
@@ -156,7 +156,8 @@ def plan(
         criterion: one of :data:`CRITERIA`.
         model: ``"complete"``, ``"dh"``, or a parameterization (:func:`planning_model`).
         candidates: feasible candidates drawn to choose from.
-        tracker_m: (3,) tracker position, base frame, m (None: no line-of-sight tests).
+        tracker_m: (3,) tracker position, base frame, m (default: the robot file's
+            ``[workcell] tracker_position_m``; None there too: no line-of-sight tests).
         seed: feeds the candidates, the random baseline and the GA.
         noise_m: measurement noise per axis, m.
         ga: the GA's settings (default :class:`GASettings`; its seed is replaced by ``seed``).
@@ -176,7 +177,7 @@ def plan(
     model = planning_model(robot, model)
     timing = {}
     clock = time.perf_counter()
-    checker = feasibility_checker(robot, tracker_m=tracker_m)
+    checker = FeasibilityChecker(robot, tracker_m=tracker_m)
     candidates_q = sample_feasible(robot, candidates, np.random.default_rng([seed, 0]), checker)
     timing["candidates_s"] = time.perf_counter() - clock
     clock = time.perf_counter()
@@ -197,21 +198,22 @@ def plan(
 def planning_model(robot, model="complete"):
     """The model planned for: ``model`` itself, or the one its name gives for this robot.
 
-    A 6R D-H arm: :class:`study.models.Parameterization` of kind ``"complete"`` or
-    ``"dh"``. A serial arm from its URDF: ``"complete"`` only, its
+    A robot with a typed D-H table (``robot.dh``): :class:`study.models.Parameterization`
+    of kind ``"complete"`` or ``"dh"``. Any other arm: ``"complete"`` only, its
     :class:`study.models.SerialParameterization` (a 6-D error on every joint placement;
     the design space keeps what the candidates identify).
 
     Raises:
-        ConfigError: ``"dh"`` (or another name) for a serial arm.
+        ConfigError: ``"dh"`` (or another name) for an arm without a typed D-H table.
     """
     if not isinstance(model, str):
         return model
-    if not getattr(robot, "is_serial", False):
+    if robot.dh is not None:  # a typed D-H table: the D-H models
         return Parameterization(robot, model)
     if model != "complete":
         raise ConfigError(
-            f"model {model!r}: the serial arm {robot.name!r} has no D-H table; expected 'complete'"
+            f"model {model!r}: the arm {robot.name!r} has no D-H table (a [dh] file's); "
+            "expected 'complete'"
         )
     return SerialParameterization(robot)
 

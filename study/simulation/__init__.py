@@ -10,22 +10,22 @@ from ._factory import (
 )
 from ._metrics import REFERENCE_FIT_POSES, RP_PER_SIGMA, iso9283, trimmed_mean
 from ._payload import draw_payloads, payload_range
-from ._serial_truth import (
-    SERIAL_DEFAULT_TRUTH,
-    SERIAL_TRUTH_SIGMA_M,
-    SERIAL_TRUTH_SIGMA_RAD,
-    SERIAL_TRUTH_SPEC,
-    draw_placement_errors,
-    serial_truth,
-)
 from ._truth import (
+    DH_KINDS,
     FACTORY_FILES,
+    PLACEMENT_SIGMA_M,
+    PLACEMENT_SIGMA_RAD,
+    TRUTH_KINDS,
     TrueRobot,
+    default_truth,
     draw_offsets,
+    draw_placement_errors,
     factory_chain,
     factory_like_truth,
     factory_truth,
     make_truth,
+    placement_truth,
+    truth_kinds,
 )
 
 __all__ = [
@@ -34,10 +34,13 @@ __all__ = [
     "MeasuringDevice",
     "REFERENCE_FIT_POSES",
     "RP_PER_SIGMA",
-    "SERIAL_DEFAULT_TRUTH",
-    "SERIAL_TRUTH_SIGMA_M",
-    "SERIAL_TRUTH_SIGMA_RAD",
-    "SERIAL_TRUTH_SPEC",
+    "DH_KINDS",
+    "PLACEMENT_SIGMA_M",
+    "PLACEMENT_SIGMA_RAD",
+    "TRUTH_KINDS",
+    "default_truth",
+    "placement_truth",
+    "truth_kinds",
     "TrueRobot",
     "chain_from_errors",
     "draw_factory_like",
@@ -52,6 +55,5 @@ __all__ = [
     "link_errors",
     "make_truth",
     "payload_range",
-    "serial_truth",
     "trimmed_mean",
 ]

@@ -1,17 +1,23 @@
-"""The simulated cell: a hidden true robot, a measuring device, a pose sampler.
+"""The simulated cell's hidden true robot, for every arm: one entry point, :func:`make_truth`.
 
 The true robot is the nominal robot plus D-H offsets drawn with given sigmas, a seeded
 factory-like robot (link errors drawn with the magnitudes of real UR5 factory
-calibrations, see :mod:`study.simulation._factory`), or a real factory calibration
+calibrations, see :mod:`study.simulation._factory`), a real factory calibration
 (``ur_description`` kinematics YAML, or a UR controller's ``calibration.conf`` D-H deltas)
-read into a Pinocchio model.
+read into a Pinocchio model, or seeded errors on every joint placement. Which kinds a
+robot takes is decided by what it has (:func:`truth_kinds`): the first three perturb a
+typed 6R D-H table (``robot.dh``), the last one any chain.
 
 Truth specs (``--truth``):
     ``factory-like`` / ``factory-like:seed=7,scale=1``: a drawn factory-like UR5 (from the
-    study's seed unless ``seed`` is given; needs no data files);
-    ``offsets`` / ``offsets:length_mm=0.5,angle_deg=0.05``: random D-H offsets;
+    study's seed unless ``seed`` is given; needs no data files); a 6R D-H table;
+    ``offsets`` / ``offsets:length_mm=0.5,angle_deg=0.05``: random D-H offsets; a 6R D-H
+    table;
     ``factory:tungkw``, ``factory:foodbanana``, ``factory:calibconf``: the real UR5
-    calibrations in ``$STUDY_SHARED_DATA`` or ``../shared/data`` (or ``factory:PATH.yaml``).
+    calibrations in ``$STUDY_SHARED_DATA`` or ``../shared/data`` (or ``factory:PATH.yaml``);
+    a UR's 6R D-H table;
+    ``placement-errors`` / ``placement-errors:seed=1,length_mm=1,angle_mrad=1``: a 6-D
+    error on every joint placement, σ per component (:func:`placement_truth`); any arm.
 
 Example:
     >>> import numpy as np
@@ -22,6 +28,9 @@ Example:
     >>> miss_mm = np.linalg.norm(truth.tool_position(q) - robot.tool_position(q), axis=1) * 1e3
     >>> bool(1.0 < miss_mm.mean() < 3.0)
     True
+    >>> z1 = load_robot("z1")
+    >>> truth_kinds(z1), make_truth(z1, "placement-errors:seed=3", np.random.default_rng(0)).description
+    (('placement-errors',), 'placement errors of the z1 (seed 3, sigma 1 mm and 1 mrad per component)')
 """
 
 from __future__ import annotations
@@ -195,6 +204,15 @@ def _settings(spec: str, rest: str, defaults: dict[str, float]) -> dict[str, flo
     return settings
 
 
+def _seeded(spec: str, seed: float, rng: np.random.Generator) -> tuple[np.random.Generator, str]:
+    """The generator of a truth's draw (its own ``seed`` if >= 0, else ``rng``) and its words."""
+    if seed < 0:
+        return rng, "the run's seed"
+    if seed != int(seed):
+        raise ConfigError(f"truth {spec!r}: seed must be a whole number, found {seed}")
+    return np.random.default_rng(int(seed)), f"seed {int(seed)}"
+
+
 def factory_like_truth(robot, spec: str, rest: str, rng: np.random.Generator) -> TrueRobot:
     """A drawn factory-like UR5 (``factory-like[:seed=N,scale=S]``).
 
@@ -205,13 +223,8 @@ def factory_like_truth(robot, spec: str, rest: str, rng: np.random.Generator) ->
         rng: the draw's source when no ``seed`` is given.
     """
     settings = _settings(spec, rest, {"seed": -1.0, "scale": 1.0})
-    seed = settings["seed"]
-    if seed >= 0:
-        if seed != int(seed):
-            raise ConfigError(f"truth {spec!r}: seed must be a whole number, found {seed}")
-        rng = np.random.default_rng(int(seed))
+    rng, where = _seeded(spec, settings["seed"], rng)
     links, tool = draw_factory_like(robot, rng, settings["scale"])
-    where = f"seed {int(seed)}" if seed >= 0 else "the run's seed"
     return TrueRobot(
         robot,
         robot.model_with_links(links, tool),
@@ -219,31 +232,107 @@ def factory_like_truth(robot, spec: str, rest: str, rng: np.random.Generator) ->
     )
 
 
+#: σ of each translation component of a joint placement's true error, m (``placement-errors``).
+PLACEMENT_SIGMA_M = 1e-3
+#: σ of each small rotation component of a joint placement's true error, rad.
+PLACEMENT_SIGMA_RAD = 1e-3
+#: The truth specs, each with what it needs of the robot (for ``--help`` and messages).
+TRUTH_KINDS = {
+    "factory-like": "factory-like[:seed=..,scale=..] (needs a 6R D-H table)",
+    "offsets": "offsets[:length_mm=..,angle_deg=..] (needs a 6R D-H table)",
+    "factory": "factory:NAME (a real UR5 calibration: needs a UR's 6R D-H table)",
+    "placement-errors": "placement-errors[:seed=..,length_mm=..,angle_mrad=..] (every arm)",
+}
+#: The kinds that perturb a typed 6R D-H table (``robot.dh``).
+DH_KINDS = ("factory-like", "offsets", "factory")
+
+
+def truth_kinds(robot) -> tuple[str, ...]:
+    """The truth kinds ``robot`` can be simulated with: what it has decides, not its type.
+
+    Every arm takes ``placement-errors``; one with a typed 6R D-H table (``robot.dh`` not
+    None) also takes ``factory-like``, ``offsets`` and ``factory``.
+    """
+    return (*(DH_KINDS if robot.dh is not None else ()), "placement-errors")
+
+
+def default_truth(robot) -> str:
+    """The truth when none is given: one robot whatever the run's seed.
+
+    ``factory-like:seed=1`` where the robot has a typed D-H table, else
+    ``placement-errors:seed=1``.
+    """
+    return "factory-like:seed=1" if robot.dh is not None else "placement-errors:seed=1"
+
+
+def draw_placement_errors(
+    model, rng: np.random.Generator, length_m: float, angle_rad: float
+) -> np.ndarray:
+    """Shape (model.n,): Gaussian errors, σ ``length_m`` on lengths, ``angle_rad`` on angles."""
+    sigma = np.where(model.is_angle, angle_rad, length_m)
+    return rng.normal(0.0, 1.0, model.n) * sigma
+
+
+def placement_truth(robot, spec: str, rest: str, rng: np.random.Generator) -> TrueRobot:
+    """Seeded errors on every joint placement (``placement-errors[:..]``), any arm.
+
+    The nominal arm with the error model the calibration fits
+    (:class:`study.models.SerialParameterization`, the measurement frame and the marker
+    known): a 6-D error on every joint placement, each translation drawn with σ
+    ``length_mm`` (default :data:`PLACEMENT_SIGMA_M`) and each small rotation with σ
+    ``angle_mrad`` (:data:`PLACEMENT_SIGMA_RAD`), from ``seed`` if given, else ``rng``.
+    """
+    from study.models import SerialParameterization
+
+    defaults = {
+        "seed": -1.0,
+        "length_mm": PLACEMENT_SIGMA_M * 1e3,
+        "angle_mrad": PLACEMENT_SIGMA_RAD * 1e3,
+    }
+    settings = _settings(spec, rest, defaults)
+    rng, where = _seeded(spec, settings["seed"], rng)
+    model = SerialParameterization(robot, "known", "known")
+    x = draw_placement_errors(
+        model, rng, settings["length_mm"] * 1e-3, settings["angle_mrad"] * 1e-3
+    )
+    return TrueRobot(
+        robot,
+        model.pinocchio_model(x),
+        f"placement errors of the {robot.name} ({where}, sigma {settings['length_mm']:g} mm "
+        f"and {settings['angle_mrad']:g} mrad per component)",
+    )
+
+
 def make_truth(robot, spec: str, rng: np.random.Generator) -> TrueRobot:
-    """Build the true robot from a spec string (see the module docstring).
+    """Build the true robot of any arm from a spec string (see the module docstring).
 
     Args:
         robot: the nominal robot.
-        spec: ``factory-like[:..]``, ``offsets[:..]`` or ``factory:NAME``.
+        spec: one of :data:`TRUTH_KINDS` (those of :func:`truth_kinds` for this robot).
         rng: the source of a drawn truth.
 
-    A serial arm from its URDF has its own: :func:`study.simulation.serial_truth`.
-
     Raises:
-        ConfigError: a spec that names no truth, a bad setting, a file not found.
+        ConfigError: a spec that names no truth, a kind the robot lacks what it needs
+            for, a bad setting, a file not found.
     """
     kind, _, rest = spec.partition(":")
+    if kind not in TRUTH_KINDS:
+        forms = [text.split(" (")[0] for text in TRUTH_KINDS.values()]
+        raise ConfigError(f"truth {spec!r}: expected {', '.join(forms[:-1])} or {forms[-1]}")
+    if kind not in truth_kinds(robot):
+        raise ConfigError(
+            f"truth {spec!r}: the robot {robot.name!r} has no D-H table to perturb ({kind} "
+            f"needs a 6R D-H table: a [dh] description); expected "
+            f"'{TRUTH_KINDS['placement-errors'].split(' (')[0]}'"
+        )
+    if kind == "placement-errors":
+        return placement_truth(robot, spec, rest, rng)
     if kind == "factory":
         return factory_truth(robot, rest)
     if kind == "factory-like":
         return factory_like_truth(robot, spec, rest, rng)
-    if kind == "offsets":
-        settings = _settings(spec, rest, {"length_mm": 0.5, "angle_deg": 0.05})
-        offsets = draw_offsets(settings["length_mm"], settings["angle_deg"], rng)
-        return TrueRobot(
-            robot, robot.model_with_offsets(offsets), f"D-H offsets, sigma {settings}", offsets
-        )
-    raise ConfigError(
-        f"truth {spec!r}: expected 'factory-like[:seed=..,scale=..]', "
-        "'offsets[:length_mm=..,angle_deg=..]' or 'factory:NAME'"
+    settings = _settings(spec, rest, {"length_mm": 0.5, "angle_deg": 0.05})
+    offsets = draw_offsets(settings["length_mm"], settings["angle_deg"], rng)
+    return TrueRobot(
+        robot, robot.model_with_offsets(offsets), f"D-H offsets, sigma {settings}", offsets
     )

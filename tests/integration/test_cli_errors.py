@@ -541,7 +541,7 @@ CASES = {
     ),
     "table-check": Case(
         ["check", "--robot", "wam"],
-        expect=("wam.toml: robot 'wam' is a serial arm from its D-H table ([dh_table]",),
+        expect=("wam.toml: robot 'wam' has no typed D-H table (built from its [dh_table]",),
         out=None,
     ),
     "table-compliance": Case(
@@ -550,6 +550,27 @@ CASES = {
         (
             "--compliance: ",
             "bad.toml: the links carry no inertias (total mass 0 kg)",
+        ),
+    ),
+    # the cell of a robot file ([workcell]: robots/ur5.toml's, or added to robots/wam.toml)
+    "workcell-unknown-key": Case(
+        CHECK,
+        lambda i: {"robot/bad.toml": i.robot_toml.replace("clearance_m =", "clearence_m =")},
+        ("bad.toml [workcell]: unknown key 'clearence_m'; did you mean 'clearance_m'?",),
+        out=None,
+    ),
+    "workcell-needs-plane": Case(
+        CHECK,
+        lambda i: {"robot/bad.toml": i.robot_toml.replace("plane_height_m = 0.0\n", "")},
+        ("bad.toml [workcell]: key 'clearance_m' needs 'plane_height_m'",),
+        out=None,
+    ),
+    "workcell-plane-without-meshes": Case(
+        ["simulate", "--robot", "robot/bad.toml", "--poses", "5", "--out", "OUT/m.csv"],
+        bad_table("[limits]", "[workcell]\nplane_height_m = 0.0\n\n[limits]"),
+        (
+            "bad.toml: robot 'wam' has no collision model (built from its D-H table): "
+            "the mounting plane cannot be tested",
         ),
     ),
     # outputs

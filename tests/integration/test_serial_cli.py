@@ -25,8 +25,8 @@ NOISE_M = 1e-4
 def _refused(done, robot: str, what: str) -> None:
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert f"robot {robot!r} is a serial arm" in lines[0] and what in lines[0]
-    assert "not supported for serial arms" in lines[0] and "Traceback" not in done.stderr
+    assert f"robot {robot!r} has no typed D-H table" in lines[0] and what in lines[0]
+    assert "needs one" in lines[0] and "Traceback" not in done.stderr
 
 
 def _write_csv(path: Path, q: np.ndarray, points_m: np.ndarray) -> Path:
@@ -111,15 +111,21 @@ def test_calibrate_dh_refuses_a_chain_without_dh_form(tmp_path):
             ["plan", "--robot", "tiago", "--poses", "10", "--model", "dh", "--out", "p.csv"],
             "--model dh",
         ),
-        (
-            ["plan", "--robot", "tiago", "--poses", "10", "--tracker-m", "1,0,1", "--out", "p.csv"],
-            "--tracker-m",
-        ),
     ],
 )
 def test_dh_only_commands_refuse_on_a_serial_arm(tmp_path, args, what):
     done = run_cli(args, tmp_path)
     _refused(done, "tiago", what)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_tracker_needs_a_collision_model(tmp_path):
+    """The line of sight is tested on any arm with meshes; a D-H table robot has none."""
+    args = ["plan", "--robot", "wam", "--poses", "10", "--tracker-m", "1,0,1", "--out", "p.csv"]
+    done = run_cli(args, tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert "robot 'wam' has no collision model" in lines[0] and "line of sight" in lines[0]
     assert list(tmp_path.iterdir()) == []
 
 

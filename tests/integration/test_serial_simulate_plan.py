@@ -1,7 +1,7 @@
 """``study simulate`` and ``study plan`` on serial arms from their URDF (z1: 6R, tiago: 8 joints).
 
 The hidden truth is the serial model with seeded joint-placement errors
-(:func:`study.simulation.serial_truth`), rebuilt here from its spec to judge a calibration:
+(:func:`study.simulation.make_truth`), rebuilt here from its spec to judge a calibration:
 the fit's error against the truth on fresh poses is a multiple of the noise floor
 σ·√(p/3n) per axis. Same seed, same bytes. Bad input: one line, exit status 2, nothing written.
 """
@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from helpers import run_cli
 
-from study.kinematics import SerialFeasibility, load_robot
-from study.simulation import SERIAL_DEFAULT_TRUTH, serial_truth
+from study.kinematics import FeasibilityChecker, load_robot
+from study.simulation import default_truth, make_truth
 
 PLAN = ["plan", "--poses", "20", "--candidates", "500", "--seed", "3"]
 CALIBRATE = ["--model", "complete", "--method", "lm", "--cv", "0", "--quiet"]
@@ -45,7 +45,7 @@ def test_z1_simulated_complete_calibration_reaches_the_noise_floor(tmp_path):
     args = ["calibrate", "--robot", "z1", "--measurements", "m.csv", "--out", "cal"]
     run_cli(args + CALIBRATE + KNOWN, tmp_path, check=True)
     robot, model, x = load_calibration(tmp_path / "cal")
-    truth = serial_truth(robot, SERIAL_DEFAULT_TRUTH, np.random.default_rng(0))
+    truth = make_truth(robot, default_truth(robot), np.random.default_rng(0))
     q = robot.sample_configurations(300, np.random.default_rng(99))
     after = model.positions(q, x) - truth.tool_position(q)
     before = robot.tool_position(q) - truth.tool_position(q)
@@ -74,13 +74,13 @@ def test_plan_then_simulate_then_calibrate(tmp_path, name):
     lines = (tmp_path / "plan.csv").read_text().splitlines()
     assert lines[0] == ",".join(f"q{j}" for j in range(1, robot.n_joints + 1))
     q = _rows(tmp_path / "plan.csv")
-    assert q.shape == (20, robot.n_joints) and SerialFeasibility(robot).feasible(q).all()
+    assert q.shape == (20, robot.n_joints) and FeasibilityChecker(robot).feasible(q).all()
     summary = json.loads((tmp_path / "plan.json").read_text())
     m = summary["methods"]
     assert m["ga"]["targets_mm"] <= m["greedy+exchange"]["targets_mm"] <= m["greedy"]["targets_mm"]
     assert m["greedy"]["targets_mm"] < m["random"]["targets_mm"]  # planned beats random
     assert set(m["ga"]["sigma_mm"]) == {"mid"}
-    assert SerialFeasibility(robot).self_collision
+    assert FeasibilityChecker(robot).self_collision
     assert "self-collision (coal" in summary["feasibility"]
     assert ("no SRDF" in summary["feasibility"]) == (name == "tiago")  # generated pairs
     noise_mm = 0.02

@@ -19,9 +19,9 @@ from study import load_robot
 from study.errors import ConfigError
 from study.kinematics import (
     NO_COLLISION_MODEL,
+    FeasibilityChecker,
     TableRobot,
     dh_from_chain,
-    feasibility_checker,
     has_inertias,
     read_spec,
 )
@@ -156,7 +156,7 @@ def test_the_derived_dh_table_of_the_wam_is_its_files_modified(wam):
 
 
 def test_self_collision_is_not_checked_without_a_collision_model(wam):
-    checker = feasibility_checker(wam)
+    checker = FeasibilityChecker(wam)
     assert not checker.self_collision
     assert NO_COLLISION_MODEL in checker.description
     q = wam.sample_configurations(50, np.random.default_rng(SEED))
@@ -169,7 +169,7 @@ def test_self_collision_is_not_checked_without_a_collision_model(wam):
 def test_the_ur10_loads_and_its_feasibility_generates_the_disabled_pairs():
     ur10 = load_robot("ur10")
     assert ur10.name == "ur10" and read_spec("ur10").urdf_path.name == "ur10_robot.urdf"
-    checker = feasibility_checker(ur10)
+    checker = FeasibilityChecker(ur10)
     assert checker.srdf is None and "no SRDF" in checker.description
     q = ur10.sample_configurations(400, np.random.default_rng(SEED))
     report = checker.check(q, short_circuit=False)

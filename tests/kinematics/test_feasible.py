@@ -1,5 +1,7 @@
 """Feasible configurations: hand-made poses classified right, coal's distances agree, sampling."""
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -37,8 +39,8 @@ def test_plane_margin_is_the_lowest_vertex(robot):
     """At the tool-down pose at A (tool 132.5 mm up) the lowest vertex is the flange's:
     feasible with a 10 cm margin, not with a 15 cm one."""
     q = np.array([TOOL_DOWN_AT_A])
-    assert FeasibilityChecker(robot, plane_margin_m=0.10).feasible(q)[0]
-    assert not FeasibilityChecker(robot, plane_margin_m=0.15).feasible(q)[0]
+    assert FeasibilityChecker(robot, replace(robot.workcell, clearance_m=0.10)).feasible(q)[0]
+    assert not FeasibilityChecker(robot, replace(robot.workcell, clearance_m=0.15)).feasible(q)[0]
 
 
 def test_collision_agrees_with_coal_distance(robot, checker):
@@ -112,14 +114,14 @@ def test_sample_feasible(robot, checker):
     assert q.shape == (40, 6) and checker.feasible(q).all()
     again = sample_feasible(robot, 40, np.random.default_rng(6), checker)
     assert np.array_equal(q, again)
-    hopeless = FeasibilityChecker(robot, plane_margin_m=2.0)
+    hopeless = FeasibilityChecker(robot, replace(robot.workcell, clearance_m=2.0))
     with pytest.raises(ConfigError, match="feasible configurations"):
         sample_feasible(robot, 2, np.random.default_rng(0), hopeless)
 
 
 def test_batched_joint_frames_match_pinocchio(robot, checker):
     q = np.random.default_rng(7).uniform(-np.pi, np.pi, (20, 6))
-    frames = checker.joint_frames(q)
+    frames = checker.plane.joint_frames(q)
     data = robot.model.createData()
     for k, qk in enumerate(q):
         pin.forwardKinematics(robot.model, data, qk)

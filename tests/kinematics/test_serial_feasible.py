@@ -1,4 +1,4 @@
-"""Feasibility of serial arms from their URDF: joint limits, and self-collision where there is an SRDF.
+"""Feasibility of serial arms from their URDF: joint limits, and self-collision (SRDF or generated pairs).
 
 The checker places the collision meshes with the reduced model (the locked joints held);
 checked here against Pinocchio and coal on the full URDF's models, reduced by
@@ -12,14 +12,7 @@ import pinocchio as pin
 import pytest
 
 from study.errors import ConfigError
-from study.kinematics import (
-    FeasibilityChecker,
-    SerialFeasibility,
-    feasibility_checker,
-    load_robot,
-    sample_feasible,
-    srdf_path,
-)
+from study.kinematics import FeasibilityChecker, load_robot, sample_feasible, srdf_path
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +38,7 @@ def _full_reduced_collisions(robot, q: np.ndarray) -> np.ndarray:
 
 
 def test_z1_self_collision_is_the_full_urdf_reduced(z1):
-    checker = SerialFeasibility(z1)
+    checker = FeasibilityChecker(z1)
     assert checker.self_collision and "z1.srdf" in checker.description
     q = z1.sample_configurations(400, np.random.default_rng(3))
     collide = _full_reduced_collisions(z1, q)
@@ -54,7 +47,7 @@ def test_z1_self_collision_is_the_full_urdf_reduced(z1):
 
 
 def test_limits_and_shape(z1):
-    checker = SerialFeasibility(z1)
+    checker = FeasibilityChecker(z1)
     inside = np.array([[0.0, 1.5, -1.0, 0.0, 0.0, 0.0]])
     outside = inside.copy()
     outside[0, 2] = 0.5  # joint3 is in [-2.88, 0]
@@ -65,8 +58,8 @@ def test_limits_and_shape(z1):
 
 def test_tiago_without_srdf_generates_its_disabled_pairs():
     tiago = load_robot("tiago")
-    checker = feasibility_checker(tiago)
-    assert isinstance(checker, SerialFeasibility) and checker.self_collision
+    checker = FeasibilityChecker(tiago)
+    assert checker.self_collision and checker.plane is None  # tiago.toml has no [workcell]
     assert "no SRDF" in checker.description and "adjacent links" in checker.description
     geometry = checker.geometry
     joint = [g.parentJoint for g in geometry.geometryObjects]
@@ -87,16 +80,13 @@ def test_tiago_without_srdf_generates_its_disabled_pairs():
     assert min(r.min_distance for r in gdata.distanceResults) <= 0.0
     sampled = sample_feasible(tiago, 50, np.random.default_rng(0), checker)
     assert sampled.shape == (50, 8) and checker.feasible(sampled).all()
-    with pytest.raises(ConfigError, match="tracker"):
-        feasibility_checker(tiago, tracker_m=(1.0, 0.0, 1.0))
+    sighted = FeasibilityChecker(tiago, tracker_m=(2.0, 0.0, 1.0))  # any arm with meshes
+    assert "line of sight" in sighted.description
+    assert np.isfinite(sighted.check(sampled[:5]).incidence_deg).all()
 
 
 def test_sample_feasible_on_z1_same_seed_same_poses(z1):
-    checker = feasibility_checker(z1)
+    checker = FeasibilityChecker(z1)
     a = sample_feasible(z1, 30, np.random.default_rng(1), checker)
     b = sample_feasible(z1, 30, np.random.default_rng(1), checker)
     assert a.shape == (30, 6) and np.array_equal(a, b) and checker.feasible(a).all()
-
-
-def test_a_6r_arm_keeps_its_checker(robot):
-    assert isinstance(feasibility_checker(robot), FeasibilityChecker)

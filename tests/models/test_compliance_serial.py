@@ -26,7 +26,7 @@ from study.models import (
     serial_model,
     with_payload,
 )
-from study.simulation import TrueRobot, draw_placement_errors, serial_truth
+from study.simulation import TrueRobot, draw_placement_errors, make_truth
 
 NOISE_M = 1e-4
 #: A compliant TIAGo: the shoulder (arm_2, joint 3) and arm_3 (joint 4) twist, as the real
@@ -169,7 +169,7 @@ def _first_order_bias(truth, model, identified, q, placement_errors):
 
 def _default_truth(tiago):
     """The default simulated TIAGo (placement errors, seed 1) twisting, and its errors."""
-    truth = serial_truth(tiago, "placement-errors:seed=1", np.random.default_rng(0))
+    truth = make_truth(tiago, "placement-errors:seed=1", np.random.default_rng(0))
     truth = truth.with_compliance(COMPLIANCE)
     full = SerialParameterization(tiago, "known", "known")
     errors = draw_placement_errors(full, np.random.default_rng(1), 1e-3, 1e-3)

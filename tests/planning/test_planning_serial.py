@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from study.errors import CompensationError, ConfigError, MeasurementError
-from study.kinematics import SerialFeasibility, load_robot
+from study.kinematics import FeasibilityChecker, load_robot
 from study.models import SerialParameterization
 from study.planning import (
     SERIAL_TARGET,
@@ -36,7 +36,7 @@ def tiago_plan(tiago):
 def test_plan_has_every_joint(tiago, tiago_plan):
     result = tiago_plan
     assert result.q.shape == (15, 8) and result.n_joints == 8
-    assert SerialFeasibility(tiago).feasible(result.q).all()
+    assert FeasibilityChecker(tiago).feasible(result.q).all()
     # the path is over all eight joints, the torso's metres included
     assert result.methods["ga"]["path_rad"] == pytest.approx(path_length(result.q, 8))
     assert path_length(result.q, 8) > path_length(result.q, 6)

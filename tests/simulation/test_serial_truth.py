@@ -13,10 +13,10 @@ from study import load_robot
 from study.errors import ConfigError
 from study.models import SerialParameterization
 from study.simulation import (
-    SERIAL_TRUTH_SIGMA_M,
-    SERIAL_TRUTH_SIGMA_RAD,
+    PLACEMENT_SIGMA_M,
+    PLACEMENT_SIGMA_RAD,
     draw_placement_errors,
-    serial_truth,
+    make_truth,
 )
 
 POSITION_TOL_M = 1e-12
@@ -28,10 +28,10 @@ def arm(request):
 
 
 def test_truth_is_the_serial_model_at_the_drawn_errors(arm):
-    truth = serial_truth(arm, "placement-errors:seed=4", np.random.default_rng(0))
+    truth = make_truth(arm, "placement-errors:seed=4", np.random.default_rng(0))
     model = SerialParameterization(arm, "known", "known")
     x = draw_placement_errors(
-        model, np.random.default_rng(4), SERIAL_TRUTH_SIGMA_M, SERIAL_TRUTH_SIGMA_RAD
+        model, np.random.default_rng(4), PLACEMENT_SIGMA_M, PLACEMENT_SIGMA_RAD
     )
     q = arm.sample_configurations(50, np.random.default_rng(1))
     np.testing.assert_allclose(truth.tool_position(q), model.positions(q, x), atol=POSITION_TOL_M)
@@ -41,11 +41,11 @@ def test_truth_is_the_serial_model_at_the_drawn_errors(arm):
 
 def test_seed_and_scale(arm):
     q = arm.sample_configurations(20, np.random.default_rng(2))
-    fixed = [serial_truth(arm, "placement-errors:seed=2", np.random.default_rng(s)) for s in (0, 1)]
+    fixed = [make_truth(arm, "placement-errors:seed=2", np.random.default_rng(s)) for s in (0, 1)]
     assert np.array_equal(fixed[0].tool_position(q), fixed[1].tool_position(q))
-    drawn = [serial_truth(arm, "placement-errors", np.random.default_rng(s)) for s in (0, 1)]
+    drawn = [make_truth(arm, "placement-errors", np.random.default_rng(s)) for s in (0, 1)]
     assert not np.array_equal(drawn[0].tool_position(q), drawn[1].tool_position(q))
-    zero = serial_truth(arm, "placement-errors:length_mm=0,angle_mrad=0", np.random.default_rng(0))
+    zero = make_truth(arm, "placement-errors:length_mm=0,angle_mrad=0", np.random.default_rng(0))
     np.testing.assert_allclose(zero.tool_position(q), arm.tool_position(q), atol=POSITION_TOL_M)
 
 
@@ -70,4 +70,4 @@ def test_drawn_errors_have_the_named_sigmas():
 )
 def test_bad_specs(spec, match):
     with pytest.raises(ConfigError, match=match):
-        serial_truth(load_robot("z1"), spec, np.random.default_rng(0))
+        make_truth(load_robot("z1"), spec, np.random.default_rng(0))
