@@ -128,6 +128,29 @@ def _box_placement(box: Box, base_in_world: np.ndarray) -> pin.SE3:
     return pin.SE3(base_in_world[:3, :3].copy(), center)
 
 
+def _refuse_without_meshes(robot, cell: Workcell | None, obstacle, tracker_m) -> None:
+    """Refuse the tests that need collision meshes on a robot without them.
+
+    Raises:
+        RobotError: a plane, an obstacle or a tracker asked for.
+    """
+    asked = [
+        what
+        for what, wanted in (
+            ("the mounting plane", cell is not None and cell.plane_height_m is not None),
+            ("an obstacle", obstacle is not None),
+            ("a tracker's line of sight", tracker_m is not None),
+        )
+        if wanted
+    ]
+    if asked:
+        raise RobotError(
+            f"{robot.spec.source}: robot {robot.name!r} has no collision model (built "
+            f"from its D-H table): {', '.join(asked)} cannot be tested; "
+            "remove it or describe the robot by its URDF"
+        )
+
+
 class FeasibilityChecker:
     """Tells which configurations q (N, n) of any arm a cell can measure (module docstring).
 
@@ -176,28 +199,13 @@ class FeasibilityChecker:
         self.data = model.createData()
         self.geometry: pin.GeometryModel | None = None
         self.srdf, self.links, self.plane = None, [], None
-        needs_meshes = [
-            what
-            for what, asked in (
-                ("the mounting plane", cell is not None and cell.plane_height_m is not None),
-                ("an obstacle", obstacle is not None),
-                ("a tracker's line of sight", self.tracker_m is not None),
-            )
-            if asked
-        ]
         if not robot.has_collision_model:
-            if needs_meshes:
-                raise RobotError(
-                    f"{robot.spec.source}: robot {robot.name!r} has no collision model (built "
-                    f"from its D-H table): {', '.join(needs_meshes)} cannot be tested; "
-                    "remove it or describe the robot by its URDF"
-                )
+            _refuse_without_meshes(robot, cell, obstacle, self.tracker_m)
             return
         geom, self.srdf = collision_pairs(robot)
         self.geometry, self.geometry_data = geom, geom.createData()
-        self.links = [
-            i for i, g in enumerate(geom.geometryObjects) if hasattr(g.geometry, "vertices")
-        ]
+        self._objects = list(geom.geometryObjects)
+        self.links = [i for i, g in enumerate(self._objects) if hasattr(g.geometry, "vertices")]
         if cell is not None and cell.plane_height_m is not None:
             self.plane = PlaneTest(robot, geom, cell)
         self._obstacle = None
@@ -233,12 +241,12 @@ class FeasibilityChecker:
         """Whether a coal shape placed in the world touches any link's mesh."""
         request, result = coal.CollisionRequest(), coal.CollisionResult()
         for i in self.links:
-            if skip_base and self.geometry.geometryObjects[i].parentJoint == 0:
+            if skip_base and self._objects[i].parentJoint == 0:
                 continue
             result.clear()
             placement = _transform(self.geometry_data.oMg[i])
             if coal.collide(
-                self.geometry.geometryObjects[i].geometry,
+                self._objects[i].geometry,
                 placement,
                 shape,
                 transform,

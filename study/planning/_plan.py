@@ -156,8 +156,7 @@ def plan(
         criterion: one of :data:`CRITERIA`.
         model: ``"complete"``, ``"dh"``, or a parameterization (:func:`planning_model`).
         candidates: feasible candidates drawn to choose from.
-        tracker_m: (3,) tracker position, base frame, m (default: the robot file's
-            ``[workcell] tracker_position_m``; None there too: no line-of-sight tests).
+        tracker_m: (3,) tracker, base frame, m (default the ``[workcell]``'s, else no sight tests).
         seed: feeds the candidates, the random baseline and the GA.
         noise_m: measurement noise per axis, m.
         ga: the GA's settings (default :class:`GASettings`; its seed is replaced by ``seed``).
