@@ -71,3 +71,27 @@ def test_drawn_errors_have_the_named_sigmas():
 def test_bad_specs(spec, match):
     with pytest.raises(ConfigError, match=match):
         make_truth(load_robot("z1"), spec, np.random.default_rng(0))
+
+
+def test_the_truths_an_arm_takes_follow_what_it_has():
+    """A typed 6R D-H table opens the D-H truths; placement errors serve every arm."""
+    from study.cli._simulate import _truth_help
+    from study.simulation import default_truth, truth_kinds
+
+    ur5 = load_robot("ur5")
+    assert truth_kinds(ur5) == ("factory-like", "offsets", "factory", "placement-errors")
+    assert default_truth(ur5) == "factory-like:seed=1"
+    for name in ("z1", "tiago", "wam"):
+        arm = load_robot(name)
+        assert truth_kinds(arm) == ("placement-errors",), name
+        assert default_truth(arm) == "placement-errors:seed=1", name
+    with pytest.raises(ConfigError, match="'wam' has no D-H table to perturb"):
+        make_truth(load_robot("wam"), "offsets", np.random.default_rng(0))
+    q = ur5.sample_configurations(50, np.random.default_rng(3))
+    nominal = make_truth(ur5, "placement-errors:length_mm=0,angle_mrad=0", np.random.default_rng(0))
+    assert np.allclose(nominal.tool_position(q), ur5.tool_position(q), atol=1e-12)
+    drawn = make_truth(ur5, "placement-errors:seed=2", np.random.default_rng(0))
+    miss_mm = np.linalg.norm(drawn.tool_position(q) - ur5.tool_position(q), axis=1) * 1e3
+    assert 1.0 < miss_mm.mean() < 10.0  # 24 errors of σ 1 mm / 1 mrad on a 1 m arm
+    text = _truth_help()
+    assert text.count("needs a 6R D-H table") == 2 and "(every arm)" in text
