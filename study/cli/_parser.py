@@ -178,7 +178,7 @@ def read_for_calibration(path, mapping, robot, model, calibration, frame=None):
     try:
         return read_measurements(path, mapping=mapping, robot=robot, frame=frame)
     except (ConfigError, MeasurementError) as error:
-        joints = getattr(robot, "joint_names", None) or robot.model.names[1:]
+        joints = robot.joint_names
         raise type(error)(
             f"{error} (the calibration {calibration} is of the {robot.name}, joints "
             f"{', '.join(joints)})"
