@@ -24,14 +24,30 @@ import pinocchio as pin
 from study.errors import RobotError
 
 
+def _declared_srdfs(urdf: Path) -> list[str]:
+    """The SRDF names example-robot-data's loaders give for a URDF of this file name."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    names = {
+        loader.srdf_filename
+        for loader in ROBOTS.values()
+        if loader.urdf_filename == urdf.name and loader.srdf_filename
+    }
+    return sorted(names)
+
+
 def srdf_path(robot) -> Path:
     """The SRDF beside the robot's URDF: ``../srdf/<name>.srdf`` (example-robot-data) or next to it.
+
+    ``<name>`` is the robot's name, the URDF's stem, or the SRDF example-robot-data's
+    loader declares for that URDF (``ur5_robot.urdf``: ``ur5.srdf``, whatever the robot
+    file names the robot).
 
     Raises:
         RobotError: when there is none (then self-collision cannot be checked).
     """
     urdf = Path(robot.spec.urdf_path)
-    names = [f"{robot.name}.srdf", f"{urdf.stem}.srdf"]
+    names = list(dict.fromkeys([f"{robot.name}.srdf", f"{urdf.stem}.srdf", *_declared_srdfs(urdf)]))
     for folder in (urdf.parent.parent / "srdf", urdf.parent):
         for name in names:
             if (folder / name).is_file():

@@ -43,6 +43,7 @@ def test_a_ur5_from_its_chain_gets_the_plane_check(ur5, chain_ur5):
     assert isinstance(chain_ur5, SerialRobot) and chain_ur5.workcell == ur5.workcell
     checker = FeasibilityChecker(chain_ur5)
     assert checker.plane is not None and "above the mounting plane" in checker.description
+    assert checker.srdf is not None and checker.srdf.name == "ur5.srdf"  # not by its name
     q = np.random.default_rng(11).uniform(-np.pi, np.pi, (300, 6))
     chain, typed = checker.check(q), FeasibilityChecker(ur5).check(q)
     assert 30 < chain.below_plane.sum() < 270  # both classes present: the test can fail
