@@ -10,12 +10,21 @@ not capture. Per axis a,
 Σ(q) = J·C·Jᵀ the model's part, σ_map² the residual map's posterior variance (when the
 calibration has one, :mod:`._residual_map`) and τ_a² the leftover: estimated by k-fold
 cross-validation on the training rows only (:func:`cv_residuals`). A held-out residual
-r of a fold's fit carries the fold model's own error, whose variance is about
-k/(k−1)·Σ_aa (fitted on (k−1)/k of the rows), and the fold map's; so
+r_i of a fold's fit carries that fit's own error at row i, of variance S_i = Σ_aa(q_i)
+under the fold's covariance (plus the fold map's σ_map²): r_i ~ N(0, τ_a² + S_i). τ_a²
+is the root of the likelihood's score,
 
-    τ_a² = max(0, mean(r_a²) − k/(k−1)·mean(Σ_aa) − mean(σ_map,a²)),
+    Σ_i (r_i² − τ_a² − S_i) / (τ_a² + S_i)² = 0   (τ_a² = 0 when the score at 0 is ≤ 0),
 
-the means over the training rows. ``sigma_new_mm`` = √(Σ_a σ_new,a²): E[|e|²/σ_new²] = 1
+so a row the fold fit extrapolates to (S_i large) weighs less. The former rule,
+mean(r²) − k/(k−1)·mean(Σ_aa of the full fit), assumed the folds' variance is the full
+fit's times k/(k−1), true for many rows per parameter; with few (the TIAGo's 37 postures
+and 31 parameters) a fold fit's variance at its held-out rows is several times that, and
+one extrapolated row (23 mm held-out, S 8 mm on the TIAGo's training rows) dominated the
+mean: τ was about twice too large. On simulated 12-row D-H fits
+(``tests/calibration/test_newmeasure.py``) the former gave E = 0.78, this 1.10.
+
+``sigma_new_mm`` = √(Σ_a σ_new,a²): E[|e|²/σ_new²] = 1
 for a new measured point.
 
 Example (a simulated UR5, geometric truth, 0.05 mm noise per axis):
@@ -40,19 +49,37 @@ from typing import Any
 import numpy as np
 
 from ._calibrate import model_inputs
+from ._uncertainty import point_covariance
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS, ModelFactory
 from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 
+#: A floor on a row's variance in the likelihood of τ² (1 nm², m²): guards a division by zero.
+TINY_VARIANCE_M2 = 1e-18
+
 
 def fitted_residuals(robot: Any, measurements: Any, model: Any, settings: CalibrationSettings):
     """Fit ``model`` on all rows: ``(fitted model, x, residuals measured − predicted (N, 3) m)``."""
+    fitted, x, inside, _ = _fitted(robot, measurements, model, settings)
+    return fitted, x, inside
+
+
+def _fitted(robot: Any, measurements: Any, model: Any, settings: CalibrationSettings):
+    """:func:`fitted_residuals` and the fit's parameter covariance (or None)."""
     result = calibrate_model(robot, measurements, settings, model)
     fitted, x = result.model, result.x
     predicted = fitted.positions(model_inputs(fitted, measurements), x)
-    return fitted, x, measurements.positions_m - predicted
+    return fitted, x, measurements.positions_m - predicted, result.covariance
+
+
+def _variance_at(model: Any, x: np.ndarray, covariance: Any, poses: np.ndarray) -> np.ndarray:
+    """Σ_aa (N, 3), m², of a fit at poses (its model's inputs); zero without a covariance."""
+    if covariance is None:
+        return np.zeros((len(poses), 3))
+    point = point_covariance(model, x, covariance, poses)
+    return np.nan_to_num(np.diagonal(point, axis1=1, axis2=2))
 
 
 def cv_residuals(
@@ -80,41 +107,74 @@ def cv_residuals(
     Returns:
         ``residual_m`` (N, 3) held-out, measured − predicted; with a map also
         ``map_residual_m`` (N, 3) after the fold's map and ``map_variance_m2`` (N, 3) its
-        posterior variance; ``k``, ``seed``, ``rows``.
+        posterior variance; ``fold_variance_m2`` (N, 3), each held-out row's Σ_aa under
+        its fold's fit; ``k``, ``seed``, ``rows``.
     """
     n = len(measurements)
-    residual = np.zeros((n, 3))
+    residual, own = np.zeros((n, 3)), np.zeros((n, 3))
     after, variance = np.zeros((n, 3)), np.zeros((n, 3))
     for fold in fold_indices(n, k, seed):
         rows = measurements.subset(np.setdiff1d(np.arange(n), fold))
-        model, x, inside = fitted_residuals(robot, rows, factory(robot, rows), settings)
+        model, x, inside, covariance = _fitted(robot, rows, factory(robot, rows), settings)
         held = measurements.subset(fold)
-        residual[fold] = held.positions_m - model.positions(model_inputs(model, held), x)
+        poses = model_inputs(model, held)
+        residual[fold] = held.positions_m - model.positions(poses, x)
+        own[fold] = _variance_at(model, x, covariance, poses)
         if residual_map is not None:
             joints = held.q.shape[1]
             fitted = fit_residual_map(rows.q, inside, hyper=residual_map, n_joints=joints)
             mean, variance[fold] = fitted.predict(held.q)
             after[fold] = residual[fold] - mean
     out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
+    out["fold_variance_m2"] = own
     if residual_map is not None:
         out |= {"map_residual_m": after, "map_variance_m2": variance}
     return out
 
 
-def leftover_variance(cv: dict[str, Any], model_variance_m2: np.ndarray) -> np.ndarray:
+def leftover_variance(
+    cv: dict[str, Any], model_variance_m2: np.ndarray, estimator: str = "likelihood"
+) -> np.ndarray:
     """τ² per axis (3,), m²: the CV residuals' variance the model (and map) do not explain.
 
     Args:
         cv: a :func:`cv_residuals` result (with a map: the residuals after it).
-        model_variance_m2: (N, 3) the full fit's Σ_aa at the training rows.
+        model_variance_m2: (N, 3) the full fit's Σ_aa at the training rows (used by
+            ``"scaled"`` only).
+        estimator: ``"likelihood"`` (the default): per axis, the τ² that maximises the
+            likelihood of the held-out residuals r_i ~ N(0, τ² + S_i), S_i the row's
+            variance under its own fold's fit (``cv["fold_variance_m2"]``, plus the fold
+            map's); ``"moments"``: mean(r²) − mean(S); ``"scaled"`` (the former rule):
+            mean(r²) − k/(k−1)·mean(Σ_aa) of the full fit. See the module docstring.
     """
     k = cv["k"]
     mapped = "map_residual_m" in cv
     residual = cv["map_residual_m"] if mapped else cv["residual_m"]
-    explained = k / (k - 1) * np.mean(np.nan_to_num(model_variance_m2), axis=0)
+    if estimator == "scaled":
+        own = np.broadcast_to(k / (k - 1) * np.nan_to_num(model_variance_m2), residual.shape)
+    else:
+        own = cv["fold_variance_m2"]
     if mapped:
-        explained = explained + np.mean(cv["map_variance_m2"], axis=0)
-    return np.clip(np.mean(residual**2, axis=0) - explained, 0.0, None)
+        own = own + cv["map_variance_m2"]
+    if estimator == "likelihood":
+        return np.array([_likelihood_tau2(residual[:, a], own[:, a]) for a in range(3)])
+    return np.clip(np.mean(residual**2, axis=0) - np.mean(own, axis=0), 0.0, None)
+
+
+def _likelihood_tau2(residual: np.ndarray, own: np.ndarray) -> float:
+    """The τ² ≥ 0 maximising Π N(r_i; 0, τ² + S_i): the root of Σ (r_i² − τ² − S_i)/(τ² + S_i)²."""
+    from scipy.optimize import brentq
+
+    r2, own = residual**2, np.clip(own, 0.0, None)
+
+    def score(tau2: float) -> float:
+        total = tau2 + own
+        return float(np.sum((r2 - total) / np.maximum(total, TINY_VARIANCE_M2) ** 2))
+
+    if score(0.0) <= 0.0:  # the fold fits' own variance explains the residuals
+        return 0.0
+    high = float(np.max(r2))  # score(max r²) < 0: every term is then ≤ 0
+    return float(brentq(score, 0.0, high, xtol=1e-3 * TINY_VARIANCE_M2 + 1e-12 * high))
 
 
 def sigma_new_mm(

@@ -121,7 +121,8 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         "new_measurement": {
             "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
             "cross_validation": summary,
-            "rule": "tau^2 = mean(r^2) - k/(k-1) mean(J C J^T) [- mean map variance], per axis",
+            "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
+            "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
         }
     }
     if choice is not None:
