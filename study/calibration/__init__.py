@@ -1,6 +1,13 @@
 """Calibration: settings, identifiability, the GA, least squares, the fit, cross-validation."""
 
-from ._auto import AUTO_RULE, HARMONIC_ORDERS, STAGED, keep_residual_map, map_parameters
+from ._auto import (
+    AUTO_RULE,
+    HARMONIC_ORDERS,
+    STAGED,
+    drift_candidates,
+    keep_residual_map,
+    map_parameters,
+)
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
@@ -73,6 +80,7 @@ from ._uncertainty import (
 )
 
 __all__ = [
+    "drift_candidates",
     "MIN_ROWS",
     "MIN_SPREAD",
     "Registration",

@@ -13,7 +13,9 @@ in stages, each judged on the training rows only by the one rule :data:`AUTO_RUL
    included: a serial arm's from its own registry, a D-H arm's a
    :class:`study.models.CompliantModel` wrapper), G+harmonicsK with K =
    :data:`HARMONIC_ORDERS` harmonics of each joint's angle
-   (:class:`study.models.HarmonicModel`), and G+compliance+harmonics2;
+   (:class:`study.models.HarmonicModel`), G+compliance+harmonics2, and, only where
+   the training rows carry a temperature_c or time_s column, G+drift_temperature /
+   G+drift_time (:class:`study.models.DriftModel`);
 3. the residual map (``calibrate``'s final stage, :func:`keep_residual_map`): kept only
    when the same rule prefers it over the chosen parametric model.
 
@@ -108,6 +110,26 @@ def term_candidates(name: str, candidates: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def drift_candidates(name: str, candidates: dict[str, Any], rows: Any) -> dict[str, Any]:
+    """``name+drift_temperature`` / ``name+drift_time``, where the rows' column varies.
+
+    :class:`study.models.DriftModel`, its reference each fold's mean; none for a file
+    without a ``temperature_c`` or ``time_s`` column.
+    """
+    from study.models import DRIFT_OPTIONS, DriftModel
+
+    columns = {"temperature_c": rows.temperature_c, "time_s": rows.time_s}
+    out = {}
+    for word, variable in DRIFT_OPTIONS.items():
+        values = columns[variable]
+        if values is not None and np.ptp(values) > 0:
+            factory = candidates[name]
+            out[f"{name}+drift_{word}"] = (
+                lambda f, v: lambda r, m: DriftModel.on_rows(f(r, m), v, m)
+            )(factory, variable)
+    return out
+
+
 def staged_choice(
     robot: Any, rows: Any, candidates: dict[str, Any], choose: Any, **options: Any
 ) -> dict[str, Any]:
@@ -128,7 +150,8 @@ def staged_choice(
     name = first["chosen"]
     if name == "nominal":  # nothing fitted: no joint to carry the terms
         return first | {"stages": [name]}
-    second = choose(robot, rows, term_candidates(name, candidates), **options)
+    terms = term_candidates(name, candidates) | drift_candidates(name, candidates, rows)
+    second = choose(robot, rows, terms, **options)
     known = {row["name"] for row in first["table"]}
     table = first["table"] + [row for row in second["table"] if row["name"] not in known]
     return second | {"table": table, "stages": [name, second["chosen"]]}

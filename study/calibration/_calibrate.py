@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import Parameterization
+from study.models import DriftModel, Parameterization, drift_column
 
 from ._fitness import _fitness_function
 from ._ga import GAResult, run_ga
@@ -56,8 +56,15 @@ def model_inputs(model: Any, measurements: Any) -> np.ndarray:
     """The poses the model takes: the joint angles (N, 6), or with the payloads (N, 7).
 
     A model with an ``inputs(q, payload_kg)`` method (a compliance model, which needs
-    each row's payload) gets what it makes of them; any other the joint angles.
+    each row's payload) gets what it makes of them; a :class:`study.models.DriftModel` its
+    wrapped model's poses with the rows' drift variable appended; any other the joint angles.
+
+    Raises:
+        MeasurementError: a drift model and a file without its column (naming the file).
     """
+    if isinstance(model, DriftModel):  # the wrapped model's poses, then the drift variable
+        poses = model_inputs(model.base, measurements)
+        return model.with_column(poses, drift_column(measurements, model.variable))
     inputs = getattr(model, "inputs", None)
     return measurements.q if inputs is None else inputs(measurements.q, measurements.payload_kg)
 

@@ -29,6 +29,7 @@ from typing import Any, cast
 import numpy as np
 
 from study.errors import IdentificationError
+from study.models import DriftModel
 
 RANK_RTOL = 1e-9
 COEFFICIENT_TOL = 1e-6
@@ -236,6 +237,8 @@ def check_identifiable(
             than :data:`REFERENCE_POSES` random poses give.
     """
     reference_q = model.robot.sample_configurations(REFERENCE_POSES, np.random.default_rng(0))
+    if isinstance(model, DriftModel):  # the random poses at a varying drift variable
+        reference_q = model.reference_poses(reference_q)
     reference = analyse(stacked_jacobian(model, reference_q, np.zeros(model.n)), model.names)
     needed = math.ceil(reference.rank / 3)
     if len(q) < needed:

@@ -49,12 +49,12 @@ from typing import Any
 import numpy as np
 
 from ._calibrate import model_inputs
-from ._uncertainty import point_covariance
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS, ModelFactory
 from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
+from ._uncertainty import point_covariance
 
 #: A floor on a row's variance in the likelihood of τ² (1 nm², m²): guards a division by zero.
 TINY_VARIANCE_M2 = 1e-18

@@ -17,6 +17,7 @@ import argparse
 import sys
 import time
 
+from ._drift import add_drift
 from ._newmeasure import add_beyond_geometry
 from ._parser import (
     add_force,
@@ -70,6 +71,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_payload_com(p)
     add_beyond_geometry(p)
+    add_drift(p)
     _add_choice_options(p)
     _add_fit_options(p)
     _add_ga_options(p)
@@ -290,7 +292,8 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         split_rows,
     )
 
-    from ._newmeasure import with_harmonics
+    from ._drift import drift_section, drift_wrap, drifting
+    from ._newmeasure import compliant_wrapper, with_harmonics
 
     train, _ = split_rows(len(measurements), args.holdout, args.seed)
     frame, tool = args.measurement_frame, args.tool_point
@@ -305,9 +308,12 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
         args.cv_repeats,
         args.model_choice,
     )
-    wrap = with_harmonics(args.harmonics, _compliant_wrapper(args, robot))
+    wrap = with_harmonics(args.harmonics, compliant_wrapper(args, robot))
     if wrap is not None:
         model = wrap(model)
+    drift = drift_wrap(args, measurements)  # outermost: the wrapped model at the mean
+    if drift is not None:
+        model = drift(model, measurements.subset(train))
     # a compliant model (--compliance, or auto's choice) is fitted with its clipping
     result = calibrate_model(robot, measurements, settings, model, progress=not args.quiet)
     extra = {}
@@ -320,6 +326,10 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     )
     if wrap is not None:
         factory = _wrapped(factory, wrap)
+    if drift is not None:
+        factory = drifting(factory, drift)
+    if drift_section(result) is not None:
+        extra["drift"] = drift_section(result)
     if args.cv > 1 and len(train) <= CV_MAX_ROWS:
         extra["cross_validation"] = kfold_residuals(
             robot,
@@ -332,24 +342,6 @@ def _fit(args: argparse.Namespace, robot, measurements, settings):
     return result, extra, factory
 
 
-def _compliant_wrapper(args: argparse.Namespace, robot):
-    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
-
-    Raises:
-        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
-    """
-    if not args.compliance:
-        return None
-    from study.kinematics import GravityModel, model_source
-    from study.models import CompliantModel
-
-    from ._parser import payload_com_m
-
-    com = payload_com_m(args, robot)
-    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
-    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
-
-
 def _wrapped(factory, wrap):
     """A model factory whose models are wrapped by ``wrap``."""
     return lambda robot, measurements: wrap(factory(robot, measurements))
@@ -357,6 +349,7 @@ def _wrapped(factory, wrap):
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
     """The residuals before and after, the model chosen, the cross-validation, the notes."""
+    from ._drift import drift_lines
     from ._newmeasure import summary_lines
 
     res = report["residuals"]
@@ -388,6 +381,8 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
                 f"{joint['compliance_rad_per_nm']:.4g} rad/Nm"
                 + (f" ± {std:.2g}" if std is not None else "")
             )
+    for line in drift_lines(report):
+        print(line)
     for line in summary_lines(report):
         print(line)
     for note in report["notes"]:

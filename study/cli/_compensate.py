@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 
+from ._drift import add_drift_values
 from ._parser import add_calibration, floats_type, non_negative, refuse_serial
 
 
@@ -50,6 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="the mass at the tool, kg: a calibration with compliances (study calibrate "
         "--compliance) then commands the joints to where they twist onto the target (default 0)",
     )
+    add_drift_values(p)
     p.set_defaults(func=run)
     return p
 
@@ -103,9 +105,11 @@ def run(args: argparse.Namespace) -> int:
     from study.export import load_calibration, load_covariance
     from study.models import frame_notes
 
+    from ._drift import compensate_value
     from ._newmeasure import compensated_with_map, sigma_new
 
     robot, model, x = load_calibration(args.calibration)
+    value = compensate_value(args, model)  # the drift variable at the target, or None
     if args.strategy == "first-order":
         refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
@@ -119,10 +123,11 @@ def run(args: argparse.Namespace) -> int:
         x,
         pose,
         lambda aimed: compensate(
-            robot, model, x, aimed, args.strategy, label, args.payload_kg, position_only=free
+            robot, model, x, aimed, args.strategy, label, args.payload_kg, free, value
         ),
     )
-    new = sigma_new(args.calibration, model, x, covariance, q_calibrated, map_variance)
+    poses = q_calibrated if value is None else model.with_column(q_calibrated[None], value)
+    new = sigma_new(args.calibration, model, x, covariance, poses, map_variance)
     notes = frame_notes(model)
     for note in notes:
         print(f"study compensate: warning: {note}", file=sys.stderr)
@@ -133,12 +138,13 @@ def run(args: argparse.Namespace) -> int:
                 "rpy_deg": None if rpy is None else np.rad2deg(rpy).tolist(),
                 "strategy": args.strategy,
                 "payload_kg": args.payload_kg,
+                **({} if value is None else {model.variable: value}),
                 "compliance": hasattr(model, "compliance"),
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,
                 "notes": notes,
-                **_sigma(model, x, covariance, q_calibrated),
+                **_sigma(model, x, covariance, poses),
                 "residual_map": map_variance is not None,
                 "new_measurement_sigma_mm": None if new is None else float(new[0]),
             },

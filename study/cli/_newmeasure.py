@@ -73,6 +73,24 @@ def with_harmonics(order: int, wrap):
     return harmonic
 
 
+def compliant_wrapper(args, robot):
+    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
+
+    Raises:
+        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
+    """
+    if not args.compliance:
+        return None
+    from study.kinematics import GravityModel, model_source
+    from study.models import CompliantModel
+
+    from ._parser import payload_com_m
+
+    com = payload_com_m(args, robot)
+    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
+    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
+
+
 def _model_variance(result, train) -> np.ndarray:
     """Σ_aa (N, 3), m², of the full fit at the training rows (zero without a covariance)."""
     from study.calibration import model_inputs, point_covariance

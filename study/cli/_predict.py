@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from ._drift import add_drift_values
 from ._parser import add_calibration, add_force
 
 
@@ -32,6 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "postures (when the folder has training_postures.csv)",
     )
     add_force(p, "file")
+    add_drift_values(p)
     p.set_defaults(func=run)
     return p
 
@@ -94,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     from study.calibration import model_inputs
     from study.export import load_calibration, output_file
 
+    from ._drift import with_values
     from ._newmeasure import map_correction
     from ._parser import read_for_calibration
 
@@ -101,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     measurements = read_for_calibration(
         args.measurements, args.mapping, robot, model, args.calibration
     )
-    poses = model_inputs(model, measurements)
+    poses = model_inputs(model, with_values(args, model, measurements))
     predicted = model.positions(poses, x)
     mapped = map_correction(args.calibration, measurements.q)
     if mapped is not None:  # the residual map's correction, in the measuring frame

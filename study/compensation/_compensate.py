@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from study.errors import CompensationError
-from study.models import HarmonicModel
+from study.models import DriftModel, HarmonicModel
 
 IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
 IK_ITERATIONS = 200
@@ -198,6 +198,7 @@ def compensate(
     label: str = "target",
     payload_kg: float = 0.0,
     position_only: bool = False,
+    drift_value: float | None = None,
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
@@ -216,21 +217,20 @@ def compensate(
         label: the target's name in messages.
         payload_kg: the mass at the tool, kg (a compliant model only).
         position_only: reach the target's position in any orientation (``ik`` only).
+        drift_value: a :class:`study.models.DriftModel`'s variable at the target (°C, s).
 
     Returns:
         q, shape (n,), rad.
+
+    Raises:
+        CompensationError: a drift model without ``drift_value``.
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
-    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
-        args = (tool_in_base, strategy, label, payload_kg, position_only)
-        geometry = parameterization.base, x[: parameterization.n_base]
-        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
-    if hasattr(parameterization, "compliance"):
-        geometry = parameterization.base, parameterization.geometric(x)
-        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
-        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
-        return q_link + parameterization.compliance(x) * torque
+    args = (tool_in_base, strategy, label, payload_kg, position_only, drift_value)
+    wrapped = _through_wrapper(robot, parameterization, x, *args)
+    if wrapped is not None:
+        return wrapped
     if strategy == "first-order" and getattr(robot, "is_serial", False):
         raise CompensationError(
             f"--strategy first-order: not supported for serial arms (its error model is the "
@@ -249,6 +249,31 @@ def compensate(
         command[:3, 3] = tool_in_base[:3, 3] - predicted_error
         q = solve_ik(robot, robot.model, command, q, label)
     return q
+
+
+def _through_wrapper(
+    robot, parameterization, x, tool_in_base, strategy, label, payload_kg, position_only, drift
+) -> np.ndarray | None:
+    """:func:`compensate` for a drift, harmonic or compliant model (None: none of these)."""
+    if isinstance(parameterization, DriftModel):  # the wrapped model aimed off the drift
+        if drift is None:
+            raise CompensationError(
+                f"{label}: the calibration drifts with {parameterization.variable}; expected its value"
+            )
+        aimed = tool_in_base.copy()
+        aimed[:3, 3] = parameterization.target_at(x, tool_in_base[:3, 3], drift)
+        geometry = parameterization.base, x[: parameterization.n_base]
+        return compensate(robot, *geometry, aimed, strategy, label, payload_kg, position_only)
+    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
+        args = (tool_in_base, strategy, label, payload_kg, position_only)
+        geometry = parameterization.base, x[: parameterization.n_base]
+        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
+    if hasattr(parameterization, "compliance"):
+        geometry = parameterization.base, parameterization.geometric(x)
+        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
+        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
+        return q_link + parameterization.compliance(x) * torque
+    return None
 
 
 def _kinematic_twin(parameterization):

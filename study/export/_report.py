@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from study.kinematics import NO_COLLISION_MODEL, TableRobot
-from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
+from study.models import MIN_TORQUE_SPAN_NM, DriftModel, frame_notes, linearisation_check
 
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
@@ -211,6 +211,8 @@ def _compliance_notes(summary: dict | None) -> list[str]:
 def _linearisation(result, q: np.ndarray) -> dict:
     """The first-order check of the geometry (a compliant model's rigid part)."""
     model, x = result.model, result.x
+    if isinstance(model, DriftModel):  # the geometry at the reference
+        model, x = model.base, x[: model.n_base]
     if hasattr(model, "geometric"):
         model, x = model.base, model.geometric(x)
     return linearisation_check(model, x, q)

@@ -9,6 +9,7 @@ from ._compliance import (
     split_payload,
     with_payload,
 )
+from ._drift import DRIFT_OPTIONS, DRIFT_VARIABLES, DriftModel, drift_column
 from ._errormodel import (
     SymbolicModel,
     first_order_check,
@@ -41,6 +42,10 @@ from ._serial_registry import (
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
+    "DRIFT_OPTIONS",
+    "DRIFT_VARIABLES",
+    "DriftModel",
+    "drift_column",
     "HARMONIC_PRIOR",
     "HarmonicModel",
     "AtPoses",

@@ -153,6 +153,16 @@ def frame_notes(parameterization: Any) -> list[str]:
     return notes
 
 
+def _drift_from(robot: Robot, described: dict[str, Any], base: np.ndarray | None) -> KinematicModel:
+    """The :class:`~study.models.DriftModel` of a description with ``drift``."""
+    from ._drift import DriftModel
+
+    rest = {k: v for k, v in described.items() if k != "drift"}
+    drift = described["drift"]
+    inner = model_from_description(robot, rest, base)
+    return DriftModel(inner, drift["variable"], drift["reference"])
+
+
 def model_from_description(
     robot: Robot, described: dict[str, Any], base_in_measurement: np.ndarray | None = None
 ) -> KinematicModel:
@@ -160,8 +170,12 @@ def model_from_description(
 
     A plain :class:`~study.models.Parameterization`, or a
     :class:`SubsetParameterization` of one when the dict lists ``free_parameters``;
-    either wrapped in a :class:`~study.models.CompliantModel` when it has ``compliance``.
+    either wrapped in a :class:`~study.models.CompliantModel` when it has ``compliance``
+    (a :class:`~study.models.HarmonicModel` with ``harmonics``, a
+    :class:`~study.models.DriftModel` outermost with ``drift``).
     """
+    if "drift" in described:  # the outermost wrapper
+        return _drift_from(robot, described, base_in_measurement)
     if "harmonics" in described and "compliance" not in described:
         from ._harmonic import HarmonicModel
 

@@ -552,6 +552,14 @@ CASES = {
             "bad.toml: the links carry no inertias (total mass 0 kg)",
         ),
     ),
+    "drift-no-column": Case(
+        [*CALIBRATE, "--drift", "temperature"],
+        bad_csv(lambda i: i.good),
+        (
+            "BAD.csv: the model drifts with temperature_c (--drift temperature) but the file "
+            "has no temperature_c column",
+        ),
+    ),
     # outputs
     "out-exists": Case(
         [*CALIBRATE[:4], "good.csv", *CALIBRATE[5:]],
