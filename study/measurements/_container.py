@@ -107,10 +107,10 @@ class Measurements:
         position_std_m: shape (N, 3), the stated standard deviation of each measured
             coordinate, m, > 0; or None (not stated). A fit weights rows by it together
             with the model error it estimates (see ``docs/measurements.md``).
-        temperature_c: shape (N,), the temperature at each row, deg C, or None. Read and
-            carried, not modelled yet.
-        time_s: shape (N,), when each row was measured, s (any origin), or None. Read
-            and carried, not modelled yet.
+        temperature_c: shape (N,), the temperature at each row, deg C, or None. Modelled
+            by ``calibrate --drift temperature`` (:class:`study.models.DriftModel`).
+        time_s: shape (N,), when each row was measured, s (any origin), or None.
+            Modelled by ``calibrate --drift time``.
     """
 
     q: np.ndarray

@@ -23,7 +23,7 @@ ROTVEC_KEYS = ("rx", "ry", "rz")
 PAYLOAD_KEY = "payload_kg"  # optional: the mass at the tool, kg
 #: Optional per-row standard deviations of x, y, z, in the position unit.
 STD_KEYS = ("sx", "sy", "sz")
-#: Optional columns read and carried, not modelled yet: temperature (deg C), time (s).
+#: Optional columns read and carried (``calibrate --drift`` models them): temperature (deg C), time (s).
 TEMPERATURE_KEY = "temperature_c"
 TIME_KEY = "time_s"
 ORIENTATION_COLUMNS = {"quaternion": QUATERNION_KEYS, "rpy": RPY_KEYS, "rotvec": ROTVEC_KEYS}
@@ -93,8 +93,8 @@ class Mapping:
             ``qw, qx, qy, qz``, ``roll, pitch, yaw`` (rad) and ``rx, ry, rz`` (rotation
             vector, rad), ``payload_kg`` (the mass at the tool, kg; optional), ``sx, sy,
             sz`` (per-row standard deviations of x, y, z, in ``unit``; optional, all three
-            or none), ``temperature_c`` (deg C) and ``time_s`` (s), read and carried but
-            not modelled (optional). A key not given reads the column of its own name.
+            or none), ``temperature_c`` (deg C) and ``time_s`` (s), read and carried, the
+            drift variables of ``calibrate --drift`` (optional). A key not given reads the column of its own name.
             ``x``, ``y`` or ``z`` may name a list of columns (a tuple once read): the
             point is then their sum, e.g. a commanded point plus its measured error.
         unit: the unit of the position columns, ``"m"`` or ``"mm"`` (declared, never guessed).
