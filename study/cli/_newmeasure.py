@@ -73,6 +73,24 @@ def with_harmonics(order: int, wrap):
     return harmonic
 
 
+def compliant_wrapper(args, robot):
+    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
+
+    Raises:
+        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
+    """
+    if not args.compliance:
+        return None
+    from study.kinematics import GravityModel, model_source
+    from study.models import CompliantModel
+
+    from ._parser import payload_com_m
+
+    com = payload_com_m(args, robot)
+    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
+    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
+
+
 def _model_variance(result, train) -> np.ndarray:
     """Σ_aa (N, 3), m², of the full fit at the training rows (zero without a covariance)."""
     from study.calibration import model_inputs, point_covariance
@@ -121,7 +139,8 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         "new_measurement": {
             "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
             "cross_validation": summary,
-            "rule": "tau^2 = mean(r^2) - k/(k-1) mean(J C J^T) [- mean map variance], per axis",
+            "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
+            "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
         }
     }
     if choice is not None:
