@@ -8,12 +8,8 @@ import sys
 
 import numpy as np
 
-<<<<<<< HEAD
-from ._parser import add_calibration, floats_type, non_negative, require_dh_table
-=======
 from ._drift import add_drift_values
-from ._parser import add_calibration, floats_type, non_negative, refuse_serial
->>>>>>> d1drift
+from ._parser import add_calibration, floats_type, non_negative, require_dh_table
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -228,24 +228,11 @@ def compensate(
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
-<<<<<<< HEAD
-    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
-        args = (tool_in_base, strategy, label, payload_kg, position_only)
-        geometry = parameterization.base, x[: parameterization.n_base]
-        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
-    if hasattr(parameterization, "compliance"):
-        geometry = parameterization.base, parameterization.geometric(x)
-        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
-        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
-        return q_link + parameterization.compliance(x) * torque
-    if strategy == "first-order" and robot.dh is None:
-=======
     args = (tool_in_base, strategy, label, payload_kg, position_only, drift_value)
     wrapped = _through_wrapper(robot, parameterization, x, *args)
     if wrapped is not None:
         return wrapped
-    if strategy == "first-order" and getattr(robot, "is_serial", False):
->>>>>>> d1drift
+    if strategy == "first-order" and robot.dh is None:
         raise CompensationError(
             f"--strategy first-order: needs a typed D-H table (its error model is the D-H "
             f"one); robot {robot.name!r} has none: it compensates with --strategy ik"
