@@ -32,18 +32,16 @@ import numpy as np
 from study import load_robot
 from study.calibration import FAST_SETTINGS, calibrate_model, model_for, model_inputs
 from study.calibration._auto import harmonic_factory, with_compliance
-from study.calibration._selection import _known_frame
-from study.calibration._serial_choice import _with_frames
-from study.kinematics import SerialRobot
 from study.measurements import Measurements
 from study.models import CompliantModel, HarmonicModel, serial_candidates, serial_model
+from study.models._families import _known_frame, _with_frames
 
 NOISE_M = 2e-5
 COMPLIANCE = np.array([0.0, 1.0, 1.0, 2.0, 2.0, 0.0]) * 1e-5
 
 
 def _geometric_truth(robot, rows):
-    if isinstance(robot, SerialRobot):
+    if robot.dh is None:  # no six-row D-H table: the chain family's complete model
         return serial_model(robot, rows, "complete", "known", "known")
     return _known_frame("complete", "known", "known")(robot, rows)
 
@@ -81,7 +79,7 @@ def cell_data(robot, kind, n, seed, fresh):
 
 def pool(robot):
     """name -> factory of every base candidate (geometric and +compliance)."""
-    if isinstance(robot, SerialRobot):
+    if robot.dh is None:
         return {
             name: _with_frames(f, "known", "known") for name, f in serial_candidates(robot).items()
         }

@@ -2,6 +2,7 @@
 
 from ._auto import AUTO_RULE, HARMONIC_ORDERS, STAGED, keep_residual_map, map_parameters
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
+from ._choice import MODEL_CHOICES, SERIAL_CHOICES, SERIAL_RULE, model_for
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
@@ -43,15 +44,12 @@ from ._residual_map import HYPER_ROWS, MAP_JITTER, ResidualMap, features, fit_re
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
-    MODEL_CHOICES,
     RULES,
     choice_summary,
     choose_model,
     holdout_check,
-    model_for,
     noise_per_axis_mm,
 )
-from ._serial_choice import SERIAL_CHOICES, SERIAL_RULE, serial_model_for
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
 from ._stats import (
@@ -169,7 +167,6 @@ __all__ = [
     "repeated_kfold",
     "rms_standard_error",
     "run_ga",
-    "serial_model_for",
     "split_rows",
     "stacked_jacobian",
 ]

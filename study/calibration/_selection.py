@@ -3,8 +3,8 @@
 :func:`choose_model` runs :func:`study.calibration.repeated_kfold` for several candidate
 parameterizations on the training rows only and keeps the best (by default the
 simplest one within one standard error of the lowest CV RMS), so that the held-out rows
-of a final check (:func:`holdout_check`) stay unseen. :func:`model_for` is what
-``study calibrate --model`` fits. The standard candidates
+of a final check (:func:`holdout_check`) stay unseen. :func:`study.calibration.model_for`
+(:mod:`study.calibration._choice`) is what ``study calibrate --model`` fits. The standard candidates
 (:data:`study.models.CANDIDATES`):
 
 ``nominal``: the nominal arm and tool, the frame by Kabsch alignment (nothing fitted);
@@ -23,9 +23,8 @@ from typing import Any
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import CANDIDATES, build_model
+from study.models import CANDIDATES
 
-from ._auto import AUTO_RULE, STAGED, staged_choice, with_compliance
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
 from ._information import AICC_SUPPORT, information_row
@@ -40,8 +39,6 @@ from ._stats import error_stats_mm, noise_sigma
 RULES = ("one_se", "min", "aicc", "gcv")
 #: The rules judged by one fit per candidate on all the rows, no folds.
 ONE_FIT_RULES = ("aicc", "gcv")
-#: What ``study calibrate --model`` takes.
-MODEL_CHOICES = ("dh", "complete", "frame+tool", "theta+frame+tool", "auto")
 
 Candidates = dict[str, ModelFactory] | Iterable[str] | None
 
@@ -289,83 +286,3 @@ def holdout_check(
         "choice": choice_summary(choice),
         "candidates": per,
     }
-
-
-def _known_frame(kind: str, measurement_frame: str, tool_point: str) -> ModelFactory:
-    """The factory of a ``dh`` or ``complete`` model with the frame and tool as given."""
-
-    def factory(robot: Any, measurements: Any) -> Any:
-        return build_model(robot, measurements, kind, measurement_frame, tool_point)
-
-    return factory
-
-
-def model_for(
-    robot: Any,
-    measurements: Any,
-    name: str,
-    measurement_frame: str = "known",
-    tool_point: str = "known",
-    train: np.ndarray | None = None,
-    seed: int = 0,
-    repeats: int = 1,
-    rule: str | None = None,
-) -> tuple[Any, dict[str, Any] | None]:
-    """The parameterization ``study calibrate --model NAME`` fits, and the CV choice if ``auto``.
-
-    Args:
-        robot: a :class:`study.kinematics.Robot`.
-        measurements: a :class:`study.measurements.Measurements`.
-        name: one of :data:`MODEL_CHOICES`. ``frame+tool`` and ``theta+frame+tool`` imply
-            an unknown measurement frame and tool point.
-        measurement_frame: ``"known"`` or ``"unknown"`` (``dh``, ``complete`` and the
-            candidates of ``auto`` when the frame is known).
-        tool_point: ``"known"`` or ``"unknown"``, likewise.
-        train: the training row indices: the model is built from these rows only (an
-            unknown frame's Kabsch start), and ``auto`` chooses on them; None: all rows.
-        seed: seeds the folds of ``auto``'s cross-validation.
-        repeats: its fold assignments averaged.
-        rule: how ``auto`` chooses (:data:`RULES`); None: the family's default,
-            ``"one_se"`` (5-fold CV and the one-SE rule) for the D-H models,
-            :data:`study.calibration.SERIAL_RULE` for a serial arm's; ``"staged"``: the
-            one staged rule of every arm (:mod:`study.calibration._auto`: geometry, then
-            compliance and harmonics, then the residual map, each by
-            :data:`study.calibration.AUTO_RULE`), opt-in until it is fast at real scale.
-
-    Returns:
-        ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
-    """
-    if getattr(robot, "is_serial", False):  # any serial arm from its URDF: its own models
-        from ._serial_choice import serial_model_for
-
-        frames = (measurement_frame, tool_point)
-        return serial_model_for(
-            robot, measurements, name, *frames, train, seed, repeats, choose_model, rule
-        )
-    rule = "one_se" if rule is None else rule
-    rows = measurements if train is None else measurements.subset(train)
-    if name in ("dh", "complete"):
-        return build_model(robot, rows, name, measurement_frame, tool_point), None
-    if name in CANDIDATES:
-        return CANDIDATES[name](robot, rows), None
-    if name != "auto":
-        raise IdentificationError(f"model {name!r}: expected one of {', '.join(MODEL_CHOICES)}")
-    if measurement_frame == "unknown":
-        candidates: dict[str, ModelFactory] = dict(CANDIDATES)
-    else:
-        candidates = {
-            kind: _known_frame(kind, measurement_frame, tool_point) for kind in ("dh", "complete")
-        }
-    choice = _choose(robot, rows, candidates, seed, rule, repeats)
-    return choice["factory"](robot, rows), choice
-
-
-def _choose(robot, rows, candidates: dict, seed: int, rule: str, repeats: int) -> dict:
-    """``auto``'s choice by ``rule``: the family's (:func:`choose_model`) or the staged one."""
-    k = min(5, len(rows))
-    if rule == STAGED:
-        options = {"k": k, "seed": seed, "rule": AUTO_RULE, "repeats": repeats}
-        return staged_choice(
-            robot, rows, with_compliance(robot, candidates), choose_model, **options
-        )
-    return choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)

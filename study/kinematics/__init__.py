@@ -1,5 +1,6 @@
 """Kinematics: the D-H chain written once, the compiled batch, the Pinocchio robot (from a URDF or a D-H table), URDF checks, UR files."""
 
+from ._arm import CHAIN_TOL_M, Robot, SerialRobot
 from ._chain import (
     batched_tool_positions,
     carry_point,
@@ -22,7 +23,6 @@ from ._dhderive import (
 from ._dhtable import (
     CONVENTIONS,
     TableRobot,
-    TableSpec,
     model_source,
     read_table_spec,
     table_model,
@@ -51,8 +51,8 @@ from ._gravity import (
     payload_inertia,
 )
 from ._jacobian import tool_point_jacobians
-from ._robot import CHAIN_TOL_M, Robot, RobotSpec, available_robots, load_robot, read_spec
-from ._serial import SerialRobot, SerialSpec, read_serial_spec
+from ._robot import available_robots, load_robot, read_spec
+from ._serial import RobotSpec, SerialSpec, TableSpec, read_serial_spec
 from ._serial_feasible import NO_COLLISION_MODEL, SerialFeasibility, feasibility_checker
 from ._transforms import (
     CASADI,

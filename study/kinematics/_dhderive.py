@@ -215,10 +215,13 @@ def _check(matrix: np.ndarray, expected: np.ndarray, robot: Any, what: str) -> N
 
 
 def dh_from_chain(robot: Any) -> SerialDH:
-    """The modified D-H table of a serial arm's chain, by common normals (module docstring).
+    """The modified D-H table of a robot's chain, by common normals (module docstring).
+
+    The table the robot derived once, at loading, from its aligned frames
+    (``robot.dh_form``); where it has none, the derivation again, for its one-line refusal.
 
     Args:
-        robot: a :class:`~study.kinematics.SerialRobot`.
+        robot: a :class:`~study.kinematics.Robot`.
 
     Returns:
         The derived table, its base and tool transforms.
@@ -226,6 +229,11 @@ def dh_from_chain(robot: Any) -> SerialDH:
     Raises:
         RobotError: the chain has no D-H form (nearly parallel axes, module docstring).
     """
+    return derive_dh(robot) if robot.dh_form is None else robot.dh_form
+
+
+def derive_dh(robot: Any) -> SerialDH:
+    """:func:`dh_from_chain` computed from the robot's current frames (its loading calls it)."""
     aligned, dh, tool = _frames(robot)
     rows, corrections = [], []
     for i, kind in enumerate(robot.joint_kinds):

@@ -26,9 +26,9 @@ i-1 to frame i, joint i moving about z_{i-1}); of a **modified** (Craig) one
 ``Rx(alpha_{i-1}) Dx(a_{i-1}) Rz(theta_i + q_i) Dz(d_i)`` (frame i-1 to frame i, joint i
 about z_i). A prismatic joint adds q_i to d_i instead. Either way joint i of the model
 sits on its axis with its z axis along it (the frame ``Rz(theta_i) Dz(d_i)`` reaches),
-so the model is a :class:`~study.kinematics.SerialRobot` whose aligned frames are the
-joint frames: every calibration model of a serial arm applies. The links carry no
-inertias and the robot has no collision model (:class:`TableRobot`).
+so the model is a :class:`~study.kinematics.Robot` like any other: every calibration
+model applies. The links carry no inertias and the robot has no collision model
+(``collision_model`` is False).
 
 Example:
     >>> import numpy as np
@@ -43,9 +43,7 @@ Example:
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -53,7 +51,8 @@ import pinocchio as pin
 from study.errors import ConfigError
 from study.validation import Field, check_keys, check_type, check_value
 
-from ._serial import SerialRobot, limits_table
+from ._arm import Robot
+from ._serial import TableSpec, limits_table
 
 CONVENTIONS = ("standard", "modified")
 JOINT_KINDS = ("revolute", "prismatic")
@@ -72,39 +71,6 @@ _TABLE_KEYS = {
     "tool_rpy_rad",
 }
 _COLUMNS = ("alpha_rad", "a_m", "theta_rad", "d_m")
-
-
-@dataclass(frozen=True)
-class TableSpec:
-    """What a ``robots/*.toml`` file with a ``[dh_table]`` says, validated.
-
-    Attributes:
-        alpha_rad, a_m, theta_rad, d_m: (n,) the table's columns, rows i = 1..n.
-        convention: ``"standard"`` or ``"modified"``.
-        kinds: n of ``"revolute"`` or ``"prismatic"``.
-        joints: the n joint names.
-        base_transform: (4, 4) D-H frame 0 in the base frame.
-        tool_transform: (4, 4) the tool frame in the last D-H frame.
-        lower, upper: (n,) the joint limits, rad (m for a prismatic joint).
-    """
-
-    name: str
-    base_frame: str
-    tool_frame: str
-    convention: str
-    alpha_rad: np.ndarray
-    a_m: np.ndarray
-    theta_rad: np.ndarray
-    d_m: np.ndarray
-    kinds: tuple[str, ...]
-    joints: tuple[str, ...]
-    base_transform: np.ndarray
-    tool_transform: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    source: Path
-    payload_com_in_tool_m: np.ndarray | None = None
-    limit_margin: float = 0.0
 
 
 def is_table_description(raw: dict) -> bool:
@@ -269,33 +235,32 @@ def table_model(spec: TableSpec) -> pin.Model:
     return model
 
 
-class TableRobot(SerialRobot):
-    """A serial arm built from its D-H table (module docstring); no URDF, no collision model.
+class TableRobot(Robot):
+    """A :class:`~study.kinematics.Robot` whose model is built from its D-H table.
 
-    Everything a :class:`~study.kinematics.SerialRobot` offers, and the table it was built
-    from (``spec``, ``convention``). Its type declares what it lacks: no inertias (the
-    compliance model refuses it) and no collision meshes (self-collision is not checked).
+    Not another kind of robot: the same chain, its Pinocchio model made by
+    :func:`table_model` instead of read from a URDF. What it lacks is declared by the
+    robot's typed attributes (``collision_model`` False; no inertias, so
+    :func:`~study.kinematics.has_inertias` is False); the name stays for the callers
+    that still test for it.
 
     Args:
         spec: the validated description (:func:`read_table_spec`).
     """
 
     def __init__(self, spec: TableSpec):
-        self.convention = spec.convention
-        super().__init__(spec)  # type: ignore[arg-type]
-
-    def _build_model(self) -> pin.Model:
-        return table_model(self.spec)  # type: ignore[arg-type]
+        super().__init__(spec, table_model(spec))
 
 
-def table_urdf(robot: TableRobot, model: pin.Model) -> ET.Element:
+def table_urdf(robot: Robot, model: pin.Model) -> ET.Element:
     """A URDF (its root element) of the table robot with ``model``'s joint placements.
 
     Links ``base``, ``link_1`` .. ``link_n`` and the tool, massless and without geometry:
     the calibrated chain in a form other tools read.
     """
     spec = robot.spec
-    links = link_names(spec)  # type: ignore[arg-type]
+    assert isinstance(spec, TableSpec)
+    links = link_names(spec)
     root = ET.Element("robot", name=spec.name)
     for name in [*links, spec.tool_frame]:
         ET.SubElement(root, "link", name=name)
@@ -326,6 +291,7 @@ def _urdf_origin(element: ET.Element, placement: np.ndarray) -> None:
     )
 
 
-def model_source(robot: Any) -> Path:
+def model_source(robot: Robot) -> Path:
     """The file a robot's model is read from: its URDF, or a table robot's description."""
-    return robot.spec.source if isinstance(robot, TableRobot) else robot.spec.urdf_path
+    spec = robot.spec
+    return spec.source if isinstance(spec, TableSpec) else spec.urdf_path

@@ -1,4 +1,4 @@
-"""The robot: a Pinocchio model from a URDF, with its modified D-H table.
+"""Robot descriptions by name or path, and loading them into one :class:`Robot` type.
 
 A robot description is a TOML file in ``robots/`` (or anywhere, by path)::
 
@@ -17,10 +17,12 @@ A robot description is a TOML file in ``robots/`` (or anywhere, by path)::
     [payload]                           # optional: where a carried product's mass sits
     com_in_tool_mm = [0.0, 0.0, 50.0]   # its centre of mass in the tool frame (default origin)
 
-Loading finds, once, the constant transform between each D-H frame and its URDF joint
-frame (``dh_to_joint``), and checks that the D-H chain reproduces the URDF's tool frame.
-Any chain of six link transforms (perturbed D-H, a factory calibration, the complete
-model) then becomes a Pinocchio model by rewriting the joint placements.
+The ``[dh]`` table is a check only: the robot's D-H table is derived from the URDF's joint
+axes (:func:`~study.kinematics.dh_from_chain`), and loading refuses a file whose table the
+derivation does not reproduce. A description may instead name its chain's joints
+(``[chain]``, :mod:`study.kinematics._serial`) or give a D-H table of any length
+(``[dh_table]``, :mod:`study.kinematics._dhtable`); every one loads as the same
+:class:`~study.kinematics.Robot` (:mod:`study.kinematics._arm`).
 
 Example:
     >>> import numpy as np
@@ -33,38 +35,20 @@ Example:
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
-from study.errors import ConfigError, RobotError
+from study.errors import ConfigError
 from study.resources import robots_dir
 from study.validation import check_keys, check_type
 
-from ._chain import frame_poses, link_transform
-from ._dh import N_JOINTS, DHOffsets, DHTable
-from ._urdf import check_urdf
+from ._arm import CHAIN_TOL_M, Robot
+from ._dh import N_JOINTS, DHTable
+from ._dhtable import TableRobot, is_table_description, read_table_spec
+from ._serial import RobotSpec, read_serial_spec
 
-CHAIN_TOL_M = 1e-7
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """What a ``robots/*.toml`` file says, validated."""
-
-    name: str
-    urdf_path: Path
-    package_dirs: tuple[Path, ...]
-    base_frame: str
-    tool_frame: str
-    lower_rad: np.ndarray
-    upper_rad: np.ndarray
-    dh: DHTable
-    source: Path
-    payload_com_in_tool_m: np.ndarray | None = None
+__all__ = ["CHAIN_TOL_M", "Robot", "RobotSpec", "available_robots", "load_robot", "read_spec"]
 
 
 _SPEC_KEYS = {
@@ -136,13 +120,19 @@ def _floats(table: dict, key: str, where: str, n: int = N_JOINTS) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
-def read_spec(name_or_path: str | Path) -> RobotSpec:
-    """Read and validate a robot description (a name in ``robots/`` or a TOML path)."""
-    path = _resolve_spec_path(name_or_path)
+def _read_toml(path: Path) -> dict:
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
+
+
+def read_spec(name_or_path: str | Path) -> RobotSpec:
+    """Read and validate a robot description with a URDF (``[dh]`` or ``[chain]``)."""
+    path = _resolve_spec_path(name_or_path)
+    raw = _read_toml(path)
+    if "chain" in raw:
+        return read_serial_spec(path, raw, _urdf_location, _payload_com(raw, path))
     check_keys(raw, _SPEC_KEYS, str(path))
     for key in ("name", "urdf", "base_frame", "tool_frame"):
         check_type(key, raw.get(key), str, str(path))
@@ -165,185 +155,14 @@ def read_spec(name_or_path: str | Path) -> RobotSpec:
         package_dirs,
         raw["base_frame"],
         raw["tool_frame"],
+        None,
+        {},
         lower,
         upper,
-        table,
         path,
-        _payload_com(raw, path),
+        payload_com_in_tool_m=_payload_com(raw, path),
+        dh_check=table,
     )
-
-
-def _se3(matrix: np.ndarray) -> pin.SE3:
-    return pin.SE3(np.ascontiguousarray(matrix[:3, :3]), np.ascontiguousarray(matrix[:3, 3]))
-
-
-class Robot:
-    """A 6R arm: its Pinocchio model, D-H table, frames and the maps between them.
-
-    Positions are in m, in the base frame ``base_frame``; angles in rad.
-
-    Args:
-        spec: the validated description (see :func:`read_spec`).
-
-    Raises:
-        RobotError: the URDF is not a 6R serial arm, a frame is missing, or the [dh]
-            table does not reproduce the URDF's tool frame.
-    """
-
-    def __init__(self, spec: RobotSpec):
-        self.spec = spec
-        self.name = spec.name
-        self.dh = spec.dh
-        self.lower_rad = spec.lower_rad
-        self.upper_rad = spec.upper_rad
-        check_urdf(spec.urdf_path, spec.package_dirs)
-        try:
-            self.model = pin.buildModelFromUrdf(str(spec.urdf_path))
-        except (RuntimeError, ValueError) as error:
-            raise RobotError(
-                f"{spec.urdf_path}: Pinocchio cannot read this URDF: {error}"
-            ) from None
-        model = self.model
-        if model.nq != N_JOINTS or model.njoints != N_JOINTS + 1:
-            raise RobotError(
-                f"{spec.urdf_path}: expected a 6-joint serial arm, found nq = {model.nq}"
-            )
-        for i in range(1, N_JOINTS + 1):
-            if model.parents[i] != i - 1 or "R" not in model.joints[i].shortname():
-                raise RobotError(
-                    f"{spec.urdf_path}: joint {model.names[i]!r} is not a revolute joint of a serial chain"
-                )
-        frame_names = [f.name for f in model.frames]
-        for key in ("base_frame", "tool_frame"):
-            name = getattr(spec, key)
-            if not model.existFrame(name):
-                raise RobotError(
-                    f"{spec.source}: key {key!r}: frame {name!r} is not in {spec.urdf_path.name}; "
-                    f"frames are {', '.join(frame_names)}"
-                )
-        self.base_frame, self.tool_frame = spec.base_frame, spec.tool_frame
-        self.tool_frame_id = model.getFrameId(spec.tool_frame)
-        if model.frames[self.tool_frame_id].parentJoint != N_JOINTS:
-            raise RobotError(
-                f"{spec.source}: tool frame {spec.tool_frame!r} is not on the last joint"
-            )
-        self.joint_names = list(model.names[1:])
-        self.data = model.createData()
-        q0 = np.zeros(N_JOINTS)
-        pin.framesForwardKinematics(model, self.data, q0)
-        self.base_in_world = self.data.oMf[model.getFrameId(spec.base_frame)].homogeneous
-        world_in_base = np.linalg.inv(self.base_in_world)
-        poses = frame_poses(self.dh, q0)
-        # dh_to_joint[i]: URDF joint frame i+1 seen from D-H frame i+1 (constant: both ride on link i+1).
-        self.dh_to_joint = [
-            np.linalg.inv(poses[i]) @ world_in_base @ self.data.oMi[i + 1].homogeneous
-            for i in range(N_JOINTS)
-        ]
-        self.tool_in_flange = (
-            self.dh_to_joint[-1] @ model.frames[self.tool_frame_id].placement.homogeneous
-        )
-        self._check_chain()
-
-    def _check_chain(self) -> None:
-        rng = np.random.default_rng(0)
-        q = rng.uniform(self.lower_rad, self.upper_rad, size=(5, N_JOINTS))
-        from_urdf = self.tool_position(q)
-        from_dh = np.array([frame_poses(self.dh, qi)[-1] @ self.tool_in_flange for qi in q])[
-            :, :3, 3
-        ]
-        gap = np.max(np.linalg.norm(from_urdf - from_dh, axis=1))
-        if not gap < CHAIN_TOL_M:
-            raise RobotError(
-                f"{self.spec.source}: the [dh] table does not reproduce {self.spec.urdf_path.name}'s "
-                f"{self.tool_frame!r}: off by {gap * 1e3:.3f} mm; expected under {CHAIN_TOL_M * 1e3:g} mm"
-            )
-
-    @cached_property
-    def reach_m(self) -> float:
-        """An upper bound of the distance from the base origin to the tool, m."""
-        return float(
-            np.sum(np.abs(self.dh.a_m))
-            + np.sum(np.abs(self.dh.d_m))
-            + np.linalg.norm(self.tool_in_flange[:3, 3])
-        )
-
-    # --- building models -------------------------------------------------------------
-    def link_transforms(self, offsets: DHOffsets | None = None) -> list[np.ndarray]:
-        """The six D-H link transforms at q = 0, each shape (4, 4), optionally perturbed."""
-        table = self.dh if offsets is None else self.dh.perturbed(offsets)
-        return [
-            link_transform(table.alpha_rad[i], table.a_m[i], table.theta_rad[i], table.d_m[i])
-            for i in range(N_JOINTS)
-        ]
-
-    def model_with_links(
-        self, links: list[np.ndarray], tool_in_flange: np.ndarray | None = None
-    ) -> pin.Model:
-        """A copy of the Pinocchio model whose joints realise the given chain exactly.
-
-        Args:
-            links: six (4, 4) transforms, D-H frame i-1 to D-H frame i at q = 0, each
-                followed by a rotation q_i about its own z axis.
-            tool_in_flange: (4, 4) tool frame in D-H frame 6 (default: the URDF's).
-
-        Returns:
-            The new model.
-        """
-        model = pin.Model(self.model)
-        parent_from_dh = self.base_in_world
-        for i in range(N_JOINTS):
-            placement = parent_from_dh @ links[i] @ self.dh_to_joint[i]
-            model.jointPlacements[i + 1] = _se3(placement)
-            parent_from_dh = np.linalg.inv(self.dh_to_joint[i])
-        if tool_in_flange is not None:
-            frame = model.frames[self.tool_frame_id]
-            frame.placement = _se3(np.linalg.inv(self.dh_to_joint[-1]) @ tool_in_flange)
-            model.frames[self.tool_frame_id] = frame
-        return model
-
-    def model_with_offsets(self, offsets: DHOffsets) -> pin.Model:
-        """A copy of the Pinocchio model with the D-H offsets applied to its joint placements."""
-        return self.model_with_links(self.link_transforms(offsets))
-
-    # --- kinematics ------------------------------------------------------------------
-    def tool_pose(
-        self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None
-    ) -> np.ndarray:
-        """Pose of the tool frame in the base frame, by Pinocchio.
-
-        Args:
-            q: shape (6,) or (N, 6), rad.
-            offsets: D-H offsets to apply (default: the nominal robot).
-            model: a model from :meth:`model_with_links` (instead of ``offsets``).
-
-        Returns:
-            Shape (4, 4) or (N, 4, 4), translations in m.
-        """
-        if model is None:
-            model = self.model if offsets is None else self.model_with_offsets(offsets)
-        data = model.createData() if model is not self.model else self.data
-        q = np.asarray(q, dtype=float)
-        single = q.ndim == 1
-        world_in_base = np.linalg.inv(self.base_in_world)
-        poses = []
-        for qi in np.atleast_2d(q):
-            pin.forwardKinematics(model, data, qi)
-            poses.append(
-                world_in_base
-                @ pin.updateFramePlacement(model, data, self.tool_frame_id).homogeneous
-            )
-        out = np.array(poses)
-        return out[0] if single else out
-
-    def tool_position(
-        self, q: np.ndarray, offsets: DHOffsets | None = None, model: pin.Model | None = None
-    ) -> np.ndarray:
-        """Tool position in the base frame, m: shape (3,) for q of shape (6,), (N, 3) for (N, 6)."""
-        return self.tool_pose(q, offsets, model)[..., :3, 3]
-
-    def sample_configurations(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """Shape (n, 6): configurations drawn uniformly within the sampling limits, rad."""
-        return rng.uniform(self.lower_rad, self.upper_rad, size=(n, N_JOINTS))
 
 
 _CACHE: dict[str, Robot] = {}
@@ -354,17 +173,10 @@ def load_robot(name_or_path: str | Path = "ur5") -> Robot:
     spec_path = _resolve_spec_path(name_or_path).resolve()
     key = str(spec_path)
     if key not in _CACHE:
-        from ._dhtable import TableRobot, is_table_description, read_table_spec
-        from ._serial import SerialRobot, is_serial_description, read_serial_spec
-
-        if is_serial_description(spec_path):  # a [chain] table: any serial arm (no D-H)
-            raw = tomllib.loads(spec_path.read_text(encoding="utf-8"))
-            spec = read_serial_spec(spec_path, raw, _urdf_location, _payload_com(raw, spec_path))
-            _CACHE[key] = SerialRobot(spec)  # type: ignore[assignment]
-        elif is_table_description(raw := tomllib.loads(spec_path.read_text(encoding="utf-8"))):
-            # a [dh_table]: the model built from the table, no URDF
+        raw = _read_toml(spec_path)
+        if is_table_description(raw):  # a [dh_table]: the model built from the table, no URDF
             table = read_table_spec(spec_path, raw, _payload_com(raw, spec_path))
-            _CACHE[key] = TableRobot(table)  # type: ignore[assignment]
+            _CACHE[key] = TableRobot(table)
         else:
             _CACHE[key] = Robot(read_spec(spec_path))
     return _CACHE[key]

@@ -1,6 +1,9 @@
-"""Any serial arm from its URDF: the measured chain named, the other joints locked.
+"""Robot descriptions: the chain a ``robots/*.toml`` file names, validated, and its model.
 
-A robot description with a ``[chain]`` table instead of a ``[dh]`` table::
+Every arm is one kinematic chain (:class:`~study.kinematics.Robot`). A description names it
+in one of three ways:
+
+- ``[chain]``: the measured joints of a URDF, the others locked::
 
     name = "tiago"
     urdf = "example-robot-data:tiago_no_hand"
@@ -14,27 +17,20 @@ A robot description with a ``[chain]`` table instead of a ``[dh]`` table::
     lower = [...]
     upper = [...]
 
-The URDF's other joints are locked with ``pinocchio.buildReducedModel``. Revolute and
-prismatic joints about any axis, any number of them. Each joint frame is seen through an
-*aligned* frame whose z axis is the joint axis, so that every link of the chain reads
-``link_i · motion_z(q_i)`` (a rotation about z, or a translation along it): the form the
-calibration models of :mod:`study.models` build on. ``dh_to_joint[i]`` is the URDF joint
-frame seen from aligned frame i (a pure rotation), as :class:`~study.kinematics.Robot`'s
-D-H frames.
+- a URDF whose joints are all the chain, with a typed ``[dh]`` table (the UR files,
+  :func:`~study.kinematics.read_spec`): the table is a check only, the D-H table the robot
+  uses is derived from the URDF (:func:`~study.kinematics.dh_from_chain`);
+- ``[dh_table]``: a D-H table of any length, the model built in code
+  (:mod:`study.kinematics._dhtable`).
 
-Example:
-    >>> import numpy as np
-    >>> from study import load_robot
-    >>> robot = load_robot("tiago")
-    >>> robot.n_joints, robot.joint_kinds[:2], robot.joint_names[-1]
-    (8, ('prismatic', 'revolute'), 'arm_7_joint')
+The URDF's other joints are locked with ``pinocchio.buildReducedModel``. Revolute and
+prismatic joints about any axis, any number of them.
 """
 
 from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +40,7 @@ import pinocchio as pin
 from study.errors import ConfigError, RobotError
 from study.validation import check_keys, check_type
 
+from ._dh import DHTable
 from ._urdf import check_urdf
 
 _SPEC_KEYS = {
@@ -61,15 +58,22 @@ SERIAL_CHAIN_TOL_M = 1e-9
 
 
 @dataclass(frozen=True)
-class SerialSpec:
-    """What a ``robots/*.toml`` file with a ``[chain]`` table says, validated."""
+class RobotSpec:
+    """What a robot description with a URDF says (``[chain]`` or ``[dh]``), validated.
+
+    Attributes:
+        joints: the chain's joints, base to tool; None: every joint of the URDF.
+        locked: the other joints' values.
+        lower, upper: (n,) sampling limits (None: the URDF's).
+        dh_check: a typed ``[dh]`` table the derived D-H table must reproduce, or None.
+    """
 
     name: str
     urdf_path: Path
     package_dirs: tuple[Path, ...]
     base_frame: str
     tool_frame: str
-    joints: tuple[str, ...]
+    joints: tuple[str, ...] | None
     locked: dict[str, float]
     lower: np.ndarray | None
     upper: np.ndarray | None
@@ -77,6 +81,44 @@ class SerialSpec:
     limit_margin: float = 0.0
     #: (3,) the payload's centre of mass in the tool frame, m (``[payload]``), or None.
     payload_com_in_tool_m: np.ndarray | None = None
+    dh_check: DHTable | None = None
+
+
+#: The former name of :class:`RobotSpec` (a ``[chain]`` description).
+SerialSpec = RobotSpec
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """What a ``robots/*.toml`` file with a ``[dh_table]`` says, validated.
+
+    Attributes:
+        alpha_rad, a_m, theta_rad, d_m: (n,) the table's columns, rows i = 1..n.
+        convention: ``"standard"`` or ``"modified"``.
+        kinds: n of ``"revolute"`` or ``"prismatic"``.
+        joints: the n joint names.
+        base_transform: (4, 4) D-H frame 0 in the base frame.
+        tool_transform: (4, 4) the tool frame in the last D-H frame.
+        lower, upper: (n,) the joint limits, rad (m for a prismatic joint).
+    """
+
+    name: str
+    base_frame: str
+    tool_frame: str
+    convention: str
+    alpha_rad: np.ndarray
+    a_m: np.ndarray
+    theta_rad: np.ndarray
+    d_m: np.ndarray
+    kinds: tuple[str, ...]
+    joints: tuple[str, ...]
+    base_transform: np.ndarray
+    tool_transform: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    source: Path
+    payload_com_in_tool_m: np.ndarray | None = None
+    limit_margin: float = 0.0
 
 
 def limits_table(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -99,7 +141,7 @@ def limits_table(raw: dict, where: str, n: int) -> tuple[np.ndarray | None, np.n
 
 def read_serial_spec(
     path: Path, raw: dict, locate: Any, payload_com: np.ndarray | None = None
-) -> SerialSpec:
+) -> RobotSpec:
     """Validate the TOML table ``raw`` of ``path`` (a description with ``[chain]``).
 
     ``locate(urdf_value, path)`` gives the URDF's path and package folders;
@@ -126,7 +168,7 @@ def read_serial_spec(
         raise ConfigError(f"{where} [chain]: key 'locked' must be a table of joint = value")
     lower, upper = limits_table(raw, where, len(joints))
     urdf_path, package_dirs = locate(raw["urdf"], path)
-    return SerialSpec(
+    return RobotSpec(
         raw["name"],
         urdf_path,
         package_dirs,
@@ -142,8 +184,8 @@ def read_serial_spec(
     )
 
 
-def is_serial_description(path: Path) -> bool:
-    """Whether the robot description at ``path`` names its chain (``[chain]``) rather than D-H."""
+def has_chain_table(path: Path) -> bool:
+    """Whether the robot description at ``path`` names its chain's joints (``[chain]``)."""
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
@@ -151,14 +193,18 @@ def is_serial_description(path: Path) -> bool:
     return "chain" in raw
 
 
-def _reduced_model(spec: SerialSpec) -> pin.Model:
-    """The URDF's model with every joint outside the chain locked."""
+def urdf_model(spec: RobotSpec) -> pin.Model:
+    """The URDF's model with every joint outside the chain locked (the URDF's own if none)."""
+    check_urdf(spec.urdf_path, spec.package_dirs)
     try:
         full = pin.buildModelFromUrdf(str(spec.urdf_path))
     except (RuntimeError, ValueError) as error:
         raise RobotError(f"{spec.urdf_path}: Pinocchio cannot read this URDF: {error}") from None
     names = list(full.names)
-    for joint in list(spec.joints) + list(spec.locked):
+    if spec.joints is None and not spec.locked and spec.limit_margin == 0.0:
+        return full
+    chain = names[1:] if spec.joints is None else list(spec.joints)
+    for joint in chain + list(spec.locked):
         if joint not in names:
             raise RobotError(
                 f"{spec.source}: joint {joint!r} is not in {spec.urdf_path.name}; "
@@ -170,7 +216,7 @@ def _reduced_model(spec: SerialSpec) -> pin.Model:
         if full.joints[jid].nq != 1:
             raise RobotError(f"{spec.source}: locked joint {joint!r} has nq != 1")
         q_lock[full.joints[jid].idx_q] = value
-    lock = [i for i in range(1, full.njoints) if names[i] not in spec.joints]
+    lock = [i for i in range(1, full.njoints) if names[i] not in chain]
     reduced = pin.buildReducedModel(full, lock, q_lock)
     # Real encoders read a little past the URDF limits: widen them by the margin asked.
     reduced.lowerPositionLimit = reduced.lowerPositionLimit - spec.limit_margin
@@ -178,7 +224,7 @@ def _reduced_model(spec: SerialSpec) -> pin.Model:
     return reduced
 
 
-def _axis_and_kind(model: pin.Model, i: int, where: str) -> tuple[np.ndarray, str]:
+def axis_and_kind(model: pin.Model, i: int, where: str) -> tuple[np.ndarray, str]:
     """The unit axis (3,) of joint i in its own frame, and ``"revolute"`` or ``"prismatic"``."""
     joint = model.joints[i]
     short = joint.shortname()
@@ -195,7 +241,7 @@ def _axis_and_kind(model: pin.Model, i: int, where: str) -> tuple[np.ndarray, st
     return linear / np.linalg.norm(linear), "prismatic"
 
 
-def _aligning_rotation(axis: np.ndarray) -> np.ndarray:
+def aligning_rotation(axis: np.ndarray) -> np.ndarray:
     """(4, 4) a rotation R with R · z = axis (identity for z, exact signs for ±x, ±y)."""
     z = np.array([0.0, 0.0, 1.0])
     out = np.eye(4)
@@ -209,150 +255,8 @@ def _aligning_rotation(axis: np.ndarray) -> np.ndarray:
     return out
 
 
-def _frame_id(model: pin.Model, name: str) -> int:
+def frame_id(model: pin.Model, name: str) -> int:
     """The frame ``name``; where a fixed joint and its child link share the name, the link's."""
     matches = [i for i, frame in enumerate(model.frames) if frame.name == name]
     bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
     return (bodies or matches)[0]
-
-
-def _se3(matrix: np.ndarray) -> pin.SE3:
-    return pin.SE3(np.ascontiguousarray(matrix[:3, :3]), np.ascontiguousarray(matrix[:3, 3]))
-
-
-class SerialRobot:
-    """A serial arm of any length from its URDF, the rest of the robot locked.
-
-    Offers what the calibration needs of a :class:`~study.kinematics.Robot`: the reduced
-    Pinocchio ``model``, ``tool_pose``, ``tool_position``, ``sample_configurations``,
-    the sampling limits, ``joint_names``, ``tool_in_flange`` (the tool frame in the last
-    aligned frame), ``reach_m`` and ``model_with_links``. There is no typed D-H table
-    (``dh`` is None; :func:`~study.kinematics.dh_from_chain` derives one). Positions in m in ``base_frame``; revolute joints in rad,
-    prismatic ones in m.
-
-    Args:
-        spec: the validated description (:func:`read_serial_spec`).
-
-    Raises:
-        RobotError: a joint or frame is missing, a joint is neither revolute nor
-            prismatic, the chain is not serial, or the tool is not on its last joint.
-    """
-
-    dh = None
-    is_serial = True
-
-    def __init__(self, spec: SerialSpec):
-        self.spec, self.name = spec, spec.name
-        model = self.model = self._build_model()
-        where = str(spec.source)
-        if tuple(model.names[1:]) != spec.joints or any(
-            model.parents[i] != i - 1 for i in range(1, model.njoints)
-        ):
-            raise RobotError(
-                f"{where} [chain]: joints {', '.join(spec.joints)} are not a serial chain in "
-                f"this order from the base (the reduced model has {', '.join(model.names[1:])})"
-            )
-        for key in ("base_frame", "tool_frame"):
-            if not model.existFrame(getattr(spec, key)):
-                raise RobotError(f"{where}: key {key!r}: frame {getattr(spec, key)!r} not found")
-        base_id, self.tool_frame_id = (
-            _frame_id(model, spec.base_frame),
-            _frame_id(model, spec.tool_frame),
-        )
-        if model.frames[base_id].parentJoint != 0:
-            raise RobotError(f"{where}: base frame {spec.base_frame!r} moves with a chain joint")
-        self.n_joints = model.njoints - 1
-        if model.frames[self.tool_frame_id].parentJoint != self.n_joints:
-            raise RobotError(f"{where}: tool frame {spec.tool_frame!r} is not on the last joint")
-        self.base_frame, self.tool_frame = spec.base_frame, spec.tool_frame
-        self.joint_names = list(spec.joints)
-        axes = [_axis_and_kind(model, i, where) for i in range(1, model.njoints)]
-        self.joint_kinds = tuple(kind for _, kind in axes)
-        self.data = model.createData()
-        pin.framesForwardKinematics(model, self.data, pin.neutral(model))
-        self.base_in_world = self.data.oMf[base_id].homogeneous
-        align = [_aligning_rotation(axis) for axis, _ in axes]
-        self.dh_to_joint = [np.linalg.inv(r) for r in align]
-        self.tool_in_flange = align[-1].T @ model.frames[self.tool_frame_id].placement.homogeneous
-        self.lower_rad = np.array(model.lowerPositionLimit) if spec.lower is None else spec.lower
-        self.upper_rad = np.array(model.upperPositionLimit) if spec.upper is None else spec.upper
-
-    def _build_model(self) -> pin.Model:
-        """The chain's Pinocchio model: the URDF's, every other joint locked."""
-        check_urdf(self.spec.urdf_path, self.spec.package_dirs)
-        return _reduced_model(self.spec)
-
-    @cached_property
-    def nominal_links(self) -> list[np.ndarray]:
-        """The n links (4, 4): aligned frame i-1 (the base frame for i = 1) to aligned frame i at q = 0."""
-        links, parent = [], self.base_in_world
-        for i in range(self.n_joints):
-            placement = self.model.jointPlacements[i + 1].homogeneous
-            links.append(np.linalg.inv(parent) @ placement @ np.linalg.inv(self.dh_to_joint[i]))
-            parent = np.linalg.inv(self.dh_to_joint[i])
-        return links
-
-    @cached_property
-    def reach_m(self) -> float:
-        """An upper bound of the distance from the base origin to the tool at q in the limits, m."""
-        lengths = [np.linalg.norm(link[:3, 3]) for link in self.nominal_links]
-        strokes = [
-            max(abs(lo), abs(hi))
-            for lo, hi, kind in zip(self.lower_rad, self.upper_rad, self.joint_kinds, strict=True)
-            if kind == "prismatic"
-        ]
-        return float(sum(lengths) + sum(strokes) + np.linalg.norm(self.tool_in_flange[:3, 3]))
-
-    def model_with_links(
-        self, links: list[np.ndarray], tool_in_flange: np.ndarray | None = None
-    ) -> pin.Model:
-        """A copy of the reduced model whose joints realise the given chain exactly.
-
-        Args:
-            links: n (4, 4) transforms, aligned frame i-1 to aligned frame i at q = 0,
-                each followed by the joint's motion along its own z axis.
-            tool_in_flange: (4, 4) tool frame in the last aligned frame (default: the URDF's).
-
-        Returns:
-            The new model.
-        """
-        model = pin.Model(self.model)
-        parent = self.base_in_world
-        for i in range(self.n_joints):
-            model.jointPlacements[i + 1] = _se3(parent @ links[i] @ self.dh_to_joint[i])
-            parent = np.linalg.inv(self.dh_to_joint[i])
-        if tool_in_flange is not None:
-            frame = model.frames[self.tool_frame_id]
-            frame.placement = _se3(np.linalg.inv(self.dh_to_joint[-1]) @ tool_in_flange)
-            model.frames[self.tool_frame_id] = frame
-        return model
-
-    def tool_pose(self, q: np.ndarray, model: pin.Model | None = None) -> np.ndarray:
-        """Pose of the tool frame in the base frame, by Pinocchio.
-
-        Args:
-            q: shape (n,) or (N, n), rad (m for prismatic joints).
-            model: a model from :meth:`model_with_links` (default: the nominal one).
-
-        Returns:
-            Shape (4, 4) or (N, 4, 4), translations in m.
-        """
-        model = self.model if model is None else model
-        data = self.data if model is self.model else model.createData()
-        q = np.asarray(q, dtype=float)
-        world_in_base = np.linalg.inv(self.base_in_world)
-        poses = []
-        for qi in np.atleast_2d(q):
-            pin.forwardKinematics(model, data, qi)
-            frame = pin.updateFramePlacement(model, data, self.tool_frame_id)
-            poses.append(world_in_base @ frame.homogeneous)
-        out = np.array(poses)
-        return out[0] if q.ndim == 1 else out
-
-    def tool_position(self, q: np.ndarray, model: pin.Model | None = None) -> np.ndarray:
-        """Tool position in the base frame, m: shape (3,) for q (n,), (N, 3) for (N, n)."""
-        return self.tool_pose(q, model)[..., :3, 3]
-
-    def sample_configurations(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """Shape (n, n_joints): configurations drawn uniformly within the sampling limits."""
-        return rng.uniform(self.lower_rad, self.upper_rad, size=(n, self.n_joints))

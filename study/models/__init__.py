@@ -15,6 +15,7 @@ from ._errormodel import (
     linearisation_check,
     measured_points_by_pinocchio,
 )
+from ._families import CHAIN_FAMILY, DH_FAMILY, ModelFamily, model_family
 from ._harmonic import HARMONIC_PRIOR, HarmonicModel
 from ._orientation import WithOrientation
 from ._parameterization import (
@@ -41,6 +42,10 @@ from ._serial_registry import (
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
+    "CHAIN_FAMILY",
+    "DH_FAMILY",
+    "ModelFamily",
+    "model_family",
     "HARMONIC_PRIOR",
     "HarmonicModel",
     "AtPoses",

@@ -26,6 +26,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from study.errors import ConfigError
 from study.kinematics import DHOffsets, Robot
 
 from ._parameterization import Parameterization
@@ -51,6 +52,8 @@ class SymbolicModel:
     @classmethod
     def for_robot(cls, robot: Robot) -> SymbolicModel:
         """The functions of ``robot`` (cached per D-H table and tool)."""
+        if robot.dh is None:
+            raise ConfigError(f"{robot.spec.source}: robot {robot.name!r} has no six-row D-H table")
         key = robot.dh.to_vector().tobytes() + robot.tool_in_flange.tobytes()
         if key not in _MODELS:
             q, p, pose = Parameterization(robot, "dh").symbolic_pose()

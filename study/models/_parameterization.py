@@ -117,6 +117,11 @@ class Parameterization(Placed):
         for key, value in (("measurement_frame", measurement_frame), ("tool_point", tool_point)):
             if value not in ("known", "unknown"):
                 raise ConfigError(f"{key} {value!r}: expected 'known' or 'unknown'")
+        if robot.dh is None:  # the typed D-H models need the robot's six-row D-H table
+            raise ConfigError(
+                f"{robot.spec.source}: robot {robot.name!r} has no six-row revolute D-H table; "
+                "its models are study.models.model_family(robot)'s"
+            )
         self.robot, self.kind = robot, kind
         self.measurement_frame, self.tool_point = measurement_frame, tool_point
         self.base_in_measurement = (

@@ -100,7 +100,7 @@ CANDIDATES: dict[str, Callable[[Robot, Any], KinematicModel]] = {
 }
 
 
-def frame_notes(parameterization: Any) -> list[str]:
+def frame_notes(parameterization: KinematicModel) -> list[str]:
     """What a compensation with this calibration can and cannot promise, one line each.
 
     An unknown measurement frame is fitted together with the arm, and the data cannot
@@ -115,8 +115,8 @@ def frame_notes(parameterization: Any) -> list[str]:
     """
     notes = []
     if parameterization.measurement_frame == "unknown":
-        robot: Any = getattr(parameterization, "robot", None)
-        if getattr(robot, "is_serial", False):
+        robot: Robot = parameterization.robot
+        if robot.dh is None:  # no six-row D-H table: the chain's own joints name the note
             then = f", then {robot.joint_names[1]}" if len(robot.joint_names) > 1 else ""
             notes.append(
                 "the calibration's measurement frame was unknown: the data cannot tell the "
@@ -187,7 +187,7 @@ def model_from_description(
 
         scale = described.get("map_scale")
         base: Any = SerialParameterization(robot, *frames, base_in_measurement, scale)
-    elif getattr(robot, "is_serial", False):  # the D-H offsets of a serial arm's derived table
+    elif robot.dh is None:  # the D-H offsets of a chain's derived table (any length)
         from ._serial_dh import SerialDHParameterization
 
         base = SerialDHParameterization(robot, *frames, base_in_measurement)

@@ -20,7 +20,6 @@ from study.calibration import (
     model_for,
     model_inputs,
 )
-from study.kinematics import SerialRobot
 from study.measurements import Measurements
 from study.models import CompliantModel, HarmonicModel, Parameterization, serial_model
 
@@ -29,7 +28,7 @@ NOISE_M = 2e-5
 
 def _truth(robot, kind, rows, seed=0):
     rng = np.random.default_rng(100 + seed)
-    if isinstance(robot, SerialRobot):
+    if robot.dh is None:  # no six-row D-H table: the chain family's complete model
         base = serial_model(robot, rows, "complete", "known", "known")
     else:
         base = Parameterization(robot, "complete")
@@ -41,7 +40,7 @@ def _truth(robot, kind, rows, seed=0):
         return model, np.r_[xb, amplitudes.ravel()]
     if kind == "compliant":
         model = CompliantModel(base, robot.spec.payload_com_in_tool_m)
-        scale = 5e-5 if isinstance(robot, SerialRobot) else 2e-5  # the Z1's torques are a few Nm
+        scale = 5e-5 if robot.name == "z1" else 2e-5  # the Z1's torques are a few Nm
         return model, np.r_[xb, scale * np.array([0, 1, 1, 1, 1, 0.0])]
     return base, xb
 

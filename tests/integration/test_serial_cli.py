@@ -53,12 +53,17 @@ def tiago_csv(tmp_path_factory):
 
 @pytest.mark.parametrize("model", [[], ["--model", "dh"]])
 def test_calibrate_dh_on_z1_recovers_a_simulated_offset_vector(tmp_path, model):
-    """The paper's D-H offsets (the default model) on the Z1's derived table, at the noise floor."""
+    """The paper's D-H offsets (the default model) on the Z1's derived table, at the noise floor.
+
+    The Z1 has a six-row revolute D-H form: the model ``--model dh`` fits is its family's
+    (:func:`study.calibration.model_for`), the typed D-H offsets on the derived table.
+    """
+    from study.calibration import model_for
     from study.export import load_calibration
 
     robot, rng, n = load_robot("z1"), np.random.default_rng(11), 150
     q = robot.sample_configurations(n, rng)
-    truth = serial_model(robot, Measurements.from_arrays(q, q[:, :3]), "dh", "known", "known")
+    truth, _ = model_for(robot, Measurements.from_arrays(q, q[:, :3]), "dh", "known", "known")
     x_true = rng.normal(0, 1e-3, truth.n)  # 1 mm and 1 mrad on every offset
     points = truth.positions(q, x_true) + rng.normal(0, NOISE_M, (n, 3))
     csv = _write_csv(tmp_path / "z1.csv", q, points)

@@ -1,0 +1,130 @@
+"""The one registry of calibration models: what ``--model`` names, by what the robot has.
+
+Every arm is a :class:`~study.kinematics.Robot`; which models it gets follows from its
+typed attributes, never from the file it came from. :func:`model_family` gives the
+:class:`ModelFamily` of a robot:
+
+- :data:`DH_FAMILY` where the robot has a six-row revolute D-H table (``robot.dh``): the
+  typed D-H parameterizations (``dh``, ``complete``, :data:`~study.models.CANDIDATES`)
+  and their compiled kernel; ``auto`` by 5-fold CV and the one-SE rule;
+- :data:`CHAIN_FAMILY` for any other chain (any length, prismatic joints, no D-H form):
+  registration, joint offsets, the structural complete model, complete under priors,
+  compliance where the links have inertias (:func:`~study.models.serial_candidates`), and
+  the derived table's ``dh``; ``auto`` by AICc.
+
+The default rule of ``auto`` is the family's datum (:attr:`ModelFamily.rule`), not a
+probe of the robot.
+
+Example:
+    >>> from study import load_robot
+    >>> model_family(load_robot("ur5")).name, model_family(load_robot("tiago")).rule
+    ('dh', 'aicc')
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from study.errors import IdentificationError
+from study.kinematics import Robot
+
+from ._protocol import KinematicModel
+from ._registry import CANDIDATES, build_model
+from ._serial_registry import SERIAL_MODELS, serial_candidates, serial_model
+
+#: A factory of ``auto``: ``factory(robot, measurements) -> model``.
+Factory = Callable[[Robot, Any], Any]
+
+
+@dataclass(frozen=True)
+class ModelFamily:
+    """The models one kind of chain offers (module docstring).
+
+    Attributes:
+        name: ``"dh"`` or ``"chain"``.
+        choices: the names ``--model`` accepts (``auto`` included).
+        rule: the default rule of ``auto`` (:data:`study.calibration.RULES`).
+        aliases: other names of a choice (``frame+tool`` is a chain's ``registration``).
+        staged_compliance: whether the staged rule adds ``NAME+compliance`` candidates
+            itself (the chain family's candidates already hold them).
+    """
+
+    name: str
+    choices: tuple[str, ...]
+    rule: str
+    build: Callable[[Robot, Any, str, str, str], KinematicModel]
+    candidates: Callable[[Robot, str, str], dict[str, Factory]]
+    aliases: dict[str, str] = field(default_factory=dict)
+    staged_compliance: bool = False
+
+
+def _dh_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> KinematicModel:
+    if name in ("dh", "complete"):
+        return build_model(robot, rows, name, frame, tool)
+    if name in CANDIDATES:
+        return CANDIDATES[name](robot, rows)
+    raise IdentificationError(f"model {name!r}: expected one of {', '.join(DH_FAMILY.choices)}")
+
+
+def _known_frame(kind: str, frame: str, tool: str) -> Factory:
+    """The factory of a ``dh`` or ``complete`` model with the frame and tool as given."""
+
+    def factory(robot: Robot, measurements: Any) -> Any:
+        return build_model(robot, measurements, kind, frame, tool)
+
+    return factory
+
+
+def _dh_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]:
+    if frame == "unknown":
+        return dict(CANDIDATES)
+    return {kind: _known_frame(kind, frame, tool) for kind in ("dh", "complete")}
+
+
+def _chain_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> KinematicModel:
+    name = CHAIN_FAMILY.aliases.get(name, name)
+    if name in SERIAL_MODELS:  # built from the training rows only (the frame's start)
+        return serial_model(robot, rows, name, frame, tool)
+    raise IdentificationError(
+        f"model {name!r}: expected one of {', '.join(CHAIN_FAMILY.choices)} for the serial arm "
+        f"{robot.name}"
+    )
+
+
+def _with_frames(factory: Any, frame: str, tool: str) -> Factory:
+    def build(robot: Robot, measurements: Any) -> Any:
+        return factory(robot, measurements, measurement_frame=frame, tool_point=tool)
+
+    return build
+
+
+def _chain_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]:
+    return {
+        label: _with_frames(factory, frame, tool)
+        for label, factory in serial_candidates(robot).items()
+    }
+
+
+DH_FAMILY = ModelFamily(
+    "dh",
+    ("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
+    "one_se",
+    _dh_build,
+    _dh_candidates,
+    staged_compliance=True,
+)
+CHAIN_FAMILY = ModelFamily(
+    "chain",
+    (*SERIAL_MODELS, "auto"),
+    "aicc",
+    _chain_build,
+    _chain_candidates,
+    {"frame+tool": "registration", "theta+frame+tool": "offsets"},
+)
+
+
+def model_family(robot: Robot) -> ModelFamily:
+    """The family of ``robot``'s models: by its typed D-H table (module docstring)."""
+    return CHAIN_FAMILY if robot.dh is None else DH_FAMILY
