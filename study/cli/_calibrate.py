@@ -347,7 +347,7 @@ def _compliant_wrapper(args: argparse.Namespace, robot):
 
     com = payload_com_m(args, robot)
     GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
-    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
+    return lambda model: model if isinstance(model, CompliantModel) else CompliantModel(model, com)
 
 
 def _wrapped(factory, wrap):

@@ -109,12 +109,14 @@ class Robot:
                 f"{where} [chain]: joints {', '.join(joints)} are not a serial chain in "
                 f"this order from the base (the reduced model has {', '.join(model.names[1:])})"
             )
+        source = spec.source if isinstance(spec, TableSpec) else spec.urdf_path
         for key in ("base_frame", "tool_frame"):
             name = getattr(spec, key)
             if not model.existFrame(name):
                 frames = ", ".join(f.name for f in model.frames)
                 raise RobotError(
-                    f"{where}: key {key!r}: frame {name!r} not found; frames are {frames}"
+                    f"{where}: key {key!r}: frame {name!r} is not in {source.name}; "
+                    f"frames are {frames}"
                 )
         if model.frames[frame_id(model, spec.base_frame)].parentJoint != 0:
             raise RobotError(f"{where}: base frame {spec.base_frame!r} moves with a chain joint")

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from study.kinematics import N_JOINTS, DHOffsets, GravityModel, model_source
+from study.kinematics import N_JOINTS, DHOffsets, GravityModel, Robot, model_source
 
 from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
@@ -72,9 +72,9 @@ def split_payload(q: np.ndarray, n_joints: int = N_JOINTS) -> tuple[np.ndarray, 
     return q, np.zeros(q.shape[0])
 
 
-def joint_kinds(robot: Any) -> tuple[str, ...]:
+def joint_kinds(robot: Robot) -> tuple[str, ...]:
     """Each joint's kind, ``revolute`` or ``prismatic`` (a UR's six are revolute)."""
-    return tuple(getattr(robot, "joint_kinds", ("revolute",) * N_JOINTS))
+    return tuple(robot.joint_kinds)
 
 
 class CompliantModel(Wrapper):

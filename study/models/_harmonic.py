@@ -57,8 +57,7 @@ class HarmonicModel(Wrapper):
     def __init__(self, base: KinematicModel, order: int, n_joints: int | None = None):
         self.base = base
         self.order = int(order)
-        joints = getattr(base.robot, "joint_names", None)
-        self.n_joints = int(n_joints if n_joints is not None else len(joints or ()) or 6)
+        self.n_joints = int(n_joints if n_joints is not None else base.robot.n_joints)
         self.n_base = base.n
         self.names = tuple(base.names) + tuple(
             f"harmonic_j{i + 1}_{kind}{k}_rad"

@@ -476,6 +476,15 @@ CASES = {
         ("bad.toml: key 'tool_frame': frame 'tool9' is not in", "frames are", "tool0"),
         out=None,
     ),
+    "robot-dh-not-derived": Case(
+        CHECK,
+        lambda i: {"robot/bad.toml": i.robot_toml.replace("0.10915, 0.09465", "0.2, 0.09465")},
+        (
+            "bad.toml: the [dh] table does not reproduce ur5_robot.urdf: d_m[3] is 0.2, "
+            "derived from the URDF 0.10915 (tolerance 1e-07)",
+        ),
+        out=None,
+    ),
     # serial arms (robots/tiago.toml, a [chain] table)
     "chain-unknown-joint": Case(
         CALIBRATE_SERIAL,
