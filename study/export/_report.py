@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.kinematics import NO_COLLISION_MODEL, TableRobot
+from study.kinematics import NO_COLLISION_MODEL
 from study.models import MIN_TORQUE_SPAN_NM, frame_notes, linearisation_check
 
 from ._atomic import clean, write_json
@@ -158,7 +158,7 @@ def calibration_report(robot, measurements, result) -> dict:
             "outlier_rows": result.outlier_rows,
             "first_order_check": check,
             "measurement_frame": result.model.measurement_frame_pose(result.x),
-            "collision_model": not isinstance(robot, TableRobot),
+            "collision_model": robot.collision_model,
             "notes": verdict(result)
             + _compliance_notes(_compliance(result))
             + _collision_notes(robot),
@@ -169,7 +169,7 @@ def calibration_report(robot, measurements, result) -> dict:
 
 def _collision_notes(robot) -> list[str]:
     """What the report says of a robot without a collision model (one from a D-H table)."""
-    if not isinstance(robot, TableRobot):
+    if robot.collision_model:
         return []
     return [
         f"{NO_COLLISION_MODEL} (built from its D-H table): the poses simulated or planned "

@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from study.kinematics import TableRobot, parse_urdf, resolve_mesh, table_urdf
+from study.kinematics import TableSpec, parse_urdf, resolve_mesh, table_urdf
 
 
 def _format(values) -> str:
@@ -25,7 +25,7 @@ def _origin(element, placement: np.ndarray) -> None:
 
 def _nominal_urdf(robot):
     """The robot's URDF (root element); a robot from a D-H table gets one of its model."""
-    if isinstance(robot, TableRobot):
+    if isinstance(robot.spec, TableSpec):
         return table_urdf(robot, robot.model)
     return parse_urdf(robot.spec.urdf_path)
 

@@ -273,8 +273,13 @@ class Robot:
 
     @property
     def is_serial(self) -> bool:
-        """Transitional, for the modules still moving to typed features: ``dh is None``."""
-        return self.dh is None
+        """Transitional: True unless the description typed a ``[dh]`` table (a UR file).
+
+        Only for the modules that still branch on it (feasibility, simulated truth,
+        planning, compensation, the CLI parser) until they read the typed attributes
+        above; the kinematics, the models and the calibration never ask.
+        """
+        return not (isinstance(self.spec, RobotSpec) and self.spec.dh_check is not None)
 
 
 #: The former name of :class:`Robot` (every arm is now one chain type).
