@@ -29,7 +29,6 @@ prismatic joints about any axis, any number of them.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -182,15 +181,6 @@ def read_serial_spec(
         float(margin),
         payload_com,
     )
-
-
-def has_chain_table(path: Path) -> bool:
-    """Whether the robot description at ``path`` names its chain's joints (``[chain]``)."""
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
-    return "chain" in raw
 
 
 def urdf_model(spec: RobotSpec) -> pin.Model:

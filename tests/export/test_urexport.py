@@ -29,6 +29,9 @@ from study.simulation import FACTORY_FILES, factory_truth
 POSITION_TOL_M = 1e-9
 DEFAULT_VALUE_TOL = 1e-12  # m or rad: the nominal export against ur_description's numbers
 ROTATION_TOL = 1e-12
+#: The UR5's D-H table is derived from its URDF, which types pi/2 as 1.570796325: its
+#: theta_2 and theta_4 are 4.9e-12 rad from the published defaults' zeros.
+URDF_ROUNDING_RAD = 1e-11
 # example-robot-data's UR5 URDF writes pi/2 as 1.57079632679: its tool0 is 1e-11 off ur_description's.
 URDF_PI_TOL = 1e-10
 SIGMA_LENGTH_M = 1e-3
@@ -93,7 +96,7 @@ def test_defaults_of_another_robot_come_from_its_dh():
         from pinocchio import rpy
 
         np.testing.assert_allclose(
-            rpy.rpyToMatrix(*a[3:]), rpy.rpyToMatrix(*b[3:]), atol=ROTATION_TOL
+            rpy.rpyToMatrix(*a[3:]), rpy.rpyToMatrix(*b[3:]), atol=URDF_ROUNDING_RAD
         )
 
 
