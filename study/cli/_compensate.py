@@ -61,8 +61,8 @@ def _target_pose(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The target's pose in the base frame, (4, 4), m, and its roll, pitch, yaw, (3,), rad.
 
-    ``position_only`` (an arm without a typed D-H table, whose tool's z axis need not be
-    its approach) and no ``--rpy``: the position only (rpy None, the rotation unused).
+    ``position_only`` (an arm whose cell does not say ``approach = "down"``: its tool's z
+    axis need not be its approach) and no ``--rpy``: the position only (rpy None, the rotation unused).
 
     Raises:
         CompensationError: a target in m far beyond the arm's reach (millimetres?).
@@ -114,7 +114,9 @@ def run(args: argparse.Namespace) -> int:
     if args.strategy == "first-order":
         require_dh_table(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
-    pose, rpy = _target_pose(args, robot.reach_m, position_only=robot.dh is None)
+    cell = robot.workcell  # the paper's cell (approach = "down"): the tool pointing down
+    down = cell is not None and cell.approach == "down"
+    pose, rpy = _target_pose(args, robot.reach_m, position_only=not down)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
     q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)

@@ -88,7 +88,7 @@ def compliant_wrapper(args, robot):
 
     com = payload_com_m(args, robot)
     GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
-    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
+    return lambda model: model if isinstance(model, CompliantModel) else CompliantModel(model, com)
 
 
 def _model_variance(result, train) -> np.ndarray:

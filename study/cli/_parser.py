@@ -138,7 +138,7 @@ def payload_com_m(args: argparse.Namespace, robot=None) -> np.ndarray | None:
 
 
 def require_dh_table(robot, what: str, instead: str) -> None:
-    """Refuse ``what`` for a robot without a typed D-H table (``robot.dh`` is None).
+    """Refuse ``what`` for a robot without a six-row D-H table (``robot.dh`` is None).
 
     Raises:
         RobotError: the one line names the robot, its file, what needs a D-H table and

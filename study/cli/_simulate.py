@@ -211,6 +211,6 @@ def run(args: argparse.Namespace) -> int:
         + (f", payloads {args.payload_kg} kg" if payload is not None else "")
         + (f", outlier lines {[int(i) + 2 for i in outliers]}" if len(outliers) else "")
     )
-    if not robot.has_collision_model:
+    if not robot.collision_model:
         print(f"  note: {NO_COLLISION_MODEL} (built from its D-H table); joint limits only")
     return 0

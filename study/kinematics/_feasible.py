@@ -156,7 +156,7 @@ class FeasibilityChecker:
 
     Args:
         robot: a robot of :mod:`study.kinematics` (its ``workcell`` and
-            ``has_collision_model`` say which tests apply).
+            ``collision_model`` say which tests apply).
         workcell: the cell (default: the robot file's ``[workcell]``, None if it has none).
         obstacle: an optional :class:`Box` in the base frame.
         tracker_m: (3,) a tracker's position in the base frame, m (default: the workcell's;
@@ -199,7 +199,7 @@ class FeasibilityChecker:
         self.data = model.createData()
         self.geometry: pin.GeometryModel | None = None
         self.srdf, self.links, self.plane = None, [], None
-        if not robot.has_collision_model:
+        if not robot.collision_model:
             _refuse_without_meshes(robot, cell, obstacle, self.tracker_m)
             return
         geom, self.srdf = collision_pairs(robot)

@@ -9,12 +9,18 @@ An optional ``[workcell]`` table of a robot description (any of its forms: ``[dh
     housing_radius_m = 0.1        # the second link's mesh within this of its joint is exempt
     tracker_position_m = [2.0, 0.0, 0.5]   # a tracker in the base frame: line of sight tested
     incidence_deg = 30.0          # the marker's acceptance half-angle towards the tracker
+    targets_mm = { A = [515.5, 0.0, 132.5], B = [432.3, 256.7, 132.5] }   # plan's default targets
+    approach = "down"             # a target puts the tool there pointing down (else "any")
 
 Every key is optional, but ``clearance_m`` and ``housing_radius_m`` need
 ``plane_height_m`` (they describe the plane test) and ``incidence_deg`` needs
 ``tracker_position_m``. Without ``[workcell]`` (or without these keys) the feasibility
 check (:class:`~study.kinematics.FeasibilityChecker`) makes no plane and no line-of-sight
-test: it cannot know where a table or a tracker is. The housing radius exempts the part
+test: it cannot know where a table or a tracker is. ``targets_mm`` names the points whose
+accuracy matters in this cell (the default targets of ``study plan``; without them, the
+middle of the joint limits), and ``approach = "down"`` says that a target puts the tool
+there with its z axis pointing down (the paper's cell); ``"any"`` (the default): the
+tool's origin on the target in any orientation. The housing radius exempts the part
 of the second moving link that turns in place at the shoulder's height (a UR's shoulder
 housing: its bottom is 3 cm above the plane whatever q).
 
@@ -50,7 +56,11 @@ _KEYS = {
     "housing_radius_m",
     "tracker_position_m",
     "incidence_deg",
+    "targets_mm",
+    "approach",
 }
+#: How a target is reached: the tool's z axis pointing down, or any orientation.
+APPROACHES = ("any", "down")
 _NEEDS = {
     "clearance_m": "plane_height_m",
     "housing_radius_m": "plane_height_m",
@@ -69,6 +79,8 @@ class Workcell:
         housing_radius_m: the second link's vertices within this of its joint are exempt, m.
         tracker_position_m: (3,) the tracker in the base frame, m (None: no tracker).
         incidence_deg: the marker's acceptance half-angle, degrees.
+        targets_m: name -> (3,) the cell's targets in the base frame, m (None: none declared).
+        approach: ``"down"`` (a target puts the tool's z axis pointing down) or ``"any"``.
     """
 
     plane_height_m: float | None = None
@@ -76,6 +88,8 @@ class Workcell:
     housing_radius_m: float = 0.0
     tracker_position_m: tuple[float, float, float] | None = None
     incidence_deg: float = INCIDENCE_DEG
+    targets_m: dict[str, tuple[float, float, float]] | None = None
+    approach: str = "any"
 
 
 def read_workcell(raw: dict, path: Path) -> Workcell | None:
@@ -112,10 +126,31 @@ def read_workcell(raw: dict, path: Path) -> Workcell | None:
                 f"found {tracker!r}"
             )
         tracker = tuple(float(v) for v in tracker)
+    if "approach" in table:
+        check_value("approach", table["approach"], Field(str, choices=APPROACHES), where)
     return Workcell(
         None if "plane_height_m" not in table else float(table["plane_height_m"]),
         float(table.get("clearance_m", PLANE_MARGIN_M)),
         float(table.get("housing_radius_m", 0.0)),
         tracker,
         float(table.get("incidence_deg", INCIDENCE_DEG)),
+        _targets(table.get("targets_mm"), where),
+        str(table.get("approach", "any")),
     )
+
+
+def _targets(value: object, where: str) -> dict[str, tuple[float, float, float]] | None:
+    """``targets_mm = { NAME = [x, y, z], ... }`` in m, or None when absent."""
+    if value is None:
+        return None
+    if not isinstance(value, dict) or not value:
+        raise ConfigError(f"{where}: key 'targets_mm' must be a table of NAME = [x, y, z] (mm)")
+    out = {}
+    for name, point in value.items():
+        if not isinstance(point, list) or len(point) != 3 or not all(is_number(v) for v in point):
+            raise ConfigError(
+                f"{where}: key 'targets_mm': target {name!r}: expected 3 numbers x, y, z (mm), "
+                f"found {point!r}"
+            )
+        out[name] = (float(point[0]) * 1e-3, float(point[1]) * 1e-3, float(point[2]) * 1e-3)
+    return out

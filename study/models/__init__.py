@@ -16,6 +16,7 @@ from ._errormodel import (
     linearisation_check,
     measured_points_by_pinocchio,
 )
+from ._families import CHAIN_FAMILY, DH_FAMILY, ModelFamily, model_family
 from ._harmonic import HARMONIC_PRIOR, HarmonicModel
 from ._orientation import WithOrientation
 from ._parameterization import (
@@ -46,6 +47,10 @@ __all__ = [
     "DRIFT_VARIABLES",
     "DriftModel",
     "drift_column",
+    "CHAIN_FAMILY",
+    "DH_FAMILY",
+    "ModelFamily",
+    "model_family",
     "HARMONIC_PRIOR",
     "HarmonicModel",
     "AtPoses",

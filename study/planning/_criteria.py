@@ -121,23 +121,23 @@ def reach_point(robot, position_m, label: str = "target") -> np.ndarray:
 
 
 def plan_targets(robot, targets_m: dict | None = None) -> tuple[dict, np.ndarray]:
-    """The targets (name -> (3,) m) and their poses (T, n): given, else the robot's default.
+    """The targets (name -> (3,) m) and their poses (T, n): given, else the cell's default.
 
-    A robot with a typed D-H table (``robot.dh``, a UR's frames) has the paper's A and B
-    for default, and a target puts the tool there pointing down. Any other arm (whose
-    workspace need not hold A and B, and whose tool frame's z axis need not be its
-    approach) has one default target, ``mid``: the tool where the middle of the joint
-    limits puts it; a given target puts its tool there in any orientation
-    (:func:`reach_point`).
+    The default targets are the ones the robot file's ``[workcell]`` declares
+    (``targets_mm``: the URs' files, the paper's A and B); without them one target,
+    ``mid``: the tool where the middle of the joint limits puts it. A cell with
+    ``approach = "down"`` puts the tool on a target pointing down; otherwise a target
+    puts the tool's origin there in any orientation (:func:`reach_point`).
     """
-    if robot.dh is None:
-        if targets_m is None:
-            q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
-            return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
-        q = [reach_point(robot, p, f"target {name}") for name, p in targets_m.items()]
-        return dict(targets_m), np.array(q)
-    targets_m = dict(PAPER_TARGETS_M if targets_m is None else targets_m)
-    return targets_m, default_targets_q(robot, targets_m)
+    cell = robot.workcell
+    if targets_m is None and (cell is None or cell.targets_m is None):
+        q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
+        return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
+    targets_m = dict(cell.targets_m if targets_m is None else targets_m)  # type: ignore[union-attr]
+    if cell is not None and cell.approach == "down":
+        return targets_m, default_targets_q(robot, targets_m)
+    q = [reach_point(robot, p, f"target {name}") for name, p in targets_m.items()]
+    return targets_m, np.array(q)
 
 
 class DesignSpace:

@@ -197,17 +197,17 @@ def plan(
 def planning_model(robot, model="complete"):
     """The model planned for: ``model`` itself, or the one its name gives for this robot.
 
-    A robot with a typed D-H table (``robot.dh``): :class:`study.models.Parameterization`
+    A robot with a six-row D-H table (``robot.dh``): :class:`study.models.Parameterization`
     of kind ``"complete"`` or ``"dh"``. Any other arm: ``"complete"`` only, its
     :class:`study.models.SerialParameterization` (a 6-D error on every joint placement;
     the design space keeps what the candidates identify).
 
     Raises:
-        ConfigError: ``"dh"`` (or another name) for an arm without a typed D-H table.
+        ConfigError: ``"dh"`` (or another name) for an arm without a six-row D-H table.
     """
     if not isinstance(model, str):
         return model
-    if robot.dh is not None:  # a typed D-H table: the D-H models
+    if robot.dh is not None:  # a six-row D-H table: the D-H models
         return Parameterization(robot, model)
     if model != "complete":
         raise ConfigError(

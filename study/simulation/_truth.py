@@ -6,7 +6,7 @@ calibrations, see :mod:`study.simulation._factory`), a real factory calibration
 (``ur_description`` kinematics YAML, or a UR controller's ``calibration.conf`` D-H deltas)
 read into a Pinocchio model, or seeded errors on every joint placement. Which kinds a
 robot takes is decided by what it has (:func:`truth_kinds`): the first three perturb a
-typed 6R D-H table (``robot.dh``), the last one any chain.
+six-row D-H table (``robot.dh``), the last one any chain.
 
 Truth specs (``--truth``):
     ``factory-like`` / ``factory-like:seed=7,scale=1``: a drawn factory-like UR5 (from the
@@ -243,14 +243,14 @@ TRUTH_KINDS = {
     "factory": "factory:NAME (a real UR5 calibration: needs a UR's 6R D-H table)",
     "placement-errors": "placement-errors[:seed=..,length_mm=..,angle_mrad=..] (every arm)",
 }
-#: The kinds that perturb a typed 6R D-H table (``robot.dh``).
+#: The kinds that perturb a six-row D-H table (``robot.dh``).
 DH_KINDS = ("factory-like", "offsets", "factory")
 
 
 def truth_kinds(robot) -> tuple[str, ...]:
     """The truth kinds ``robot`` can be simulated with: what it has decides, not its type.
 
-    Every arm takes ``placement-errors``; one with a typed 6R D-H table (``robot.dh`` not
+    Every arm takes ``placement-errors``; one with a six-row D-H table (``robot.dh`` not
     None) also takes ``factory-like``, ``offsets`` and ``factory``.
     """
     return (*(DH_KINDS if robot.dh is not None else ()), "placement-errors")
@@ -259,7 +259,7 @@ def truth_kinds(robot) -> tuple[str, ...]:
 def default_truth(robot) -> str:
     """The truth when none is given: one robot whatever the run's seed.
 
-    ``factory-like:seed=1`` where the robot has a typed D-H table, else
+    ``factory-like:seed=1`` where the robot has a six-row D-H table, else
     ``placement-errors:seed=1``.
     """
     return "factory-like:seed=1" if robot.dh is not None else "placement-errors:seed=1"

@@ -137,7 +137,7 @@ def test_serial_simulate_bad_plan(tmp_path, robot, plan, names):
     ],
 )
 def test_serial_simulate_bad_truth(tmp_path, truth, names):
-    args = ["simulate", "--robot", "z1", "--truth", truth, "--out", "m.csv"]
+    args = ["simulate", "--robot", "tiago", "--truth", truth, "--out", "m.csv"]
     _bad(run_cli(args, tmp_path), *names)
     assert list(tmp_path.iterdir()) == []
 
@@ -146,7 +146,7 @@ def test_serial_simulate_bad_truth(tmp_path, truth, names):
     ("args", "names"),
     [
         (["--robot", "z1", "--targets-mm", "A=4000,0,200"], ("target A", "unreachable by the z1")),
-        (["--robot", "z1", "--poses", "5"], ("--poses 5", "23 identifiable parameters")),
+        (["--robot", "z1", "--poses", "5"], ("--poses 5", "25 identifiable parameters")),
     ],
 )
 def test_serial_plan_bad_input(tmp_path, args, names):

@@ -70,7 +70,7 @@ def test_drawn_errors_have_the_named_sigmas():
 )
 def test_bad_specs(spec, match):
     with pytest.raises(ConfigError, match=match):
-        make_truth(load_robot("z1"), spec, np.random.default_rng(0))
+        make_truth(load_robot("tiago"), spec, np.random.default_rng(0))
 
 
 def test_the_truths_an_arm_takes_follow_what_it_has():
@@ -81,7 +81,9 @@ def test_the_truths_an_arm_takes_follow_what_it_has():
     ur5 = load_robot("ur5")
     assert truth_kinds(ur5) == ("factory-like", "offsets", "factory", "placement-errors")
     assert default_truth(ur5) == "factory-like:seed=1"
-    for name in ("z1", "tiago", "wam"):
+    # the Z1's URDF has a six-row D-H form (derived): the D-H truths are open to it too
+    assert truth_kinds(load_robot("z1")) == truth_kinds(ur5)
+    for name in ("tiago", "wam"):
         arm = load_robot(name)
         assert truth_kinds(arm) == ("placement-errors",), name
         assert default_truth(arm) == "placement-errors:seed=1", name
