@@ -248,7 +248,7 @@ def run(args: argparse.Namespace) -> int:
     from study.export import output_folder, write_calibration
     from study.kinematics import load_robot
     from study.measurements import read_measurements
-    from study.viz import calibration_figures
+    from study.viz import FigureProcess
 
     from ._newmeasure import leftover_fit
 
@@ -263,12 +263,14 @@ def run(args: argparse.Namespace) -> int:
         args.measurements, mapping=args.mapping, robot=robot, frame=frame
     )
     settings = settings_from_args(args)
-    with output_folder(args.out, args.force) as folder:
+    # the figures' process imports matplotlib while this one fits (study.viz.FigureProcess)
+    with output_folder(args.out, args.force) as folder, FigureProcess() as drawer:
         result, extra, factory = _fit(args, robot, measurements, settings)
         leftover = leftover_fit(args, robot, measurements, result, factory)
         extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
-        report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
+        figures = drawer.calibration_figures
+        report = write_calibration(folder, robot, measurements, result, extra, figures)
         leftover.write(folder)
     _print_summary(args, robot, measurements, report)
     if (result.lm or {}).get("status") == 0:

@@ -2,6 +2,7 @@
 
 from typing import TYPE_CHECKING
 
+from ._background import FigureProcess
 from ._calibration_plots import error_map_plot, errors_plot, parameters_plot
 from ._figure import new_figure
 from ._plan_plot import plan_plot
@@ -81,6 +82,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "FigureProcess",
     "plan_plot",
     "AXIS_COLORS",
     "CAMERA_AZIMUTH_DEG",

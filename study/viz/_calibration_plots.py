@@ -15,7 +15,7 @@ import numpy as np
 
 from study.export import save_figure
 
-from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure
+from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure, set_title
 
 #: How each parameter unit is shown: (factor from SI, axis unit).
 SHOWN_UNITS = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/Nm": (1e6, "µrad/Nm")}
@@ -105,11 +105,8 @@ def error_map_plot(
             )
             ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8, frameon=False)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set(
-            xlabel="x, m",
-            ylabel=f"{name}, m",
-            title=f"{'top' if j == 1 else 'side'} view (x-{name})",
-        )
+        ax.set(xlabel="x, m", ylabel=f"{name}, m")
+        set_title(ax, f"{'top' if j == 1 else 'side'} view (x-{name})")
         ax.grid(True, alpha=0.3)
     bar_axes = figure.add_axes((1 - 1.05 / 10.0, 0.55 / 4.4, 0.15 / 10.0, 1 - 1.0 / 4.4))
     figure.colorbar(art, cax=bar_axes, label="|measured − predicted| after, mm")
@@ -152,31 +149,56 @@ def parameters_plot(parameters: list[dict], title: str, path: Path) -> None:
     save_figure(figure, path)
 
 
+def convergence_data(result) -> dict:
+    """What :func:`convergence_plot` draws of a calibration result, as plain values.
+
+    Keys: ``ga`` (None, or ``gen``, ``min`` and ``median`` lists of the GA's logbook),
+    ``own_axis`` (the GA's fitness is not an RMS in mm: eq. 6 on an axis of its own),
+    ``trace`` (the least-squares stages, each ``stage`` and ``rms_mm``) and ``start``
+    (where least squares started, or None).
+    """
+    ga = None
+    if result.ga is not None:
+        log = result.ga.logbook
+        ga = {k: list(log.select(k)) for k in ("gen", "min", "median")}
+    lm = result.lm or {}
+    return {
+        "ga": ga,
+        "own_axis": result.settings.fitness != "absolute",
+        "trace": [{"stage": t["stage"], "rms_mm": list(t["rms_mm"])} for t in lm.get("trace", [])],
+        "start": lm.get("start"),
+    }
+
+
 def convergence_plot(result, path: Path) -> None:
     """Every stage on one step axis: the GA's generations, then each least-squares fit.
 
     The GA's absolute fitness and least squares' trace are the same quantity, the RMS of
     |measured − predicted| over the rows fitted (mm); the GA's eq. 6 fitness is not, and
     gets an axis of its own on the right.
+
+    Args:
+        result: a :class:`study.calibration.CalibrationResult`, or its
+            :func:`convergence_data`.
+        path: the PNG to write.
     """
+    data = result if isinstance(result, dict) else convergence_data(result)
     figure, axes = new_figure(9.0, 3.8, margins_in=(0.75, 0.55, 3.3, 0.4))
     ax, step = axes[0][0], 0
-    if result.ga is not None:
-        log = result.ga.logbook
-        generations = np.asarray(log.select("gen"), float)
-        ga_ax = ax if result.settings.fitness == "absolute" else ax.twinx()
-        ga_ax.plot(generations, log.select("min"), color="black", label="GA best")
-        ga_ax.plot(generations, log.select("median"), color="grey", alpha=0.7, label="GA median")
+    if data["ga"] is not None:
+        generations = np.asarray(data["ga"]["gen"], float)
+        ga_ax = ax.twinx() if data["own_axis"] else ax
+        ga_ax.plot(generations, data["ga"]["min"], color="black", label="GA best")
+        ga_ax.plot(generations, data["ga"]["median"], color="grey", alpha=0.7, label="GA median")
         if ga_ax is not ax:
             ga_ax.set(yscale="log", ylabel="GA fitness (eq. 6)")
             ga_ax.legend(loc="lower left", bbox_to_anchor=(1.12, 0.0), fontsize=8, frameon=False)
         step = int(generations.max(initial=0)) + 1
-    trace = (result.lm or {}).get("trace", [])
-    for n, stage in enumerate(trace):
+    for n, stage in enumerate(data["trace"]):
         rms = stage["rms_mm"]
         xs = step + np.arange(len(rms))
         label = stage["stage"] + (
-            f" from {result.lm['start']}" if n == 0 and "start" in result.lm else ""
+            f" from {data['start']}" if n == 0 and data["start"] is not None else ""
         )
         label = textwrap.fill(f"{label} ({len(rms) - 1} steps)", LEGEND_CHARS)  # in the margin
         ax.plot(xs, rms, "o-", ms=3, color=f"C{n % 10}", label=label)
@@ -185,7 +207,7 @@ def convergence_plot(result, path: Path) -> None:
     log_axis(ax)
     ax.set(xlabel="step: GA generation, then least-squares iteration",
            ylabel="RMS |measured − predicted|, mm")  # fmt: skip
-    ax.grid(True, which="both", alpha=0.3)
+    ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    ax.set_title("convergence through every stage", loc="left", fontsize=10)
+    set_title(ax, "convergence through every stage", loc="left", fontsize=10)
     save_figure(figure, path)

@@ -13,6 +13,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 #: Colours of the nominal model (before) and the calibrated one (after), in every plot.
@@ -63,8 +64,6 @@ def new_figure(
 
 def _plain(value: float, _position: int = 0) -> str:
     """A log axis's tick as a plain number (0.05, not 5×10⁻²): at 1, 2 and 5 per decade."""
-    import math
-
     if value <= 0:
         return ""
     mantissa = value / 10 ** math.floor(math.log10(value))
@@ -74,16 +73,33 @@ def _plain(value: float, _position: int = 0) -> str:
 def log_axis(axis: Any, minor_labels: bool = False) -> None:
     """A logarithmic y axis labelled in plain numbers (no mathtext to parse and lay out).
 
+    Major ticks at 1, 2 and 5 per decade when it spans few decades (at each decade when
+    many), no minor ticks: each tick is a handful of artists, the most a small figure
+    draws.
+
     Args:
         axis: a matplotlib ``Axes``.
-        minor_labels: also label the minor ticks at 2 and 5 (for axes of few decades).
+        minor_labels: also tick and label 2 and 5 in each decade, however many decades.
 
     Example:
         >>> _plain(0.05), _plain(100.0), _plain(3.0)
         ('0.05', '100', '')
     """
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     axis.set_yscale("log")
+    low, high = axis.get_ylim()
+    decades = math.log10(max(high, 1e-300) / max(low, 1e-300))
+    subs = (1.0, 2.0, 5.0) if minor_labels or decades <= 4.0 else (1.0,)
+    axis.yaxis.set_major_locator(LogLocator(subs=subs))
     axis.yaxis.set_major_formatter(FuncFormatter(_plain))
-    axis.yaxis.set_minor_formatter(FuncFormatter(_plain) if minor_labels else NullFormatter())
+    axis.yaxis.set_minor_locator(NullLocator())
+
+
+def set_title(axis: Any, text: str, pad_pt: float = 6.0, **kwargs: Any) -> None:
+    """A title at a fixed height above the axes (not moved clear of the tick labels).
+
+    matplotlib's automatic title placement measures every tick label of the axes (and of
+    its twins) on each draw; a title above an axes whose top has no labels needs none.
+    """
+    axis.set_title(text, y=1.0, pad=pad_pt, **kwargs)

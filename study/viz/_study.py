@@ -12,7 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ._calibration_plots import convergence_plot, error_map_plot, errors_plot, parameters_plot
+from ._calibration_plots import (
+    convergence_data,
+    convergence_plot,
+    error_map_plot,
+    errors_plot,
+    parameters_plot,
+)
 from ._plots import offsets_plot, trials_plot, vision_plot, workspace_plot
 
 #: The calibrated model's 95% ellipsoids are some 0.02 mm across: drawn x1000 (2 cm).
@@ -69,6 +75,46 @@ def study_scene(path: Path, study: Study, artefacts: dict) -> None:
     )
 
 
+def calibration_figure_data(result: CalibrationResult, measurements) -> dict:
+    """What :func:`draw_calibration_figures` draws, as arrays, lists and numbers only.
+
+    Computed where the fit is; the drawing needs neither the model nor ``study``'s
+    classes, so it can happen in another process (:class:`FigureProcess`).
+    """
+    from study.calibration import model_inputs
+
+    model = result.model
+    poses = model_inputs(model, measurements)
+    measured = measurements.positions_m
+    holdout = np.zeros(len(measured), bool)
+    holdout[result.holdout_index] = True
+    fitted = f"{int(result.identified.sum())} of {model.n} fitted"
+    return {
+        "measured": measured,
+        "before": measured - model.positions(poses, np.zeros(model.n)),
+        "after": measured - model.positions(poses, result.x),
+        "holdout": holdout,
+        "noise_mm": result.noise_mm,
+        "parameters": result.parameters(),
+        "title": f"{model.describe().get('subset', model.kind)}: {fitted}",
+        "convergence": (
+            convergence_data(result)
+            if result.ga is not None or (result.lm or {}).get("trace")
+            else None
+        ),
+    }
+
+
+def draw_calibration_figures(folder: Path, data: dict) -> None:
+    """The figures of :func:`calibration_figures` from its :func:`calibration_figure_data`."""
+    errors_plot(data["before"], data["after"], data["holdout"], data["noise_mm"],
+                folder / "errors.png")  # fmt: skip
+    error_map_plot(data["measured"], data["after"], data["holdout"], folder / "error_map.png")
+    parameters_plot(data["parameters"], data["title"], folder / "parameters.png")
+    if data["convergence"] is not None:
+        convergence_plot(data["convergence"], folder / "convergence.png")
+
+
 def calibration_figures(folder: Path, result: CalibrationResult, measurements) -> None:
     """The figures of a calibration folder (names in :data:`study.export.CALIBRATION_FIGURES`).
 
@@ -76,21 +122,7 @@ def calibration_figures(folder: Path, result: CalibrationResult, measurements) -
     spread against the noise), ``error_map.png`` (where the measured points are, by
     error), ``parameters.png`` (the fit with σ) and ``convergence.png`` (every stage).
     """
-    from study.calibration import model_inputs
-
-    model = result.model
-    poses = model_inputs(model, measurements)
-    measured = measurements.positions_m
-    before = measured - model.positions(poses, np.zeros(model.n))
-    after = measured - model.positions(poses, result.x)
-    holdout = np.zeros(len(measured), bool)
-    holdout[result.holdout_index] = True
-    errors_plot(before, after, holdout, result.noise_mm, folder / "errors.png")
-    error_map_plot(measured, after, holdout, folder / "error_map.png")
-    title = f"{model.describe().get('subset', model.kind)}: {int(result.identified.sum())} of {model.n} fitted"
-    parameters_plot(result.parameters(), title, folder / "parameters.png")
-    if result.ga is not None or (result.lm or {}).get("trace"):
-        convergence_plot(result, folder / "convergence.png")
+    draw_calibration_figures(folder, calibration_figure_data(result, measurements))
 
 
 def study_figures(folder: Path, report: dict, artefacts: dict, study: Study) -> None:
