@@ -259,22 +259,41 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{name:<42} {value:<46} {target:<22} {'yes' if met else 'NO'}")
 
 
+def cpu_of_children() -> float:
+    """User plus system CPU seconds of every child process waited for so far (theirs included)."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def default_case(repeats: int, baseline: Path | None) -> None:
-    """The default ``study calibrate`` on 50 factory-like poses, beside ``baseline``'s."""
+    """The default ``study calibrate`` on 50 factory-like poses, beside ``baseline``'s.
+
+    Wall and CPU time (user + system, the figures' second process included) of each
+    process; the rows interleave, so that a change in the machine's load hits both.
+    """
     with tempfile.TemporaryDirectory(prefix="bench-default-") as tmp:
         m = Path(tmp) / "m.csv"
         run(study("simulate", "--truth", "factory-like:seed=1", "--poses", "50",
                   "--noise-mm", "0.02", "--seed", "1", "--out", str(m)), ROOT)  # fmt: skip
         checkouts = {"this checkout": ROOT, **({"baseline": baseline} if baseline else {})}
         times: dict[str, list[float]] = {name: [] for name in checkouts}
+        cpu: dict[str, list[float]] = {name: [] for name in checkouts}
         for _ in range(repeats):
             for name, where in checkouts.items():
                 out = Path(tmp) / f"cal-{name.replace(' ', '_')}"
                 command = study("calibrate", "--measurements", str(m), "--out", str(out), "--force")
+                before = cpu_of_children()
                 times[name].append(run(command, where)[0])
-        print(f"\n{'study calibrate (default), 50 poses':<40} {'wall time':<34} target")
+                cpu[name].append(cpu_of_children() - before)
+        print(f"\n{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end")
+        print(
+            f"{'study calibrate (default), 50 poses':<40} {'wall time':<34} {'CPU time':<34} target"
+        )
         for name, values in times.items():
             print(f"{name + ' (' + str(checkouts[name]) + ')':<40} {summary(values):<34} "
+                  f"{summary(cpu[name]):<34} "
                   f"<= {TARGET_DEFAULT_S} s: {'yes' if min(values) <= TARGET_DEFAULT_S else 'NO'}")  # fmt: skip
 
 

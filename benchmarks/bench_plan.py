@@ -118,7 +118,7 @@ def plot(rows, path) -> None:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    from study.export import save_figure
+    from study.viz import save_figure
 
     figure = Figure(figsize=(6.4, 4.2))
     axes = figure.add_subplot()

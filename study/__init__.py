@@ -22,6 +22,7 @@ Example:
 """
 
 import os
+from typing import TYPE_CHECKING
 
 # The matrices here are tall and thin (up to some 30 000 x 50). Threaded BLAS gains nothing
 # on them and, on a busy 2-core machine or beside sweep workers, makes LAPACK's SVD and QR
@@ -31,16 +32,7 @@ import os
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-from study.calibration import (  # noqa: E402
-    CalibrationResult,
-    CalibrationSettings,
-    GASettings,
-    analyse,
-    calibrate,
-    split_rows,
-)
-from study.compensation import compensate, solve_ik, tool_down_pose  # noqa: E402
-from study.errors import (  # noqa: E402
+from study.errors import (  # noqa: E402 (light: imported now)
     CompensationError,
     ConfigError,
     IdentificationError,
@@ -50,10 +42,57 @@ from study.errors import (  # noqa: E402
     StudyError,
     VisionError,
 )
-from study.export import load_calibration, write_calibration  # noqa: E402
-from study.kinematics import DHOffsets, DHTable, Robot, load_robot  # noqa: E402
-from study.measurements import Measurements, read_mapping, read_measurements  # noqa: E402
-from study.models import Parameterization, build_model  # noqa: E402
+
+if TYPE_CHECKING:
+    from study.calibration import (
+        CalibrationResult,
+        CalibrationSettings,
+        GASettings,
+        analyse,
+        calibrate,
+        split_rows,
+    )
+    from study.compensation import compensate, solve_ik, tool_down_pose
+    from study.export import load_calibration, write_calibration
+    from study.kinematics import DHOffsets, DHTable, Robot, load_robot
+    from study.measurements import Measurements, read_mapping, read_measurements
+    from study.models import Parameterization, build_model
+
+#: Where each public name lives: imported on first use, so that ``python -m study`` and
+#: ``import study.cli`` start without the numerical stack (a command imports what it uses,
+#: and ``study calibrate`` starts its figures' process before that, see study.viz).
+_NAMES = {
+    "CalibrationResult": "study.calibration",
+    "CalibrationSettings": "study.calibration",
+    "GASettings": "study.calibration",
+    "analyse": "study.calibration",
+    "calibrate": "study.calibration",
+    "split_rows": "study.calibration",
+    "compensate": "study.compensation",
+    "solve_ik": "study.compensation",
+    "tool_down_pose": "study.compensation",
+    "load_calibration": "study.export",
+    "write_calibration": "study.export",
+    "DHOffsets": "study.kinematics",
+    "DHTable": "study.kinematics",
+    "Robot": "study.kinematics",
+    "load_robot": "study.kinematics",
+    "Measurements": "study.measurements",
+    "read_mapping": "study.measurements",
+    "read_measurements": "study.measurements",
+    "Parameterization": "study.models",
+    "build_model": "study.models",
+}
+
+
+def __getattr__(name: str):
+    """A public name, its subpackage imported now (see ``_NAMES``)."""
+    import importlib
+
+    if name in _NAMES:
+        return getattr(importlib.import_module(_NAMES[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "CalibrationResult",

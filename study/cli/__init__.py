@@ -1,6 +1,6 @@
 """The ``study`` command line: a parser per command, each command a thin ``run(args)``."""
 
-from ._calibrate import CV_MAX_ROWS
+from ._calfit import CV_MAX_ROWS
 from ._calibrate import run as cmd_calibrate
 from ._check import run as cmd_check
 from ._compensate import run as cmd_compensate

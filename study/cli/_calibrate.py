@@ -31,9 +31,6 @@ from ._parser import (
     probability,
 )
 
-#: Above this many training rows the k-fold residuals are left out of the report: held-out
-#: rows and the noise estimate say enough, and k more fits would double the run time.
-CV_MAX_ROWS = 1000
 #: What ``--model`` takes (registration and offsets: a serial arm's names).
 MODEL_NAMES = (
     "dh",
@@ -245,11 +242,21 @@ def settings_from_args(args: argparse.Namespace) -> CalibrationSettings:
 
 def run(args: argparse.Namespace) -> int:
     """Read the measurements, fit the model, write the calibration folder, print a summary."""
+    from study.viz import FigureProcess
+
+    # Forked first, before the numerical stack is imported: the figures' process imports
+    # matplotlib while this one imports the rest and fits (see study.viz.FigureProcess).
+    with FigureProcess() as drawer:
+        return _run(args, drawer)
+
+
+def _run(args: argparse.Namespace, drawer) -> int:
+    """:func:`run` with the process that draws the figures."""
     from study.export import output_folder, write_calibration
     from study.kinematics import load_robot
     from study.measurements import read_measurements
-    from study.viz import FigureProcess
 
+    from ._calfit import fit
     from ._newmeasure import leftover_fit
 
     start = time.perf_counter()
@@ -263,9 +270,12 @@ def run(args: argparse.Namespace) -> int:
         args.measurements, mapping=args.mapping, robot=robot, frame=frame
     )
     settings = settings_from_args(args)
-    # the figures' process imports matplotlib while this one fits (study.viz.FigureProcess)
-    with output_folder(args.out, args.force) as folder, FigureProcess() as drawer:
-        result, extra, factory = _fit(args, robot, measurements, settings)
+    with output_folder(args.out, args.force) as folder, drawer.stopped_on_error():
+
+        def fitted(result):  # the figures are drawn while cross-validation runs
+            drawer.submit(folder, result, measurements)
+
+        result, extra, factory = fit(args, robot, measurements, settings, fitted)
         leftover = leftover_fit(args, robot, measurements, result, factory)
         extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
@@ -280,81 +290,6 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
-
-
-def _fit(args: argparse.Namespace, robot, measurements, settings):
-    """Choose the model, calibrate, cross-validate: ``(result, extra report sections, factory)``."""
-    from study.calibration import (
-        FAST_SETTINGS,
-        calibrate_model,
-        kfold_residuals,
-        model_for,
-        split_rows,
-    )
-
-    from ._newmeasure import with_harmonics
-
-    train, _ = split_rows(len(measurements), args.holdout, args.seed)
-    frame, tool = args.measurement_frame, args.tool_point
-    model, choice = model_for(
-        robot,
-        measurements,
-        args.model,
-        frame,
-        tool,
-        train,
-        args.seed,
-        args.cv_repeats,
-        args.model_choice,
-    )
-    wrap = with_harmonics(args.harmonics, _compliant_wrapper(args, robot))
-    if wrap is not None:
-        model = wrap(model)
-    # a compliant model (--compliance, or auto's choice) is fitted with its clipping
-    result = calibrate_model(robot, measurements, settings, model, progress=not args.quiet)
-    extra = {}
-    if choice is not None:
-        extra["model_choice"] = choice
-    factory = (
-        (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
-        if choice is None
-        else choice["factory"]
-    )
-    if wrap is not None:
-        factory = _wrapped(factory, wrap)
-    if args.cv > 1 and len(train) <= CV_MAX_ROWS:
-        extra["cross_validation"] = kfold_residuals(
-            robot,
-            measurements.subset(train),
-            FAST_SETTINGS,
-            factory,
-            k=min(args.cv, len(train)),
-            seed=args.seed,
-        )
-    return result, extra, factory
-
-
-def _compliant_wrapper(args: argparse.Namespace, robot):
-    """With ``--compliance``: a function wrapping a model in a CompliantModel; else None.
-
-    Raises:
-        ConfigError: the robot's URDF carries no inertias (checked here, before any fit).
-    """
-    if not args.compliance:
-        return None
-    from study.kinematics import GravityModel, model_source
-    from study.models import CompliantModel
-
-    from ._parser import payload_com_m
-
-    com = payload_com_m(args, robot)
-    GravityModel(robot.model, robot.tool_frame_id, com, f"--compliance: {model_source(robot)}")
-    return lambda model: model if hasattr(model, "compliance") else CompliantModel(model, com)
-
-
-def _wrapped(factory, wrap):
-    """A model factory whose models are wrapped by ``wrap``."""
-    return lambda robot, measurements: wrap(factory(robot, measurements))
 
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:

@@ -124,7 +124,7 @@ def _write(paths, result) -> None:
         )
         Path(csv_tmp).write_text(plan_csv(result.q, result.n_joints), encoding="utf-8")
         write_json(Path(json_tmp), plan_summary(result))
-        # as study.export.save_figure, the format named (the temporary name has no suffix)
+        # as study.viz.save_figure, the format named (the temporary name has no suffix)
         figure.savefig(png_tmp, format="png", dpi=100, metadata={"Software": None})
 
 

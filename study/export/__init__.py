@@ -7,7 +7,6 @@ from ._atomic import (
     output_file,
     output_folder,
     reset_interrupt,
-    save_figure,
     write_json,
 )
 from ._compliance import (
@@ -117,7 +116,6 @@ __all__ = [
     "read_ur_calibration_yaml",
     "reset_interrupt",
     "rpy_near",
-    "save_figure",
     "study_markdown",
     "table1_csv",
     "write_study_pages",

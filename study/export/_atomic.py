@@ -156,12 +156,3 @@ def clean(value):
 def write_json(path: Path, data) -> None:
     """Deterministic JSON (key order as given, floats as repr)."""
     path.write_text(json.dumps(clean(data), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-
-
-def save_figure(figure, path: Path) -> None:
-    """A PNG without metadata that would change from run to run.
-
-    zlib's fastest level: a fifth less time per figure than the default 6, and files
-    some 2% larger.
-    """
-    figure.savefig(path, dpi=100, metadata={"Software": None}, pil_kwargs={"compress_level": 1})

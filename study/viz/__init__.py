@@ -4,7 +4,7 @@ from typing import TYPE_CHECKING
 
 from ._background import FigureProcess
 from ._calibration_plots import error_map_plot, errors_plot, parameters_plot
-from ._figure import new_figure
+from ._figure import new_figure, save_figure
 from ._plan_plot import plan_plot
 from ._plots import (
     offsets_plot,
@@ -113,6 +113,7 @@ __all__ = [
     "errors_plot",
     "new_figure",
     "parameters_plot",
+    "save_figure",
     "crease_normals",
     "demo_scene",
     "external_urls",

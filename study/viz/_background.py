@@ -6,10 +6,11 @@ imports matplotlib while the fit runs, then draws what it is sent
 (:func:`~._study.calibration_figure_data`: arrays and numbers only) with the same code
 as :func:`~._study.calibration_figures`, so the files are the same bytes either way.
 
-The parent waits for every figure before it goes on (``report.html`` embeds them), and
-the output folder's atomic rename comes after that. Leaving the ``with`` block, on
-success, error or Ctrl-C, stops the child and waits for it, so that nothing writes into
-a folder that is being removed. Without ``fork`` (Windows, macOS' default) or with a
+The parent sends the figures' data as soon as the fit is done (:meth:`FigureProcess.submit`),
+goes on (cross-validation, the other files) and waits for every figure before the pages
+(``report.html`` embeds them); the output folder's atomic rename comes after that. An
+error or Ctrl-C stops the child and waits for it (:meth:`FigureProcess.stopped_on_error`
+inside the output folder's block), so that nothing writes into a folder being removed. Without ``fork`` (Windows, macOS' default) or with a
 single core, the figures are drawn in the process itself.
 
 Example:
@@ -23,6 +24,8 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -40,9 +43,7 @@ def _background_possible() -> bool:
 def _serve(connection: Any) -> None:
     """The child: import matplotlib now, then draw each ``(folder, data)`` it receives."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    import matplotlib.backends.backend_agg  # noqa: F401  (the 0.4 s, while the parent fits)
-    import matplotlib.figure  # noqa: F401
-
+    _warm_up()
     while True:
         try:
             job = connection.recv()
@@ -59,6 +60,24 @@ def _serve(connection: Any) -> None:
             connection.send(None)
 
 
+def _warm_up() -> None:
+    """Import matplotlib and draw a small figure once, while the parent fits.
+
+    The first figure of a process pays for loading the font, the PNG writer and
+    matplotlib's caches (some 0.15 s); drawing into memory leaves no file and changes
+    nothing that a later figure shows.
+    """
+    import io
+
+    from ._figure import new_figure
+
+    figure, axes = new_figure(2.0, 1.5)
+    axes[0][0].plot([0.0, 1.0], [1.0, 2.0], "o-", label="0.5 mm")
+    axes[0][0].legend(fontsize=8)
+    axes[0][0].set(xlabel="x, m", ylabel="|e|, mm")
+    figure.savefig(io.BytesIO(), format="png", dpi=100)
+
+
 class FigureProcess:
     """Draws calibration figures in a forked process (a context manager).
 
@@ -73,12 +92,15 @@ class FigureProcess:
         self.background = _background_possible() if background is None else background
         self._process: Any = None
         self._connection: Any = None
+        self._pending: str | None = None  # the folder whose figures are being drawn
 
     def __enter__(self) -> FigureProcess:
         if self.background:
             import multiprocessing
 
             context = multiprocessing.get_context("fork")
+            for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
+                stream.flush()
             self._connection, child = context.Pipe()
             self._process = context.Process(target=_serve, args=(child,), daemon=True)
             self._process.start()
@@ -86,9 +108,13 @@ class FigureProcess:
         return self
 
     def __exit__(self, kind: object, *exc_info: object) -> None:
+        self.stop(kill=kind is not None)
+
+    def stop(self, kill: bool = False) -> None:
+        """Stop the second process and wait for it: at once with ``kill``, else once idle."""
         if self._process is None:
             return
-        if kind is None:  # done: let it leave; on an error, stop it at once
+        if not kill:
             with contextlib.suppress(OSError):  # the child may have gone already
                 self._connection.send(None)
             self._process.join(timeout=5.0)
@@ -98,16 +124,42 @@ class FigureProcess:
         self._connection.close()
         self._process = None
 
+    @contextlib.contextmanager
+    def stopped_on_error(self) -> Iterator[None]:
+        """Kill the second process if the block raises (before an enclosing cleanup runs).
+
+        Enter it inside :func:`study.export.output_folder`, so that nothing writes into
+        the temporary folder while it is being removed.
+        """
+        try:
+            yield
+        except BaseException:
+            self.stop(kill=True)
+            raise
+
+    def submit(self, folder: Path, result: Any, measurements: Any) -> None:
+        """Start drawing ``folder``'s figures in the second process and return at once.
+
+        The figures show ``result`` as it is now (its arrays are sent now). Without a
+        second process this does nothing: :meth:`calibration_figures` draws them.
+        """
+        if self._process is None:
+            return
+        self._connection.send((str(folder), calibration_figure_data(result, measurements)))
+        self._pending = str(folder)
+
     def calibration_figures(self, folder: Path, result: Any, measurements: Any) -> None:
         """:func:`study.viz.calibration_figures`, drawn by the second process if there is one.
 
-        Returns once every figure is written; an error in the drawing is raised here.
+        Waits for the drawing that :meth:`submit` started for ``folder`` (or starts one
+        now). Returns once every figure is written; an error in the drawing is raised here.
         """
-        data = calibration_figure_data(result, measurements)
         if self._process is None:
-            draw_calibration_figures(folder, data)
+            draw_calibration_figures(folder, calibration_figure_data(result, measurements))
             return
-        self._connection.send((str(folder), data))
+        if self._pending != str(folder):
+            self.submit(folder, result, measurements)
+        self._pending = None
         try:
             error = self._connection.recv()
         except EOFError as gone:

@@ -1,6 +1,6 @@
 """The figures of a calibration folder: errors per pose, their spread, where, parameters.
 
-Each takes arrays in SI units and writes one PNG (:func:`study.export.save_figure`);
+Each takes arrays in SI units and writes one PNG (:func:`._figure.save_figure`);
 mm and mrad appear only on the axes. The colours are those of :mod:`._figure`:
 orange the nominal model (before), blue the calibrated one (after).
 """
@@ -13,9 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.export import save_figure
-
-from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure, set_title
+from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure, save_figure, set_title
 
 #: How each parameter unit is shown: (factor from SI, axis unit).
 SHOWN_UNITS = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/Nm": (1e6, "µrad/Nm")}

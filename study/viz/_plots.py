@@ -11,9 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study.export import save_figure
-
-from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure
+from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure, save_figure
 
 
 def trials_plot(report: dict, path: Path) -> None:
