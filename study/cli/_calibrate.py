@@ -75,7 +75,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_force(p, "output folder")
     add_quiet(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, figure_process=None)  # set by study.cli.main
     return p
 
 
@@ -244,8 +244,10 @@ def run(args: argparse.Namespace) -> int:
     """Read the measurements, fit the model, write the calibration folder, print a summary."""
     from study.viz import FigureProcess
 
-    # Forked first, before the numerical stack is imported: the figures' process imports
-    # matplotlib while this one imports the rest and fits (see study.viz.FigureProcess).
+    # The figures' process imports matplotlib while this one imports the rest and fits
+    # (study.viz.FigureProcess); `study` forks it before parsing (args.figure_process).
+    if args.figure_process is not None:
+        return _run(args, args.figure_process)
     with FigureProcess() as drawer:
         return _run(args, drawer)
 

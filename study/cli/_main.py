@@ -173,9 +173,19 @@ def main(argv: list[str] | None = None) -> int:
         The exit status: 0, 2 (bad input, one line on stderr), 1 (a bug, its traceback
         in a log file), 130 (interrupted).
     """
+    from study.viz import FigureProcess
+
+    words = sys.argv[1:] if argv is None else list(argv)
+    # `study calibrate` draws its figures in a second process, forked here, before the
+    # parsers import the numerical stack, so that it imports matplotlib meanwhile
+    with FigureProcess(background=None if words[:1] == ["calibrate"] else False) as drawer:
+        return _main(argv, words, drawer)
+
+
+def _main(argv: list[str] | None, words: list[str], drawer) -> int:
+    """:func:`main`, with the process drawing the figures (``args.figure_process``)."""
     parser = build_parser()
     try:
-        words = sys.argv[1:] if argv is None else list(argv)
         if unknown := _unknown_options(parser, words):
             _unrecognized(parser, words[0], unknown)
         args, extra = parser.parse_known_args(argv)
@@ -183,6 +193,8 @@ def main(argv: list[str] | None = None) -> int:
             _unrecognized(parser, args.command, extra)
     except SystemExit as exit_:
         return int(exit_.code or 0)
+    if "figure_process" in args:  # a command that draws figures (calibrate)
+        args.figure_process = drawer
     from study.export import _atomic as outputs
 
     outputs.reset_interrupt()

@@ -142,7 +142,11 @@ def parameters_plot(parameters: list[dict], title: str, path: Path) -> None:
         ax.set_ylim(-0.7, len(group) - 0.3)
         ax.set_xlabel(f"value, {shown}")
         ax.grid(True, axis="x", alpha=0.3)
-        _legend_above(ax, 1)
+    entries = {}  # one legend for all panels, above the first, each entry once
+    for ax in axes[0]:
+        entries.update(zip(*reversed(ax.get_legend_handles_labels()), strict=True))
+    axes[0][0].legend(list(entries.values()), list(entries), loc="lower left",
+                      bbox_to_anchor=(0.0, 1.01), ncol=2, fontsize=8, frameon=False)  # fmt: skip
     figure.suptitle(title, fontsize=10, x=0.02, ha="left", y=1 - 0.05 / height, va="top")
     save_figure(figure, path)
 
