@@ -36,14 +36,18 @@ def _background_possible() -> bool:
     """Whether a forked second process can draw on a core of its own."""
     import multiprocessing
 
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    cores = len(os.sched_getaffinity(0)) if sys.platform == "linux" else os.cpu_count()
     return "fork" in multiprocessing.get_all_start_methods() and (cores or 1) >= 2
 
 
 def _serve(connection: Any) -> None:
     """The child: import matplotlib now, then draw each ``(folder, data)`` it receives."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    _warm_up()
+    # the 0.4 s, while the parent fits (drawing a small figure here too saves nothing:
+    # measured, the first figures cost the same after it)
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
     while True:
         try:
             job = connection.recv()
@@ -58,24 +62,6 @@ def _serve(connection: Any) -> None:
             connection.send(error)
         else:
             connection.send(None)
-
-
-def _warm_up() -> None:
-    """Import matplotlib and draw a small figure once, while the parent fits.
-
-    The first figure of a process pays for loading the font, the PNG writer and
-    matplotlib's caches (some 0.15 s); drawing into memory leaves no file and changes
-    nothing that a later figure shows.
-    """
-    import io
-
-    from ._figure import new_figure
-
-    figure, axes = new_figure(2.0, 1.5)
-    axes[0][0].plot([0.0, 1.0], [1.0, 2.0], "o-", label="0.5 mm")
-    axes[0][0].legend(fontsize=8)
-    axes[0][0].set(xlabel="x, m", ylabel="|e|, mm")
-    figure.savefig(io.BytesIO(), format="png", dpi=100)
 
 
 class FigureProcess:
