@@ -29,7 +29,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ._study import calibration_figure_data, draw_calibration_figures
+from ._study import FIGURE_NAMES, calibration_figure_data, draw_calibration_figures
 
 
 def _background_possible() -> bool:
@@ -40,9 +40,45 @@ def _background_possible() -> bool:
     return "fork" in multiprocessing.get_all_start_methods() and (cores or 1) >= 2
 
 
-def _serve(connection: Any) -> None:
+def _draw_in_two(folder: Path, data: dict, helper: Any) -> None:
+    """Half the figures here, half in a process forked from this one, matplotlib loaded.
+
+    The fork costs a few milliseconds; on two cores the two halves take half the time.
+    An error in either half is raised here once both have ended. ``helper.value`` holds
+    the second half's pid while it runs (for :func:`_kill_group`).
+    """
+    import pickle
+
+    half = len(FIGURE_NAMES) // 2
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the second half, then leave at once (nothing of this process' exit)
+        os.close(read)
+        status = 0
+        try:
+            draw_calibration_figures(folder, data, FIGURE_NAMES[half:])
+        except BaseException as error:  # noqa: BLE001 (sent to the first half)
+            status = 1
+            with contextlib.suppress(Exception), os.fdopen(write, "wb") as out:
+                pickle.dump(error, out)
+        os._exit(status)
+    os.close(write)
+    helper.value = pid
+    try:
+        draw_calibration_figures(folder, data, FIGURE_NAMES[:half])
+    finally:
+        with os.fdopen(read, "rb") as message:
+            sent = message.read()
+        _, status = os.waitpid(pid, 0)
+        helper.value = 0
+    if status != 0:
+        raise pickle.loads(sent) if sent else RuntimeError("drawing the figures failed")
+
+
+def _serve(connection: Any, helper: Any) -> None:
     """The child: import matplotlib now, then draw each ``(folder, data)`` it receives."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    os.setpgid(0, 0)  # a group of its own, with the half it forks: stopped together
     # the 0.4 s, while the parent fits (drawing a small figure here too saves nothing:
     # measured, the first figures cost the same after it)
     import matplotlib.backends.backend_agg  # noqa: F401
@@ -57,11 +93,37 @@ def _serve(connection: Any) -> None:
             return
         folder, data = job
         try:
-            draw_calibration_figures(Path(folder), data)
+            _draw_in_two(Path(folder), data, helper)
         except BaseException as error:  # noqa: BLE001 (sent back, raised by the parent)
             connection.send(error)
         else:
             connection.send(None)
+
+
+def _gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (a zombie that nobody reaps counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except (OSError, IndexError):
+        return True
+
+
+def _kill_group(process: Any, helper: int, wait_s: float = 1.0) -> None:
+    """SIGKILL ``process``, its group and so the half it forked (``helper``, 0: none); wait.
+
+    The forked half, orphaned, may stay a zombie (this machine's PID 1 need not reap):
+    it has ended all the same, and writes nothing more.
+    """
+    import time
+
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(process.pid, signal.SIGKILL)
+    process.kill()  # if it had no group of its own yet
+    process.join()
+    deadline = time.monotonic() + wait_s
+    while helper and not _gone(helper) and time.monotonic() < deadline:
+        time.sleep(0.005)
 
 
 class FigureProcess:
@@ -79,6 +141,7 @@ class FigureProcess:
         self._process: Any = None
         self._connection: Any = None
         self._pending: str | None = None  # the folder whose figures are being drawn
+        self._helper: Any = None
 
     def __enter__(self) -> FigureProcess:
         if self.background:
@@ -88,9 +151,12 @@ class FigureProcess:
             for stream in (sys.stdout, sys.stderr):  # nothing buffered is written twice
                 stream.flush()
             self._connection, child = context.Pipe()
-            self._process = context.Process(target=_serve, args=(child,), daemon=True)
+            self._helper = context.Value("i", 0, lock=False)  # the pid of the half it forks
+            self._process = context.Process(target=_serve, args=(child, self._helper), daemon=True)
             self._process.start()
             child.close()
+            with contextlib.suppress(OSError):  # its own group (it says so too, see _serve)
+                os.setpgid(self._process.pid, self._process.pid)
         return self
 
     def __exit__(self, kind: object, *exc_info: object) -> None:
@@ -105,8 +171,7 @@ class FigureProcess:
                 self._connection.send(None)
             self._process.join(timeout=5.0)
         if self._process.is_alive():
-            self._process.kill()
-            self._process.join()
+            _kill_group(self._process, self._helper.value)
         self._connection.close()
         self._process = None
 

@@ -105,13 +105,28 @@ def calibration_figure_data(result: CalibrationResult, measurements) -> dict:
     }
 
 
-def draw_calibration_figures(folder: Path, data: dict) -> None:
-    """The figures of :func:`calibration_figures` from its :func:`calibration_figure_data`."""
-    errors_plot(data["before"], data["after"], data["holdout"], data["noise_mm"],
-                folder / "errors.png")  # fmt: skip
-    error_map_plot(data["measured"], data["after"], data["holdout"], folder / "error_map.png")
-    parameters_plot(data["parameters"], data["title"], folder / "parameters.png")
-    if data["convergence"] is not None:
+#: The figures of a calibration folder, in the order drawn.
+FIGURE_NAMES = ("errors.png", "error_map.png", "parameters.png", "convergence.png")
+
+
+def draw_calibration_figures(
+    folder: Path, data: dict, names: tuple[str, ...] = FIGURE_NAMES
+) -> None:
+    """The figures of :func:`calibration_figures` from its :func:`calibration_figure_data`.
+
+    Args:
+        folder: where to write them.
+        data: :func:`calibration_figure_data`.
+        names: which of :data:`FIGURE_NAMES` to draw (convergence only with a trace).
+    """
+    if "errors.png" in names:
+        errors_plot(data["before"], data["after"], data["holdout"], data["noise_mm"],
+                    folder / "errors.png")  # fmt: skip
+    if "error_map.png" in names:
+        error_map_plot(data["measured"], data["after"], data["holdout"], folder / "error_map.png")
+    if "parameters.png" in names:
+        parameters_plot(data["parameters"], data["title"], folder / "parameters.png")
+    if "convergence.png" in names and data["convergence"] is not None:
         convergence_plot(data["convergence"], folder / "convergence.png")
 
 

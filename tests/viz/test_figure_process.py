@@ -56,3 +56,43 @@ def test_without_a_second_process_it_draws_here(fitted, tmp_path):
     with FigureProcess(background=False) as drawer:
         drawer.calibration_figures(tmp_path, result, measurements)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(NAMES)
+
+
+@needs_fork
+def test_an_error_in_the_forked_half_is_raised(fitted, tmp_path, monkeypatch):
+    import study.viz._study as drawing
+
+    def broken(*args, **kwargs):
+        raise ValueError("parameters_plot broke")
+
+    monkeypatch.setattr(drawing, "parameters_plot", broken)  # drawn by the second half
+    result, measurements = fitted
+    with pytest.raises(ValueError, match="parameters_plot broke"), FigureProcess() as drawer:
+        drawer.calibration_figures(tmp_path, result, measurements)
+    assert "errors.png" in {p.name for p in tmp_path.iterdir()}  # the first half drew
+
+
+@needs_fork
+def test_a_kill_leaves_no_process_writing(fitted, tmp_path, monkeypatch):
+    """Stopped mid-drawing (as on Ctrl-C): the child and the half it forked are gone."""
+    import time
+
+    import study.viz._study as drawing
+
+    monkeypatch.setattr(drawing, "parameters_plot", lambda *a: time.sleep(600))  # never ends
+    result, measurements = fitted
+    from study.viz._background import _gone
+
+    with FigureProcess() as drawer:
+        child = drawer._process.pid
+        drawer.submit(tmp_path, result, measurements)
+        deadline = time.monotonic() + 30
+        while not drawer._helper.value and time.monotonic() < deadline:
+            time.sleep(0.001)  # until the child has forked its second half
+        half = drawer._helper.value
+        assert half
+        drawer.stop(kill=True)
+        written = sorted(p.name for p in tmp_path.iterdir())
+        assert _gone(child) and _gone(half)
+    time.sleep(1.0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == written
