@@ -17,8 +17,9 @@ interleaved with its baseline; the table gives the best and the median wall time
 * The default ``study calibrate`` (ga+lm, its figures and report.html) on 50 poses of
   ``study simulate --truth factory-like:seed=1 --poses 50 --noise-mm 0.02 --seed 1``
   (target <= 1.0 s), beside the same command in ``--baseline CHECKOUT`` (another
-  checkout, e.g. the main branch's, run with that folder as its working directory).
-  ``--default-only`` runs this case alone.
+  checkout, e.g. the main branch's, run with that folder as its working directory), with
+  the CPU seconds of each process (user + system, its figures' processes included: wall
+  time on a busy machine says little). ``--default-only`` runs this case alone.
 
 The measurements are ``study simulate --truth offsets --noise-mm 0.02 --seed SEED``.
 
