@@ -4,14 +4,17 @@ Importing matplotlib takes some 0.4 s and drawing the four figures of a calibrat
 folder as long again: on a machine with two cores, a process forked before the fit
 imports matplotlib while the fit runs, then draws what it is sent
 (:func:`~._study.calibration_figure_data`: arrays and numbers only) with the same code
-as :func:`~._study.calibration_figures`, so the files are the same bytes either way.
+as :func:`~._study.calibration_figures`, so the files are the same bytes either way. It
+forks once more to draw them (two figures in each process, on two cores).
 
-The parent sends the figures' data as soon as the fit is done (:meth:`FigureProcess.submit`),
-goes on (cross-validation, the other files) and waits for every figure before the pages
-(``report.html`` embeds them); the output folder's atomic rename comes after that. An
-error or Ctrl-C stops the child and waits for it (:meth:`FigureProcess.stopped_on_error`
-inside the output folder's block), so that nothing writes into a folder being removed. Without ``fork`` (Windows, macOS' default) or with a
-single core, the figures are drawn in the process itself.
+The parent sends the figures' data as soon as the fit is done
+(:meth:`FigureProcess.submit`), goes on (cross-validation, the other files) and waits for
+every figure before the pages (``report.html`` embeds them); the output folder's atomic
+rename comes after that. An error or Ctrl-C kills the drawing processes, one process
+group, and waits for them (:meth:`FigureProcess.stopped_on_error` inside the output
+folder's block), so that nothing writes into a folder being removed. Without ``fork``
+(Windows, macOS' default) or with a single core, the figures are drawn in the process
+itself.
 
 Example:
     >>> with FigureProcess(background=False) as drawer:
@@ -51,7 +54,13 @@ def _draw_in_two(folder: Path, data: dict, helper: Any) -> None:
 
     half = len(FIGURE_NAMES) // 2
     read, write = os.pipe()
-    pid = os.fork()
+    try:
+        pid = os.fork()
+    except OSError:  # no process to spare: all of them here
+        os.close(read)
+        os.close(write)
+        draw_calibration_figures(folder, data)
+        return
     if pid == 0:  # the second half, then leave at once (nothing of this process' exit)
         os.close(read)
         status = 0
