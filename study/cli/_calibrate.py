@@ -32,9 +32,6 @@ from ._parser import (
     probability,
 )
 
-#: Above this many training rows the k-fold residuals are left out of the report: held-out
-#: rows and the noise estimate say enough, and k more fits would double the run time.
-CV_MAX_ROWS = 1000
 #: What ``--model`` takes (registration and offsets: a serial arm's names).
 MODEL_NAMES = (
     "dh",
@@ -80,7 +77,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     add_force(p, "output folder")
     add_quiet(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, figure_process=None)  # set by study.cli.main
     return p
 
 
@@ -247,11 +244,23 @@ def settings_from_args(args: argparse.Namespace) -> CalibrationSettings:
 
 def run(args: argparse.Namespace) -> int:
     """Read the measurements, fit the model, write the calibration folder, print a summary."""
+    from study.viz import FigureProcess
+
+    # The figures' process imports matplotlib while this one imports the rest and fits
+    # (study.viz.FigureProcess); `study` forks it before parsing (args.figure_process).
+    if args.figure_process is not None:
+        return _run(args, args.figure_process)
+    with FigureProcess() as drawer:
+        return _run(args, drawer)
+
+
+def _run(args: argparse.Namespace, drawer) -> int:
+    """:func:`run` with the process that draws the figures."""
     from study.export import output_folder, write_calibration
     from study.kinematics import load_robot
     from study.measurements import read_measurements
-    from study.viz import calibration_figures
 
+    from ._calfit import fit
     from ._newmeasure import leftover_fit
 
     start = time.perf_counter()
@@ -265,12 +274,17 @@ def run(args: argparse.Namespace) -> int:
         args.measurements, mapping=args.mapping, robot=robot, frame=frame
     )
     settings = settings_from_args(args)
-    with output_folder(args.out, args.force) as folder:
-        result, extra, factory = _fit(args, robot, measurements, settings)
+    with output_folder(args.out, args.force) as folder, drawer.stopped_on_error():
+
+        def fitted(result):  # the figures are drawn while cross-validation runs
+            drawer.submit(folder, result, measurements)
+
+        result, extra, factory = fit(args, robot, measurements, settings, fitted)
         leftover = leftover_fit(args, robot, measurements, result, factory)
         extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
-        report = write_calibration(folder, robot, measurements, result, extra, calibration_figures)
+        figures = drawer.calibration_figures
+        report = write_calibration(folder, robot, measurements, result, extra, figures)
         leftover.write(folder)
     _print_summary(args, robot, measurements, report)
     if (result.lm or {}).get("status") == 0:
@@ -280,71 +294,6 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
-
-
-def _fit(args: argparse.Namespace, robot, measurements, settings):
-    """Choose the model, calibrate, cross-validate: ``(result, extra report sections, factory)``."""
-    from study.calibration import (
-        FAST_SETTINGS,
-        calibrate_model,
-        kfold_residuals,
-        model_for,
-        split_rows,
-    )
-
-    from ._drift import drift_section, drift_wrap, drifting
-    from ._newmeasure import compliant_wrapper, with_harmonics
-
-    train, _ = split_rows(len(measurements), args.holdout, args.seed)
-    frame, tool = args.measurement_frame, args.tool_point
-    model, choice = model_for(
-        robot,
-        measurements,
-        args.model,
-        frame,
-        tool,
-        train,
-        args.seed,
-        args.cv_repeats,
-        args.model_choice,
-    )
-    wrap = with_harmonics(args.harmonics, compliant_wrapper(args, robot))
-    if wrap is not None:
-        model = wrap(model)
-    drift = drift_wrap(args, measurements)  # outermost: the wrapped model at the mean
-    if drift is not None:
-        model = drift(model, measurements.subset(train))
-    # a compliant model (--compliance, or auto's choice) is fitted with its clipping
-    result = calibrate_model(robot, measurements, settings, model, progress=not args.quiet)
-    extra = {}
-    if choice is not None:
-        extra["model_choice"] = choice
-    factory = (
-        (lambda r, m: model_for(r, m, args.model, frame, tool)[0])
-        if choice is None
-        else choice["factory"]
-    )
-    if wrap is not None:
-        factory = _wrapped(factory, wrap)
-    if drift is not None:
-        factory = drifting(factory, drift)
-    if drift_section(result) is not None:
-        extra["drift"] = drift_section(result)
-    if args.cv > 1 and len(train) <= CV_MAX_ROWS:
-        extra["cross_validation"] = kfold_residuals(
-            robot,
-            measurements.subset(train),
-            FAST_SETTINGS,
-            factory,
-            k=min(args.cv, len(train)),
-            seed=args.seed,
-        )
-    return result, extra, factory
-
-
-def _wrapped(factory, wrap):
-    """A model factory whose models are wrapped by ``wrap``."""
-    return lambda robot, measurements: wrap(factory(robot, measurements))
 
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:

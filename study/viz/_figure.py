@@ -13,6 +13,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 #: Colours of the nominal model (before) and the calibrated one (after), in every plot.
@@ -20,6 +21,9 @@ BEFORE_COLOR = "#d08030"
 AFTER_COLOR = "#3070e0"
 #: Margins of a figure, inches: left, bottom, right, top.
 MARGINS_IN = (0.8, 0.55, 0.2, 0.4)
+#: Intervals between ticks on a linear axis, and the multiples of a power of ten they are.
+TICK_BINS = 5
+TICK_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
 
 
 def new_figure(
@@ -42,6 +46,7 @@ def new_figure(
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     figure = Figure(figsize=(width_in, height_in))
     FigureCanvasAgg(figure)
@@ -58,13 +63,15 @@ def new_figure(
         wspace=gap_in[0] / axes_w if columns > 1 else 0.0,
         hspace=gap_in[1] / axes_h if rows > 1 else 0.0,
     )
-    return figure, figure.subplots(rows, columns, squeeze=False)
+    axes = figure.subplots(rows, columns, squeeze=False)
+    for axis in axes.flat:  # at most 6 ticks a side: each is 5 artists, 2 of them text
+        axis.xaxis.set_major_locator(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS))
+        axis.yaxis.set_major_locator(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS))
+    return figure, axes
 
 
 def _plain(value: float, _position: int = 0) -> str:
     """A log axis's tick as a plain number (0.05, not 5×10⁻²): at 1, 2 and 5 per decade."""
-    import math
-
     if value <= 0:
         return ""
     mantissa = value / 10 ** math.floor(math.log10(value))
@@ -74,16 +81,43 @@ def _plain(value: float, _position: int = 0) -> str:
 def log_axis(axis: Any, minor_labels: bool = False) -> None:
     """A logarithmic y axis labelled in plain numbers (no mathtext to parse and lay out).
 
+    Major ticks at 1, 2 and 5 per decade when it spans few decades (at each decade when
+    many), no minor ticks: each tick is a handful of artists, the most a small figure
+    draws.
+
     Args:
         axis: a matplotlib ``Axes``.
-        minor_labels: also label the minor ticks at 2 and 5 (for axes of few decades).
+        minor_labels: also tick and label 2 and 5 in each decade, however many decades.
 
     Example:
         >>> _plain(0.05), _plain(100.0), _plain(3.0)
         ('0.05', '100', '')
     """
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     axis.set_yscale("log")
+    low, high = axis.get_ylim()
+    decades = math.log10(max(high, 1e-300) / max(low, 1e-300))
+    subs = (1.0, 2.0, 5.0) if minor_labels or decades <= 4.0 else (1.0,)
+    axis.yaxis.set_major_locator(LogLocator(subs=subs))
     axis.yaxis.set_major_formatter(FuncFormatter(_plain))
-    axis.yaxis.set_minor_formatter(FuncFormatter(_plain) if minor_labels else NullFormatter())
+    axis.yaxis.set_minor_locator(NullLocator())
+
+
+def set_title(axis: Any, text: str, pad_pt: float = 6.0, **kwargs: Any) -> None:
+    """A title at a fixed height above the axes (not moved clear of the tick labels).
+
+    matplotlib's automatic title placement measures every tick label of the axes (and of
+    its twins) on each draw; a title above an axes whose top has no labels needs none.
+    """
+    axis.set_title(text, y=1.0, pad=pad_pt, **kwargs)
+
+
+def save_figure(figure: Any, path: Any) -> None:
+    """A PNG without metadata that would change from run to run (same seed, same bytes).
+
+    zlib's fastest level: a fifth less time per figure than the default 6, and files
+    some 2% larger. The folder it writes into is the caller's temporary one
+    (:func:`study.export.output_folder`), renamed whole at the end.
+    """
+    figure.savefig(path, dpi=100, metadata={"Software": None}, pil_kwargs={"compress_level": 1})
