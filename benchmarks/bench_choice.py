@@ -1,7 +1,7 @@
 """Which rule should ``--model auto`` use? Simulated cells whose truth is known.
 
     python benchmarks/bench_choice.py [--robots ur5,z1] [--rows 50,150,300] [--seeds 0]
-        [--rules aicc,one_se] [--fresh 500]
+        [--rules staged,exact] [--fresh 500] [--repeats 1]
 
 A cell: a robot (the UR5, a D-H arm, known frame and tool; the Z1, a serial arm), a
 truth, N training rows (uniform joint samples, 0.02 mm noise per axis) and a seed. The
@@ -12,8 +12,11 @@ truths (every one the complete model with 0.2 mm / 0.2 mrad link errors, seeded)
   tests/models/test_harmonic.py);
 - ``compliant``: plus compliances (0, 1, 1, 2, 2, 0) × 1e-5 rad/Nm under gravity.
 
-Each rule runs ``--model auto``'s staged choice (:func:`study.calibration.model_for`,
-``rule=``; one_se with one fold assignment) on the training rows. Every candidate either
+Each rule runs ``--model auto``'s choice on the training rows with ``--repeats`` fold
+assignments: ``staged`` (the default, :func:`study.calibration.model_for`: one-SE on
+one-step folds at each stage), ``exact`` (the same stages, one-SE on refitted folds:
+:func:`study.calibration._auto.staged_choice` with ``rule="one_se"``), or any
+``--model-choice`` value (``aicc``, ``one_se``: one choice among the geometric candidates). Every candidate either
 rule's table names is then fitted on the training rows and judged on ``--fresh`` new
 poses against the truth (no noise): the score of a rule in a cell is the fresh-row RMS of
 what it chose over the best candidate's (1 = it chose the best). Printed: one line per
@@ -30,8 +33,8 @@ import time
 import numpy as np
 
 from study import load_robot
-from study.calibration import FAST_SETTINGS, calibrate_model, model_for, model_inputs
-from study.calibration._auto import harmonic_factory, with_compliance
+from study.calibration import FAST_SETTINGS, calibrate_model, choose_model, model_for, model_inputs
+from study.calibration._auto import harmonic_factory, staged_choice, with_compliance
 from study.calibration._selection import _known_frame
 from study.calibration._serial_choice import _with_frames
 from study.kinematics import SerialRobot
@@ -106,13 +109,21 @@ def fresh_rms_mm(robot, train, factory, q, truth_points):
     return float(np.sqrt(np.mean(np.sum((predicted - truth_points) ** 2, axis=1)))) * 1e3
 
 
-def run_cell(robot, kind, n, seed, rules, fresh):
+def choose(robot, train, rule, seed, repeats):
+    """The choice of ``rule`` on the training rows (``exact``: staged, refitted folds)."""
+    if rule == "exact":
+        options = {"k": 5, "seed": seed, "rule": "one_se", "repeats": repeats}
+        return staged_choice(robot, train, pool(robot), choose_model, **options)
+    return model_for(robot, train, "auto", seed=seed, repeats=repeats, rule=rule)[1]
+
+
+def run_cell(robot, kind, n, seed, rules, fresh, repeats=1):
     train, q, truth_points = cell_data(robot, kind, n, seed, fresh)
     chosen, seconds = {}, {}
     for rule in rules:
-        start = time.perf_counter()
-        _, choice = model_for(robot, train, "auto", seed=seed, repeats=1, rule=rule)
-        chosen[rule], seconds[rule] = choice["chosen"], time.perf_counter() - start
+        start = time.process_time()
+        choice = choose(robot, train, rule, seed, repeats)
+        chosen[rule], seconds[rule] = choice["chosen"], time.process_time() - start
         names = [row["name"] for row in choice["table"]]
         chosen.setdefault("_names", set()).update(names)
     candidates = pool(robot)
@@ -145,8 +156,9 @@ def main() -> None:
     p.add_argument("--truths", default="geometric,harmonic,compliant")
     p.add_argument("--rows", default="50,150,300")
     p.add_argument("--seeds", default="0")
-    p.add_argument("--rules", default="aicc,one_se")
+    p.add_argument("--rules", default="staged,exact")
     p.add_argument("--fresh", type=int, default=500)
+    p.add_argument("--repeats", type=int, default=1)
     a = p.parse_args()
     rules = a.rules.split(",")
     lines = []
@@ -155,12 +167,12 @@ def main() -> None:
         for kind in a.truths.split(","):
             for n in (int(v) for v in a.rows.split(",")):
                 for seed in (int(v) for v in a.seeds.split(",")):
-                    for line in run_cell(robot, kind, n, seed, rules, a.fresh):
+                    for line in run_cell(robot, kind, n, seed, rules, a.fresh, a.repeats):
                         lines.append(line)
                         print(
                             "| {robot} | {truth} | {rows} | {seed} | {rule} | {chosen} | "
                             "{fresh_mm:.4f} | {best} | {best_mm:.4f} | {ratio:.3f} | "
-                            "{seconds:.0f} |".format(**line),
+                            "{seconds:.1f} |".format(**line),
                             flush=True,
                         )
     for rule in rules:

@@ -1,9 +1,7 @@
-"""``--model auto --model-choice staged``: one candidate family and one rule for every arm.
+"""``--model auto``: one candidate family and one rule for every arm (``--model-choice staged``).
 
-Opt-in for now: at each stage it refits every candidate in 5-fold CV (3 fold
-assignments), minutes on a thousand rows and hours on the UR10's 2773; the default
-``auto`` keeps each family's rule until this is fast at real-data scale. The candidates,
-in stages, each judged on the training rows only by the one rule :data:`AUTO_RULE`:
+The default of ``--model auto`` for every arm, D-H or serial. The candidates, in stages,
+each judged on the training rows only by the one rule :data:`AUTO_RULE`:
 
 1. the geometric candidates: a D-H arm's (:data:`study.models.CANDIDATES` with an unknown
    frame, else ``dh`` and ``complete``) or a serial arm's
@@ -17,12 +15,14 @@ in stages, each judged on the training rows only by the one rule :data:`AUTO_RUL
 3. the residual map (``calibrate``'s final stage, :func:`keep_residual_map`): kept only
    when the same rule prefers it over the chosen parametric model.
 
-Within each stage the rule keeps the simplest candidate the data support: for AICc the
-fewest fitted parameters within 2 of the lowest, for ``one_se`` the fewest within one
-standard error of the lowest k-fold CV RMS. Why one_se: docs/method.md, "One rule for
-``--model auto``" (simulated cells with known geometric, harmonic and compliant truths:
-AICc chose 4 harmonics under a prior where the truth had 2, at 2.5-2.9 times the best
-candidate's fresh-row error).
+Within each stage the rule keeps the simplest candidate the data support: the fewest
+fitted parameters within one standard error of the lowest 5-fold CV RMS (one-SE), the
+folds' fits one Gauss-Newton step from the fit on every training row
+(:mod:`study.calibration._fastcv`: one fit per candidate, not five per fold
+assignment). Why one-SE and not AICc, and why one-step folds: docs/method.md, "One rule
+for ``--model auto``" (simulated cells with known geometric, harmonic and compliant
+truths: AICc chose 4 harmonics under a prior where the truth had 2, at 2.5-2.9 times the
+best candidate's fresh-row error; the one-step folds choose as the refitted ones).
 """
 
 from __future__ import annotations
@@ -34,12 +34,14 @@ import numpy as np
 
 from study.kinematics import has_inertias
 
+from ._fastcv import STEP_RULE
 from ._information import AICC_SUPPORT, aicc
 from ._stats import rms_standard_error
 
-#: The one rule of ``--model auto`` for every arm (see the module docstring).
-AUTO_RULE = "one_se"
-#: The ``--model-choice`` value that asks for the staged rule (opt-in: not yet fast at scale).
+#: The one rule of ``--model auto`` for every arm: one-SE on one-step k-fold CV
+#: (``"one_se"``: the same on refitted folds, the reference it is checked against).
+AUTO_RULE = STEP_RULE
+#: The ``--model-choice`` value of the staged rule (the default of ``--model auto``).
 STAGED = "staged"
 #: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
 HARMONIC_ORDERS = (2, 4)

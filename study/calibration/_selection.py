@@ -28,6 +28,7 @@ from study.models import CANDIDATES, build_model
 from ._auto import AUTO_RULE, STAGED, staged_choice, with_compliance
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
+from ._fastcv import STEP_RULE, step_cv_row
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
 from ._split import split_rows
@@ -37,7 +38,7 @@ from ._stats import error_stats_mm, noise_sigma
 #: the best (the default) or the best; from one fit per candidate on all the rows
 #: (:mod:`study.calibration._information`), the simplest within 2 of the lowest AICc
 #: or within one standard error of the lowest GCV.
-RULES = ("one_se", "min", "aicc", "gcv")
+RULES = ("one_se", "min", "aicc", "gcv", STEP_RULE)
 #: The rules judged by one fit per candidate on all the rows, no folds.
 ONE_FIT_RULES = ("aicc", "gcv")
 #: What ``study calibrate --model`` takes.
@@ -103,6 +104,11 @@ def _choice_table(
     if rule in ONE_FIT_RULES:
         return [
             information_row(robot, measurements, settings, f, name) for name, f in factories.items()
+        ]
+    if rule == STEP_RULE:  # one-SE on one-step folds from one fit (study.calibration._fastcv)
+        return [
+            step_cv_row(robot, measurements, settings, f, name, *folds)
+            for name, f in factories.items()
         ]
     return [
         _table_row(name, repeated_kfold(robot, measurements, settings, f, *folds))
@@ -325,12 +331,11 @@ def model_for(
             unknown frame's Kabsch start), and ``auto`` chooses on them; None: all rows.
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
-        rule: how ``auto`` chooses (:data:`RULES`); None: the family's default,
-            ``"one_se"`` (5-fold CV and the one-SE rule) for the D-H models,
-            :data:`study.calibration.SERIAL_RULE` for a serial arm's; ``"staged"``: the
-            one staged rule of every arm (:mod:`study.calibration._auto`: geometry, then
+        rule: how ``auto`` chooses (:data:`RULES`); None or ``"staged"``: the one
+            staged rule of every arm (:mod:`study.calibration._auto`: geometry, then
             compliance and harmonics, then the residual map, each by
-            :data:`study.calibration.AUTO_RULE`), opt-in until it is fast at real scale.
+            :data:`study.calibration.AUTO_RULE`); ``"one_se"``, ``"aicc"``, ``"gcv"``:
+            one choice among the geometric candidates by that rule.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -342,7 +347,7 @@ def model_for(
         return serial_model_for(
             robot, measurements, name, *frames, train, seed, repeats, choose_model, rule
         )
-    rule = "one_se" if rule is None else rule
+    rule = STAGED if rule is None else rule
     rows = measurements if train is None else measurements.subset(train)
     if name in ("dh", "complete"):
         return build_model(robot, rows, name, measurement_frame, tool_point), None

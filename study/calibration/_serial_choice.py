@@ -6,11 +6,10 @@ scales, and (when the URDF has inertias) each complete model with the compliance
 the joints gravity loads. ``auto`` compares them on the training rows only; the
 prior's scale and the compliance are chosen there too, never on held-out rows.
 
-The rule, by default :data:`SERIAL_RULE` (AICc, :mod:`study.calibration._information`,
-chosen after consulting the TIAGo's validation file), judges one fit per candidate on
-every training row. ``rule="staged"`` is the one staged rule of every arm
-(:mod:`study.calibration._auto`, docs/method.md), opt-in until it is fast at real-data
-scale; ``"one_se"`` (k-fold CV) and ``"gcv"`` stay available.
+The rule, by default :data:`SERIAL_RULE`, is the one staged rule of every arm
+(:mod:`study.calibration._auto`, docs/method.md); ``"aicc"`` (one fit per candidate,
+:mod:`study.calibration._information`: the former default, chosen after consulting the
+TIAGo's validation file), ``"one_se"`` (k-fold CV) and ``"gcv"`` stay available.
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ from study.models import SERIAL_MODELS, serial_candidates, serial_model
 from ._auto import AUTO_RULE, STAGED, staged_choice
 
 #: How ``auto`` chooses a serial arm's model by default (see the module docstring).
-SERIAL_RULE = "aicc"
+SERIAL_RULE = STAGED
 #: Names of the D-H models' CLI choices and the serial model each stands for.
 ALIASES = {"frame+tool": "registration", "theta+frame+tool": "offsets"}
 SERIAL_CHOICES = (*SERIAL_MODELS, "auto")

@@ -141,19 +141,20 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         "--model-choice",
         choices=("aicc", "gcv", "one_se", "staged"),
         default=None,
-        help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
-        "simplest within one standard error of the best (default for the D-H models); "
-        "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
-        "(default for a serial arm's, robots with [chain]); gcv, within one standard "
-        "error of the lowest generalised cross-validation; staged, the one rule of every "
-        "arm (one_se at each stage: geometry; compliance and harmonics; the residual "
-        "map), opt-in: slow above a few hundred rows",
+        help="how --model auto chooses on the training rows: staged (default), the one "
+        "rule of every arm: at each stage (geometry; compliance and harmonics; the "
+        "residual map) the simplest candidate within one standard error of the best "
+        "5-fold CV RMS, the folds' fits one Gauss-Newton step from the fit on every row "
+        "(docs/method.md); one_se, that rule on refitted folds among the geometric "
+        "candidates only; aicc, the fewest fitted parameters within 2 of the lowest "
+        "small-sample AIC; gcv, within one standard error of the lowest generalised "
+        "cross-validation",
     )
     p.add_argument(
         "--cv-repeats",
         type=positive_int,
         default=3,
-        help="fold assignments averaged by --model auto --model-choice one_se (default 3)",
+        help="fold assignments averaged by --model auto's CV (staged, one_se; default 3)",
     )
 
 

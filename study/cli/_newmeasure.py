@@ -102,7 +102,8 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         return Leftover()
     fitted_map, hyper = None, None
     # auto's staged rule, stage 3: the rule decides on the map
-    staged = args.model == "auto" and args.model_choice == "staged" and not args.residual_map
+    staged = args.model == "auto" and args.model_choice in (None, "staged")
+    staged = staged and not args.residual_map
     if args.residual_map or staged:
         inside = train.positions_m - result.model.positions(
             model_inputs(result.model, train), result.x

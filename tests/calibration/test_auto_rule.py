@@ -1,4 +1,4 @@
-"""``--model auto --model-choice staged``: no non-geometric term without it, the term with it.
+"""``--model auto`` (the staged rule, its default): no non-geometric term without it, the term with it.
 
 Simulated cells (known truths, 0.02 mm noise per axis) as in benchmarks/bench_choice.py:
 the complete model with 0.2 mm / 0.2 mrad link errors, plus K = 2 joint harmonics or
@@ -59,9 +59,9 @@ def _terms(name):
     return {term for term in ("compliance", "harmonics") if term in name}
 
 
-def test_one_rule_for_every_arm_when_staged():
-    assert AUTO_RULE == "one_se" and STAGED == "staged"
-    assert SERIAL_RULE == "aicc"  # the default auto keeps each family's rule until staged is fast
+def test_one_rule_for_every_arm_by_default():
+    assert AUTO_RULE == "one_se_step" and STAGED == "staged"
+    assert SERIAL_RULE == STAGED  # a serial arm's default auto is the staged rule too
 
 
 @pytest.mark.parametrize(
@@ -75,7 +75,7 @@ def test_one_rule_for_every_arm_when_staged():
 )
 def test_auto_chooses_a_term_only_where_the_truth_has_it(robot_name, kind, expected):
     robot = load_robot(robot_name)
-    _, choice = model_for(robot, _cell(robot, kind, 120), "auto", rule=STAGED)
+    _, choice = model_for(robot, _cell(robot, kind, 120), "auto")  # the default: staged
     names = {row["name"] for row in choice["table"]}
     # every arm's auto considers compliance (the URDFs have inertias) and harmonics
     assert any("compliance" in n for n in names) and any("harmonics" in n for n in names)

@@ -120,9 +120,11 @@ def test_figaroh_full_params_selection_reproduces_its_validation_figure():
 
 
 @needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
-def test_auto_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
-    rms_mm, choice = _tiago_validation_rms_mm("auto")  # the serial default rule: AICc
-    assert choice["rule"] == SERIAL_RULE == "aicc"
+def test_aicc_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
+    # --model-choice aicc, the serial arms' former default (chosen after seeing the
+    # validation file); the default staged rule lands at 3.51 mm (docs/method.md)
+    rms_mm, choice = _tiago_validation_rms_mm("auto", "aicc")
+    assert choice["rule"] == "aicc" and SERIAL_RULE == "staged"
     assert choice["chosen"].endswith("+compliance")
     assert {row["name"] for row in choice["table"]} >= {"offsets", "complete", "complete+map1"}
     assert rms_mm <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm: the joints twist under the arm's weight

@@ -1,0 +1,198 @@
+"""K-fold cross-validation from one fit: each fold's fit one Gauss-Newton step from the full fit.
+
+Exact k-fold CV (:func:`study.calibration.repeated_kfold`) refits a candidate on the
+rows outside each fold: k fits per fold assignment. Here the candidate is fitted once,
+on every training row (x̂, the parameters it fitted, its Jacobian J and residuals r
+there), and each fold's fit is the Gauss-Newton step from x̂ with that fold's rows
+removed from the normal equations::
+
+    A = Jᵀ J + Λ,   g = Jᵀ r + Λ x̂            (Λ: a MAP fit's prior, σ_n² / σ_j²; else 0)
+    δ_F = −(A − J_Fᵀ J_F)⁻¹ (g − J_Fᵀ r_F)
+
+and the fold is predicted by the model itself at x̂ + δ_F (not by its linearisation).
+For a model linear in its parameters this is exact k-fold CV (the PRESS idea, fold by
+fold); for a calibration, whose residuals are nearly linear in the small errors fitted,
+it agrees with the refitted folds (docs/method.md, "One rule for ``--model auto``", where
+the choice and the fresh-row error of both are compared on simulated cells). What it
+leaves out: each fold's own identifiability analysis (the fold keeps the full fit's
+fitted columns; a direction a fold cannot see is solved by least norm), a compliance's
+clipping at zero, and stated-σ row weights. Its cost is one fit per candidate and k
+small solves per fold assignment, so several fold assignments cost nothing more.
+
+:func:`step_cv_row` gives one candidate's line of the choice table, with the keys of an
+exact CV's line; ``choose_model(..., rule="one_se_step")`` judges the table by the
+one-SE rule.
+
+Example (a simulated UR5 cell with a tracker at an unknown pose):
+    >>> import numpy as np
+    >>> from study import load_robot
+    >>> from study.measurements import Measurements
+    >>> from study.models import CANDIDATES
+    >>> from study.calibration import FAST_SETTINGS
+    >>> robot = load_robot("ur5")
+    >>> rng = np.random.default_rng(0)
+    >>> q = robot.sample_configurations(30, rng)
+    >>> points = robot.tool_position(q) + [0.5, 0.2, 0.1] + rng.normal(0, 1e-4, (30, 3))
+    >>> data = Measurements.from_arrays(q, points)
+    >>> row = step_cv_row(robot, data, FAST_SETTINGS, CANDIDATES["frame+tool"], "frame+tool")
+    >>> row["name"], row["cv"], bool(0.1 < row["cv_rms_mm"] < 0.4)
+    ('frame+tool', 'one-step', True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from study.errors import IdentificationError
+
+from ._calibrate import model_inputs
+from ._compliant import calibrate_model
+from ._crossval import ModelFactory
+from ._map import MAP_NOISE_M
+from ._settings import CalibrationSettings
+from ._split import fold_indices
+from ._stats import error_stats_mm, rms_standard_error
+
+#: The ``choose_model`` rule: one-SE on the one-step k-fold CV figure of this module.
+STEP_RULE = "one_se_step"
+#: A fitted column whose diagonal of A is below this share of the largest is not seen.
+UNSEEN = 1e-14
+#: Singular values of a fold's scaled normal matrix below this share of the largest are
+#: dropped (a combination the fold's rows do not determine: least-norm step).
+RCOND = 1e-10
+
+
+class FullFit:
+    """A candidate fitted on every training row, with what each fold's step needs.
+
+    Attributes:
+        model: the fitted model (a compliant one's clipped joints in it).
+        x: shape (n,), its parameters.
+        poses: the model's inputs of every row.
+        columns: the fitted parameters' indices.
+        jacobian: shape (N, 3, p), d(position)/d(fitted parameters) at ``x``.
+        measured: shape (N, 3), the measured points, m.
+        residual: shape (N, 3), model minus measured, m.
+        prior: shape (p,), Λ's diagonal (0 without a prior).
+        n_fitted: the number of parameters fitted.
+    """
+
+    def __init__(self, robot: Any, measurements: Any, settings: CalibrationSettings, model: Any):
+        result = calibrate_model(robot, measurements, replace(settings, holdout=0.0), model)
+        fitted: Any = result.model
+        self.model = fitted
+        self.x = np.asarray(result.x, dtype=np.float64)
+        self.poses = model_inputs(self.model, measurements)
+        is_map = (result.lm or {}).get("loss") == "map"
+        if is_map:
+            self.columns = np.arange(self.model.n)
+            sigma = np.asarray(fitted.map_sigma(), dtype=np.float64)
+            with np.errstate(divide="ignore"):
+                precision = np.square(np.float64(MAP_NOISE_M) / sigma)
+            self.prior = np.where(np.isfinite(sigma), precision, 0.0)
+        else:
+            self.columns = np.flatnonzero(result.identified)
+            self.prior = np.zeros(self.columns.size)
+        self.n_fitted = int(np.sum(result.identified))
+        self.jacobian = self.model.jacobians(self.poses, self.x)[:, :, self.columns]
+        self.measured = measurements.positions_m
+        self.residual = self.model.positions(self.poses, self.x) - self.measured
+
+    def fold_errors_m(self, fold: np.ndarray, normal: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """|error| (m) of the fold's rows predicted by the step from x̂ without them."""
+        a, g = normal
+        jf = self.jacobian[fold].reshape(-1, self.columns.size)
+        rf = self.residual[fold].ravel()
+        a_train, g_train = a - jf.T @ jf, g - jf.T @ rf
+        # columns scaled to a unit diagonal; one the rows and the prior do not see stays
+        diagonal = np.diag(a)
+        seen = diagonal > UNSEEN * np.max(diagonal, initial=0.0)
+        scale = np.sqrt(diagonal[seen])
+        scaled = a_train[np.ix_(seen, seen)] / np.outer(scale, scale)
+        solved = np.linalg.lstsq(scaled, g_train[seen] / scale, rcond=RCOND)[0]
+        x = self.x.copy()
+        x[self.columns[seen]] -= solved / scale
+        predicted = self.model.positions(self.poses[fold], x)
+        return np.linalg.norm(predicted - self.measured[fold], axis=1)
+
+    def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
+        """A = JᵀJ + Λ and g = Jᵀr + Λx̂ on every row."""
+        j = self.jacobian.reshape(-1, self.columns.size)
+        a = j.T @ j + np.diag(self.prior)
+        g = j.T @ self.residual.ravel() + self.prior * self.x[self.columns]
+        return a, g
+
+
+def step_cv_errors_mm(fitted: FullFit, n: int, k: int, seed: int, repeats: int) -> np.ndarray:
+    """Each row's held-out |error|² (mm²), averaged over ``repeats`` fold assignments."""
+    squared = np.zeros(n)
+    if fitted.columns.size == 0:
+        return np.sum(np.square(fitted.residual), axis=1) * 1e6
+    normal = fitted.normal_equations()
+    for i in range(repeats):
+        for fold in fold_indices(n, k, seed + i):
+            squared[fold] += (fitted.fold_errors_m(fold, normal) * 1e3) ** 2
+    return squared / repeats
+
+
+def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
+    figures = ("cv_rms_mm", "cv_rms_se_mm", "cv_max_mm", "train_rms_mm")
+    return row | {"n_fitted": 0, "failed": reason} | dict.fromkeys(figures, math.inf)
+
+
+def step_cv_row(
+    robot: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    factory: ModelFactory,
+    name: str,
+    k: int = 5,
+    seed: int = 0,
+    repeats: int = 1,
+) -> dict[str, Any]:
+    """One candidate's line of the choice table from one fit and one-step folds.
+
+    Args:
+        robot: the robot.
+        measurements: the training rows.
+        settings: calibration settings of the one fit (``holdout`` is ignored).
+        factory: ``(robot, measurements) -> model``.
+        name: the candidate's name.
+        k: folds.
+        seed: the first fold assignment's seed.
+        repeats: fold assignments averaged (seeds ``seed .. seed + repeats - 1``).
+
+    Returns:
+        The keys of an exact CV's line (``name``, ``n_parameters``, ``n_fitted``,
+        ``cv_rms_mm``, ``cv_rms_se_mm``, ``cv_max_mm``, ``train_rms_mm``, ``failed``:
+        then the figures are infinite) and ``cv``: ``"one-step"``.
+    """
+    model = factory(robot, measurements)
+    row: dict[str, Any] = {"name": name, "n_parameters": model.n, "cv": "one-step", "failed": None}
+    n = len(measurements)
+    if model.n == 0:
+        residual = model.positions(model_inputs(model, measurements), np.zeros(0))
+        squared = np.sum(np.square(residual - measurements.positions_m), axis=1) * 1e6
+        train_rms, fitted_count = float(np.sqrt(np.mean(squared))), 0
+    else:
+        try:
+            fitted = FullFit(robot, measurements, settings, model)
+        except IdentificationError as error:
+            return _failed(row, str(error))
+        squared = step_cv_errors_mm(fitted, n, k, seed, repeats)
+        train_rms = error_stats_mm(fitted.residual)["rms_mm"]
+        fitted_count = fitted.n_fitted
+    if not np.all(np.isfinite(squared)):
+        return _failed(row, "a fold's step did not give a finite prediction")
+    rms, se = rms_standard_error(squared)
+    return row | {
+        "n_fitted": fitted_count,
+        "cv_rms_mm": rms,
+        "cv_rms_se_mm": se,
+        "cv_max_mm": float(np.sqrt(np.max(squared))),
+        "train_rms_mm": train_rms,
+    }

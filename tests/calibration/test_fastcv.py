@@ -1,0 +1,61 @@
+"""One-step k-fold CV (``study.calibration._fastcv``) against refitted folds, on simulated cells.
+
+A known truth (0.2 mm / 0.2 mrad link errors, 0.02 mm noise per axis): the one-step
+folds' CV RMS must match the refitted folds' to a tenth of the noise floor σ·√(p/3n)
+(the size of what CV adds to the training RMS, the quantity the rule compares).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from study import load_robot
+from study.calibration import FAST_SETTINGS, model_inputs, repeated_kfold
+from study.calibration._fastcv import step_cv_row
+from study.measurements import Measurements
+from study.models import Parameterization, serial_candidates
+
+NOISE_M = 2e-5
+
+
+def _geometric_cell(robot, factory, n, seed=0):
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(n, rng)
+    rows = Measurements.from_arrays(q, np.zeros((n, 3)), source="probe")
+    model = factory(robot, rows)
+    x = rng.normal(0, 2e-4, model.n)
+    points = model.positions(model_inputs(model, rows), x) + rng.normal(0, NOISE_M, (n, 3))
+    return Measurements.from_arrays(q, points, source="<geometric truth>")
+
+
+def _complete(robot, measurements):
+    return Parameterization(robot, "complete")
+
+
+def _serial(name):
+    def factory(robot, measurements):
+        factories = serial_candidates(robot)
+        return factories[name](robot, measurements, measurement_frame="known", tool_point="known")
+
+    return factory
+
+
+@pytest.mark.parametrize(
+    ("robot_name", "name"),
+    [("ur5", "complete"), ("z1", "complete+map1"), ("z1", "complete")],
+)
+def test_one_step_folds_match_refitted_folds(robot_name, name):
+    robot = load_robot(robot_name)
+    factory = _complete if robot_name == "ur5" else _serial(name)
+    n = 60
+    data = _geometric_cell(robot, factory, n)
+    step = step_cv_row(robot, data, FAST_SETTINGS, factory, name, k=5, seed=3, repeats=2)
+    exact = repeated_kfold(robot, data, FAST_SETTINGS, factory, k=5, seed=3, repeats=2)
+    floor_mm = NOISE_M * 1e3 * math.sqrt(step["n_fitted"] / (3 * n))
+    assert step["failed"] is None and step["cv"] == "one-step"
+    assert abs(step["cv_rms_mm"] - exact["rms_mm"]) < 0.1 * floor_mm
+    # the folds are out of sample: CV RMS above the training RMS by about the floor
+    assert step["cv_rms_mm"] > step["train_rms_mm"] + 0.5 * floor_mm
