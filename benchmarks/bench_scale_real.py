@@ -8,8 +8,10 @@ URDF (``--robot``, default the Unitree Z1: its URDF has inertias, so ``auto`` we
 compliant candidates too), ``study simulate --noise-mm 0.05 --seed 0`` at 1 000, 3 000
 and 12 000 rows. The real case is the UR10 of Landgraf et al., series C (2 773 rows), read
 through its mapping ``landgraf_ur10`` with ``--robot ur10``; it is skipped, with a note,
-where the data file or the mapping is missing. ``--ur10-csv`` and ``--ur10-robot`` time
-the same data from a converted CSV (q1..q6 rad, x, y, z m) and any robot file instead.
+where the data file or the mapping is missing. ``--ur10-robot FILE`` times the same file
+and mapping with another robot file too (e.g. the UR10 as a ``[chain]`` from its URDF);
+with ``--ur10-csv`` it times a converted CSV (q1..q6 rad, x, y, z m) instead.
+``--choice`` passes ``--model-choice`` (default: none, the CLI's default rule).
 
 Targets (issue 22, whole process, the 2-core machine): the UR10 case at most 15 s (54 s
 before), 12 000 simulated rows at most 60 s.
@@ -37,6 +39,8 @@ ROWS = (1000, 3000, 12000)
 #: machine): wall seconds of the whole process, and (CPU seconds) where taken.
 BEFORE_S = {"ur10 series C": "54 (issue); 66 wall / 49 CPU under load (profiled)"}
 UR10_DATA = "landgraf_ur10_leica_series_c_random_poses.csv"
+#: ``--model-choice`` and its value, or nothing (set from the command line).
+CHOICE: tuple[str, ...] = ()
 
 
 def _study(repo: Path, *args: str) -> tuple[float, float, subprocess.CompletedProcess]:
@@ -76,6 +80,7 @@ def _auto(repo: Path, out: Path, *args: str) -> dict:
         str(out),
         "--quiet",
         "--force",
+        *CHOICE,
     )
     report = json.loads((out / "report.json").read_text())
     rows = report["measurements"].get("rows") if isinstance(report["measurements"], dict) else None
@@ -115,6 +120,10 @@ def _ur10_cases(args: argparse.Namespace, repo: Path, folder: Path) -> list[str]
     else:
         missing = "the mapping landgraf_ur10" if data.is_file() else f"{UR10_DATA}"
         lines.append(f"{'ur10 series C':<22} skipped: {missing} not found")
+    if args.ur10_robot and not args.ur10_csv and data.is_file():
+        figures = _auto(repo, folder / "ur10chain", "--robot", args.ur10_robot, "--measurements",
+                        str(data), "--mapping", "landgraf_ur10")  # fmt: skip
+        lines.append(_line(f"ur10 C ({Path(args.ur10_robot).stem})", 2773, figures))
     if args.ur10_csv:
         robot = args.ur10_robot or "ur10"
         figures = _auto(repo, folder / "ur10csv", "--robot", robot, "--measurements", args.ur10_csv)
@@ -128,9 +137,12 @@ def main() -> None:
     parser.add_argument("--robot", default="z1")
     parser.add_argument("--repo", type=Path, default=REPO, help="the checkout to time")
     parser.add_argument("--ur10-csv", help="the series C rows as q1..q6,x,y,z (rad, m)")
-    parser.add_argument("--ur10-robot", help="the robot file for --ur10-csv (default ur10)")
+    parser.add_argument("--ur10-robot", help="another robot file for the UR10 data (or --ur10-csv)")
+    parser.add_argument("--choice", help="--model-choice of every case (default: the CLI's)")
     args = parser.parse_args()
     repo = args.repo.resolve()
+    global CHOICE
+    CHOICE = ("--model-choice", args.choice) if args.choice else ()
     print(f"repo {repo}; baseline (before): {BEFORE_S}")
     print(
         f"{'case':<22} {'rows':>6} {'wall_s':>8} {'cpu_s':>7} {'cand':>4} {'s/cand':>9} {'ms/row':>8}  chosen"
