@@ -59,6 +59,9 @@ def _select(table: list[dict[str, Any]], rule: str) -> dict[str, Any]:
         return best
     limit = best[key] + (AICC_SUPPORT if rule == "aicc" else best[key.replace("_mm", "_se_mm")])
     within = [row for row in feasible if row[key] <= limit]
+    # one_se_step: on a tie of fitted parameters (a compliance clipped to 0), the smaller model
+    if rule == STEP_RULE:
+        return min(within, key=lambda row: (row["n_fitted"], row["n_parameters"], row[key]))
     return min(within, key=lambda row: (row["n_fitted"], row[key]))
 
 
