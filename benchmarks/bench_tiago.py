@@ -8,8 +8,9 @@ norm RMSE (mm) of each model beside FIGAROH's published numbers, and per posture
 FIGAROH reports them: repeated (every joint within 0.01 of a training posture), new
 (inside the training joint ranges ± 0.05), out of range. ``complete+compliance`` is
 the complete model with the compliances of the joints the arm's own weight loads;
-``auto`` is the model each rule chooses on the training rows (AICc, the serial
-default; 5-fold CV and the one-SE rule; GCV).
+``auto`` is the model each rule chooses on the training rows (the staged one rule of
+every arm, the default; AICc, the serial arms' former default; 5-fold CV and the one-SE
+rule; GCV).
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ VALIDATION = "figaroh_tiago_mocap_validation_2021-11-26.csv"
 #: FIGAROH's published norm RMSE, mm: training, validation.
 FIGAROH = {"registration": (3.37, 4.87), "offsets": (2.88, 4.23), "complete": (1.64, 3.07)}
 LM = CalibrationSettings(method="lm", loss="linear")
-#: ``auto``'s rules: the serial default (AICc) first, then 5-fold CV's one-SE rule and GCV.
-RULES = ("aicc", "one_se", "gcv")
+#: ``auto``'s rules: the default (the staged one rule), AICc, 5-fold CV's one-SE rule, GCV.
+RULES = ("staged", "aicc", "one_se", "gcv")
 FRAMES = ("unknown", "unknown")  # the measurement frame and the marker
 
 
