@@ -144,8 +144,8 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         help="how --model auto chooses on the training rows: staged (default), the one "
         "rule of every arm: at each stage (geometry; compliance and harmonics; the "
         "residual map) the simplest candidate within one standard error of the best "
-        "5-fold CV RMS, the folds' fits one Gauss-Newton step from the fit on every row "
-        "(docs/method.md); one_se, that rule on refitted folds among the geometric "
+        "5-fold CV RMS, the folds' fits one Gauss-Newton step from the fit on every row; "
+        "one_se, that rule on refitted folds among the geometric "
         "candidates only; aicc, the fewest fitted parameters within 2 of the lowest "
         "small-sample AIC; gcv, within one standard error of the lowest generalised "
         "cross-validation",
