@@ -59,3 +59,16 @@ def test_one_step_folds_match_refitted_folds(robot_name, name):
     assert abs(step["cv_rms_mm"] - exact["rms_mm"]) < 0.1 * floor_mm
     # the folds are out of sample: CV RMS above the training RMS by about the floor
     assert step["cv_rms_mm"] > step["train_rms_mm"] + 0.5 * floor_mm
+
+
+def test_a_tie_of_fitted_parameters_goes_to_the_smaller_model():
+    """A compliance clipped to zero leaves the plain model: same fitted count, same CV."""
+    from study.calibration._selection import _select
+
+    def row(name, n_parameters, cv_mm):
+        return {"name": name, "n_fitted": 25, "n_parameters": n_parameters,
+                "cv_rms_mm": cv_mm, "cv_rms_se_mm": 0.002}  # fmt: skip
+
+    table = [row("complete", 25, 0.041440), row("complete+compliance", 31, 0.041440 - 1e-12)]
+    assert _select(table, "one_se_step")["name"] == "complete"
+    assert _select(table, "one_se")["name"] == "complete+compliance"  # the old rule: the float
