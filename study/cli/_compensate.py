@@ -8,7 +8,8 @@ import sys
 
 import numpy as np
 
-from ._parser import add_calibration, floats_type, non_negative, refuse_serial
+from ._drift import add_drift_values
+from ._parser import add_calibration, floats_type, non_negative, require_dh_table
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -50,16 +51,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="the mass at the tool, kg: a calibration with compliances (study calibrate "
         "--compliance) then commands the joints to where they twist onto the target (default 0)",
     )
+    add_drift_values(p)
     p.set_defaults(func=run)
     return p
 
 
 def _target_pose(
-    args: argparse.Namespace, reach_m: float, serial: bool = False
+    args: argparse.Namespace, reach_m: float, position_only: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """The target's pose in the base frame, (4, 4), m, and its roll, pitch, yaw, (3,), rad.
 
-    A serial arm without ``--rpy``: the position only (rpy None, the pose's rotation unused).
+    ``position_only`` (an arm without a typed D-H table, whose tool's z axis need not be
+    its approach) and no ``--rpy``: the position only (rpy None, the rotation unused).
 
     Raises:
         CompensationError: a target in m far beyond the arm's reach (millimetres?).
@@ -77,7 +80,7 @@ def _target_pose(
         )
     pose = np.eye(4)
     pose[:3, 3] = args.target * scale
-    if args.rpy is None and serial:  # the position only: rpy None
+    if args.rpy is None and position_only:  # the position only: rpy None
         return pose, None
     rpy = np.deg2rad(args.rpy) if args.rpy is not None else np.array([np.pi, 0.0, 0.0])
     pose[:3, :3] = pin.rpy.rpyToMatrix(*rpy)
@@ -103,13 +106,15 @@ def run(args: argparse.Namespace) -> int:
     from study.export import load_calibration, load_covariance
     from study.models import frame_notes
 
+    from ._drift import compensate_value
     from ._newmeasure import compensated_with_map, sigma_new
 
     robot, model, x = load_calibration(args.calibration)
+    value = compensate_value(args, model)  # the drift variable at the target, or None
     if args.strategy == "first-order":
-        refuse_serial(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
+        require_dh_table(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
-    pose, rpy = _target_pose(args, robot.reach_m, getattr(robot, "is_serial", False))
+    pose, rpy = _target_pose(args, robot.reach_m, position_only=robot.dh is None)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
     q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)
@@ -119,10 +124,11 @@ def run(args: argparse.Namespace) -> int:
         x,
         pose,
         lambda aimed: compensate(
-            robot, model, x, aimed, args.strategy, label, args.payload_kg, position_only=free
+            robot, model, x, aimed, args.strategy, label, args.payload_kg, free, value
         ),
     )
-    new = sigma_new(args.calibration, model, x, covariance, q_calibrated, map_variance)
+    poses = q_calibrated if value is None else model.with_column(q_calibrated[None], value)
+    new = sigma_new(args.calibration, model, x, covariance, poses, map_variance)
     notes = frame_notes(model)
     for note in notes:
         print(f"study compensate: warning: {note}", file=sys.stderr)
@@ -133,12 +139,13 @@ def run(args: argparse.Namespace) -> int:
                 "rpy_deg": None if rpy is None else np.rad2deg(rpy).tolist(),
                 "strategy": args.strategy,
                 "payload_kg": args.payload_kg,
+                **({} if value is None else {model.variable: value}),
                 "compliance": hasattr(model, "compliance"),
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,
                 "notes": notes,
-                **_sigma(model, x, covariance, q_calibrated),
+                **_sigma(model, x, covariance, poses),
                 "residual_map": map_variance is not None,
                 "new_measurement_sigma_mm": None if new is None else float(new[0]),
             },

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from study.errors import CompensationError
-from study.models import HarmonicModel
+from study.models import DriftModel, HarmonicModel
 
 IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
 IK_ITERATIONS = 200
@@ -156,12 +156,13 @@ def solve_ik(
     Raises:
         CompensationError: no solution within the tolerance, or outside the joint limits.
     """
-    if q_seed is None and getattr(robot, "is_serial", False):
+    typed_dh = robot.dh is not None  # a UR's D-H frames: the seed towards the target
+    if q_seed is None and not typed_dh:
         return _solve_serial(robot, model, tool_in_base, label, position_only)
     data = model.createData()
     target_in_world = pin.SE3(robot.base_in_world @ tool_in_base)
     q = _seed_towards(tool_in_base[:3, 3]) if q_seed is None else np.array(q_seed, dtype=float)
-    frame, serial = robot.tool_frame_id, getattr(robot, "is_serial", False)
+    frame = robot.tool_frame_id
     error_norm = np.inf
     for _ in range(IK_ITERATIONS):
         error, jacobian = _error_and_jacobian(model, data, q, frame, target_in_world, position_only)
@@ -169,7 +170,7 @@ def solve_ik(
         if error_norm < IK_TOL:
             break
         q = q + ik_step(jacobian, error)
-        if serial:  # a redundant arm: stay inside the limits, the other joints take over
+        if not typed_dh:  # any other arm: stay inside the limits, the other joints take over
             q = np.clip(q, model.lowerPositionLimit, model.upperPositionLimit)
     position = tool_in_base[:3, 3] * 1e3
     if not error_norm < 1e-8:
@@ -198,6 +199,7 @@ def compensate(
     label: str = "target",
     payload_kg: float = 0.0,
     position_only: bool = False,
+    drift_value: float | None = None,
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
@@ -216,25 +218,24 @@ def compensate(
         label: the target's name in messages.
         payload_kg: the mass at the tool, kg (a compliant model only).
         position_only: reach the target's position in any orientation (``ik`` only).
+        drift_value: a :class:`study.models.DriftModel`'s variable at the target (°C, s).
 
     Returns:
         q, shape (n,), rad.
+
+    Raises:
+        CompensationError: a drift model without ``drift_value``.
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
-    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
-        args = (tool_in_base, strategy, label, payload_kg, position_only)
-        geometry = parameterization.base, x[: parameterization.n_base]
-        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
-    if hasattr(parameterization, "compliance"):
-        geometry = parameterization.base, parameterization.geometric(x)
-        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
-        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
-        return q_link + parameterization.compliance(x) * torque
-    if strategy == "first-order" and getattr(robot, "is_serial", False):
+    args = (tool_in_base, strategy, label, payload_kg, position_only, drift_value)
+    wrapped = _through_wrapper(robot, parameterization, x, *args)
+    if wrapped is not None:
+        return wrapped
+    if strategy == "first-order" and robot.dh is None:
         raise CompensationError(
-            f"--strategy first-order: not supported for serial arms (its error model is the "
-            f"D-H one); robot {robot.name!r} compensates with --strategy ik"
+            f"--strategy first-order: needs a typed D-H table (its error model is the D-H "
+            f"one); robot {robot.name!r} has none: it compensates with --strategy ik"
         )
     seed = solve_ik(robot, robot.model, tool_in_base, label=label, position_only=position_only)
     if strategy == "ik":
@@ -249,6 +250,31 @@ def compensate(
         command[:3, 3] = tool_in_base[:3, 3] - predicted_error
         q = solve_ik(robot, robot.model, command, q, label)
     return q
+
+
+def _through_wrapper(
+    robot, parameterization, x, tool_in_base, strategy, label, payload_kg, position_only, drift
+) -> np.ndarray | None:
+    """:func:`compensate` for a drift, harmonic or compliant model (None: none of these)."""
+    if isinstance(parameterization, DriftModel):  # the wrapped model aimed off the drift
+        if drift is None:
+            raise CompensationError(
+                f"{label}: the calibration drifts with {parameterization.variable}; expected its value"
+            )
+        aimed = tool_in_base.copy()
+        aimed[:3, 3] = parameterization.target_at(x, tool_in_base[:3, 3], drift)
+        geometry = parameterization.base, x[: parameterization.n_base]
+        return compensate(robot, *geometry, aimed, strategy, label, payload_kg, position_only)
+    if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
+        args = (tool_in_base, strategy, label, payload_kg, position_only)
+        geometry = parameterization.base, x[: parameterization.n_base]
+        return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
+    if hasattr(parameterization, "compliance"):
+        geometry = parameterization.base, parameterization.geometric(x)
+        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
+        torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
+        return q_link + parameterization.compliance(x) * torque
+    return None
 
 
 def _kinematic_twin(parameterization):
