@@ -27,6 +27,7 @@ from study.models import CANDIDATES
 
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
+from ._fastcv import STEP_RULE, step_cv_row
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
 from ._split import split_rows
@@ -36,7 +37,7 @@ from ._stats import error_stats_mm, noise_sigma
 #: the best (the default) or the best; from one fit per candidate on all the rows
 #: (:mod:`study.calibration._information`), the simplest within 2 of the lowest AICc
 #: or within one standard error of the lowest GCV.
-RULES = ("one_se", "min", "aicc", "gcv")
+RULES = ("one_se", "min", "aicc", "gcv", STEP_RULE)
 #: The rules judged by one fit per candidate on all the rows, no folds.
 ONE_FIT_RULES = ("aicc", "gcv")
 
@@ -55,6 +56,9 @@ def _select(table: list[dict[str, Any]], rule: str) -> dict[str, Any]:
         return best
     limit = best[key] + (AICC_SUPPORT if rule == "aicc" else best[key.replace("_mm", "_se_mm")])
     within = [row for row in feasible if row[key] <= limit]
+    # one_se_step: on a tie of fitted parameters (a compliance clipped to 0), the smaller model
+    if rule == STEP_RULE:
+        return min(within, key=lambda row: (row["n_fitted"], row["n_parameters"], row[key]))
     return min(within, key=lambda row: (row["n_fitted"], row[key]))
 
 
@@ -100,6 +104,11 @@ def _choice_table(
     if rule in ONE_FIT_RULES:
         return [
             information_row(robot, measurements, settings, f, name) for name, f in factories.items()
+        ]
+    if rule == STEP_RULE:  # one-SE on one-step folds from one fit (study.calibration._fastcv)
+        return [
+            step_cv_row(robot, measurements, settings, f, name, *folds)
+            for name, f in factories.items()
         ]
     return [
         _table_row(name, repeated_kfold(robot, measurements, settings, f, *folds))

@@ -59,8 +59,9 @@ def _terms(name):
 
 
 def test_one_rule_for_every_arm_when_staged():
-    assert AUTO_RULE == "one_se" and STAGED == "staged"
-    assert SERIAL_RULE == "aicc"  # the default auto keeps each family's rule until staged is fast
+    assert AUTO_RULE == "one_se_step" and STAGED == "staged"
+    # the default auto keeps each family's rule until staged is fast at real scale
+    assert SERIAL_RULE == "aicc"
 
 
 @pytest.mark.parametrize(

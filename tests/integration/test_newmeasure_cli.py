@@ -124,5 +124,5 @@ def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
     } <= names
     assert not any(term in choice["chosen"] for term in ("compliance", "harmonics"))
     stage = report["residual_map_choice"]
-    assert stage["rule"] == choice["rule"] == "one_se" and stage["keep"] is False
+    assert stage["rule"] == choice["rule"] == "one_se_step" and stage["keep"] is False
     assert not (cell / "calauto" / "residual_map.npz").exists()
