@@ -132,6 +132,10 @@ def cv_residuals(
     return out
 
 
+#: The bisection of :func:`_likelihood_tau2` stops within this fraction of max r².
+TAU2_XTOL = 1e-12
+
+
 def leftover_variance(
     cv: dict[str, Any], model_variance_m2: np.ndarray, estimator: str = "likelihood"
 ) -> np.ndarray:
@@ -162,9 +166,13 @@ def leftover_variance(
 
 
 def _likelihood_tau2(residual: np.ndarray, own: np.ndarray) -> float:
-    """The τ² ≥ 0 maximising Π N(r_i; 0, τ² + S_i): the root of Σ (r_i² − τ² − S_i)/(τ² + S_i)²."""
-    from scipy.optimize import brentq
+    """The τ² ≥ 0 maximising Π N(r_i; 0, τ² + S_i): the root of Σ (r_i² − τ² − S_i)/(τ² + S_i)².
 
+    The score is positive at 0 (else τ² = 0) and negative at max r², so bisection of that
+    bracket finds a root to within :data:`TAU2_XTOL` of the bracket (SciPy's ``brentq``
+    gives the same root, ``tests/calibration/test_newmeasure.py``; bisection here spares
+    ``study calibrate`` the import of ``scipy.optimize``, most of a second).
+    """
     r2, own = residual**2, np.clip(own, 0.0, None)
 
     def score(tau2: float) -> float:
@@ -173,8 +181,12 @@ def _likelihood_tau2(residual: np.ndarray, own: np.ndarray) -> float:
 
     if score(0.0) <= 0.0:  # the fold fits' own variance explains the residuals
         return 0.0
-    high = float(np.max(r2))  # score(max r²) < 0: every term is then ≤ 0
-    return float(brentq(score, 0.0, high, xtol=1e-3 * TINY_VARIANCE_M2 + 1e-12 * high))
+    low, high = 0.0, float(np.max(r2))  # score(max r²) < 0: every term is then ≤ 0
+    tolerance = 1e-3 * TINY_VARIANCE_M2 + TAU2_XTOL * high
+    while high - low > tolerance:
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if score(middle) > 0.0 else (low, middle)
+    return 0.5 * (low + high)
 
 
 def sigma_new_mm(

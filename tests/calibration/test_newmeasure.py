@@ -79,3 +79,22 @@ def test_the_likelihood_is_zero_when_the_folds_explain_everything():
     assert np.all(leftover_variance(cv, np.zeros((10, 3))) == 0.0)
     cv["fold_variance_m2"] = np.zeros((10, 3))  # then τ² is the residuals' mean square
     assert np.allclose(leftover_variance(cv, np.zeros((10, 3))), 1e-10)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_likelihood_root_is_scipys(seed):
+    """The bisection finds the root SciPy's ``brentq`` finds on the same bracket."""
+    from scipy.optimize import brentq
+
+    from study.calibration._newmeasure import TINY_VARIANCE_M2, _likelihood_tau2
+
+    rng = np.random.default_rng(seed)
+    own = rng.uniform(0.0, 2e-8, 40)  # the fold fits' own variances, m²
+    residual = rng.normal(0.0, np.sqrt(own + 1e-8))  # τ² = 1e-8 m² (0.1 mm)
+
+    def score(tau2: float) -> float:
+        total = tau2 + own
+        return float(np.sum((residual**2 - total) / np.maximum(total, TINY_VARIANCE_M2) ** 2))
+
+    expected = brentq(score, 0.0, float(np.max(residual**2)), xtol=1e-24)
+    assert abs(_likelihood_tau2(residual, own) - expected) <= 1e-9 * expected
