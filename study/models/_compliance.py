@@ -35,13 +35,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from study.kinematics import N_JOINTS, DHOffsets, GravityModel, Robot, model_source
+from study.kinematics import N_JOINTS, GravityModel, Robot, model_source
 
 from ._parameterization import Batch
 from ._protocol import AtPoses, KinematicModel
-from ._wrapper import Wrapper
+from ._wrapper import Extension
 
 #: The compliance parameters' names of a 6R arm, joint 1 to 6.
 COMPLIANCE_NAMES = tuple(f"compliance_j{j + 1}_rad_per_nm" for j in range(N_JOINTS))
@@ -77,7 +76,7 @@ def joint_kinds(robot: Robot) -> tuple[str, ...]:
     return tuple(robot.joint_kinds)
 
 
-class CompliantModel(Wrapper):
+class CompliantModel(Extension):
     """A geometric model with joint compliances under gravity: see the module docstring.
 
     Implements :class:`study.models.KinematicModel` (positions only, no orientations).
@@ -127,10 +126,6 @@ class CompliantModel(Wrapper):
     def compliance(self, x: np.ndarray) -> np.ndarray:
         """Shape (n_joints,): the compliances in x (rad/Nm), zero at the fixed joints."""
         return np.where(self.free, np.asarray(x, float)[self.n_base :], 0.0)
-
-    def geometric(self, x: np.ndarray) -> np.ndarray:
-        """Shape (n_base,): the wrapped model's parameters in x."""
-        return np.asarray(x, float)[: self.n_base]
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
         """Shape (N, n_joints + 1): the poses this model takes, from joint angles and payloads."""
@@ -228,22 +223,6 @@ class CompliantModel(Wrapper):
         """Shape (n,): the wrapped model's MAP prior σ, the compliances flat; or None."""
         sigma = getattr(self.base, "map_sigma", lambda: None)()
         return None if sigma is None else np.r_[sigma, np.full(self.n_joints, np.inf)]
-
-    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """The link transforms (4, 4) and the tool in the last joint's frame (4, 4), for x."""
-        return self.base.links(self.geometric(x))
-
-    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
-        """The rigid Pinocchio model of the geometry in x (the compliances are not in it)."""
-        return self.base.pinocchio_model(self.geometric(x))
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
-        return self.base.measurement_frame_pose(self.geometric(x))
-
-    def offsets(self, x: np.ndarray) -> DHOffsets | None:
-        """The D-H offsets in x (``dh`` model), else None."""
-        return self.base.offsets(self.geometric(x))
 
     def with_fixed(self, joints: Sequence[int]) -> CompliantModel:
         """The same model with these joints' (1-based) compliances held at zero too."""

@@ -40,13 +40,11 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from study.errors import MeasurementError
-from study.kinematics import DHOffsets
 
 from ._protocol import AtPoses, KinematicModel
-from ._wrapper import Wrapper
+from ._wrapper import Extension
 
 #: The drift variables: the measurements' column -> (parameter names, unit, prior σ).
 #: α's prior: 5e-5 /K (steel 1.2e-5, aluminium 2.3e-5); w's: 1e-7 m/s (0.36 mm/h).
@@ -77,7 +75,7 @@ def drift_column(measurements: Any, variable: str) -> np.ndarray:
     return np.asarray(values, float)
 
 
-class DriftModel(Wrapper):
+class DriftModel(Extension):
     """A model whose point drifts with temperature or time: see the module docstring.
 
     Args:
@@ -194,22 +192,6 @@ class DriftModel(Wrapper):
         """The wrapped model's MAP prior σ, the drift held by its prior; or None."""
         sigma = getattr(self.base, "map_sigma", lambda: None)()
         return None if sigma is None else np.r_[sigma, np.full(self.n - self.n_base, self.prior)]
-
-    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """The wrapped model's link transforms for x (at v_ref)."""
-        return self.base.links(np.asarray(x, float)[: self.n_base])
-
-    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
-        """The wrapped model's rigid Pinocchio model (at v_ref)."""
-        return self.base.pinocchio_model(np.asarray(x, float)[: self.n_base])
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
-        return self.base.measurement_frame_pose(np.asarray(x, float)[: self.n_base])
-
-    def offsets(self, x: np.ndarray) -> DHOffsets | None:
-        """The D-H offsets in x (``dh`` model), else None."""
-        return self.base.offsets(np.asarray(x, float)[: self.n_base])
 
     def target_at(self, x: np.ndarray, point_in_base: np.ndarray, value: float) -> np.ndarray:
         """The point (3,) the wrapped model must reach: at v = ``value`` it drifts onto ``point_in_base``.

@@ -30,12 +30,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
-
-from study.kinematics import DHOffsets
 
 from ._protocol import AtPoses, KinematicModel
-from ._wrapper import Wrapper
+from ._wrapper import Extension
 
 #: Prior σ of a harmonic amplitude, rad (a few mrad: a geared joint's transmission error).
 HARMONIC_PRIOR = 2e-3
@@ -45,7 +42,7 @@ ENCODER_STEPS = 8
 JOINT_STEP = 1e-6
 
 
-class HarmonicModel(Wrapper):
+class HarmonicModel(Extension):
     """A model whose joints carry angle harmonics: see the module docstring.
 
     Args:
@@ -155,22 +152,6 @@ class HarmonicModel(Wrapper):
         return (
             None if sigma is None else np.r_[sigma, np.full(self.n - self.n_base, HARMONIC_PRIOR)]
         )
-
-    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """The wrapped model's link transforms for x (the harmonics are not in them)."""
-        return self.base.links(np.asarray(x, float)[: self.n_base])
-
-    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
-        """The wrapped model's rigid Pinocchio model (the harmonics are not in it)."""
-        return self.base.pinocchio_model(np.asarray(x, float)[: self.n_base])
-
-    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
-        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
-        return self.base.measurement_frame_pose(np.asarray(x, float)[: self.n_base])
-
-    def offsets(self, x: np.ndarray) -> DHOffsets | None:
-        """The D-H offsets in x (``dh`` model), else None."""
-        return self.base.offsets(np.asarray(x, float)[: self.n_base])
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
         """The poses the wrapped model takes (with payloads for a compliant one)."""

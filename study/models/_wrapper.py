@@ -3,7 +3,8 @@
 :class:`SubsetParameterization`, :class:`WithOrientation` and :class:`CompliantModel`
 change what is fitted; the robot, the kind of model and the measurement frame and tool
 point stay the wrapped model's. :class:`Wrapper` holds those explicit pass-throughs once
-(no ``__getattr__`` forwarding: every member of :class:`KinematicModel` is spelt out).
+(no ``__getattr__`` forwarding: every member of :class:`KinematicModel` is spelt out);
+:class:`Extension`, the rigid geometry of a wrapper that appends terms of its own.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from study.kinematics import Robot
+    import pinocchio as pin
+
+    from study.kinematics import DHOffsets, Robot
 
 
 class Wrapper:
@@ -54,3 +57,39 @@ class Wrapper:
     def tool_in_flange(self) -> np.ndarray:
         """(4, 4): the measured point's frame in D-H frame 6 at x = 0."""
         return self.base.tool_in_flange
+
+
+class Extension(Wrapper):
+    """A wrapper whose parameters are the wrapped model's, then terms of its own.
+
+    x = (x_base, x_own): the first ``n_base`` entries are the wrapped model's. The rigid
+    geometry (links, Pinocchio model, measurement frame, D-H offsets) is the wrapped
+    model's at x_base: :class:`~study.models.CompliantModel`,
+    :class:`~study.models.HarmonicModel` and :class:`~study.models.DriftModel` add terms
+    that move the measured point without changing it.
+
+    Attributes:
+        n_base: the wrapped model's parameter count.
+    """
+
+    n_base: int
+
+    def geometric(self, x: np.ndarray) -> np.ndarray:
+        """Shape (n_base,): the wrapped model's parameters in x."""
+        return np.asarray(x, float)[: self.n_base]
+
+    def links(self, x: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """The wrapped model's link transforms (4, 4) and tool (4, 4) for x."""
+        return self.base.links(self.geometric(x))
+
+    def pinocchio_model(self, x: np.ndarray) -> pin.Model:
+        """The wrapped model's rigid Pinocchio model for x (the extra terms are not in it)."""
+        return self.base.pinocchio_model(self.geometric(x))
+
+    def measurement_frame_pose(self, x: np.ndarray) -> np.ndarray:
+        """(4, 4): the robot's base frame in the measuring device's frame, for x."""
+        return self.base.measurement_frame_pose(self.geometric(x))
+
+    def offsets(self, x: np.ndarray) -> DHOffsets | None:
+        """The D-H offsets in x (``dh`` model), else None."""
+        return self.base.offsets(self.geometric(x))
