@@ -574,6 +574,20 @@ CASES = {
         ("bad.toml [workcell]: key 'clearance_m' needs 'plane_height_m'",),
         out=None,
     ),
+    "workcell-target-not-a-point": Case(
+        CHECK,
+        lambda i: {
+            "robot/bad.toml": i.robot_toml.replace("B = [432.3, 256.7, 132.5]", "B = [1.0, 2.0]")
+        },
+        ("bad.toml [workcell]: key 'targets_mm': target 'B': expected 3 numbers x, y, z (mm)",),
+        out=None,
+    ),
+    "workcell-approach": Case(
+        CHECK,
+        lambda i: {"robot/bad.toml": i.robot_toml.replace('approach = "down"', 'approach = "up"')},
+        ("bad.toml [workcell]: key 'approach': expected one of any, down, found 'up'",),
+        out=None,
+    ),
     "workcell-plane-without-meshes": Case(
         ["simulate", "--robot", "robot/bad.toml", "--poses", "5", "--out", "OUT/m.csv"],
         bad_table("[limits]", "[workcell]\nplane_height_m = 0.0\n\n[limits]"),
