@@ -28,9 +28,9 @@ Example:
     >>> miss_mm = np.linalg.norm(truth.tool_position(q) - robot.tool_position(q), axis=1) * 1e3
     >>> bool(1.0 < miss_mm.mean() < 3.0)
     True
-    >>> z1 = load_robot("z1")
-    >>> truth_kinds(z1), make_truth(z1, "placement-errors:seed=3", np.random.default_rng(0)).description
-    (('placement-errors',), 'placement errors of the z1 (seed 3, sigma 1 mm and 1 mrad per component)')
+    >>> tiago = load_robot("tiago")  # no six-row D-H table: placement errors only
+    >>> truth_kinds(tiago), make_truth(tiago, "placement-errors:seed=3", np.random.default_rng(0)).description
+    (('placement-errors',), 'placement errors of the tiago (seed 3, sigma 1 mm and 1 mrad per component)')
 """
 
 from __future__ import annotations
