@@ -5,7 +5,10 @@ has (by its typed D-H table, not by its file); a named model is built from the t
 rows only (an unknown frame's Kabsch start), and ``auto`` compares the family's candidates
 on those rows, never on held-out ones, by the family's rule
 (:attr:`study.models.ModelFamily.rule`: 5-fold CV and the one-SE rule for the D-H models,
-AICc, :mod:`study.calibration._information`, chosen after consulting the TIAGo's
+each fold's fit one Gauss-Newton step from the candidate's fit on every training row,
+:mod:`study.calibration._fastcv`, ``one_se_step``: ``one_se`` refits the folds, the same
+rule at 15 fits a candidate instead of one; AICc,
+:mod:`study.calibration._information`, chosen after consulting the TIAGo's
 validation file, for any other chain's) or by the one asked: ``"staged"`` is the one
 staged rule of every arm (:mod:`study.calibration._auto`: geometry, then compliance and
 harmonics, then the residual map, each by :data:`study.calibration.AUTO_RULE`), opt-in

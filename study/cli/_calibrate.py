@@ -138,10 +138,14 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
     """How ``--model auto`` chooses: ``--model-choice``, ``--cv-repeats``."""
     p.add_argument(
         "--model-choice",
-        choices=("aicc", "gcv", "one_se", "staged"),
+        choices=("aicc", "gcv", "one_se", "one_se_step", "staged"),
         default=None,
-        help="how --model auto chooses on the training rows: one_se, 5-fold CV, the "
-        "simplest within one standard error of the best (default for the D-H models); "
+        help="how --model auto chooses on the training rows: one_se_step, 5-fold CV, the "
+        "simplest within one standard error of the best, each fold's fit one Gauss-Newton "
+        "step from the candidate's fit on every training row (default for the D-H models: "
+        "it chose as refitted folds do on 15 simulated UR5 and Z1 cells, docs/method.md, "
+        "measured before any real file was read under it); one_se, the same on refitted "
+        "folds (15 fits a candidate at --cv-repeats 3, not one); "
         "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
         "(default for the other arms); gcv, within one standard error of the lowest "
         "generalised cross-validation; staged, the one rule of every arm: at each stage "
@@ -154,7 +158,7 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         "--cv-repeats",
         type=positive_int,
         default=3,
-        help="fold assignments averaged by --model auto's CV (staged, one_se; default 3)",
+        help="fold assignments averaged by --model auto's CV (one_se_step, one_se, staged; default 3)",
     )
 
 

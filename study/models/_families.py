@@ -6,7 +6,9 @@ typed attributes, never from the file it came from. :func:`model_family` gives t
 
 - :data:`DH_FAMILY` where the robot has a six-row revolute D-H table (``robot.dh``): the
   typed D-H parameterizations (``dh``, ``complete``, :data:`~study.models.CANDIDATES`)
-  and their compiled kernel; ``auto`` by 5-fold CV and the one-SE rule;
+  and their compiled kernel; ``auto`` by 5-fold CV and the one-SE rule, each fold's fit
+  one Gauss-Newton step from the candidate's fit on every training row (``one_se_step``;
+  ``one_se``, the refitted folds, on request);
 - :data:`CHAIN_FAMILY` for any other chain (any length, prismatic joints, no D-H form):
   registration, joint offsets, the structural complete model, complete under priors,
   compliance where the links have inertias (:func:`~study.models.serial_candidates`), and
@@ -17,8 +19,8 @@ probe of the robot.
 
 Example:
     >>> from study import load_robot
-    >>> model_family(load_robot("ur5")).name, model_family(load_robot("tiago")).rule
-    ('dh', 'aicc')
+    >>> model_family(load_robot("ur5")).rule, model_family(load_robot("tiago")).rule
+    ('one_se_step', 'aicc')
 """
 
 from __future__ import annotations
@@ -45,7 +47,9 @@ class ModelFamily:
     Attributes:
         name: ``"dh"`` or ``"chain"``.
         choices: the names ``--model`` accepts (``auto`` included).
-        rule: the default rule of ``auto`` (:data:`study.calibration.RULES`).
+        rule: the default rule of ``auto`` (:data:`study.calibration.RULES`): the D-H
+            family's ``one_se_step`` was fixed on simulated cells (docs/method.md, "One
+            rule for ``--model auto``"), before any real file was read under it.
         aliases: other names of a choice (``frame+tool`` is a chain's ``registration``).
         staged_compliance: whether the staged rule adds ``NAME+compliance`` candidates
             itself (the chain family's candidates already hold them).
@@ -110,7 +114,7 @@ def _chain_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]
 DH_FAMILY = ModelFamily(
     "dh",
     ("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
-    "one_se",
+    "one_se_step",
     _dh_build,
     _dh_candidates,
     staged_compliance=True,

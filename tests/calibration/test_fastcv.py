@@ -72,3 +72,17 @@ def test_a_tie_of_fitted_parameters_goes_to_the_smaller_model():
     table = [row("complete", 25, 0.041440), row("complete+compliance", 31, 0.041440 - 1e-12)]
     assert _select(table, "one_se_step")["name"] == "complete"
     assert _select(table, "one_se")["name"] == "complete+compliance"  # the old rule: the float
+
+
+def test_the_dh_family_auto_chooses_on_one_step_folds_by_default():
+    """``--model auto`` on a UR: one fit a candidate (rows say ``one-step``); refitted on request."""
+    from study.calibration import model_for
+
+    robot = load_robot("ur5")
+    data = _geometric_cell(robot, _complete, 60)
+    _, choice = model_for(robot, data, "auto", seed=3)
+    assert choice["rule"] == "one_se_step"
+    assert [row.get("cv") for row in choice["table"]] == ["one-step", "one-step"]
+    assert choice["chosen"] == "complete"  # the truth's link errors are complete-model ones
+    _, refitted = model_for(robot, data, "auto", seed=3, rule="one_se")
+    assert refitted["chosen"] == "complete" and "cv" not in refitted["table"][0]
