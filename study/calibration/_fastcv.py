@@ -16,7 +16,8 @@ it agrees with the refitted folds (docs/method.md, "One rule for ``--model auto`
 the choice and the fresh-row error of both are compared on simulated cells). What it
 leaves out: each fold's own identifiability analysis (the fold keeps the full fit's
 fitted columns; a direction a fold cannot see is solved by least norm), a compliance's
-clipping at zero, and stated-σ row weights. Its cost is one fit per candidate and k
+clipping at zero, and stated-σ row weights (the full fit is unweighted too, so a file
+with stated σ is fitted once a candidate, not twice). Its cost is one fit per candidate and k
 small solves per fold assignment, so several fold assignments cost nothing more.
 
 :func:`step_cv_row` gives one candidate's line of the choice table, with the keys of an
@@ -82,7 +83,9 @@ class FullFit:
     """
 
     def __init__(self, robot: Any, measurements: Any, settings: CalibrationSettings, model: Any):
-        result = calibrate_model(robot, measurements, replace(settings, holdout=0.0), model)
+        # the folds' steps are unweighted: so is x̂ (no stated-σ refit, a second fit)
+        unweighted = replace(measurements, position_std_m=None)
+        result = calibrate_model(robot, unweighted, replace(settings, holdout=0.0), model)
         fitted: Any = result.model
         self.model = fitted
         self.x = np.asarray(result.x, dtype=np.float64)
