@@ -58,6 +58,7 @@ from study.kinematics import (
     translation,
 )
 
+from ._mapped import Mapped
 from ._placed import Placed
 from ._protocol import AtPoses
 
@@ -338,15 +339,13 @@ def _at_poses(model: Parameterization, q: np.ndarray) -> AtPoses:
             lambda x: batch()(np.asarray(x, float)[None])[0],
             lambda x: tool_point_jacobians(model.robot.dh, q, x, tool, trig()),
         )
-    columns = np.ascontiguousarray(q.T)
-    position_map = cache(lambda: model._casadi()[0].map(q.shape[0]))
-    jacobian_map = cache(lambda: model._casadi()[1].map(q.shape[0]))
+    position_map = cache(lambda: Mapped(model._casadi()[0], q))
+    jacobian_map = cache(lambda: Mapped(model._casadi()[1], q))
 
     def jacobians(x: np.ndarray) -> np.ndarray:
-        out = jacobian_map()(columns, np.asarray(x, float)).full()
-        return out.reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
+        return jacobian_map()(x).reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
 
-    return AtPoses(lambda x: position_map()(columns, np.asarray(x, float)).full().T, jacobians)
+    return AtPoses(lambda x: position_map()(x).T, jacobians)
 
 
 def _dh_batch(table: DHTable, q: np.ndarray, tool_point_m: np.ndarray) -> Batch:

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ._mapped import Mapped
 from ._protocol import AtPoses
 
 #: The cross-product matrices of x, y and z.
@@ -187,15 +188,13 @@ def chain_at(model: Any, q: np.ndarray) -> AtPoses:
 def casadi_at(model: Any, q: np.ndarray) -> AtPoses:
     """A serial model at poses q through its CasADi graph (``model.symbolic()``), mapped once."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    columns = np.ascontiguousarray(q.T)
-    position_map = cache(lambda: model.symbolic()[0].map(q.shape[0]))
-    jacobian_map = cache(lambda: model.symbolic()[1].map(q.shape[0]))
+    position_map = cache(lambda: Mapped(model.symbolic()[0], q))
+    jacobian_map = cache(lambda: Mapped(model.symbolic()[1], q))
 
     def positions(x: np.ndarray) -> np.ndarray:
-        return position_map()(columns, np.asarray(x, float)).full().T
+        return position_map()(x).T
 
     def jacobians(x: np.ndarray) -> np.ndarray:
-        out = jacobian_map()(columns, np.asarray(x, float)).full()
-        return out.reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
+        return jacobian_map()(x).reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
 
     return AtPoses(positions, jacobians)

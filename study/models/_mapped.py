@@ -1,0 +1,61 @@
+"""A CasADi function of ``(q, x)`` mapped over many poses, evaluated into NumPy buffers.
+
+Calling a mapped :class:`casadi.Function` on NumPy arrays converts them to ``DM`` and its
+result back through a Python list of every element: on the real UR10's 2773 rows the
+complete model's Jacobian (3 × 133,104) spent as long in that conversion as in the
+evaluation. :class:`Mapped` binds the poses, the parameters and the result's nonzeros to
+NumPy arrays once (:meth:`casadi.Function.buffer`) and scatters the nonzeros into a dense
+array: the same evaluation, the same numbers to the bit, without the copies.
+
+Example:
+    >>> from typing import Any
+
+import casadi as ca
+    >>> q, x = ca.SX.sym("q", 2), ca.SX.sym("x", 1)
+    >>> f = ca.Function("f", [q, x], [ca.vertcat(x * q[0], q[1])])
+    >>> Mapped(f, np.array([[1.0, 2.0], [3.0, 4.0]]))(np.array([10.0])).tolist()
+    [[10.0, 30.0], [2.0, 4.0]]
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+
+class Mapped:
+    """``function(q_i, x)`` for every row q_i of ``q``, side by side (``function.map(N)``).
+
+    Args:
+        function: a CasADi function of a pose column (d,) and the parameters (n,), both
+            dense, with one output.
+        q: shape (N, d), the poses; kept, so they must not change.
+    """
+
+    def __init__(self, function: ca.Function, q: np.ndarray):
+        mapped = function.map(q.shape[0])
+        buffer: Any
+        buffer, self._evaluate = mapped.buffer()  # its stubs want a size the binding refuses
+        self._buffer = buffer
+        self._q = np.ascontiguousarray(q, dtype=np.float64)  # (N, d) is (d, N) column-major
+        self._x = np.zeros((q.shape[0], function.nnz_in(1)))
+        self._nonzeros = np.zeros(mapped.nnz_out(0))
+        self._buffer.set_arg(0, self._q.data)
+        self._buffer.set_arg(1, self._x.data)
+        self._buffer.set_res(0, self._nonzeros.data)
+        sparsity = mapped.sparsity_out(0)
+        self.shape: tuple[int, int] = (sparsity.size1(), sparsity.size2())
+        rows, columns = np.divmod(np.asarray(sparsity.find(), dtype=np.int64), self.shape[0])[::-1]
+        self._index = rows * self.shape[1] + columns  # row-major places, as DM.full() gives
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The mapped output at parameters ``x`` (n,): a new dense array of :attr:`shape`."""
+        self._x[:] = np.asarray(x, dtype=np.float64)
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise ArithmeticError(f"CasADi evaluation failed (return code {self._buffer.ret()})")
+        dense = np.zeros(self.shape[0] * self.shape[1])
+        dense[self._index] = self._nonzeros
+        return dense.reshape(self.shape)
