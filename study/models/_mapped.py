@@ -45,10 +45,14 @@ class Mapped:
         self._buffer.set_arg(0, self._q.data)
         self._buffer.set_arg(1, self._x.data)
         self._buffer.set_res(0, self._nonzeros.data)
-        sparsity = mapped.sparsity_out(0)
-        self.shape: tuple[int, int] = (sparsity.size1(), sparsity.size2())
-        rows, columns = np.divmod(np.asarray(sparsity.find(), dtype=np.int64), self.shape[0])[::-1]
-        self._index = rows * self.shape[1] + columns  # row-major places, as DM.full() gives
+        # the map's output is N copies of the function's side by side: its nonzeros, the
+        # function's (few) nonzeros block after block
+        block = function.sparsity_out(0)
+        height, width = block.size1(), block.size2()
+        self.shape: tuple[int, int] = (height, width * q.shape[0])
+        columns, rows = np.divmod(np.asarray(block.find(), dtype=np.int64), height)
+        placed = np.add.outer(np.arange(q.shape[0]) * width, columns)  # (N, nnz) columns
+        self._index = (rows * self.shape[1] + placed).ravel()  # row-major, as DM.full() lays it
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """The mapped output at parameters ``x`` (n,): a new dense array of :attr:`shape`."""
