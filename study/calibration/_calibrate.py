@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import DriftModel, Parameterization, drift_column
+from study.models import DriftModel, Parameterization, WithInputs, WithPrior, drift_column
 
 from ._fitness import _fitness_function
 from ._ga import GAResult, run_ga
@@ -55,8 +55,8 @@ GA_LM_STALL = 30
 def model_inputs(model: Any, measurements: Any) -> np.ndarray:
     """The poses the model takes: the joint angles (N, 6), or with the payloads (N, 7).
 
-    A model with an ``inputs(q, payload_kg)`` method (a compliance model, which needs
-    each row's payload) gets what it makes of them; a :class:`study.models.DriftModel` its
+    A :class:`study.models.WithInputs` (a compliance model, which needs each row's
+    payload) gets what its ``inputs(q, payload_kg)`` makes of them; a :class:`study.models.DriftModel` its
     wrapped model's poses with the rows' drift variable appended; any other the joint angles.
 
     Raises:
@@ -65,8 +65,9 @@ def model_inputs(model: Any, measurements: Any) -> np.ndarray:
     if isinstance(model, DriftModel):  # the wrapped model's poses, then the drift variable
         poses = model_inputs(model.base, measurements)
         return model.with_column(poses, drift_column(measurements, model.variable))
-    inputs = getattr(model, "inputs", None)
-    return measurements.q if inputs is None else inputs(measurements.q, measurements.payload_kg)
+    if isinstance(model, WithInputs):
+        return model.inputs(measurements.q, measurements.payload_kg)
+    return measurements.q
 
 
 def _fit_targets(model: Any, measurements: Any, settings: CalibrationSettings) -> tuple[Any, Any]:
@@ -79,7 +80,7 @@ def _fit_targets(model: Any, measurements: Any, settings: CalibrationSettings) -
             f"{where}: an orientation weight was given but the file has no orientation "
             "columns (qw,qx,qy,qz, or a mapping's roll,pitch,yaw / rx,ry,rz)"
         )
-    if not hasattr(model, "poses"):
+    if not isinstance(model, Parameterization):  # the dh and complete models' poses
         raise IdentificationError(
             f"{where}: orientations can be fitted with the dh and complete models, not {model.describe()}"
         )
@@ -327,6 +328,11 @@ def _result(
     )
 
 
+def _has_prior(model: Any) -> bool:
+    """Whether ``model`` declares a prior (:class:`study.models.WithPrior`) and has one."""
+    return isinstance(model, WithPrior) and model.map_sigma() is not None
+
+
 def calibrate(
     robot: Any,
     measurements: Any,
@@ -351,7 +357,7 @@ def calibrate(
     """
     model = model or Parameterization(robot, "dh")
     train, holdout = split_rows(len(measurements.q), settings.holdout, settings.seed)
-    if getattr(model, "map_sigma", lambda: None)() is not None:  # a prior: the MAP fit
+    if _has_prior(model):  # a prior: the MAP fit
         from ._map import map_stage
 
         clock = time.perf_counter()

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from study.models import CompliantModel
+
 from ._calibrate import calibrate, model_inputs
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
@@ -78,7 +80,7 @@ def calibrate_model(
     The one fit of a candidate in cross-validation and model choice: a compliant
     candidate is judged as it is finally fitted, negative compliances clipped.
     """
-    fitter = calibrate_compliant if hasattr(model, "compliance") else calibrate
+    fitter = calibrate_compliant if isinstance(model, CompliantModel) else calibrate
     return fitter(robot, measurements, settings, model=model, progress=progress)
 
 

@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     """Solve the nominal and the compensated joint angles; print them as JSON."""
     from study.compensation import compensate, solve_ik
     from study.export import load_calibration, load_covariance
-    from study.models import frame_notes
+    from study.models import CompliantModel, frame_notes
 
     from ._drift import compensate_value
     from ._newmeasure import compensated_with_map, sigma_new
@@ -142,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
                 "strategy": args.strategy,
                 "payload_kg": args.payload_kg,
                 **({} if value is None else {model.variable: value}),
-                "compliance": hasattr(model, "compliance"),
+                "compliance": isinstance(model, CompliantModel),
                 "q_nominal_rad": q_nominal.tolist(),
                 "q_calibrated_rad": q_calibrated.tolist(),
                 "joint_names": robot.joint_names,

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from study.errors import CompensationError
-from study.models import DriftModel, HarmonicModel
+from study.models import CompliantModel, DriftModel, HarmonicModel
 
 IK_TOL = 1e-11  # norm of the 6-D pose error (m, rad)
 IK_ITERATIONS = 200
@@ -269,7 +269,7 @@ def _through_wrapper(
         args = (tool_in_base, strategy, label, payload_kg, position_only)
         geometry = parameterization.base, x[: parameterization.n_base]
         return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
-    if hasattr(parameterization, "compliance"):
+    if isinstance(parameterization, CompliantModel):
         geometry = parameterization.base, parameterization.geometric(x)
         q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
         torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]

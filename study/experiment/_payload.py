@@ -105,7 +105,7 @@ class PayloadCell:
     def predicted(self, robot, result, q: np.ndarray, payload_kg) -> np.ndarray:
         """Shape (N, 3): the calibrated model's tool positions at q (N, 6) carrying payload_kg, m."""
         model = result.model
-        if hasattr(model, "link_angles"):
+        if isinstance(model, CompliantModel):
             q = model.link_angles(with_payload(q, payload_kg), result.x)
         return robot.tool_position(q, model=model.pinocchio_model(result.x))
 

@@ -20,7 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from study.kinematics import NO_COLLISION_MODEL
-from study.models import MIN_TORQUE_SPAN_NM, DriftModel, frame_notes, linearisation_check
+from study.models import (
+    MIN_TORQUE_SPAN_NM,
+    CompliantModel,
+    DriftModel,
+    frame_notes,
+    linearisation_check,
+)
 
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
@@ -179,7 +185,7 @@ def _collision_notes(robot) -> list[str]:
 
 def _compliance(result) -> dict | None:
     """The compliance summary of a compliant model's fit, else None."""
-    if not hasattr(result.model, "compliance"):
+    if not isinstance(result.model, CompliantModel):
         return None
     from study.calibration import compliance_summary
 
@@ -213,7 +219,7 @@ def _linearisation(result, q: np.ndarray) -> dict:
     model, x = result.model, result.x
     if isinstance(model, DriftModel):  # the geometry at the reference
         model, x = model.base, x[: model.n_base]
-    if hasattr(model, "geometric"):
+    if isinstance(model, CompliantModel):
         model, x = model.base, model.geometric(x)
     return linearisation_check(model, x, q)
 

@@ -52,6 +52,7 @@ from study.kinematics import (
     ur_yaml_chain,
 )
 from study.kinematics._ur import _read_yaml
+from study.models import KinematicModel
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 #: Values closer to zero than this are written as 0.0 (m or rad): no -0.0, no 1e-17 noise.
@@ -225,15 +226,14 @@ def calibration_yaml_text(
     return "\n".join(lines) + "\n"
 
 
-def ur_calibration_yaml(robot, parameterization, x: np.ndarray) -> str:
+def ur_calibration_yaml(robot, parameterization: KinematicModel, x: np.ndarray) -> str:
     """A UR ``calibration.yaml`` of a calibrated model (see the module docstring).
 
     Args:
         robot: the :class:`study.robot.Robot` (the UR5, the UR10e, or another 6R arm).
-        parameterization: the fitted model (a
-            :class:`study.parameterization.Parameterization`, a
-            :class:`study.crossval.SubsetParameterization`: anything with ``links`` and
-            ``measurement_frame_pose``).
+        parameterization: the fitted model (a :class:`study.models.KinematicModel`: a
+            :class:`study.models.Parameterization`, a
+            :class:`study.models.SubsetParameterization`, ...).
         x: its parameters, shape (n,).
 
     Returns:
@@ -242,7 +242,7 @@ def ur_calibration_yaml(robot, parameterization, x: np.ndarray) -> str:
     """
     kinematics, tcp = ur_kinematics(robot, parameterization, x)
     base = None
-    if getattr(parameterization, "measurement_frame", "known") == "unknown":
+    if parameterization.measurement_frame == "unknown":
         base = parameterization.measurement_frame_pose(x)
     return calibration_yaml_text(robot, kinematics, tcp, base)
 

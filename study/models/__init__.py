@@ -27,7 +27,7 @@ from ._parameterization import (
     Parameterization,
     kabsch,
 )
-from ._protocol import MEMBERS, AtPoses, KinematicModel
+from ._protocol import MEMBERS, AtPoses, KinematicModel, WithInputs, WithPrior
 from ._registry import CANDIDATES, build_model, frame_notes, model_from_description
 from ._serial_dh import SerialDHParameterization, build_serial_dh_model
 from ._serial_model import MAP_UNIT, SerialParameterization, build_serial_model
@@ -64,6 +64,8 @@ __all__ = [
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
     "KinematicModel",
+    "WithInputs",
+    "WithPrior",
     "MAP_SCALES",
     "MAP_UNIT",
     "MEMBERS",

@@ -145,3 +145,30 @@ class KinematicModel(Protocol):
     def describe(self) -> dict[str, Any]:
         """What the model is, as ``parameters.json`` stores it."""
         ...
+
+
+@runtime_checkable
+class WithPrior(Protocol):
+    """A model that may carry a prior on its parameters: the MAP fit's (``map_sigma``).
+
+    :class:`~study.models.CompliantModel`, :class:`~study.models.HarmonicModel`,
+    :class:`~study.models.DriftModel` and the chain models declare it; ``map_sigma()``
+    None means no prior (a least-squares fit).
+    """
+
+    def map_sigma(self) -> np.ndarray | None:
+        """Shape (n,): each parameter's prior σ (inf: free), or None without a prior."""
+        ...
+
+
+@runtime_checkable
+class WithInputs(Protocol):
+    """A model whose poses are more than the joint angles: ``inputs(q, payload_kg)``.
+
+    :class:`~study.models.CompliantModel` (the payload a column of its poses) and
+    :class:`~study.models.HarmonicModel` (its base's inputs) declare it.
+    """
+
+    def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
+        """The model's poses for joint angles q (N, d) and payloads (N,), kg."""
+        ...

@@ -47,6 +47,7 @@ import pinocchio as pin
 from study.calibration import analyse, effective_sigma
 from study.compensation import solve_ik, tool_down_pose
 from study.errors import CompensationError, ConfigError
+from study.models import WithInputs
 
 CRITERIA = ("targets", "d-optimal", "o1", "o3")
 #: The paper's targets A and B, base frame, m (the tool pointing down at each).
@@ -168,7 +169,7 @@ class DesignSpace:
         self.candidates_q = np.asarray(candidates_q, dtype=float)
         self.targets_q = np.atleast_2d(np.asarray(targets_q, dtype=float))
         #: The joint columns of the poses (a compliant model's last column is a payload).
-        self.n_joints = self.candidates_q.shape[1] - int(hasattr(model, "inputs"))
+        self.n_joints = self.candidates_q.shape[1] - int(isinstance(model, WithInputs))
         zero = np.zeros(model.n)
         jacobians = model.jacobians(self.candidates_q, zero)
         stacked = jacobians.reshape(-1, model.n)

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from study.errors import ConfigError
+from study.models import WithInputs
 
 
 def loaded_poses(
@@ -47,7 +48,7 @@ def loaded_poses(
         ConfigError: payloads for a rigid model, or a mass that is negative or not finite.
     """
     masses = [0.0] if payloads_kg is None else [float(m) for m in payloads_kg]
-    if not hasattr(model, "inputs"):
+    if not isinstance(model, WithInputs):
         if payloads_kg is not None or target_kg:
             raise ConfigError("payloads: the model is rigid; plan with a CompliantModel")
         return candidates_q, targets_q
