@@ -219,10 +219,9 @@ class CompliantModel(Extension):
             self.base.prior_sigma(length_m, angle_rad), np.full(self.n_joints, COMPLIANCE_PRIOR)
         ]
 
-    def map_sigma(self) -> np.ndarray | None:
-        """Shape (n,): the wrapped model's MAP prior σ, the compliances flat; or None."""
-        sigma = getattr(self.base, "map_sigma", lambda: None)()
-        return None if sigma is None else np.r_[sigma, np.full(self.n_joints, np.inf)]
+    def own_prior_sigma(self) -> np.ndarray:
+        """The compliances' MAP prior σ: none (flat, inf)."""
+        return np.full(self.n_joints, np.inf)
 
     def with_fixed(self, joints: Sequence[int]) -> CompliantModel:
         """The same model with these joints' (1-based) compliances held at zero too."""

@@ -188,10 +188,9 @@ class DriftModel(Extension):
             self.base.prior_sigma(length_m, angle_rad), np.full(self.n - self.n_base, self.prior)
         ]
 
-    def map_sigma(self) -> np.ndarray | None:
-        """The wrapped model's MAP prior σ, the drift held by its prior; or None."""
-        sigma = getattr(self.base, "map_sigma", lambda: None)()
-        return None if sigma is None else np.r_[sigma, np.full(self.n - self.n_base, self.prior)]
+    def own_prior_sigma(self) -> np.ndarray:
+        """The drift's MAP prior σ: its own prior."""
+        return np.full(self.n - self.n_base, self.prior)
 
     def target_at(self, x: np.ndarray, point_in_base: np.ndarray, value: float) -> np.ndarray:
         """The point (3,) the wrapped model must reach: at v = ``value`` it drifts onto ``point_in_base``.

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ._protocol import AtPoses, KinematicModel
+from ._protocol import AtPoses, KinematicModel, WithInputs
 from ._wrapper import Extension
 
 #: Prior σ of a harmonic amplitude, rad (a few mrad: a geared joint's transmission error).
@@ -146,17 +146,13 @@ class HarmonicModel(Extension):
             np.full(self.n - self.n_base, HARMONIC_PRIOR),
         ]
 
-    def map_sigma(self) -> np.ndarray | None:
-        """The wrapped model's MAP prior σ, the harmonics held by :data:`HARMONIC_PRIOR`; or None."""
-        sigma = getattr(self.base, "map_sigma", lambda: None)()
-        return (
-            None if sigma is None else np.r_[sigma, np.full(self.n - self.n_base, HARMONIC_PRIOR)]
-        )
+    def own_prior_sigma(self) -> np.ndarray:
+        """The harmonics' MAP prior σ: :data:`HARMONIC_PRIOR` each."""
+        return np.full(self.n - self.n_base, HARMONIC_PRIOR)
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
         """The poses the wrapped model takes (with payloads for a compliant one)."""
-        inputs = getattr(self.base, "inputs", None)
-        return q if inputs is None else inputs(q, payload_kg)
+        return self.base.inputs(q, payload_kg) if isinstance(self.base, WithInputs) else q
 
     def describe(self) -> dict[str, Any]:
         """The wrapped model's description, with the harmonics'."""

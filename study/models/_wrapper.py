@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._protocol import WithPrior
+
 if TYPE_CHECKING:
     import pinocchio as pin
 
@@ -73,6 +75,15 @@ class Extension(Wrapper):
     """
 
     n_base: int
+
+    def own_prior_sigma(self) -> np.ndarray:
+        """Shape (n − n_base,): the MAP prior σ of the wrapper's own terms (inf: free)."""
+        raise NotImplementedError
+
+    def map_sigma(self) -> np.ndarray | None:
+        """Shape (n,): the wrapped model's MAP prior σ, then the own terms'; or None (no prior)."""
+        sigma = self.base.map_sigma() if isinstance(self.base, WithPrior) else None
+        return None if sigma is None else np.r_[sigma, self.own_prior_sigma()]
 
     def geometric(self, x: np.ndarray) -> np.ndarray:
         """Shape (n_base,): the wrapped model's parameters in x."""
