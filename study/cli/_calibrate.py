@@ -319,7 +319,11 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
         + f"; wrote {args.out}"
     )
     if "model_choice" in report:
-        how = {"gcv": "generalised cross-validation", "aicc": "AICc"}.get(
+        how = {
+            "gcv": "generalised cross-validation",
+            "aicc": "AICc",
+            "one_se_step": "cross-validation (one-step folds)",
+        }.get(
             report["model_choice"]["rule"], "cross-validation"
         )
         print(f"  model chosen by {how}: {report['model_choice']['chosen']}")
