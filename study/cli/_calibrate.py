@@ -143,7 +143,7 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         help="how --model auto chooses on the training rows: one_se_step, 5-fold CV, the "
         "simplest within one standard error of the best, each fold's fit one Gauss-Newton "
         "step from the candidate's fit on every training row (default for the D-H models: "
-        "it chose as refitted folds do on 15 simulated UR5 and Z1 cells, docs/method.md, "
+        "it chose as refitted folds do on 15 simulated UR5 and Z1 cells, see study help method; "
         "measured before any real file was read under it); one_se, the same on refitted "
         "folds (15 fits a candidate at --cv-repeats 3, not one); "
         "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
@@ -323,9 +323,7 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
             "gcv": "generalised cross-validation",
             "aicc": "AICc",
             "one_se_step": "cross-validation (one-step folds)",
-        }.get(
-            report["model_choice"]["rule"], "cross-validation"
-        )
+        }.get(report["model_choice"]["rule"], "cross-validation")
         print(f"  model chosen by {how}: {report['model_choice']['chosen']}")
     if "cross_validation" in report:
         print(
