@@ -109,10 +109,8 @@ def _ur10_cases(args: argparse.Namespace, repo: Path, folder: Path) -> list[str]
     from study import resources
 
     mapping = resources.mappings_dir() / "landgraf_ur10.toml"
-    try:
-        data = resources.shared_data_dir() / UR10_DATA
-    except Exception:  # noqa: BLE001 (no data folder: the note below says so)
-        data = Path(UR10_DATA)
+    folder_of_data = resources.data_dir()  # None: no data folder (the note below says so)
+    data = Path(UR10_DATA) if folder_of_data is None else folder_of_data / UR10_DATA
     if data.is_file() and mapping.is_file():
         figures = _auto(repo, folder / "ur10", "--robot", "ur10", "--measurements", str(data),
                         "--mapping", "landgraf_ur10")  # fmt: skip
