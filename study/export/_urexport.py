@@ -49,6 +49,7 @@ from study.kinematics import (
     UR5_DEFAULT_KINEMATICS,
     UR_JOINTS,
     chain_in_dh_frames,
+    ur_default_kinematics,
     ur_yaml_chain,
 )
 from study.kinematics._ur import _read_yaml
@@ -60,9 +61,14 @@ ZERO_SNAP = 1e-15
 HASH_DIGITS_MODULUS = 2**64
 
 # ur_description's default UR10e kinematics, from UR's published standard D-H (d1 = 0.1807,
-# a2 = -0.6127, a3 = -0.57155, d4 = 0.17415, d5 = 0.11985, d6 = 0.11655 m): joint i's origin
-# is Tx(a_{i-1}) Rx(alpha_{i-1}) Tz(d_i), exactly as UR5_DEFAULT_KINEMATICS for the UR5.
-UR10E_DEFAULT_KINEMATICS = {
+# a2 = -0.6127, a3 = -0.57155, d4 = 0.17415, d5 = 0.11985, d6 = 0.11655 m), as the UR5's.
+UR10E_DEFAULT_KINEMATICS = ur_default_kinematics(
+    0.1807, -0.6127, -0.57155, 0.17415, 0.11985, 0.11655
+)
+# ur_description's default UR10 (CB) kinematics, from its standard D-H (d1 = 0.1273,
+# a2 = -0.612, a3 = -0.5723, d4 = 0.163941, d5 = 0.1157, d6 = 0.0922 m).
+UR10_DEFAULT_KINEMATICS = ur_default_kinematics(0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922)
+DEFAULT_KINEMATICS = {
     "shoulder": (0, 0, 0.1807, 0, 0, 0),
     "upper_arm": (0, 0, 0, np.pi / 2, 0, 0),
     "forearm": (-0.6127, 0, 0, 0, 0, 0),

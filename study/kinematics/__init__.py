@@ -83,6 +83,7 @@ from ._ur import (
     JointChain,
     chain_in_dh_frames,
     standard_dh_chain,
+    ur_default_kinematics,
     ur_yaml_chain,
 )
 from ._urdf import MESH_EXTENSIONS, check_urdf, parse_urdf, resolve_mesh
@@ -179,5 +180,6 @@ __all__ = [
     "to_array",
     "tool_point_jacobians",
     "translation",
+    "ur_default_kinematics",
     "ur_yaml_chain",
 ]

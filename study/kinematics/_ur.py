@@ -19,15 +19,31 @@ from ._transforms import MATRIX, rot_x, rot_z
 if TYPE_CHECKING:
     from ._robot import Robot
 
+
+def ur_default_kinematics(
+    d1: float, a2: float, a3: float, d4: float, d5: float, d6: float
+) -> dict[str, tuple[float, ...]]:
+    """ur_description's default kinematics (x, y, z, roll, pitch, yaw per joint), m and rad.
+
+    Written from UR's published standard D-H lengths, m: joint i's origin is
+    Tx(a_{i-1}) Rx(alpha_{i-1}) Tz(d_i), the same for every UR (only the lengths differ).
+
+    Example:
+        >>> ur_default_kinematics(0.1, -0.4, -0.3, 0.11, 0.09, 0.08)["wrist_2"][:2]
+        (0, -0.09)
+    """
+    return {
+        "shoulder": (0, 0, d1, 0, 0, 0),
+        "upper_arm": (0, 0, 0, np.pi / 2, 0, 0),
+        "forearm": (a2, 0, 0, 0, 0, 0),
+        "wrist_1": (a3, 0, d4, 0, 0, 0),
+        "wrist_2": (0, -d5, 0, np.pi / 2, 0, 0),
+        "wrist_3": (0, d6, 0, np.pi / 2, np.pi, np.pi),
+    }
+
+
 # ur_description's default UR5 kinematics (x, y, z, roll, pitch, yaw per joint).
-UR5_DEFAULT_KINEMATICS = {
-    "shoulder": (0, 0, 0.089159, 0, 0, 0),
-    "upper_arm": (0, 0, 0, np.pi / 2, 0, 0),
-    "forearm": (-0.425, 0, 0, 0, 0, 0),
-    "wrist_1": (-0.39225, 0, 0.10915, 0, 0, 0),
-    "wrist_2": (0, -0.09465, 0, np.pi / 2, 0, 0),
-    "wrist_3": (0, 0.0823, 0, np.pi / 2, np.pi, np.pi),
-}
+UR5_DEFAULT_KINEMATICS = ur_default_kinematics(0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823)
 UR_JOINTS = ("shoulder", "upper_arm", "forearm", "wrist_1", "wrist_2", "wrist_3")
 # UR5 standard D-H (the frame of calibration.conf deltas).
 UR5_STANDARD_DH = {
