@@ -1,5 +1,26 @@
 """Calibration models: parameterizations of the robot's error and the symbolic error model."""
 
+from ._candidates import (
+    CANDIDATES,
+    MAP_SCALES,
+    SERIAL_CANDIDATES,
+    SERIAL_MODELS,
+    build_model,
+    compliant_serial_model,
+    offsets_and_registration,
+    serial_candidates,
+    serial_model,
+    structural_free,
+)
+from ._chain_parameterization import (
+    MAP_UNIT,
+    ChainDHParameterization,
+    ChainParameterization,
+    SerialDHParameterization,
+    SerialParameterization,
+    build_serial_dh_model,
+    build_serial_model,
+)
 from ._compliance import (
     COMPLIANCE_NAMES,
     COMPLIANCE_PRIOR,
@@ -9,6 +30,8 @@ from ._compliance import (
     split_payload,
     with_payload,
 )
+from ._description import frame_notes, model_from_description
+from ._dh_parameterization import KINDS_OF_MODEL, Parameterization
 from ._drift import DRIFT_OPTIONS, DRIFT_VARIABLES, DriftModel, drift_column
 from ._errormodel import (
     SymbolicModel,
@@ -22,24 +45,13 @@ from ._orientation import WithOrientation
 from ._parameterization import (
     ERROR_AXES,
     FRAME_SIGMA,
-    KINDS_OF_MODEL,
     TOOL_POINT_SIGMA_M,
-    Parameterization,
+    BaseParameterization,
     kabsch,
+    registration_names,
+    start_frame,
 )
 from ._protocol import MEMBERS, AtPoses, KinematicModel, WithInputs, WithPrior
-from ._registry import CANDIDATES, build_model, frame_notes, model_from_description
-from ._serial_dh import SerialDHParameterization, build_serial_dh_model
-from ._serial_model import MAP_UNIT, SerialParameterization, build_serial_model
-from ._serial_registry import (
-    MAP_SCALES,
-    SERIAL_CANDIDATES,
-    SERIAL_MODELS,
-    compliant_serial_model,
-    serial_candidates,
-    serial_model,
-    structural_free,
-)
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
@@ -54,6 +66,9 @@ __all__ = [
     "HARMONIC_PRIOR",
     "HarmonicModel",
     "AtPoses",
+    "BaseParameterization",
+    "ChainDHParameterization",
+    "ChainParameterization",
     "CANDIDATES",
     "COMPLIANCE_NAMES",
     "COMPLIANCE_PRIOR",
@@ -90,6 +105,9 @@ __all__ = [
     "linearisation_check",
     "measured_points_by_pinocchio",
     "model_from_description",
+    "offsets_and_registration",
+    "registration_names",
+    "start_frame",
     "serial_model",
     "structural_free",
     "split_payload",

@@ -29,7 +29,7 @@ import numpy as np
 from study.errors import ConfigError
 from study.kinematics import DHOffsets, Robot
 
-from ._parameterization import Parameterization
+from ._dh_parameterization import Parameterization
 from ._protocol import KinematicModel
 
 _MODELS: dict[bytes, SymbolicModel] = {}

@@ -27,14 +27,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 from study.errors import IdentificationError
 from study.kinematics import Robot
 
+from ._candidates import CANDIDATES, SERIAL_MODELS, build_model, serial_candidates, serial_model
 from ._protocol import KinematicModel
-from ._registry import CANDIDATES, build_model
-from ._serial_registry import SERIAL_MODELS, serial_candidates, serial_model
 
 #: A factory of ``auto``: ``factory(robot, measurements) -> model``.
 Factory = Callable[[Robot, Any], Any]
@@ -72,19 +72,22 @@ def _dh_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> Kine
     raise IdentificationError(f"model {name!r}: expected one of {', '.join(DH_FAMILY.choices)}")
 
 
-def _known_frame(kind: str, frame: str, tool: str) -> Factory:
-    """The factory of a ``dh`` or ``complete`` model with the frame and tool as given."""
+def _with_frames(factory: Any, frame: str, tool: str) -> Factory:
+    """``factory`` with the measurement frame and the tool point as given."""
 
-    def factory(robot: Robot, measurements: Any) -> Any:
-        return build_model(robot, measurements, kind, frame, tool)
+    def build(robot: Robot, measurements: Any) -> Any:
+        return factory(robot, measurements, measurement_frame=frame, tool_point=tool)
 
-    return factory
+    return build
 
 
 def _dh_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]:
     if frame == "unknown":
         return dict(CANDIDATES)
-    return {kind: _known_frame(kind, frame, tool) for kind in ("dh", "complete")}
+    return {
+        kind: _with_frames(partial(build_model, kind=kind), frame, tool)
+        for kind in ("dh", "complete")
+    }
 
 
 def _chain_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> KinematicModel:
@@ -95,13 +98,6 @@ def _chain_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> K
         f"model {name!r}: expected one of {', '.join(CHAIN_FAMILY.choices)} for the serial arm "
         f"{robot.name}"
     )
-
-
-def _with_frames(factory: Any, frame: str, tool: str) -> Factory:
-    def build(robot: Robot, measurements: Any) -> Any:
-        return factory(robot, measurements, measurement_frame=frame, tool_point=tool)
-
-    return build
 
 
 def _chain_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]:

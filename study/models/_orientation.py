@@ -9,7 +9,8 @@ import pinocchio as pin
 
 from study.kinematics import DHOffsets
 
-from ._parameterization import Batch, Parameterization
+from ._dh_parameterization import Parameterization
+from ._parameterization import Batch
 from ._protocol import AtPoses
 from ._wrapper import Wrapper
 

@@ -23,7 +23,7 @@ import pinocchio as pin
 from study.errors import IdentificationError
 from study.kinematics import DHOffsets
 
-from ._parameterization import Batch
+from ._parameterization import Batch, registration_names
 from ._protocol import AtPoses, KinematicModel
 from ._wrapper import Wrapper
 
@@ -135,11 +135,7 @@ class SubsetParameterization(Wrapper):
 
 def frame_and_tool_only(base: KinematicModel) -> SubsetParameterization:
     """Only the measurement frame (if unknown) and the measured point (if unknown) free."""
-    free = [
-        name
-        for name in base.names
-        if name.startswith("frame_") or (name.startswith("tool_") and name.endswith("_m"))
-    ]
+    free = registration_names(base.names)
     if not free:
         raise IdentificationError(
             "frame+tool: the model has neither an unknown measurement frame nor an unknown tool point"

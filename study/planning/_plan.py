@@ -26,7 +26,7 @@ import numpy as np
 
 from study.errors import ConfigError
 from study.kinematics import FeasibilityChecker, sample_feasible
-from study.models import Parameterization, SerialParameterization
+from study.models import ChainParameterization, Parameterization
 
 from ._criteria import CRITERIA, NOISE_M, DesignSpace, plan_targets
 from ._ga import GASettings, run_ga
@@ -199,7 +199,7 @@ def planning_model(robot, model="complete"):
 
     A robot with a six-row D-H table (``robot.dh``): :class:`study.models.Parameterization`
     of kind ``"complete"`` or ``"dh"``. Any other arm: ``"complete"`` only, its
-    :class:`study.models.SerialParameterization` (a 6-D error on every joint placement;
+    :class:`study.models.ChainParameterization` (a 6-D error on every joint placement;
     the design space keeps what the candidates identify).
 
     Raises:
@@ -214,7 +214,7 @@ def planning_model(robot, model="complete"):
             f"model {model!r}: the arm {robot.name!r} has no D-H table (a [dh] file's); "
             "expected 'complete'"
         )
-    return SerialParameterization(robot)
+    return ChainParameterization(robot)
 
 
 def _assemble(space, chosen, result, targets_m, criterion, timing, feasibility) -> Plan:

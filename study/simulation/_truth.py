@@ -277,12 +277,12 @@ def placement_truth(robot, spec: str, rest: str, rng: np.random.Generator) -> Tr
     """Seeded errors on every joint placement (``placement-errors[:..]``), any arm.
 
     The nominal arm with the error model the calibration fits
-    (:class:`study.models.SerialParameterization`, the measurement frame and the marker
+    (:class:`study.models.ChainParameterization`, the measurement frame and the marker
     known): a 6-D error on every joint placement, each translation drawn with σ
     ``length_mm`` (default :data:`PLACEMENT_SIGMA_M`) and each small rotation with σ
     ``angle_mrad`` (:data:`PLACEMENT_SIGMA_RAD`), from ``seed`` if given, else ``rng``.
     """
-    from study.models import SerialParameterization
+    from study.models import ChainParameterization
 
     defaults = {
         "seed": -1.0,
@@ -291,7 +291,7 @@ def placement_truth(robot, spec: str, rest: str, rng: np.random.Generator) -> Tr
     }
     settings = _settings(spec, rest, defaults)
     rng, where = _seeded(spec, settings["seed"], rng)
-    model = SerialParameterization(robot, "known", "known")
+    model = ChainParameterization(robot, "known", "known")
     x = draw_placement_errors(
         model, rng, settings["length_mm"] * 1e-3, settings["angle_mrad"] * 1e-3
     )

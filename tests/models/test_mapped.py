@@ -19,7 +19,7 @@ def test_mapped_gives_what_casadi_s_own_call_gives(side):
     q = robot.sample_configurations(40, rng)
     rows = Measurements.from_arrays(q, robot.tool_position(q) + [0.5, 0.2, 0.1])
     model = CANDIDATES["complete+frame+tool"](robot, rows)
-    function = model._casadi()[side]
+    function = model.symbolic()[side]
     mapped = Mapped(function, q)
     for x in (np.zeros(model.n), rng.normal(0, 1e-3, model.n)):
         expected = function.map(len(q))(np.ascontiguousarray(q.T), x).full()

@@ -116,7 +116,7 @@ def test_plain_dh_jacobian_and_positions_equal_casadi(robot, rng):
     model = Parameterization(robot, "dh")
     q = robot.sample_configurations(40, rng)
     x = rng.normal(size=model.n) * SIGMA
-    position, jacobian = model._casadi()
+    position, jacobian = model.symbolic()
     symbolic = np.array(jacobian.map(len(q))(q.T, x)).reshape(3, len(q), model.n)
     np.testing.assert_allclose(
         model.jacobians(q, x), symbolic.transpose(1, 0, 2), rtol=0, atol=1e-12

@@ -16,7 +16,7 @@ from study import load_robot
 from study.calibration import map_stage
 from study.kinematics import GravityModel
 from study.models import SerialParameterization
-from study.models._serial_batch import casadi_at, chain_at
+from study.models._chain_batch import chain_at
 
 
 @pytest.fixture(scope="module", params=["tiago", "z1"])
@@ -38,7 +38,7 @@ def test_batched_jacobian_is_casadis(arm, frame, tool):
     model = SerialParameterization(arm, frame, tool, start)
     q = arm.sample_configurations(40, rng)
     x = rng.normal(0.0, 0.02, model.n)  # errors of 2 cm and 20 mrad: far from nominal
-    fast, graph = chain_at(model, q), casadi_at(model, q)
+    fast, graph = chain_at(model, q), model.casadi_at(q)
     assert _relative(fast.jacobians(x), graph.jacobians(x)) <= 1e-12
     assert _relative(fast.positions(x), graph.positions(x)) <= 1e-12
 

@@ -1,6 +1,6 @@
-"""A serial-arm model at fixed poses, batched over the rows: positions and ∂P/∂x in NumPy.
+"""The chain member at fixed poses, batched over the rows: positions and ∂P/∂x in NumPy.
 
-The measured point of :class:`~study.models.SerialParameterization` is
+The measured point of :class:`~study.models.ChainParameterization` is
 
     P = B · E_f · Π_j (L_j · E_j · M_j(q_j)) · p,   p = tool · (t, 1),
 
@@ -16,28 +16,26 @@ joints with (N, 4, 4) stacks gives every row at once (:func:`chain_at`):
 - ∂P/∂t = R(B · E_f · Π_k ...) · R(tool); the frame's error as a joint's, at the base.
 
 This replaces one CasADi call per evaluation and its dense conversion (the CasADi graph
-of :func:`casadi_at` is kept: the D-H model's evaluation, and the reference a test
-checks this against to 1e-12).
+of :meth:`~study.models.BaseParameterization.casadi_at` is kept: the D-H models'
+evaluation, and the reference a test checks this against to 1e-12).
 
 Example:
     >>> import numpy as np
     >>> from study import load_robot
-    >>> from study.models import SerialParameterization
-    >>> model = SerialParameterization(load_robot("z1"), "unknown", "unknown")
+    >>> from study.models import ChainParameterization
+    >>> model = ChainParameterization(load_robot("z1"), "unknown", "unknown")
     >>> q, x = np.zeros((2, 6)), np.full(model.n, 1e-3)
-    >>> fast, graph = chain_at(model, q), casadi_at(model, q)
+    >>> fast, graph = chain_at(model, q), model.casadi_at(q)
     >>> bool(np.allclose(fast.jacobians(x), graph.jacobians(x), rtol=0, atol=1e-12))
     True
 """
 
 from __future__ import annotations
 
-from functools import cache
 from typing import Any
 
 import numpy as np
 
-from ._mapped import Mapped
 from ._protocol import AtPoses
 
 #: The cross-product matrices of x, y and z.
@@ -114,7 +112,7 @@ class _Chain:
         self.base = np.asarray(model.base_in_measurement, float)
         self.tool = np.asarray(model.tool_in_flange, float)
         self.frame = model.measurement_frame == "unknown"
-        self.marker = model.tool_point == "unknown"
+        self.marker: int | None = model.marker_index  # where the marker's 3 parameters start
 
     def _errors(self, x: np.ndarray) -> list[np.ndarray]:
         return [error_matrix(x[6 * j : 6 * j + 6]) for j in range(self.n_joints)]
@@ -123,8 +121,8 @@ class _Chain:
         return self.base @ error_matrix(x[self.n - 6 :]) if self.frame else self.base
 
     def _point(self, x: np.ndarray) -> np.ndarray:
-        k = 6 * self.n_joints
-        return self.tool @ np.r_[x[k : k + 3], 1.0] if self.marker else self.tool[:, 3].copy()
+        k = self.marker
+        return self.tool[:, 3].copy() if k is None else self.tool @ np.r_[x[k : k + 3], 1.0]
 
     def forward(
         self, x: np.ndarray, errors: list[np.ndarray]
@@ -159,8 +157,8 @@ class _Chain:
             v = v @ (self.links[j] @ errors[j]).T
             if j:
                 v = (self.motions[j - 1] @ v[:, :, None])[:, :, 0]
-        if self.marker:
-            k = 6 * self.n_joints
+        if self.marker is not None:
+            k = self.marker
             out[:, :, k : k + 3] = frame[:, :3, :3] @ self.tool[:3, :3]
         if self.frame:
             e = x[self.n - 6 :]
@@ -171,10 +169,10 @@ class _Chain:
 
 
 def chain_at(model: Any, q: np.ndarray) -> AtPoses:
-    """A :class:`~study.models.SerialParameterization` at poses q (N, n_joints), in NumPy.
+    """A :class:`~study.models.ChainParameterization` at poses q (N, n_joints), in NumPy.
 
     Args:
-        model: the complete serial model (its parameter layout: 6 per joint, the
+        model: the complete chain model (its parameter layout: 6 per joint, the
             marker's 3 if unknown, the frame's 6 if unknown).
         q: (N, n_joints) joint values, rad (m for a prismatic joint).
 
@@ -183,18 +181,3 @@ def chain_at(model: Any, q: np.ndarray) -> AtPoses:
     """
     pieces = _Chain(model, np.atleast_2d(np.asarray(q, dtype=float)))
     return AtPoses(pieces.positions, pieces.jacobians)
-
-
-def casadi_at(model: Any, q: np.ndarray) -> AtPoses:
-    """A serial model at poses q through its CasADi graph (``model.symbolic()``), mapped once."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    position_map = cache(lambda: Mapped(model.symbolic()[0], q))
-    jacobian_map = cache(lambda: Mapped(model.symbolic()[1], q))
-
-    def positions(x: np.ndarray) -> np.ndarray:
-        return position_map()(x).T
-
-    def jacobians(x: np.ndarray) -> np.ndarray:
-        return jacobian_map()(x).reshape(3, q.shape[0], model.n).transpose(1, 0, 2)
-
-    return AtPoses(positions, jacobians)

@@ -1,103 +1,26 @@
-"""Calibration models by name: building one for a data set, and one back from its description.
-
-:func:`build_model` makes the parameterization a fit starts from (an unknown measurement
-frame starts from a Kabsch alignment of the nominal tool points to the measured ones).
-:data:`CANDIDATES` holds the standard models of cross-validation, simplest first, each a
-``model_factory(robot, measurements)``, called on the training rows only:
-
-``nominal``: the nominal arm and tool, the frame by Kabsch alignment (nothing fitted);
-``frame+tool``: the measurement frame and the measured point, the arm held at nominal;
-``theta+frame+tool``: plus the six joint zero offsets Δθ (those the data can see);
-``dh+frame+tool``: plus every identifiable modified-D-H offset;
-``complete+frame+tool``: the complete model (a 6-D error on every link), identifiable part.
+"""A model's description, both ways: what it cannot promise, and the model back from it.
 
 :func:`frame_notes` says what a calibration with an unknown frame or tool cannot promise.
-:func:`model_from_description` rebuilds a model from the ``describe()`` dict that
-``parameters.json`` stores.
+:func:`model_from_description` rebuilds a model of any member of the family (and its
+wrappers) from the ``describe()`` dict that ``parameters.json`` stores.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from study.errors import IdentificationError
 from study.kinematics import Robot
 
+from ._chain_parameterization import ChainDHParameterization, ChainParameterization
 from ._compliance import CompliantModel
-from ._parameterization import Parameterization, kabsch
+from ._dh_parameterization import Parameterization
+from ._drift import DriftModel
+from ._harmonic import HarmonicModel
+from ._parameterization import BaseParameterization
 from ._protocol import KinematicModel
-from ._subset import SubsetParameterization, frame_and_tool_only
-
-
-def build_model(
-    robot: Robot,
-    measurements: Any,
-    kind: str = "dh",
-    measurement_frame: str = "known",
-    tool_point: str = "known",
-) -> Parameterization:
-    """The parameterization for these measurements; an unknown frame starts from a Kabsch fit.
-
-    Args:
-        robot: a :class:`study.kinematics.Robot`.
-        measurements: a :class:`study.measurements.Measurements` (``q``, ``positions_m``).
-        kind: ``"dh"`` or ``"complete"``.
-        measurement_frame: ``"known"`` or ``"unknown"``.
-        tool_point: ``"known"`` or ``"unknown"``.
-
-    Returns:
-        The parameterization.
-
-    Raises:
-        IdentificationError: an unknown frame with points too few or on one line for
-            the Kabsch start (naming the file).
-    """
-    base_in_measurement = None
-    if measurement_frame == "unknown":
-        try:
-            base_in_measurement = kabsch(
-                robot.tool_position(measurements.q), measurements.positions_m
-            )
-        except IdentificationError as error:
-            raise IdentificationError(f"{measurements.source}: {error}") from None
-    return Parameterization(robot, kind, base_in_measurement, measurement_frame, tool_point)
-
-
-def _dh_frame_tool(robot: Robot, measurements: Any, kind: str = "dh") -> Parameterization:
-    return build_model(robot, measurements, kind, "unknown", "unknown")
-
-
-def _nominal(robot: Robot, measurements: Any) -> SubsetParameterization:
-    return SubsetParameterization(
-        build_model(robot, measurements, "dh", "unknown", "known"), [], "nominal"
-    )
-
-
-def _frame_tool(robot: Robot, measurements: Any) -> SubsetParameterization:
-    return frame_and_tool_only(_dh_frame_tool(robot, measurements))
-
-
-def _theta_frame_tool(robot: Robot, measurements: Any) -> SubsetParameterization:
-    base = _dh_frame_tool(robot, measurements)
-    free = [n for n in base.names if n.startswith(("frame_", "tool_", "d_theta_rad"))]
-    return SubsetParameterization(base, free, "theta+frame+tool")
-
-
-def _complete_frame_tool(robot: Robot, measurements: Any) -> Parameterization:
-    return _dh_frame_tool(robot, measurements, "complete")
-
-
-#: name -> model_factory(robot, measurements), simplest first. ``nominal`` fits nothing.
-CANDIDATES: dict[str, Callable[[Robot, Any], KinematicModel]] = {
-    "nominal": _nominal,
-    "frame+tool": _frame_tool,
-    "theta+frame+tool": _theta_frame_tool,
-    "dh+frame+tool": _dh_frame_tool,
-    "complete+frame+tool": _complete_frame_tool,
-}
+from ._subset import SubsetParameterization
 
 
 def frame_notes(parameterization: KinematicModel) -> list[str]:
@@ -155,8 +78,6 @@ def frame_notes(parameterization: KinematicModel) -> list[str]:
 
 def _drift_from(robot: Robot, described: dict[str, Any], base: np.ndarray | None) -> KinematicModel:
     """The :class:`~study.models.DriftModel` of a description with ``drift``."""
-    from ._drift import DriftModel
-
     rest = {k: v for k, v in described.items() if k != "drift"}
     drift = described["drift"]
     inner = model_from_description(robot, rest, base)
@@ -177,8 +98,6 @@ def model_from_description(
     if "drift" in described:  # the outermost wrapper
         return _drift_from(robot, described, base_in_measurement)
     if "harmonics" in described and "compliance" not in described:
-        from ._harmonic import HarmonicModel
-
         rest = {k: v for k, v in described.items() if k != "harmonics"}
         harmonics = described["harmonics"]
         return HarmonicModel(
@@ -196,15 +115,12 @@ def model_from_description(
             compliance.get("unloaded_joints", ()),
         )
     frames = (described["measurement_frame"], described["tool_point"])
-    if described["kind"] == "serial":  # a serial arm of any length (SerialParameterization)
-        from ._serial_model import SerialParameterization
-
+    base: BaseParameterization
+    if described["kind"] == "serial":  # a chain of any length (ChainParameterization)
         scale = described.get("map_scale")
-        base: Any = SerialParameterization(robot, *frames, base_in_measurement, scale)
+        base = ChainParameterization(robot, *frames, base_in_measurement, scale)
     elif robot.dh is None:  # the D-H offsets of a chain's derived table (any length)
-        from ._serial_dh import SerialDHParameterization
-
-        base = SerialDHParameterization(robot, *frames, base_in_measurement)
+        base = ChainDHParameterization(robot, *frames, base_in_measurement)
     else:
         base = Parameterization(
             robot,
