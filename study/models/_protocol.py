@@ -1,8 +1,12 @@
 """What every calibration model offers a fit: the :class:`KinematicModel` protocol.
 
-:class:`~study.models.Parameterization`, :class:`~study.models.SubsetParameterization`
-and :class:`~study.models.WithOrientation` implement it explicitly (no attribute
-forwarding), and a test checks each against the list of members here.
+Every member of the one family (:class:`~study.models.BaseParameterization`: the D-H
+table's :class:`~study.models.Parameterization`, the chain's
+:class:`~study.models.ChainParameterization` and
+:class:`~study.models.ChainDHParameterization`) and every wrapper
+(:class:`~study.models.SubsetParameterization`, :class:`~study.models.WithOrientation`, …)
+implement it explicitly (no attribute forwarding), and a test checks each against the
+list of members here.
 
 Example:
     >>> from study import load_robot
@@ -65,7 +69,7 @@ class KinematicModel(Protocol):
 
     Attributes:
         robot: the robot modelled.
-        kind: ``"dh"`` or ``"complete"``.
+        kind: ``"dh"`` or ``"complete"`` (a D-H table's), ``"serial"`` (a chain's placements).
         measurement_frame: ``"known"`` or ``"unknown"``.
         tool_point: ``"known"`` or ``"unknown"``.
         base_in_measurement: (4, 4), the base frame in the measuring device's frame at x = 0.

@@ -15,10 +15,12 @@ import pytest
 from study import load_robot
 from study.errors import IdentificationError
 from study.measurements import Measurements
+from study.models import MEMBERS as PROTOCOL
 from study.models import (
     BaseParameterization,
     ChainDHParameterization,
     ChainParameterization,
+    KinematicModel,
     Parameterization,
     SerialParameterization,
     model_family,
@@ -119,3 +121,10 @@ def test_the_chain_axis_offsets_follow_the_joint_kinds():
     chain = ChainParameterization(tiago).axis_offsets()
     assert chain[0] == "torso_lift_joint_dz_m" and chain[1].endswith("_rz_rad")
     assert all(name in ChainParameterization(tiago).names for name in chain)
+
+
+def test_every_member_is_a_kinematic_model():
+    for model in _members_of("ur5"):
+        assert isinstance(model, KinematicModel), type(model).__name__
+        missing = [m for m in PROTOCOL if not hasattr(type(model), m) and m not in vars(model)]
+        assert missing == [], (type(model).__name__, missing)
