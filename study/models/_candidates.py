@@ -1,7 +1,7 @@
 """The models by name of each member of the family, for ``--model`` and cross-validation.
 
 Every model is built from the rows it will fit (an unknown measurement frame starts from
-their Kabsch alignment, :func:`~study.models._parameterization.start_frame`), and the
+their Kabsch alignment, :func:`~study.models.start_frame`), and the
 simpler models are subsets of a full one, written once for every member:
 the registration (:meth:`~study.models.BaseParameterization.registration`: the frame and
 the marker) and the joints' axis offsets
