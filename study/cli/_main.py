@@ -58,6 +58,22 @@ def _version() -> str:
         return "unknown"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: print ``study VERSION`` on stdout and exit, looked up only then.
+
+    argparse's own ``version`` action takes its text when the parser is built: looking the
+    installed version up (``importlib.metadata``) would cost every command some 0.02 s.
+    """
+
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS) -> None:
+        super().__init__(option_strings, dest, default=argparse.SUPPRESS, nargs=0,
+                         help="show program's version number and exit")  # fmt: skip
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:  # noqa: D102
+        print(f"study {_version()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``study`` parser: one subparser per command, each setting ``func`` to its ``run``."""
     parser = OneLineParser(
@@ -67,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
             "least squares, model choice, compensation, planning)."
         ),
     )
-    parser.add_argument("--version", action="version", version=f"study {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.add_parser(sub)
