@@ -6,6 +6,10 @@
 * :class:`_Population` keeps P individuals as row views of one (P, n) array, so that
   offspring are one fancy-indexed copy; :class:`_Evaluator` scores a block of them in one
   call; :func:`_apply_flat` runs a gene-wise operator once over many individuals' genes.
+* :func:`select_tournament`, :func:`blend` and :func:`mutate_gaussian` are DEAP's
+  ``selTournament``, ``cxBlend`` and ``mutGaussian`` applied to a whole population at
+  once in NumPy: each the operator's own formula, given the same draws (checked against
+  DEAP's in ``tests/calibration/test_deap_batched.py``), drawn here from NumPy's generator.
 """
 
 from __future__ import annotations
@@ -66,26 +70,23 @@ class _Population:
         self.weight = creator.StudyFitness.weights[0]
         self.values = np.full(len(self.genes), INVALID_FITNESS)
         self.individuals: list[Any] = []
-        for slot in range(len(self.genes)):
-            individual = self.genes[slot].view(creator.StudyIndividual)
+        for row in self.genes:
+            individual = row.view(creator.StudyIndividual)
             individual.fitness = creator.StudyFitness()
-            individual.slot = slot
             self.individuals.append(individual)
 
     def set(self, genes: np.ndarray, values: np.ndarray) -> None:
         """Overwrite every row and fitness (the views see the new rows).
 
         The fitness is stored as DEAP keeps it, ``wvalues`` (value x weight): what
-        ``fitness.values = (value,)`` stores, without its checks, 200 times a generation.
-        The same weighted value is also the plain float ``weighted`` that tournaments
-        compare (one attribute lookup, not two and a tuple).
+        ``fitness.values = (value,)`` stores, without its checks, 200 times a generation
+        (the hall of fame compares them; the tournaments compare ``values``).
         """
         self.genes[...] = genes
         self.values[...] = values
         weighted = (self.values * self.weight).tolist()
         for individual, value in zip(self.individuals, weighted, strict=True):
             individual.fitness.wvalues = (value,)
-            individual.weighted = value
 
 
 class _Evaluator:
@@ -116,3 +117,60 @@ def _apply_flat(
     flats = [block.ravel().tolist() for block in (rows, *others)]
     operator(*flats, **kwargs)
     return [np.array(flat).reshape(rows.shape) for flat in flats]
+
+
+def select_tournament(
+    values: np.ndarray, k: int, tournsize: int, rng: np.random.Generator
+) -> np.ndarray:
+    """DEAP's ``selTournament`` on a minimised fitness, batched: the ``k`` winners' indices.
+
+    DEAP draws each tournament's ``tournsize`` aspirants with ``random.choice`` (uniform,
+    with replacement) and keeps ``max(aspirants, key=fitness)``: with the weight -1, the
+    first aspirant of the lowest value. Here all ``k x tournsize`` aspirants are drawn at
+    once (uniform on the rows) and ``argmin`` keeps the first lowest.
+
+    Args:
+        values: shape (P,), the fitness values (finite), lower is better.
+        k: tournaments to run.
+        tournsize: aspirants per tournament.
+        rng: draws the aspirants.
+
+    Returns:
+        Shape (k,), the index of each tournament's winner.
+    """
+    aspirants = rng.integers(0, len(values), size=(k, tournsize))
+    return aspirants[np.arange(k), np.argmin(values[aspirants], axis=1)]
+
+
+def blend(
+    first: np.ndarray, second: np.ndarray, alpha: float, uniform: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """DEAP's ``cxBlend`` on pairs of rows, given its uniform draws: the two children.
+
+    Gene by gene, as DEAP: ``gamma = (1 + 2 alpha) u - alpha`` from one uniform ``u`` on
+    [0, 1), child one ``(1 - gamma) x1 + gamma x2``, child two ``gamma x1 + (1 - gamma) x2``.
+
+    Args:
+        first: shape (m, n), the first parent of each pair.
+        second: shape (m, n), the second one.
+        alpha: the blend's extent on each side of the parents.
+        uniform: shape (m, n), the draws (``random.random()`` in DEAP).
+    """
+    gamma = (1.0 + 2.0 * alpha) * uniform - alpha
+    return (1.0 - gamma) * first + gamma * second, gamma * first + (1.0 - gamma) * second
+
+
+def mutate_gaussian(genes: np.ndarray, mu: float, sigma: float, normal: np.ndarray) -> np.ndarray:
+    """DEAP's ``mutGaussian`` on the genes chosen to mutate, given its standard normal draws.
+
+    DEAP adds ``random.gauss(mu, sigma)``, which is ``mu + z sigma`` for a standard normal
+    ``z``, to each gene it draws (each with probability ``indpb``; the caller chooses the
+    genes, with the same probability).
+
+    Args:
+        genes: shape (m,), the genes that mutate.
+        mu: the Gaussian's mean.
+        sigma: its standard deviation.
+        normal: shape (m,), the standard normal draws ``z``.
+    """
+    return genes + (mu + normal * sigma)

@@ -6,30 +6,33 @@ The search runs in normalised coordinates ``z = x / sigma`` inside the box
 ``[-bound, bound]``, so that metres and radians mutate alike. DEAP's ``creator``
 classes are made on first use, never at import.
 
-How a generation runs (DEAP's operators do the selecting, crossing and mutating):
+How a generation runs (DEAP's toolbox, hall of fame and logbook; its operators batched):
 
 * The population is one NumPy array (P, n); its individuals are ``creator`` instances that
-  are row views of it, each with its DEAP fitness. ``tools.selTournament`` picks P of
-  them; the offspring are one fancy-indexed copy of the chosen rows (no deep copies).
-* DEAP's crossover and mutation act gene by gene, each gene independently of the others
-  (``cxBlend``, ``cxSimulatedBinaryBounded``: gene i of a pair from gene i of its parents;
-  ``mutGaussian``: each gene with probability ``indpb``). Applied to the concatenated genes
-  of all the mating pairs (or of all the mutated genes) in one call, as flat Python lists,
-  they draw from exactly the distribution that one call per pair (per mutant) draws from,
-  without the per-call and NumPy-scalar overhead.
+  are row views of it, each with its DEAP fitness (the hall of fame keeps copies of them).
+* The toolbox's operators are DEAP's, applied to the whole population at once in NumPy
+  (:mod:`._deap`): ``selTournament`` (P tournaments of ``tournament`` aspirants drawn
+  uniformly, the first lowest fitness wins), ``cxBlend`` (one uniform per gene of a
+  pair, both children from it) and ``mutGaussian`` (``mu + z sigma`` added to each gene
+  drawn). Each is DEAP's formula given the same draws, checked against DEAP's own
+  operator in the tests; the draws come from NumPy's generator, seeded by ``seed``. The
+  offspring are one fancy-indexed copy of the chosen rows (no deep copies).
 * Which pairs mate, which offspring mutate and which of their genes (each with
-  probability ``indpb = 2 / n``, mutGaussian's own draw) are drawn with NumPy;
-  ``mutGaussian`` (with ``indpb=1``) adds the Gaussian to the genes drawn. Only the
+  probability ``indpb = 2 / n``, mutGaussian's own) are drawn with NumPy too. Only the
   offspring that changed are evaluated, all in one batch call.
 * The ``elite`` best of the hall of fame replace the worst offspring.
-* DEAP's operators get a ``random.Random(seed)`` of their own while the GA runs, so that
-  other threads drawing from the module ``random`` do not change the result.
+* SBX (``crossover="sbx"``) is DEAP's ``cxSimulatedBinaryBounded`` itself, applied to the
+  concatenated genes of all the mating pairs in one call (gene i of a pair depends only on
+  gene i of its parents, so this is the distribution of one call per pair), on a
+  ``random.Random(seed)`` of its own while the GA runs, so that other threads drawing from
+  the module ``random`` do not change the result.
 
-A generation of 200 individuals with 19 genes costs about 1.2 ms of CPU besides the fitness
-(about 5 ms before: a deep copy per selected individual, the operators called per pair and
-per mutant on NumPy scalars). The blend crossover (BLX-0.5, the default) is used because
-DEAP's SBX runs some 30 Python float operations per gene, about 1 ms more a generation; on
-the UR5 problem both reach the same accuracy. See ``benchmarks/bench_identify.py``.
+A generation of 200 individuals with 19 genes costs about 0.35 ms of CPU besides the
+fitness (1.2 ms with DEAP's operators called on flat Python lists, 5 ms with a deep copy
+per selected individual and the operators called per pair and per mutant). The blend
+crossover (BLX-0.5, the default) is used because DEAP's SBX runs some 30 Python float
+operations per gene, about 1 ms more a generation; on the UR5 problem both reach the same
+accuracy. See ``benchmarks/bench_identify.py``.
 
 Example:
     >>> import numpy as np
@@ -57,6 +60,9 @@ from ._deap import (
     _deap_random,
     _Evaluator,
     _Population,
+    blend,
+    mutate_gaussian,
+    select_tournament,
 )
 
 CROSSOVERS = ("blend", "sbx")
@@ -79,8 +85,8 @@ class GASettings:
         elite: hall-of-fame members copied into each new generation.
         stall: stop after this many generations without a 0.1 % improvement of the best
             (0: never).
-        seed: feeds DEAP's ``random.Random`` stream (its own, see :func:`_deap_random`)
-            and NumPy's generator.
+        seed: feeds NumPy's generator (every draw of the blend GA) and, for SBX, DEAP's
+            ``random.Random`` stream (its own, see :func:`_deap_random`).
         crossover: ``"blend"`` (DEAP's ``cxBlend``, children clipped to the box) or
             ``"sbx"`` (DEAP's ``cxSimulatedBinaryBounded``).
         blend_alpha: the blend crossover's extent on each side of the parents.
@@ -180,23 +186,25 @@ def run_ga(
 
 
 def _toolbox(settings: GASettings) -> Any:
-    """DEAP's toolbox: tournament selection, the crossover asked for, Gaussian mutation."""
+    """DEAP's toolbox: tournament selection, the crossover asked for, Gaussian mutation.
+
+    Selection, the blend crossover and the mutation are DEAP's operators batched over the
+    population (:func:`._deap.select_tournament`, :func:`._deap.blend`,
+    :func:`._deap.mutate_gaussian`: their formulas, NumPy's draws); SBX is DEAP's own
+    ``cxSimulatedBinaryBounded``, on its ``random.Random`` stream.
+    """
     from deap import base, tools
 
     b = settings.bound
     toolbox = base.Toolbox()
-    # Tournaments compare the fitnesses' weighted values, as DEAP's Fitness comparisons do,
-    # as floats (in C) rather than through Fitness.__gt__ and __le__ (in Python).
-    toolbox.register(
-        "select", tools.selTournament, tournsize=settings.tournament, fit_attr="weighted"
-    )
+    toolbox.register("select", select_tournament, tournsize=settings.tournament)
     if settings.crossover == "sbx":
         toolbox.register("mate", tools.cxSimulatedBinaryBounded, eta=settings.eta, low=-b, up=b)
     else:
-        toolbox.register("mate", tools.cxBlend, alpha=settings.blend_alpha)
+        toolbox.register("mate", blend, alpha=settings.blend_alpha)
     # Which genes mutate (each with probability indpb, as mutGaussian draws it) is drawn
-    # in _offspring with NumPy; DEAP's mutGaussian then adds the Gaussian to exactly those.
-    toolbox.register("mutate", tools.mutGaussian, mu=0.0, indpb=1.0)
+    # in _offspring; mutate_gaussian then adds the Gaussian to exactly those.
+    toolbox.register("mutate", mutate_gaussian, mu=0.0)
     return toolbox
 
 
@@ -248,22 +256,26 @@ def _offspring(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Select, mate and mutate: the offspring's genes, their inherited values, which changed."""
     size, n_genes = population.genes.shape
-    chosen = toolbox.select(population.individuals, size)
-    index = np.fromiter((individual.slot for individual in chosen), dtype=np.intp, count=size)
+    index = toolbox.select(population.values, size, rng=rng)
     genes, values = population.genes[index], population.values[index]
     changed = np.zeros(size, bool)
     pairs = np.arange(size // 2)
     mates = pairs[rng.random(pairs.size) < settings.crossover_probability]
     if mates.size:
         first, second = 2 * mates, 2 * mates + 1
-        genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
+        if settings.crossover == "sbx":  # DEAP's, gene by gene on its own stream
+            genes[first], genes[second] = _apply_flat(toolbox.mate, genes[first], genes[second])
+        else:
+            uniform = rng.random((mates.size, n_genes))
+            genes[first], genes[second] = toolbox.mate(genes[first], genes[second], uniform=uniform)
         changed[first] = changed[second] = True
     mutants = np.flatnonzero(rng.random(size) < settings.mutation_probability)
     indpb = min(1.0, 2.0 / n_genes)
     rows, columns = np.nonzero(rng.random((mutants.size, n_genes)) < indpb)
     if rows.size:
         rows = mutants[rows]
-        (genes[rows, columns],) = _apply_flat(toolbox.mutate, genes[rows, columns], sigma=sigma)
+        normal = rng.standard_normal(rows.size)
+        genes[rows, columns] = toolbox.mutate(genes[rows, columns], sigma=sigma, normal=normal)
         changed[rows] = True
     np.clip(genes, -settings.bound, settings.bound, out=genes)
     return genes, values, changed
