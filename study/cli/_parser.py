@@ -7,9 +7,10 @@ which declares its options with these helpers, and ``run(args)``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
-from collections.abc import Callable
-from typing import NoReturn
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -21,6 +22,32 @@ class OneLineParser(argparse.ArgumentParser):
         """Print ``message`` and where to find help, on one line; exit with status 2."""
         print(f"{self.prog}: error: {message} (see '{self.prog} --help')", file=sys.stderr)
         raise SystemExit(2)
+
+
+class ChoicesOf(Sequence):
+    """An option's choices: a tuple constant of a module, imported when argparse first looks.
+
+    Set it as the action's ``choices`` after ``add_argument`` (which would look at once):
+    the help, the usage and the check of a given value read it; building the parser of
+    every command does not (``study calibrate`` need not import ``study.planning``).
+
+    Example:
+        >>> choices = ChoicesOf("study.planning", "CRITERIA")
+        >>> "o1" in choices, list(choices)
+        (True, ['targets', 'd-optimal', 'o1', 'o3'])
+    """
+
+    def __init__(self, module: str, name: str) -> None:
+        self.module, self.name = module, name
+
+    def _values(self) -> tuple[Any, ...]:
+        return tuple(getattr(importlib.import_module(self.module), self.name))
+
+    def __getitem__(self, index):  # noqa: D105
+        return self._values()[index]
+
+    def __len__(self) -> int:  # noqa: D105
+        return len(self._values())
 
 
 def floats(text: str, n: int | None, what: str) -> np.ndarray:

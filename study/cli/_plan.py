@@ -13,7 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ._parser import add_force, add_robot, floats, floats_type, positive_int, require_dh_table
+from ._parser import (
+    ChoicesOf,
+    add_force,
+    add_robot,
+    floats,
+    floats_type,
+    positive_int,
+    require_dh_table,
+)
 
 
 def named_point(text: str) -> tuple[str, np.ndarray]:
@@ -26,8 +34,6 @@ def named_point(text: str) -> tuple[str, np.ndarray]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Declare ``study plan`` and its options."""
-    from study.planning import CRITERIA
-
     p = subparsers.add_parser(
         "plan", help="choose N feasible poses to measure, for the accuracy at the targets"
     )
@@ -45,13 +51,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "arm's: mid, the tool at the middle of the joint limits; its targets are points, the "
         "tool in any orientation)",
     )
-    p.add_argument(
+    criterion = p.add_argument(
         "--criterion",
-        choices=CRITERIA,
         default="targets",
         help="targets: predicted RMS error at the targets (default); d-optimal; o1, o3: "
         "Sun & Hollerbach's observability indices",
     )
+    criterion.choices = ChoicesOf("study.planning", "CRITERIA")  # imported only if looked at
     p.add_argument(
         "--model",
         choices=("complete", "dh"),

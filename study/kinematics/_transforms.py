@@ -26,7 +26,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 #: A transform as rows of entries (floats, NumPy arrays or CasADi symbols).
@@ -136,8 +135,22 @@ def _same(entries: Entries) -> Entries:
 
 #: Nested lists of NumPy arrays (any batch shape), multiplied by :func:`mul`.
 NUMPY = Math("numpy", np.cos, np.sin, _same, mul)
+
+
+def _casadi_cos(value: Any) -> Any:
+    import casadi  # on use: importing CasADi costs every command some 0.015 s otherwise
+
+    return casadi.cos(value)
+
+
+def _casadi_sin(value: Any) -> Any:
+    import casadi
+
+    return casadi.sin(value)
+
+
 #: Nested lists of CasADi symbols, multiplied by :func:`mul`.
-CASADI = Math("casadi", ca.cos, ca.sin, _same, mul)
+CASADI = Math("casadi", _casadi_cos, _casadi_sin, _same, mul)
 #: (4, 4) NumPy arrays of one configuration, multiplied by ``@``.
 MATRIX = Math("matrix", np.cos, np.sin, to_array, np.matmul)
 

@@ -21,9 +21,8 @@ Example:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 
 from study.errors import ConfigError
@@ -31,6 +30,9 @@ from study.kinematics import DHOffsets, Robot
 
 from ._parameterization import Parameterization
 from ._protocol import KinematicModel
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 _MODELS: dict[bytes, SymbolicModel] = {}
 
@@ -52,6 +54,8 @@ class SymbolicModel:
     @classmethod
     def for_robot(cls, robot: Robot) -> SymbolicModel:
         """The functions of ``robot`` (cached per D-H table and tool)."""
+        import casadi as ca  # on use: 0.015 s of every command's start otherwise
+
         if robot.dh is None:
             raise ConfigError(f"{robot.spec.source}: robot {robot.name!r} has no six-row D-H table")
         key = robot.dh.to_vector().tobytes() + robot.tool_in_flange.tobytes()

@@ -8,9 +8,7 @@ NumPy arrays once (:meth:`casadi.Function.buffer`) and scatters the nonzeros int
 array: the same evaluation, the same numbers to the bit, without the copies.
 
 Example:
-    >>> from typing import Any
-
-import casadi as ca
+    >>> import casadi as ca
     >>> q, x = ca.SX.sym("q", 2), ca.SX.sym("x", 1)
     >>> f = ca.Function("f", [q, x], [ca.vertcat(x * q[0], q[1])])
     >>> Mapped(f, np.array([[1.0, 2.0], [3.0, 4.0]]))(np.array([10.0])).tolist()
@@ -19,10 +17,12 @@ import casadi as ca
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 
 class Mapped:

@@ -30,9 +30,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 
 from study.errors import ConfigError, IdentificationError
@@ -61,6 +60,9 @@ from study.kinematics import (
 from ._mapped import Mapped
 from ._placed import Placed
 from ._protocol import AtPoses
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 Batch = Callable[[np.ndarray], np.ndarray]
 
@@ -180,6 +182,8 @@ class Parameterization(Placed):
 
     def symbolic_pose(self) -> tuple[ca.SX, ca.SX, list[list[ca.SX]]]:
         """CasADi symbols q (6), x (n) and the measured pose's entries (3 x 4) in them."""
+        import casadi as ca  # on use (CasADi's import, 0.015 s, is not every command's)
+
         q, x = ca.SX.sym("q", N_JOINTS), ca.SX.sym("x", self.n)
         cq = [ca.cos(q[j]) for j in range(N_JOINTS)]
         sq = [ca.sin(q[j]) for j in range(N_JOINTS)]
@@ -187,6 +191,8 @@ class Parameterization(Placed):
 
     def _casadi(self) -> tuple[ca.Function, ca.Function]:
         if self._functions is None:
+            import casadi as ca
+
             q, x, pose = self.symbolic_pose()
             position = ca.vertcat(*[pose[i][3] for i in range(3)])
             self._functions = (
@@ -253,6 +259,8 @@ class Parameterization(Placed):
     # --- with orientation: the measured pose as 12 numbers (position, rotation matrix) ---
     def _casadi_pose(self) -> tuple[ca.Function, ca.Function]:
         if self._pose_functions is None:
+            import casadi as ca
+
             q, x, pose = self.symbolic_pose()
             out = ca.vertcat(*_point_and_rotation(pose))
             self._pose_functions = (

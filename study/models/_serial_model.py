@@ -27,9 +27,8 @@ Example:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 
 from study.kinematics import (
@@ -48,6 +47,9 @@ from ._parameterization import ERROR_AXES, FRAME_SIGMA, TOOL_POINT_SIGMA_M, Batc
 from ._placed import Placed
 from ._protocol import AtPoses
 from ._serial_batch import chain_at
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 #: The error along a joint's own axis: its offset (the encoder's zero), under a flat prior.
 _AXIS_OFFSET = {"revolute": "rz_rad", "prismatic": "dz_m"}
@@ -118,6 +120,8 @@ class SerialParameterization(Placed):
     def symbolic(self) -> tuple[ca.Function, ca.Function]:
         """CasADi's ``measured_point(q, x)`` (3,) and its Jacobian (3, n), built once."""
         if self._functions is None:
+            import casadi as ca  # on use (its import is not every command's)
+
             n_q = self.robot.n_joints
             q, x = ca.SX.sym("q", n_q), ca.SX.sym("x", self.n)
             cq = [ca.cos(q[j]) for j in range(n_q)]

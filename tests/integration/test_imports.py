@@ -19,3 +19,21 @@ def test_importing_the_cli_loads_no_heavy_module():
         [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True
     )
     assert done.stdout.split() == [], done.stdout
+
+
+#: Modules that building the parser (what every command does first) must not load: the
+#: commands that need them import them when they run, so ``study calibrate`` does not
+#: pay for planning's modules, CasADi (symbolic models only) or the package metadata
+#: (``--version`` only).
+NOT_AT_PARSE = ("study.planning", "study.compensation", "casadi", "importlib.metadata")
+
+
+def test_building_the_parser_loads_only_what_every_command_needs():
+    probe = (
+        "import sys; from study.cli import build_parser; build_parser(); "
+        f"print(' '.join(m for m in {NOT_AT_PARSE!r} if m in sys.modules))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert done.stdout.split() == [], done.stdout
