@@ -13,7 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ._figure import AFTER_COLOR, BEFORE_COLOR, log_axis, new_figure, save_figure, set_title
+from ._figure import (
+    AFTER_COLOR,
+    BEFORE_COLOR,
+    in_view,
+    log_axis,
+    new_figure,
+    save_figure,
+    set_title,
+)
 
 #: How each parameter unit is shown: (factor from SI, axis unit).
 SHOWN_UNITS = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/Nm": (1e6, "µrad/Nm")}
@@ -63,7 +71,13 @@ def errors_plot(
     train = ~holdout
     top = float(max(after.max(initial=0.0), 3.5 * floor if math.isfinite(floor) else 0.0))
     bins = np.linspace(0.0, top * 1.02 + 1e-12, 31)
-    ax.hist(after[train], bins=bins, color=AFTER_COLOR, label=f"training rows ({train.sum()})")
+    ax.hist(  # stepfilled: one polygon, not 30 bars (the same picture, drawn faster)
+        after[train],
+        bins=bins,
+        histtype="stepfilled",
+        color=AFTER_COLOR,
+        label=f"training rows ({train.sum()})",
+    )
     if holdout.any():
         ax.hist(after[holdout], bins=bins, histtype="step", color="black", lw=1.2,
                 label=f"held-out rows ({holdout.sum()})")  # fmt: skip
@@ -107,7 +121,8 @@ def error_map_plot(
         set_title(ax, f"{'top' if j == 1 else 'side'} view (x-{name})")
         ax.grid(True, alpha=0.3)
     bar_axes = figure.add_axes((1 - 1.05 / 10.0, 0.55 / 4.4, 0.15 / 10.0, 1 - 1.0 / 4.4))
-    figure.colorbar(art, cax=bar_axes, label="|measured − predicted| after, mm")
+    bar = figure.colorbar(art, cax=bar_axes, label="|measured − predicted| after, mm")
+    bar.locator = in_view(bar.locator)
     save_figure(figure, path)
 
 

@@ -5,6 +5,11 @@ layout (it measures every label's extent, 0.4 s on a small figure): each plot sa
 margins in inches, so that the layout costs nothing and does not move from run to run.
 matplotlib itself is imported on the first figure drawn, never on importing ``study``.
 
+Ticks and their labels are most of what a small figure costs to draw (each tick five
+artists, two of them text): the locators give only the ticks inside the axis
+(:func:`in_view`; matplotlib would make, and then not draw, those beyond it), and the text
+is rendered without hinting (:data:`RC`), a tenth less time for the same glyphs to the eye.
+
 Example:
     >>> figure, axes = new_figure(4.0, 3.0)
     >>> axes[0][0].plot([0, 1], [1, 2])[0].get_xydata().shape
@@ -16,6 +21,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 #: Colours of the nominal model (before) and the calibrated one (after), in every plot.
 BEFORE_COLOR = "#d08030"
 AFTER_COLOR = "#3070e0"
@@ -24,6 +31,52 @@ MARGINS_IN = (0.8, 0.55, 0.2, 0.4)
 #: Intervals between ticks on a linear axis, and the multiples of a power of ten they are.
 TICK_BINS = 5
 TICK_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)
+#: matplotlib settings every figure is drawn under (FreeType's hinting costs 10 % of a
+#: figure's drawing time and changes glyphs by a pixel's shade at these sizes).
+RC = {"text.hinting": "none"}
+
+
+def in_view(locator: Any) -> Any:
+    """``locator`` giving only its ticks inside the axis' view interval (the drawn ones).
+
+    matplotlib makes a tick (five artists) for every location its locator returns and
+    draws those inside the view: a linear locator returns one beyond each end, a
+    logarithmic one whole decades beyond. The ticks drawn are the same, so are the
+    pixels (kept within matplotlib's own tolerance, 1e-10 of the interval).
+
+    Example:
+        >>> from matplotlib.ticker import MultipleLocator
+        >>> figure, axes = new_figure(4.0, 3.0)
+        >>> axis = axes[0][0].xaxis
+        >>> axis.set_view_interval(0.0, 1.0, ignore=True)
+        >>> axis.set_major_locator(MultipleLocator(0.5))
+        >>> axis.get_majorticklocs().tolist()
+        [-0.5, 0.0, 0.5, 1.0, 1.5]
+        >>> axis.set_major_locator(in_view(MultipleLocator(0.5)))
+        >>> axis.get_majorticklocs().tolist()
+        [0.0, 0.5, 1.0]
+    """
+    from matplotlib.ticker import Locator
+
+    class InView(Locator):
+        """The wrapped locator's locations inside the view interval."""
+
+        def set_axis(self, axis: Any) -> None:
+            super().set_axis(axis)
+            locator.set_axis(axis)
+
+        def __call__(self) -> Any:
+            locations = np.asarray(locator())
+            scale = self.axis.get_transform()
+            low, high = sorted(scale.transform(sorted(self.axis.get_view_interval())))
+            where = scale.transform(locations)
+            slack = (high - low) * 1e-10
+            return locations[(where >= low - slack) & (where <= high + slack)]
+
+        def tick_values(self, vmin: float, vmax: float) -> Any:
+            return locator.tick_values(vmin, vmax)
+
+    return InView()
 
 
 def new_figure(
@@ -65,8 +118,8 @@ def new_figure(
     )
     axes = figure.subplots(rows, columns, squeeze=False)
     for axis in axes.flat:  # at most 6 ticks a side: each is 5 artists, 2 of them text
-        axis.xaxis.set_major_locator(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS))
-        axis.yaxis.set_major_locator(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS))
+        axis.xaxis.set_major_locator(in_view(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS)))
+        axis.yaxis.set_major_locator(in_view(MaxNLocator(nbins=TICK_BINS, steps=TICK_STEPS)))
     return figure, axes
 
 
@@ -99,7 +152,7 @@ def log_axis(axis: Any, minor_labels: bool = False) -> None:
     low, high = axis.get_ylim()
     decades = math.log10(max(high, 1e-300) / max(low, 1e-300))
     subs = (1.0, 2.0, 5.0) if minor_labels or decades <= 4.0 else (1.0,)
-    axis.yaxis.set_major_locator(LogLocator(subs=subs))
+    axis.yaxis.set_major_locator(in_view(LogLocator(subs=subs)))
     axis.yaxis.set_major_formatter(FuncFormatter(_plain))
     axis.yaxis.set_minor_locator(NullLocator())
 
@@ -117,7 +170,10 @@ def save_figure(figure: Any, path: Any) -> None:
     """A PNG without metadata that would change from run to run (same seed, same bytes).
 
     zlib's fastest level: a fifth less time per figure than the default 6, and files
-    some 2% larger. The folder it writes into is the caller's temporary one
-    (:func:`study.export.output_folder`), renamed whole at the end.
+    some 2% larger. Drawn under :data:`RC`. The folder it writes into is the caller's
+    temporary one (:func:`study.export.output_folder`), renamed whole at the end.
     """
-    figure.savefig(path, dpi=100, metadata={"Software": None}, pil_kwargs={"compress_level": 1})
+    from matplotlib import rc_context
+
+    with rc_context(RC):
+        figure.savefig(path, dpi=100, metadata={"Software": None}, pil_kwargs={"compress_level": 1})
