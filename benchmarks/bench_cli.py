@@ -19,7 +19,9 @@ interleaved with its baseline; the table gives the best and the median wall time
   (target <= 1.0 s), beside the same command in ``--baseline CHECKOUT`` (another
   checkout, e.g. the main branch's, run with that folder as its working directory), with
   the CPU seconds of each process (user + system, its figures' processes included: wall
-  time on a busy machine says little). ``--default-only`` runs this case alone.
+  time on a busy machine says little), each with its modules' bytecode cached (as an
+  installed package has it) and compiled at start (``PYTHONDONTWRITEBYTECODE=1``, as this
+  machine sets it). ``--default-only`` runs this case alone.
 
 The measurements are ``study simulate --truth offsets --noise-mm 0.02 --seed SEED``.
 
@@ -54,10 +56,12 @@ TARGET_DEFAULT_S = 1.0
 REFERENCE = ROOT / "benchmarks" / "reference_calibration.py"
 
 
-def run(command: list[str], cwd: Path) -> tuple[float, str]:
+def run(command: list[str], cwd: Path, env: dict[str, str] | None = None) -> tuple[float, str]:
     """Wall time of one process, and its output; a failure stops the benchmark."""
     start = time.perf_counter()
-    done = subprocess.run(command, cwd=cwd, capture_output=True, text=True, env=ENVIRONMENT)
+    done = subprocess.run(
+        command, cwd=cwd, capture_output=True, text=True, env=ENVIRONMENT if env is None else env
+    )
     seconds = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({done.returncode}):\n{done.stderr}")
@@ -268,33 +272,56 @@ def cpu_of_children() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def bytecode_environments(tmp: Path) -> dict[str, dict[str, str]]:
+    """The two ways a process finds its modules' bytecode, as environments.
+
+    ``cached``: as an installed package (pip compiles a wheel's modules; an editable
+    checkout writes ``__pycache__`` on first import): every module's bytecode read from
+    a cache, here ``PYTHONPYCACHEPREFIX`` under ``tmp`` (written by an untimed first run,
+    so that no checkout gets files). ``compiled at start``: ``PYTHONDONTWRITEBYTECODE=1``
+    with no cache, as this machine's environment sets it: the package's own modules (an
+    editable checkout without ``__pycache__``) are compiled at every start, some 0.2 s.
+    """
+    cached = {k: v for k, v in ENVIRONMENT.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    cached["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
+    source = {k: v for k, v in ENVIRONMENT.items() if k != "PYTHONPYCACHEPREFIX"}
+    source["PYTHONDONTWRITEBYTECODE"] = "1"
+    return {"cached": cached, "compiled at start": source}
+
+
 def default_case(repeats: int, baseline: Path | None) -> None:
     """The default ``study calibrate`` on 50 factory-like poses, beside ``baseline``'s.
 
     Wall and CPU time (user + system, the figures' second process included) of each
-    process; the rows interleave, so that a change in the machine's load hits both.
+    process, with its bytecode cached and compiled at start
+    (:func:`bytecode_environments`); the rows interleave, so that a change in the
+    machine's load hits all of them.
     """
     with tempfile.TemporaryDirectory(prefix="bench-default-") as tmp:
         m = Path(tmp) / "m.csv"
         run(study("simulate", "--truth", "factory-like:seed=1", "--poses", "50",
                   "--noise-mm", "0.02", "--seed", "1", "--out", str(m)), ROOT)  # fmt: skip
         checkouts = {"this checkout": ROOT, **({"baseline": baseline} if baseline else {})}
-        times: dict[str, list[float]] = {name: [] for name in checkouts}
-        cpu: dict[str, list[float]] = {name: [] for name in checkouts}
-        for _ in range(repeats):
-            for name, where in checkouts.items():
+        environments = bytecode_environments(Path(tmp))
+        cases = [(c, e) for e in environments for c in checkouts]
+        times: dict[tuple[str, str], list[float]] = {case: [] for case in cases}
+        cpu: dict[tuple[str, str], list[float]] = {case: [] for case in cases}
+        for attempt in range(repeats + 1):  # the first, untimed, fills the bytecode caches
+            for name, kind in cases:
                 out = Path(tmp) / f"cal-{name.replace(' ', '_')}"
                 command = study("calibrate", "--measurements", str(m), "--out", str(out), "--force")
                 before = cpu_of_children()
-                times[name].append(run(command, where)[0])
-                cpu[name].append(cpu_of_children() - before)
+                seconds = run(command, checkouts[name], environments[kind])[0]
+                if attempt:
+                    times[name, kind].append(seconds)
+                    cpu[name, kind].append(cpu_of_children() - before)
         print(f"\n{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end")
         print(
-            f"{'study calibrate (default), 50 poses':<40} {'wall time':<34} {'CPU time':<34} target"
+            f"{'study calibrate (default), 50 poses':<58} {'wall time':<32} {'CPU time':<32} target"
         )
-        for name, values in times.items():
-            print(f"{name + ' (' + str(checkouts[name]) + ')':<40} {summary(values):<34} "
-                  f"{summary(cpu[name]):<34} "
+        for (name, kind), values in times.items():
+            label = f"{name} ({checkouts[name]}), bytecode {kind}"
+            print(f"{label:<58} {summary(values):<32} {summary(cpu[name, kind]):<32} "
                   f"<= {TARGET_DEFAULT_S} s: {'yes' if min(values) <= TARGET_DEFAULT_S else 'NO'}")  # fmt: skip
 
 
