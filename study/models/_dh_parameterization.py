@@ -30,9 +30,8 @@ Example:
 from __future__ import annotations
 
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 
 from study.errors import ConfigError
@@ -57,6 +56,9 @@ from study.kinematics import (
 
 from ._parameterization import ERROR_AXES, BaseParameterization, Batch
 from ._protocol import AtPoses
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 KINDS_OF_MODEL = ("dh", "complete")
 
@@ -186,6 +188,8 @@ class Parameterization(BaseParameterization):
     # --- with orientation: the measured pose as 12 numbers (position, rotation matrix) ---
     def _casadi_pose(self) -> tuple[ca.Function, ca.Function]:
         if self._pose_functions is None:
+            import casadi as ca
+
             q, x, pose = self.symbolic_pose()
             out = ca.vertcat(*_point_and_rotation(pose))
             self._pose_functions = (

@@ -35,9 +35,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 
@@ -55,6 +54,9 @@ from study.kinematics import (
 
 from ._mapped import Mapped
 from ._protocol import AtPoses
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 Batch = Callable[[np.ndarray], np.ndarray]
 
@@ -170,6 +172,8 @@ class BaseParameterization(ABC):
     # --- evaluation -------------------------------------------------------------------
     def symbolic_pose(self) -> tuple[ca.SX, ca.SX, list[list[ca.SX]]]:
         """CasADi symbols q (n_joints), x (n) and the measured pose's entries (3 x 4) in them."""
+        import casadi as ca  # on use (CasADi's import, 0.015 s, is not every command's)
+
         n_q = self.robot.n_joints
         q, x = ca.SX.sym("q", n_q), ca.SX.sym("x", self.n)
         cq = [ca.cos(q[j]) for j in range(n_q)]
@@ -178,6 +182,8 @@ class BaseParameterization(ABC):
 
     def symbolic(self) -> tuple[ca.Function, ca.Function]:
         """CasADi's ``measured_point(q, x)`` (3,) and its Jacobian (3, n), built once."""
+        import casadi as ca
+
         if self._functions is None:
             q, x, pose = self.symbolic_pose()
             point = ca.vertcat(*[pose[i][3] for i in range(3)])
