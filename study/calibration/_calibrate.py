@@ -360,12 +360,12 @@ def calibrate(
     if _has_prior(model):  # a prior: the MAP fit
         from ._map import map_stage
 
+        poses = model_inputs(model, measurements)  # with a payload or drift column
         clock = time.perf_counter()
-        stage, report = map_stage(model, measurements.q[train], measurements.positions_m[train])
+        stage, report = map_stage(model, poses[train], measurements.positions_m[train])
         report = replace(report, identifiable=np.arange(model.n))
         timing = {"map_s": time.perf_counter() - clock}
         split = (train, holdout)
-        poses = model_inputs(model, measurements)
         return _result(model, measurements, poses, settings, report, stage, None, split, timing)
     fit_model, targets = _fit_targets(model, measurements, settings)
     poses = model_inputs(model, measurements)

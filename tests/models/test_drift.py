@@ -113,3 +113,25 @@ def test_no_drift_candidate_without_the_column(robot):
     q = robot.sample_configurations(10, np.random.default_rng(0))
     data = Measurements.from_arrays(q, robot.tool_position(q))
     assert drift_candidates("dh", {"dh": None}, data) == {}
+
+
+def test_a_drift_over_a_prior_is_fitted_with_its_column(robot):
+    """The MAP fit (a base with ``map_sigma``) sees the poses the drift model takes.
+
+    It once got the bare joint angles: the drift model read joint 6 as the temperature.
+    """
+    from study.models import SerialParameterization
+
+    prior = SerialParameterization(robot, map_scale=1.0)
+    truth = DriftModel(prior, "temperature_c", 25.0)
+    x = np.r_[np.zeros(prior.n), ALPHA]
+    data = rows(robot, truth, x, 80, 6, "temperature_c", lambda rng, n: rng.uniform(15, 35, n))
+    fit = DriftModel.on_rows(prior, "temperature_c", data)
+    assert fit.map_sigma() is not None  # the MAP path
+    result = calibrate_model(robot, data, FAST_SETTINGS, fit)
+    assert result.lm is not None and result.lm["loss"] == "map"
+    # the truth is in the model: the residual noise is the simulated noise, not the drift's
+    # 0.1 mm (alpha 2.3e-5/K over 10 K at 0.5 m)
+    assert result.noise_mm < 1.5 * NOISE_M * 1e3
+    # the prior (sigma 5e-5/K against 1 mm per axis) shrinks alpha toward zero: not by half
+    assert 0.5 * ALPHA < result.x[-1] < ALPHA + 4 * result.std[-1]
