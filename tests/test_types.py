@@ -1,4 +1,4 @@
-"""Static types: mypy clean on kinematics/, models/ and calibration/ (the layers the fits rest on)."""
+"""Static types: mypy clean on kinematics/, models/, measurements/ and calibration/ (the layers the fits rest on)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-CHECKED = ("study/kinematics", "study/models", "study/calibration")
+CHECKED = ("study/kinematics", "study/models", "study/measurements", "study/calibration")
 
 
 def test_mypy_is_clean_on_the_typed_layers():

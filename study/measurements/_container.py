@@ -86,7 +86,20 @@ def _optional_rows(
     return array
 
 
-@dataclass(frozen=True, eq=False)
+def _rows(value: ArrayLike | None, n: int, source: str) -> np.ndarray:
+    """Shape (N,) read-only int64 file lines: 2..N+1 for None."""
+    rows = np.arange(2, n + 2) if value is None else np.array(value)
+    if rows.shape != (n,) or not np.issubdtype(rows.dtype, np.integer):
+        raise MeasurementError(
+            f"{source}: rows has shape {rows.shape} and dtype {rows.dtype}; "
+            f"expected ({n},) integers"
+        )
+    rows = rows.astype(np.int64)
+    rows.setflags(write=False)
+    return rows
+
+
+@dataclass(frozen=True, eq=False, init=False)
 class Measurements:
     """Measured poses: joint angles and tool points, with where each came from.
 
@@ -115,63 +128,65 @@ class Measurements:
 
     q: np.ndarray
     positions_m: np.ndarray
-    quaternions: np.ndarray | None = None
-    rows: np.ndarray | None = None
-    source: str = "<memory>"
-    duplicates: tuple[tuple[int, int], ...] | None = None
-    payload_kg: np.ndarray | None = None
-    position_std_m: np.ndarray | None = None
-    temperature_c: np.ndarray | None = None
-    time_s: np.ndarray | None = None
+    quaternions: np.ndarray | None
+    rows: np.ndarray
+    source: str
+    duplicates: tuple[tuple[int, int], ...]
+    payload_kg: np.ndarray
+    position_std_m: np.ndarray | None
+    temperature_c: np.ndarray | None
+    time_s: np.ndarray | None
 
-    def __post_init__(self) -> None:
-        source = str(self.source)
-        q = _frozen_array(self.q, None, "q", source)
-        n = q.shape[0]
-        positions = _frozen_array(self.positions_m, 3, "positions_m", source)
+    def __init__(
+        self,
+        q: ArrayLike,
+        positions_m: ArrayLike,
+        quaternions: ArrayLike | None = None,
+        rows: ArrayLike | None = None,
+        source: str = "<memory>",
+        duplicates: tuple[tuple[int, int], ...] | None = None,
+        payload_kg: ArrayLike | None = None,
+        position_std_m: ArrayLike | None = None,
+        temperature_c: ArrayLike | None = None,
+        time_s: ArrayLike | None = None,
+    ) -> None:
+        """The attributes from any array-likes, checked and frozen (MeasurementError if not)."""
+        source = str(source)
+        q_rad = _frozen_array(q, None, "q", source)
+        n = q_rad.shape[0]
+        positions = _frozen_array(positions_m, 3, "positions_m", source)
         if positions.shape[0] != n:
             raise MeasurementError(
                 f"{source}: positions_m has {positions.shape[0]} rows; expected {n} (as q)"
             )
-        quats = self.quaternions
-        if quats is not None:
-            quats = _frozen_array(quats, 4, "quaternions", source)
-            if quats.shape[0] != n:
-                raise MeasurementError(
-                    f"{source}: quaternions has {quats.shape[0]} rows; expected {n} (as q)"
-                )
-        rows = np.arange(2, n + 2) if self.rows is None else np.array(self.rows)
-        if rows.shape != (n,) or not np.issubdtype(rows.dtype, np.integer):
+        quats = (
+            None if quaternions is None else _frozen_array(quaternions, 4, "quaternions", source)
+        )
+        if quats is not None and quats.shape[0] != n:
             raise MeasurementError(
-                f"{source}: rows has shape {rows.shape} and dtype {rows.dtype}; "
-                f"expected ({n},) integers"
+                f"{source}: quaternions has {quats.shape[0]} rows; expected {n} (as q)"
             )
-        rows = rows.astype(np.int64)
-        rows.setflags(write=False)
-        duplicates = self.duplicates
-        duplicates = (
-            _find_duplicates(q, rows)
+        lines = _rows(rows, n, source)
+        pairs = (
+            _find_duplicates(q_rad, lines)
             if duplicates is None
             else tuple((int(a), int(b)) for a, b in duplicates)
         )
-        payload = _payload(self.payload_kg, n, rows, source)
+        payload = _payload(payload_kg, n, lines, source)  # checked before the optional columns
         for name, value in (
             (
                 "position_std_m",
-                _optional_rows(self.position_std_m, 3, n, rows, "position_std_m", source),
+                _optional_rows(position_std_m, 3, n, lines, "position_std_m", source),
             ),
-            (
-                "temperature_c",
-                _optional_rows(self.temperature_c, 0, n, rows, "temperature_c", source),
-            ),
-            ("time_s", _optional_rows(self.time_s, 0, n, rows, "time_s", source)),
+            ("temperature_c", _optional_rows(temperature_c, 0, n, lines, "temperature_c", source)),
+            ("time_s", _optional_rows(time_s, 0, n, lines, "time_s", source)),
             ("payload_kg", payload),
-            ("q", q),
+            ("q", q_rad),
             ("positions_m", positions),
             ("quaternions", quats),
-            ("rows", rows),
+            ("rows", lines),
             ("source", source),
-            ("duplicates", duplicates),
+            ("duplicates", pairs),
         ):
             object.__setattr__(self, name, value)
 

@@ -110,13 +110,16 @@ def _parse_rows(rows_iter, width: int, columns: list[_Column], mapping: Mapping,
         lines.append(number)
     values = _plain_numbers(cells, mapping.decimal)
     if values is None:  # something to report: find the first bad cell, row by row
-        values = [
+        values = np.array(
             [
-                _number(cell, number, c, where, units[c.key], mapping.decimal)
-                for cell, c in zip(row, columns, strict=True)
-            ]
-            for row, number in zip(cells, lines, strict=True)
-        ]
+                [
+                    _number(cell, number, c, where, units[c.key], mapping.decimal)
+                    for cell, c in zip(row, columns, strict=True)
+                ]
+                for row, number in zip(cells, lines, strict=True)
+            ],
+            dtype=float,
+        )
     return np.array(values, dtype=float).reshape(len(lines), len(columns)), np.array(
         lines, dtype=np.int64
     )
