@@ -32,15 +32,26 @@ best candidate's fresh-row error; the one-step folds choose as the refitted ones
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from study.kinematics import has_inertias
+from study.kinematics import Robot, has_inertias
+from study.models import KinematicModel
 
 from ._fastcv import STEP_RULE
 from ._information import AICC_SUPPORT, aicc
 from ._stats import rms_standard_error
+from ._types import Factories, ModelFactory
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
+
+    from ._residual_map import ResidualMap
+
+#: :func:`study.calibration.choose_model`, as the staged rule calls it.
+Chooser = Callable[..., dict[str, Any]]
 
 #: The one rule of ``--model auto`` for every arm: one-SE on one-step k-fold CV
 #: (``"one_se"``: the same on refitted folds, the reference it is checked against).
@@ -55,21 +66,21 @@ COMPLIANT_BASES = ("dh", "complete", "dh+frame+tool", "complete+frame+tool")
 COMPLIANT = "+compliance"
 
 
-def compliant_factory(factory: Any, com_in_tool_m: Any) -> Any:
+def compliant_factory(factory: ModelFactory, com_in_tool_m: np.ndarray | None) -> ModelFactory:
     """``factory``'s models wrapped in a :class:`study.models.CompliantModel`."""
     from study.models import CompliantModel
 
-    def build(robot: Any, measurements: Any) -> Any:
+    def build(robot: Robot, measurements: Measurements) -> KinematicModel:
         return CompliantModel(factory(robot, measurements), com_in_tool_m)
 
     return build
 
 
-def harmonic_factory(factory: Any, order: int) -> Any:
+def harmonic_factory(factory: ModelFactory, order: int) -> ModelFactory:
     """``factory``'s models with K = ``order`` joint harmonics (inside any compliance)."""
     from study.models import CompliantModel, HarmonicModel
 
-    def build(robot: Any, measurements: Any) -> Any:
+    def build(robot: Robot, measurements: Measurements) -> KinematicModel:
         model = factory(robot, measurements)
         if isinstance(model, CompliantModel):  # harmonics of the encoder angle, then the twist
             return CompliantModel(
@@ -80,7 +91,7 @@ def harmonic_factory(factory: Any, order: int) -> Any:
     return build
 
 
-def with_compliance(robot: Any, candidates: dict[str, Any]) -> dict[str, Any]:
+def with_compliance(robot: Robot, candidates: Factories) -> Factories:
     """A D-H arm's candidates plus ``NAME+compliance`` of :data:`COMPLIANT_BASES` (inertias only)."""
     if not has_inertias(robot.model):
         return dict(candidates)
@@ -92,12 +103,12 @@ def with_compliance(robot: Any, candidates: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def geometric(candidates: dict[str, Any]) -> dict[str, Any]:
+def geometric(candidates: Factories) -> Factories:
     """Stage 1's candidates: those without compliance."""
     return {name: f for name, f in candidates.items() if not name.endswith(COMPLIANT)}
 
 
-def term_candidates(name: str, candidates: dict[str, Any]) -> dict[str, Any]:
+def term_candidates(name: str, candidates: Factories) -> Factories:
     """Stage 2's candidates: the geometric choice ``name`` with each non-geometric term.
 
     ``name``, ``name+compliance`` (when ``candidates`` has it), and each with K =
@@ -114,7 +125,7 @@ def term_candidates(name: str, candidates: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def drift_candidates(name: str, candidates: dict[str, Any], rows: Any) -> dict[str, Any]:
+def drift_candidates(name: str, candidates: Factories, rows: Measurements) -> Factories:
     """``name+drift_temperature`` / ``name+drift_time``, where the rows' column varies.
 
     :class:`study.models.DriftModel`, its reference each fold's mean; none for a file
@@ -122,20 +133,23 @@ def drift_candidates(name: str, candidates: dict[str, Any], rows: Any) -> dict[s
     """
     from study.models import DRIFT_OPTIONS, DriftModel
 
+    def drift_factory(factory: ModelFactory, variable: str) -> ModelFactory:
+        def build(robot: Robot, measurements: Measurements) -> KinematicModel:
+            return DriftModel.on_rows(factory(robot, measurements), variable, measurements)
+
+        return build
+
     columns = {"temperature_c": rows.temperature_c, "time_s": rows.time_s}
-    out = {}
+    out: Factories = {}
     for word, variable in DRIFT_OPTIONS.items():
         values = columns[variable]
         if values is not None and np.ptp(values) > 0:
-            factory = candidates[name]
-            out[f"{name}+drift_{word}"] = (
-                lambda f, v: lambda r, m: DriftModel.on_rows(f(r, m), v, m)
-            )(factory, variable)
+            out[f"{name}+drift_{word}"] = drift_factory(candidates[name], variable)
     return out
 
 
 def staged_choice(
-    robot: Any, rows: Any, candidates: dict[str, Any], choose: Any, **options: Any
+    robot: Robot, rows: Measurements, candidates: Factories, choose: Chooser, **options: Any
 ) -> dict[str, Any]:
     """Stages 1 and 2 of the module docstring, each by ``choose`` with the same options.
 
@@ -161,7 +175,7 @@ def staged_choice(
     return second | {"table": table, "stages": [name, second["chosen"]]}
 
 
-def map_parameters(fitted: Any, q: np.ndarray) -> float:
+def map_parameters(fitted: ResidualMap, q: np.ndarray) -> float:
     """The residual map's effective number of parameters on its rows: 3 · tr(H).
 
     H = K_f (K_f + σ_n² I)⁻¹, the GP's smoother on the standardised outputs (the same
@@ -176,7 +190,12 @@ def map_parameters(fitted: Any, q: np.ndarray) -> float:
 
 
 def keep_residual_map(
-    rule: str, residual_m: np.ndarray, p_model: float, fitted: Any, q: np.ndarray, cv: dict
+    rule: str,
+    residual_m: np.ndarray,
+    p_model: float,
+    fitted: ResidualMap,
+    q: np.ndarray,
+    cv: dict[str, Any],
 ) -> dict[str, Any]:
     """Stage 3: whether the rule prefers the model with the residual map to it without.
 

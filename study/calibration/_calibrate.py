@@ -21,12 +21,12 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 
-from study.errors import IdentificationError
-from study.models import DriftModel, Parameterization, WithInputs, WithPrior, drift_column
+from study.kinematics import Robot
+from study.models import FitModel, KinematicModel, Parameterization, WithPrior
 
 from ._fitness import _fitness_function
 from ._ga import GAResult, run_ga
@@ -42,7 +42,13 @@ from ._robust import StageFit, lm_stage
 from ._settings import CalibrationSettings
 from ._split import split_rows
 from ._stats import error_stats_mm, noise_sigma
+from ._targets import fit_targets, model_inputs
 from ._weights import RowWeighted, model_error_variance, row_weights, weighted_targets
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
+
+    from ._map import PriorModel
 
 #: A re-analysis at the fit may add parameters only while the problem stays this well
 #: conditioned: near-parallel joints otherwise "see" D-H d offsets that walk to hundreds
@@ -52,47 +58,12 @@ CONDITION_LIMIT = 1e4
 GA_LM_STALL = 30
 
 
-def model_inputs(model: Any, measurements: Any) -> np.ndarray:
-    """The poses the model takes: the joint angles (N, 6), or with the payloads (N, 7).
-
-    A :class:`study.models.WithInputs` (a compliance model, which needs each row's
-    payload) gets what its ``inputs(q, payload_kg)`` makes of them; a :class:`study.models.DriftModel` its
-    wrapped model's poses with the rows' drift variable appended; any other the joint angles.
-
-    Raises:
-        MeasurementError: a drift model and a file without its column (naming the file).
-    """
-    if isinstance(model, DriftModel):  # the wrapped model's poses, then the drift variable
-        poses = model_inputs(model.base, measurements)
-        return model.with_column(poses, drift_column(measurements, model.variable))
-    if isinstance(model, WithInputs):
-        return model.inputs(measurements.q, measurements.payload_kg)
-    return measurements.q
-
-
-def _fit_targets(model: Any, measurements: Any, settings: CalibrationSettings) -> tuple[Any, Any]:
-    """The model the fit sees and what it fits: positions, or positions and orientations."""
-    if settings.orientation_weight_mm_per_deg == 0:
-        return model, measurements.positions_m
-    where = str(measurements.source)
-    if measurements.quaternions is None:
-        raise IdentificationError(
-            f"{where}: an orientation weight was given but the file has no orientation "
-            "columns (qw,qx,qy,qz, or a mapping's roll,pitch,yaw / rx,ry,rz)"
-        )
-    if not isinstance(model, Parameterization):  # the dh and complete models' poses
-        raise IdentificationError(
-            f"{where}: orientations can be fitted with the dh and complete models, not {model.describe()}"
-        )
-    from study.models import WithOrientation
-
-    weight_m = settings.orientation_weight_mm_per_deg * 1e-3 / math.radians(1.0)
-    fit_model = WithOrientation(model, weight_m)
-    return fit_model, fit_model.targets(measurements.positions_m, measurements.quaternions)
-
-
 def _prepare(
-    model: Any, fit_model: Any, q: np.ndarray, where: str, settings: CalibrationSettings
+    model: KinematicModel,
+    fit_model: KinematicModel,
+    q: np.ndarray,
+    where: str,
+    settings: CalibrationSettings,
 ) -> tuple[IdentifiabilityReport, np.ndarray]:
     """What the training poses see at zero, and the search sigmas (n,) of the fitted ones."""
     jacobian_at_zero = stacked_jacobian(fit_model, q, np.zeros(model.n))
@@ -128,7 +99,7 @@ def search_sigma(names: Sequence[str], sigma: np.ndarray, bound: float) -> np.nd
 
 
 def _ga_stage(
-    fit_model: Any,
+    fit_model: FitModel,
     q: np.ndarray,
     targets: np.ndarray,
     settings: CalibrationSettings,
@@ -161,7 +132,7 @@ def _ga_stage(
 
 
 def _lm_refined(
-    fit_model: Any,
+    fit_model: FitModel,
     q: np.ndarray,
     targets: np.ndarray,
     x0: np.ndarray,
@@ -196,7 +167,7 @@ def _lm_refined(
 
 
 def _weighted_refit(
-    fit_model: Any,
+    fit_model: FitModel,
     q: np.ndarray,
     targets: np.ndarray,
     fitted: tuple[StageFit, IdentifiabilityReport],
@@ -230,14 +201,14 @@ def _weighted_refit(
 
 
 def _lm_weighted(
-    fit_model: Any,
+    fit_model: FitModel,
     q: np.ndarray,
     targets: np.ndarray,
     x: np.ndarray,
     report: IdentifiabilityReport,
     sigma: np.ndarray,
     settings: CalibrationSettings,
-    measurements: Any,
+    measurements: Measurements,
     train: np.ndarray,
 ) -> tuple[StageFit, IdentifiabilityReport]:
     """:func:`_lm_from`, then with stated σ (``position_std_m``) the weighted refit."""
@@ -250,7 +221,11 @@ def _lm_weighted(
 
 
 def _residual_table(
-    model: Any, q: np.ndarray, measured: np.ndarray, x: np.ndarray, splits: dict[str, np.ndarray]
+    model: KinematicModel,
+    q: np.ndarray,
+    measured: np.ndarray,
+    x: np.ndarray,
+    splits: dict[str, np.ndarray],
 ) -> dict[str, dict[str, Any]]:
     """Error statistics before (nominal) and after (``x``) on each split's rows."""
     nominal = np.zeros(model.n)
@@ -267,7 +242,7 @@ def _residual_table(
 
 
 def _lm_from(
-    fit_model: Any,
+    fit_model: FitModel,
     q: np.ndarray,
     targets: np.ndarray,
     x: np.ndarray,
@@ -293,8 +268,8 @@ def _lm_from(
 
 
 def _result(
-    model: Any,
-    measurements: Any,
+    model: KinematicModel,
+    measurements: Measurements,
     poses: np.ndarray,
     settings: CalibrationSettings,
     report: IdentifiabilityReport,
@@ -328,16 +303,16 @@ def _result(
     )
 
 
-def _has_prior(model: Any) -> bool:
+def _has_prior(model: KinematicModel) -> TypeGuard[PriorModel]:
     """Whether ``model`` declares a prior (:class:`study.models.WithPrior`) and has one."""
     return isinstance(model, WithPrior) and model.map_sigma() is not None
 
 
 def calibrate(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings = CalibrationSettings(),  # noqa: B008 (frozen)
-    model: Any = None,
+    model: KinematicModel | None = None,
     progress: bool = True,
 ) -> CalibrationResult:
     """Identify the robot's kinematics from measured tool positions.
@@ -348,7 +323,7 @@ def calibrate(
             With ``position_std_m``, the least-squares stage is redone with row weights
             from those σ and the model error (:mod:`study.calibration._weights`).
         settings: :class:`CalibrationSettings`.
-        model: a :class:`study.models.Parameterization` (default: ``dh``), e.g.
+        model: a :class:`study.models.KinematicModel` (default: the ``dh`` parameterization), e.g.
             from :func:`study.models.build_model`.
         progress: show progress bars.
 
@@ -367,7 +342,7 @@ def calibrate(
         timing = {"map_s": time.perf_counter() - clock}
         split = (train, holdout)
         return _result(model, measurements, poses, settings, report, stage, None, split, timing)
-    fit_model, targets = _fit_targets(model, measurements, settings)
+    fit_model, targets = fit_targets(model, measurements, settings)
     poses = model_inputs(model, measurements)
     q, targets = poses[train], targets[train]
     clock = time.perf_counter()

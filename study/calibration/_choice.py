@@ -17,15 +17,18 @@ until it is fast at real-data scale.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from study.kinematics import Robot
-from study.models import CHAIN_FAMILY, DH_FAMILY, model_family
+from study.models import CHAIN_FAMILY, DH_FAMILY, KinematicModel, model_family
 
 from ._auto import AUTO_RULE, STAGED, staged_choice, with_compliance
 from ._selection import choose_model
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: What ``study calibrate --model`` takes for a robot with a six-row D-H table.
 MODEL_CHOICES = DH_FAMILY.choices
@@ -37,7 +40,7 @@ SERIAL_RULE = CHAIN_FAMILY.rule
 
 def model_for(
     robot: Robot,
-    measurements: Any,
+    measurements: Measurements,
     name: str,
     measurement_frame: str = "known",
     tool_point: str = "known",
@@ -45,7 +48,7 @@ def model_for(
     seed: int = 0,
     repeats: int = 1,
     rule: str | None = None,
-) -> tuple[Any, dict[str, Any] | None]:
+) -> tuple[KinematicModel, dict[str, Any] | None]:
     """The model ``study calibrate --model NAME`` fits, and the choice if ``auto``.
 
     Args:

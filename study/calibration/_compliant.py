@@ -19,26 +19,30 @@ or clipped.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from study.models import CompliantModel
+from study.kinematics import Robot
+from study.models import CompliantModel, KinematicModel
 
 from ._calibrate import calibrate, model_inputs
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
 from ._split import split_rows
 
+if TYPE_CHECKING:
+    from study.measurements import Measurements
+
 #: A clipped fit is redone at most this many times (once per joint of a long arm).
 MAX_CLIPS = 12
 
 
 def calibrate_compliant(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings,
-    model: Any,
+    model: CompliantModel,
     progress: bool = True,
 ) -> CalibrationResult:
     """Calibrate a compliant model, holding at zero any compliance fitted below zero.
@@ -57,22 +61,21 @@ def calibrate_compliant(
     train, _ = split_rows(len(measurements), settings.holdout, settings.seed)
     model = model.loaded_on(model_inputs(model, measurements)[train])
     result = calibrate(robot, measurements, settings, model=model, progress=progress)
-    for _ in range(MAX_CLIPS):
-        fitted: Any = result.model
-        compliance = fitted.compliance(result.x)
+    for _ in range(MAX_CLIPS):  # result.model is model: calibrate returns the model it fits
+        compliance = model.compliance(result.x)
         negative = [j + 1 for j in range(len(compliance)) if compliance[j] < 0]
         if not negative:
             break
-        model = fitted.with_fixed(negative)
+        model = model.with_fixed(negative)
         result = calibrate(robot, measurements, settings, model=model, progress=progress)
     return result
 
 
 def calibrate_model(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings,
-    model: Any,
+    model: KinematicModel,
     progress: bool = False,
 ) -> CalibrationResult:
     """:func:`calibrate_compliant` for a compliant model, :func:`calibrate` for any other.
@@ -80,8 +83,9 @@ def calibrate_model(
     The one fit of a candidate in cross-validation and model choice: a compliant
     candidate is judged as it is finally fitted, negative compliances clipped.
     """
-    fitter = calibrate_compliant if isinstance(model, CompliantModel) else calibrate
-    return fitter(robot, measurements, settings, model=model, progress=progress)
+    if isinstance(model, CompliantModel):
+        return calibrate_compliant(robot, measurements, settings, model, progress)
+    return calibrate(robot, measurements, settings, model=model, progress=progress)
 
 
 def compliance_summary(result: CalibrationResult) -> dict[str, Any]:
@@ -94,7 +98,9 @@ def compliance_summary(result: CalibrationResult) -> dict[str, Any]:
         training rows: held at 0), ``"not identifiable"`` (the data do not determine it:
         held at 0) or ``"clipped"`` (fitted below zero: held at 0).
     """
-    model: Any = result.model
+    model = result.model
+    if not isinstance(model, CompliantModel):
+        raise TypeError(f"compliance_summary: the result of a CompliantModel, not {type(model)}")
     compliance = model.compliance(result.x)
     joints = []
     for j, value in enumerate(compliance):

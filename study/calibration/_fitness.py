@@ -11,11 +11,11 @@ Two fitnesses (``CalibrationSettings.fitness``):
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from study.errors import IdentificationError
+from study.models import FitModel
 
 from ._settings import CalibrationSettings
 
@@ -26,7 +26,7 @@ PAPER_MIN_RELATIVE_COORDINATE = 1e-6
 
 
 def _fitness_function(
-    model: Any,
+    model: FitModel,
     q: np.ndarray,
     measured: np.ndarray,
     settings: CalibrationSettings,

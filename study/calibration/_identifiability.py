@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import cast
 
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import DriftModel
+from study.models import DriftModel, FitModel, KinematicModel
 
 RANK_RTOL = 1e-9
 COEFFICIENT_TOL = 1e-6
@@ -204,7 +204,7 @@ def analyse(
     )
 
 
-def stacked_jacobian(model: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+def stacked_jacobian(model: FitModel, q: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The identification Jacobian of a parameterization, its poses' rows stacked.
 
     Args:
@@ -219,7 +219,7 @@ def stacked_jacobian(model: Any, q: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def check_identifiable(
-    model: Any, q: np.ndarray, where: str, jacobian: np.ndarray | None = None
+    model: KinematicModel, q: np.ndarray, where: str, jacobian: np.ndarray | None = None
 ) -> IdentifiabilityReport:
     """Analyse the poses; refuse too few rows or a rank below what random poses give.
 

@@ -33,23 +33,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from study.errors import IdentificationError
+from study.kinematics import Robot
 
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
-from ._crossval import ModelFactory
+from ._result import CalibrationResult
 from ._settings import CalibrationSettings
 from ._stats import error_stats_mm, rms_standard_error
+from ._types import ModelFactory
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: Candidates within this much of the lowest AICc are equally supported by the data.
 AICC_SUPPORT = 2.0
 
 
-def effective_parameters(result: Any) -> float:
+def effective_parameters(result: CalibrationResult) -> float:
     """The effective number of parameters of a calibration: the MAP fit's trace of the hat matrix, else the number fitted.
 
     Args:
@@ -99,8 +104,8 @@ def gcv_rms_mm(residual_m: np.ndarray, p: float) -> tuple[float, float]:
 
 
 def information_row(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings,
     factory: ModelFactory,
     name: str,
@@ -108,7 +113,7 @@ def information_row(
     """One candidate fitted on all of ``measurements`` and judged by AICc and GCV.
 
     Args:
-        robot: a robot (:class:`study.kinematics.Robot` or ``SerialRobot``).
+        robot: a :class:`study.kinematics.Robot`.
         measurements: the training rows.
         settings: calibration settings (``holdout`` is ignored).
         factory: ``(robot, measurements) -> model``.

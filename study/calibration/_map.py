@@ -18,11 +18,13 @@ reaches SciPy's trust-region optimum).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
-from ._identifiability import analyse
+from study.models import KinematicModel, WithPrior
+
+from ._identifiability import IdentifiabilityReport, analyse
 from ._lsq import least_squares
 from ._robust import StageFit
 
@@ -30,11 +32,26 @@ from ._robust import StageFit
 MAP_NOISE_M = 1e-3
 
 
-def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit, Any]:
+class PriorModel(KinematicModel, WithPrior, Protocol):
+    """A :class:`study.models.KinematicModel` that declares a prior (:class:`study.models.WithPrior`)."""
+
+
+def _prior(model: PriorModel) -> np.ndarray:
+    """Shape (n,): the model's declared prior σ; a ValueError where it has none."""
+    declared = model.map_sigma()
+    if declared is None:
+        raise ValueError(f"map_stage: this {type(model).__name__} has no prior (map_sigma None)")
+    return np.asarray(declared, dtype=float)
+
+
+def map_stage(
+    model: PriorModel, q: np.ndarray, measured: np.ndarray
+) -> tuple[StageFit, IdentifiabilityReport]:
     """The MAP fit of every parameter of ``model`` from zero: ``(stage, report)``.
 
     Args:
-        model: a model with ``map_sigma()`` (e.g. ``SerialParameterization(map_scale=s)``).
+        model: a model that declares a prior (:class:`study.models.WithPrior`) and has one
+            (e.g. ``SerialParameterization(map_scale=s)``).
         q: shape (N, n_joints), the training poses.
         measured: shape (N, 3), the measured points, m.
 
@@ -42,7 +59,7 @@ def map_stage(model: Any, q: np.ndarray, measured: np.ndarray) -> tuple[StageFit
         The :class:`StageFit` (x, std, no outliers, noise m, record, covariance) and the
         identifiability report of the likelihood alone at the solution.
     """
-    sigma = np.asarray(model.map_sigma(), float)
+    sigma = _prior(model)
     prior = np.isfinite(sigma)
     at_poses = model.at(q)
 

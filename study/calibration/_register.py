@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,11 +40,14 @@ from study.models import KinematicModel, kabsch, model_from_description
 
 from ._calibrate import CONDITION_LIMIT, model_inputs
 from ._identifiability import IdentifiabilityReport, analyse
-from ._lsq import least_squares
+from ._lsq import LeastSquaresResult, least_squares
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
 from ._split import split_rows
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: The fewest rows a registration fits: 4 for the frame (12 coordinates for 6 parameters),
 #: 6 with the marker (18 for 9): twice the parameters in coordinates, so that the
@@ -129,7 +132,7 @@ def registration_model(model: KinematicModel, start: np.ndarray, tool_point: str
     return model_from_description(model.robot, described, start)
 
 
-def _check_rows(measurements: Any, tool_point: str) -> None:
+def _check_rows(measurements: Measurements, tool_point: str) -> None:
     """Refuse too few rows, or measured points that coincide or lie on one line."""
     where, n = measurements.source, len(measurements)
     needed = MIN_ROWS[tool_point]
@@ -178,7 +181,9 @@ def _check_conditioning(
     return report
 
 
-def _start(model: KinematicModel, x: np.ndarray, measurements: Any, tool_point: str):
+def _start(
+    model: KinematicModel, x: np.ndarray, measurements: Measurements, tool_point: str
+) -> tuple[KinematicModel, np.ndarray, np.ndarray, IdentificationError | None]:
     """The registration model and its start: the Kabsch frame, the arm as calibrated."""
     predicted = model.positions(model_inputs(model, measurements), x)[:, :3]
     in_base = np.linalg.inv(model.measurement_frame_pose(x))
@@ -196,7 +201,13 @@ def _start(model: KinematicModel, x: np.ndarray, measurements: Any, tool_point: 
     return new, x0, np.array([new.names.index(name) for name in refit], dtype=int), failed
 
 
-def _fit(new: KinematicModel, x0: np.ndarray, index: np.ndarray, measurements: Any, failed):
+def _fit(
+    new: KinematicModel,
+    x0: np.ndarray,
+    index: np.ndarray,
+    measurements: Measurements,
+    failed: IdentificationError | None,
+) -> tuple[np.ndarray, LeastSquaresResult, np.ndarray, IdentifiabilityReport]:
     """Least squares of the refitted parameters, the rest held: ``(x, lsq, J, conditioning)``.
 
     Refuses rows that do not fix them (:func:`_check_conditioning`), then a failed Kabsch
@@ -255,7 +266,14 @@ def _covariance(
     return out
 
 
-def _residuals(new, x_start, x, measurements, train, holdout) -> dict[str, dict[str, Any]]:
+def _residuals(
+    new: KinematicModel,
+    x_start: np.ndarray,
+    x: np.ndarray,
+    measurements: Measurements,
+    train: np.ndarray,
+    holdout: np.ndarray,
+) -> dict[str, dict[str, Any]]:
     """Before (the Kabsch start) and after the fit, on the fitted and the held-out rows."""
     inputs = model_inputs(new, measurements)
     errors = {
@@ -300,7 +318,7 @@ def _result(new, xs, index, cov, identified, conditioning, lsq, measurements, ro
 def register(
     model: KinematicModel,
     x: np.ndarray,
-    measurements: Any,
+    measurements: Measurements,
     tool_point: str = "known",
     covariance: np.ndarray | None = None,
     identified: dict[str, bool] | None = None,

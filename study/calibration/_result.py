@@ -56,7 +56,7 @@ class CalibrationResult:
 
     def parameters(self) -> list[dict[str, Any]]:
         """One dict per parameter: name, unit, value, std (None if not finite), identified."""
-        model: Any = self.model
+        model = self.model
         return [
             {
                 "name": name,

@@ -26,6 +26,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from study.models import FitModel
+
 from ._lsq import LeastSquaresResult, least_squares
 from ._settings import CalibrationSettings
 from ._stats import noise_sigma, parameter_covariance
@@ -73,7 +75,7 @@ class StageFit(NamedTuple):
 
 
 def fit_rows(
-    model: Any,
+    model: FitModel,
     q: np.ndarray,
     measured: np.ndarray,
     x0: np.ndarray,
@@ -171,7 +173,7 @@ def inlier_rows(residuals: np.ndarray, sigmas: np.ndarray, outlier_sigma: float)
 
 
 def _robust_fit(
-    model: Any,
+    model: FitModel,
     q: np.ndarray,
     measured: np.ndarray,
     x0: np.ndarray,
@@ -212,7 +214,7 @@ def _trace(record: dict[str, Any], stage: str, result: LeastSquaresResult, rows:
 
 
 def lm_stage(
-    model: Any,
+    model: FitModel,
     q: np.ndarray,
     measured: np.ndarray,
     x0: np.ndarray,
@@ -256,7 +258,7 @@ def lm_stage(
 
 
 def fit_subspace(
-    model: Any,
+    model: FitModel,
     q: np.ndarray,
     measured: np.ndarray,
     identified: np.ndarray,

@@ -18,20 +18,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import CANDIDATES
+from study.kinematics import Robot
+from study.models import CANDIDATES, KinematicModel
 
 from ._calibrate import model_inputs
-from ._crossval import FAST_SETTINGS, ModelFactory, fit, repeated_kfold
+from ._crossval import FAST_SETTINGS, fit, repeated_kfold
 from ._fastcv import STEP_RULE, step_cv_row
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
 from ._split import split_rows
 from ._stats import error_stats_mm, noise_sigma
+from ._types import ModelFactory
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: The selection rules: by k-fold CV, the simplest candidate within one standard error of
 #: the best (the default) or the best; from one fit per candidate on all the rows
@@ -93,8 +98,8 @@ def _table_row(name: str, cv: dict[str, Any]) -> dict[str, Any]:
 
 
 def _choice_table(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     factories: dict[str, ModelFactory],
     settings: CalibrationSettings,
     rule: str,
@@ -117,8 +122,8 @@ def _choice_table(
 
 
 def choose_model(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     candidates: Candidates = None,
     settings: CalibrationSettings = FAST_SETTINGS,
     k: int = 5,
@@ -174,7 +179,11 @@ def choose_model(
 
 
 def _chosen_fit(
-    robot: Any, measurements: Any, settings: CalibrationSettings, factory: Any, row: dict
+    robot: Robot,
+    measurements: Measurements,
+    settings: CalibrationSettings,
+    factory: ModelFactory,
+    row: dict[str, Any],
 ) -> dict[str, Any]:
     """The chosen candidate fitted on every row: its model, x and figures."""
     model = factory(robot, measurements)
@@ -206,7 +215,9 @@ def choice_summary(choice: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: float) -> float:
+def noise_per_axis_mm(
+    model: KinematicModel, x: np.ndarray, measurements: Measurements, n_fitted: float
+) -> float:
     """The per-axis noise sigma from a fit's residuals, dof-corrected: sqrt(RSS / (3N - p)), mm.
 
     Args:
@@ -224,26 +235,30 @@ def noise_per_axis_mm(model: Any, x: np.ndarray, measurements: Any, n_fitted: fl
 
 
 def _holdout_row(
-    robot: Any,
-    training: Any,
+    robot: Robot,
+    training: Measurements,
     factory: ModelFactory,
-    held_q: np.ndarray,
-    held_m: np.ndarray,
+    held: Measurements,
     settings: CalibrationSettings,
 ) -> dict[str, Any]:
-    """One candidate fitted on the training rows and judged on held-out ``(q, positions m)``."""
+    """One candidate fitted on the training rows and judged on the held-out rows.
+
+    Judged at the poses the model takes (:func:`study.calibration.model_inputs`: a
+    compliant model's payloads, a drift model's column), not the bare joint angles.
+    """
     model = factory(robot, training)
     try:
         x, fitted, train_rms = fit(robot, training, settings, model)
     except IdentificationError as error:
         return {"failed": str(error)}
-    held_rms = error_stats_mm(model.positions(held_q, x) - held_m)["rms_mm"]
+    predicted = model.positions(model_inputs(model, held), x)
+    held_rms = error_stats_mm(predicted - held.positions_m)["rms_mm"]
     return {"train_rms_mm": train_rms, "holdout_rms_mm": held_rms, "n_fitted": fitted}
 
 
 def holdout_check(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     seed: int,
     holdout: float = 7 / 23,
     candidates: Candidates = None,
@@ -279,9 +294,9 @@ def holdout_check(
     training = measurements.subset(train)
     choice = choose_model(robot, training, candidates, settings, k, seed, rule, repeats)
     factories = candidates if isinstance(candidates, dict) else CANDIDATES
-    held_q, held_m = measurements.q[held], measurements.positions_m[held]
+    held_rows = measurements.subset(held)
     per = {
-        row["name"]: _holdout_row(robot, training, factories[row["name"]], held_q, held_m, settings)
+        row["name"]: _holdout_row(robot, training, factories[row["name"]], held_rows, settings)
         for row in choice["table"]
     }
     chosen = choice["chosen"]

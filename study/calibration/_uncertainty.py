@@ -27,16 +27,16 @@ Example:
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+
+from study.models import FitModel
 
 #: χ²(0.95) with 3 degrees of freedom: 95% of 3-D Gaussian errors have eᵀΣ⁻¹e below it.
 CHI2_95_3DOF = 7.814727903251178
 
 
 def point_covariance(
-    model: Any, x: np.ndarray, covariance: np.ndarray, q: np.ndarray
+    model: FitModel, x: np.ndarray, covariance: np.ndarray, q: np.ndarray
 ) -> np.ndarray:
     """The covariance of the positions a fit predicts at poses q, J·C·Jᵀ.
 
@@ -64,7 +64,7 @@ def axis_sigma_mm(point: np.ndarray) -> np.ndarray:
     return np.sqrt(np.clip(np.diagonal(point, axis1=1, axis2=2), 0, None)) * 1e3
 
 
-def sigma_mm(model: Any, x: np.ndarray, covariance: np.ndarray, q: np.ndarray) -> np.ndarray:
+def sigma_mm(model: FitModel, x: np.ndarray, covariance: np.ndarray, q: np.ndarray) -> np.ndarray:
     """The standard uncertainty of the predicted points at q, √trace(J·C·Jᵀ).
 
     Args:

@@ -32,11 +32,9 @@ Example:
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from study.models import AtPoses
+from study.models import AtPoses, FitModel
 
 #: Weight columns appended to the fit's poses, one per position axis.
 WEIGHT_COLUMNS = 3
@@ -62,7 +60,7 @@ class RowWeighted:
     w; the targets it is fitted to must be weighted the same (:func:`weighted_targets`).
     """
 
-    def __init__(self, model: Any):
+    def __init__(self, model: FitModel):
         self.base = model
 
     @property

@@ -51,7 +51,7 @@ from ._parameterization import (
     registration_names,
     start_frame,
 )
-from ._protocol import MEMBERS, AtPoses, KinematicModel, WithInputs, WithPrior
+from ._protocol import MEMBERS, AtPoses, FitModel, KinematicModel, WithInputs, WithPrior
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
@@ -78,6 +78,7 @@ __all__ = [
     "ERROR_AXES",
     "FRAME_SIGMA",
     "KINDS_OF_MODEL",
+    "FitModel",
     "KinematicModel",
     "WithInputs",
     "WithPrior",

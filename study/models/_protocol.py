@@ -152,6 +152,38 @@ class KinematicModel(Protocol):
 
 
 @runtime_checkable
+class FitModel(Protocol):
+    """What least squares and the GA evaluate: parameters x (n,) and outputs at poses q.
+
+    Every :class:`KinematicModel` is one; so are what a fit makes of one for its targets:
+    :class:`~study.models.WithOrientation` (positions and weighted rotations) and the
+    row-weighted model of ``study.calibration`` (stated σ), which carry no robot.
+    """
+
+    @property
+    def names(self) -> tuple[str, ...]: ...  # noqa: D102
+
+    @property
+    def n(self) -> int: ...  # noqa: D102
+
+    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, c): the outputs predicted for poses q and x (n,)."""
+        ...
+
+    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, c, n): their derivatives with respect to x."""
+        ...
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """The model at fixed poses q."""
+        ...
+
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """A function mapping parameter sets (P, n) to outputs (P, N, c), for the GA."""
+        ...
+
+
+@runtime_checkable
 class WithPrior(Protocol):
     """A model that may carry a prior on its parameters: the MAP fit's (``map_sigma``).
 

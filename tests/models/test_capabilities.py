@@ -38,3 +38,14 @@ def test_a_declared_prior_is_read_through_its_type():
     assert isinstance(prior, WithPrior) and prior.map_sigma() is not None
     assert not isinstance(factories["complete"](tiago, rows), WithPrior)  # least squares
     assert not isinstance(Parameterization(load_robot("ur5"), "dh"), WithPrior)
+
+
+def test_what_a_fit_evaluates_is_a_fit_model():
+    """The fit stages take a ``FitModel``: every model, and the row-weighted one without a robot."""
+    from study.calibration._weights import RowWeighted
+    from study.models import FitModel, KinematicModel
+
+    rigid = Parameterization(load_robot("ur5"), "complete")
+    weighted = RowWeighted(rigid)
+    assert isinstance(rigid, FitModel) and isinstance(weighted, FitModel)
+    assert not isinstance(weighted, KinematicModel)  # no robot, frames or description

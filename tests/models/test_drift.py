@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from study import load_robot
-from study.calibration import FAST_SETTINGS, calibrate_model, choose_model, drift_candidates
+from study.calibration import (
+    FAST_SETTINGS,
+    calibrate_model,
+    choose_model,
+    drift_candidates,
+    holdout_check,
+)
 from study.measurements import Measurements
 from study.models import DriftModel, Parameterization, build_model, model_from_description
 
@@ -135,3 +141,21 @@ def test_a_drift_over_a_prior_is_fitted_with_its_column(robot):
     assert result.noise_mm < 1.5 * NOISE_M * 1e3
     # the prior (sigma 5e-5/K against 1 mm per axis) shrinks alpha toward zero: not by half
     assert 0.5 * ALPHA < result.x[-1] < ALPHA + 4 * result.std[-1]
+
+
+def test_the_holdout_check_judges_a_drift_at_its_column(robot):
+    """``holdout_check`` predicts the held-out rows at the poses the model takes.
+
+    It once passed the bare joint angles: the drift model read joint 6 as the temperature.
+    """
+    truth = DriftModel(Parameterization(robot, "dh"), "temperature_c", 25.0)
+    x = np.r_[np.zeros(truth.base.n), ALPHA]
+    data = rows(robot, truth, x, 60, 5, "temperature_c", lambda rng, n: rng.uniform(15, 35, n))
+    candidates = {"dh": lambda r, m: Parameterization(r, "dh")}
+    candidates |= drift_candidates("dh", candidates, data)
+    check = holdout_check(robot, data, seed=1, candidates=candidates)
+    noise_mm = np.sqrt(3) * NOISE_M * 1e3  # the RMS length of a row's noise
+    # the truth is in the drift model: its held-out error is the noise (a few % above, for
+    # the fitted parameters); without the drift, the 0.1 mm expansion stays in it
+    assert check["candidates"]["dh+drift_temperature"]["holdout_rms_mm"] < 1.5 * noise_mm
+    assert check["candidates"]["dh"]["holdout_rms_mm"] > 2.0 * noise_mm
