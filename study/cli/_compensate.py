@@ -114,9 +114,8 @@ def run(args: argparse.Namespace) -> int:
     if args.strategy == "first-order":
         require_dh_table(robot, "--strategy first-order (the D-H error model)", "use --strategy ik")
     covariance = load_covariance(args.calibration, model.names)
-    cell = robot.workcell  # the paper's cell (approach = "down"): the tool pointing down
-    down = cell is not None and cell.approach == "down"
-    pose, rpy = _target_pose(args, robot.reach_m, position_only=not down)
+    # the paper's cell (approach = "down"): the tool pointing down
+    pose, rpy = _target_pose(args, robot.reach_m, position_only=not robot.approach_down)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
     q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)

@@ -270,6 +270,15 @@ class Robot:
         """Tool position in the base frame, m: shape (3,) for q (n,), (N, 3) for (N, n)."""
         return self.tool_pose(q, offsets, model)[..., :3, 3]
 
+    @property
+    def approach_down(self) -> bool:
+        """Whether a target puts the tool there pointing down (its z axis along −z).
+
+        The ``[workcell]``'s ``approach = "down"`` (the paper's cell, the URs' files); no
+        cell, or ``"any"``: the tool's origin on the target in any orientation.
+        """
+        return self.workcell is not None and self.workcell.approach == "down"
+
     def sample_configurations(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Shape (n, n_joints): configurations drawn uniformly within the sampling limits."""
         return rng.uniform(self.lower_rad, self.upper_rad, size=(n, self.n_joints))

@@ -135,7 +135,7 @@ def plan_targets(robot, targets_m: dict | None = None) -> tuple[dict, np.ndarray
         q = (np.asarray(robot.lower_rad) + np.asarray(robot.upper_rad)) / 2
         return {SERIAL_TARGET: tuple(map(float, robot.tool_position(q)))}, q[None, :]
     targets_m = dict(cell.targets_m if targets_m is None else targets_m)  # type: ignore[union-attr]
-    if cell is not None and cell.approach == "down":
+    if robot.approach_down:
         return targets_m, default_targets_q(robot, targets_m)
     q = [reach_point(robot, p, f"target {name}") for name, p in targets_m.items()]
     return targets_m, np.array(q)

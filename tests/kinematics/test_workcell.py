@@ -120,3 +120,24 @@ def test_a_table_robot_refuses_a_plane():
 def test_bad_workcell_tables(table, message):
     with pytest.raises(ConfigError, match=message):
         read_workcell({"workcell": table}, Path("arm.toml"))
+
+
+def test_the_tool_points_down_where_the_cell_says_so(ur5, chain_ur5):
+    """``robot.approach_down``: the one reading of ``approach`` (plan's targets, compensate)."""
+    import copy
+
+    from study.planning import plan_targets
+
+    assert ur5.approach_down and chain_ur5.approach_down  # robots/ur5.toml, its chain file
+    assert not load_robot("z1").approach_down  # no [workcell]
+    anywhere = copy.copy(ur5)
+    anywhere.workcell = replace(ur5.workcell, approach="any")
+    assert not anywhere.approach_down
+    targets_m, down_q = plan_targets(ur5)  # the cell's A and B, the tool pointing down
+    points = np.array(list(targets_m.values()))
+    z_axis = ur5.tool_pose(down_q)[:, :3, 2]
+    assert np.allclose(ur5.tool_position(down_q), points, atol=1e-6)
+    assert np.allclose(z_axis, [0.0, 0.0, -1.0], atol=1e-6)
+    _, any_q = plan_targets(anywhere, targets_m)  # the point only, in any orientation
+    assert np.allclose(ur5.tool_position(any_q), points, atol=1e-6)
+    assert not np.allclose(ur5.tool_pose(any_q)[:, :3, 2], [0.0, 0.0, -1.0], atol=1e-3)
