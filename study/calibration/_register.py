@@ -286,7 +286,18 @@ def _residuals(
     }
 
 
-def _result(new, xs, index, cov, identified, conditioning, lsq, measurements, rows, settings):
+def _result(
+    new: KinematicModel,
+    xs: tuple[np.ndarray, np.ndarray],
+    index: np.ndarray,
+    cov: np.ndarray | None,
+    identified: dict[str, bool] | None,
+    conditioning: IdentifiabilityReport,
+    lsq: LeastSquaresResult,
+    measurements: Measurements,
+    rows: tuple[np.ndarray, np.ndarray],
+    settings: CalibrationSettings,
+) -> CalibrationResult:
     """The registered calibration as a :class:`CalibrationResult` (the files' source).
 
     ``xs`` is (start, fitted x); ``rows`` (fitted, held-out) indices; ``settings`` the

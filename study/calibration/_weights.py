@@ -32,6 +32,8 @@ Example:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from study.models import AtPoses, FitModel
@@ -89,7 +91,7 @@ class RowWeighted:
         values = self.base.jacobians(q[:, :-WEIGHT_COLUMNS], x)
         return values * self._split(q, values.shape[1])[1][:, :, None]
 
-    def batch(self, q: np.ndarray):
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         """Parameter sets (P, n) -> weighted outputs (P, N, c), for the GA."""
         poses, weights = q[:, :-WEIGHT_COLUMNS], q[:, -WEIGHT_COLUMNS:]
         of = self.base.batch(poses)
