@@ -32,11 +32,11 @@ Example:
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
-from study.models import AtPoses
+from study.models import AtPoses, FitModel
 
 #: Weight columns appended to the fit's poses, one per position axis.
 WEIGHT_COLUMNS = 3
@@ -62,7 +62,7 @@ class RowWeighted:
     w; the targets it is fitted to must be weighted the same (:func:`weighted_targets`).
     """
 
-    def __init__(self, model: Any):
+    def __init__(self, model: FitModel):
         self.base = model
 
     @property
@@ -91,7 +91,7 @@ class RowWeighted:
         values = self.base.jacobians(q[:, :-WEIGHT_COLUMNS], x)
         return values * self._split(q, values.shape[1])[1][:, :, None]
 
-    def batch(self, q: np.ndarray):
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         """Parameter sets (P, n) -> weighted outputs (P, N, c), for the GA."""
         poses, weights = q[:, :-WEIGHT_COLUMNS], q[:, -WEIGHT_COLUMNS:]
         of = self.base.batch(poses)
