@@ -11,7 +11,15 @@ from ._auto import (
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
 from ._choice import MODEL_CHOICES, SERIAL_CHOICES, SERIAL_RULE, model_for
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
-from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
+from ._crossval import (
+    FAST_SETTINGS,
+    FoldFit,
+    FoldFits,
+    fit,
+    fold_fits,
+    kfold_residuals,
+    repeated_kfold,
+)
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
 from ._fitness import PAPER_MIN_RELATIVE_COORDINATE
 from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
@@ -123,6 +131,8 @@ __all__ = [
     "DAMPING_START",
     "DEAP_RANDOM_MODULES",
     "FAST_SETTINGS",
+    "FoldFit",
+    "FoldFits",
     "FITNESSES",
     "GAResult",
     "GASettings",
@@ -159,6 +169,7 @@ __all__ = [
     "error_stats_mm",
     "fit",
     "fit_subspace",
+    "fold_fits",
     "fold_indices",
     "holdout_check",
     "kfold_residuals",

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -78,35 +78,94 @@ def fit(
     return x, fitted, rms
 
 
-def _predict_fold(
+@dataclass
+class FoldFit:
+    """One fold's fit: the model built on the rows outside the fold, calibrated there.
+
+    Attributes:
+        fold: the held-out rows' indices.
+        training: the rows outside the fold (a ``Measurements``).
+        model: the factory's model on ``training`` (what the fold is predicted with).
+        result: its ``CalibrationResult`` (``result.model``: a compliant model's clipped
+            joints), or None for a model with nothing to fit (n = 0).
+    """
+
+    fold: np.ndarray
+    training: Any
+    model: Any
+    result: Any
+
+
+@dataclass
+class FoldFits:
+    """The k fold fits of one candidate on one fold assignment: one set, several uses.
+
+    :func:`kfold_residuals` (the report's ``cross_validation``) and
+    :func:`study.calibration.cv_residuals` (the τ² of σ_new) both read it, so a
+    calibration that needs both fits its folds once.
+
+    Attributes:
+        k: the number of folds asked for.
+        seed: the fold assignment's seed.
+        rows: the rows cross-validated.
+        fits: the folds fitted, in order (stops at the first failure).
+        failure: ``(fold, model, error)`` of the first fold whose fit raised an
+            :class:`~study.errors.IdentificationError`, or None.
+    """
+
+    k: int
+    seed: int
+    rows: int
+    fits: list[FoldFit] = field(default_factory=list)
+    failure: tuple[np.ndarray, Any, IdentificationError] | None = None
+
+
+def fold_fits(
     robot: Any,
     measurements: Any,
-    settings: CalibrationSettings,
-    model_factory: ModelFactory,
-    fold: np.ndarray,
-    errors: np.ndarray,
-    out: dict[str, Any],
-) -> bool:
-    """Fit on the rows outside ``fold``, predict it: its |errors| mm into ``errors[fold]``.
+    settings: CalibrationSettings = FAST_SETTINGS,
+    model_factory: ModelFactory = CANDIDATES["dh+frame+tool"],
+    k: int = 5,
+    seed: int = 0,
+) -> FoldFits:
+    """Fit ``model_factory``'s model on the rows outside each of k folds (``fold_indices``).
 
-    Appends the fold's figures to ``out``'s lists; returns False (with ``out["failed"]``
-    set) if the fit fails.
+    Args:
+        robot: a :class:`study.kinematics.Robot`.
+        measurements: a :class:`study.measurements.Measurements`.
+        settings: calibration settings (``holdout`` is ignored: each fold is the holdout).
+        model_factory: ``(robot, measurements) -> parameterization``.
+        k: number of folds.
+        seed: seeds the fold assignment.
+
+    Returns:
+        A :class:`FoldFits`; a fold whose fit fails ends it (``failure``).
     """
-    training = measurements.subset(np.setdiff1d(np.arange(len(measurements)), fold))
-    model = model_factory(robot, training)
-    out["n_parameters"] = model.n
-    try:
-        x, fitted, train_rms = fit(robot, training, settings, model)
-    except IdentificationError as error:
-        out["failed"] = f"fold of rows {fold.tolist()}: {error}"
-        return False
-    predicted = model.positions(model_inputs(model, measurements)[fold], x)
-    errors[fold] = np.linalg.norm(predicted - measurements.positions_m[fold], axis=1) * 1e3
-    out["fold_rows"].append(fold.tolist())
-    out["fold_rms_mm"].append(norm_stats_mm(errors[fold])["rms_mm"])
-    out["fold_train_rms_mm"].append(train_rms)
-    out["n_fitted"].append(fitted)
-    return True
+    n = len(measurements)
+    whole = settings if settings.holdout == 0 else replace(settings, holdout=0.0)
+    out = FoldFits(k, seed, n)
+    for fold in fold_indices(n, k, seed):
+        training = measurements.subset(np.setdiff1d(np.arange(n), fold))
+        model = model_factory(robot, training)
+        try:
+            result = None if model.n == 0 else calibrate_model(robot, training, whole, model)
+        except IdentificationError as error:
+            out.failure = (fold, model, error)
+            break
+        out.fits.append(FoldFit(fold, training, model, result))
+    return out
+
+
+def _fold_figures(fitted: FoldFit) -> tuple[np.ndarray, int, float]:
+    """``(x, parameters fitted, training RMS mm)`` of a fold's fit (as :func:`fit` gives)."""
+    if fitted.result is None:
+        x, count, model = np.zeros(0), 0, fitted.model
+    else:
+        x, count = fitted.result.x, int(fitted.result.identified.sum())
+        model = fitted.result.model  # a compliant model's clipped joints are in its result's
+    poses = model_inputs(model, fitted.training)
+    rms = error_stats_mm(model.positions(poses, x) - fitted.training.positions_m)["rms_mm"]
+    return x, count, rms
 
 
 def kfold_residuals(
@@ -116,6 +175,7 @@ def kfold_residuals(
     model_factory: ModelFactory = CANDIDATES["dh+frame+tool"],
     k: int = 5,
     seed: int = 0,
+    fits: FoldFits | None = None,
 ) -> dict[str, Any]:
     """K-fold cross-validation of one parameterization.
 
@@ -130,6 +190,8 @@ def kfold_residuals(
             :data:`study.models.CANDIDATES`.
         k: number of folds (``len(measurements)``: leave-one-out).
         seed: seeds the fold assignment.
+        fits: the folds already fitted (:func:`fold_fits` of the same arguments), or
+            None: fitted here.
 
     Returns:
         A dict: ``rms_mm`` (pooled held-out RMS of |error|), ``mean_mm``, ``max_mm``,
@@ -140,14 +202,15 @@ def kfold_residuals(
         RMS, from the spread of the per-row squared errors), ``failed`` (the reason, if a
         fold could not be fitted; then the figures are infinite).
     """
+    if fits is None:
+        fits = fold_fits(robot, measurements, settings, model_factory, k, seed)
     n = len(measurements)
-    folds = fold_indices(n, k, seed)
     errors = np.full(n, np.nan)  # per row, filled fold by fold
     out: dict[str, Any] = {
         "k": k,
         "seed": seed,
         "rows": n,
-        "folds": len(folds),
+        "folds": len(fold_indices(n, k, seed)),
         "fold_rows": [],
         "fold_rms_mm": [],
         "fold_train_rms_mm": [],
@@ -155,10 +218,20 @@ def kfold_residuals(
         "n_parameters": None,
         "failed": None,
     }
-    for fold in folds:
-        if not _predict_fold(robot, measurements, settings, model_factory, fold, errors, out):
-            break
-    if out["failed"]:
+    for fitted in fits.fits:
+        fold, model = fitted.fold, fitted.model
+        out["n_parameters"] = model.n
+        x, count, train_rms = _fold_figures(fitted)
+        predicted = model.positions(model_inputs(model, measurements)[fold], x)
+        errors[fold] = np.linalg.norm(predicted - measurements.positions_m[fold], axis=1) * 1e3
+        out["fold_rows"].append(fold.tolist())
+        out["fold_rms_mm"].append(norm_stats_mm(errors[fold])["rms_mm"])
+        out["fold_train_rms_mm"].append(train_rms)
+        out["n_fitted"].append(count)
+    if fits.failure is not None:
+        fold, model, error = fits.failure
+        out["n_parameters"] = model.n
+        out["failed"] = f"fold of rows {fold.tolist()}: {error}"
         infinite = dict(rms_mm=math.inf, mean_mm=math.inf, max_mm=math.inf, rms_se_mm=math.inf)
         return out | infinite | {"errors_mm": None}
     _, se = rms_standard_error(errors**2)

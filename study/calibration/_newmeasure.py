@@ -50,10 +50,9 @@ import numpy as np
 
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
-from ._crossval import FAST_SETTINGS, ModelFactory
+from ._crossval import FAST_SETTINGS, FoldFit, FoldFits, ModelFactory, fold_fits
 from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
-from ._split import fold_indices
 from ._uncertainty import point_covariance
 
 #: A floor on a row's variance in the likelihood of τ² (1 nm², m²): guards a division by zero.
@@ -90,6 +89,7 @@ def cv_residuals(
     seed: int = 0,
     settings: CalibrationSettings = FAST_SETTINGS,
     residual_map: tuple | None = None,
+    fits: FoldFits | None = None,
 ) -> dict[str, Any]:
     """K-fold held-out residual vectors of a candidate, and of it with a residual map.
 
@@ -103,33 +103,54 @@ def cv_residuals(
         residual_map: the map's fixed hyperparameters ``(constant, length_scales,
             noise)`` (each fold's map is fitted to that fold's in-sample residuals), or
             None: no map.
+        fits: the folds already fitted (:func:`study.calibration.fold_fits` of the same
+            rows, factory, k, seed and settings: the report's cross-validation), or None:
+            fitted here.
 
     Returns:
         ``residual_m`` (N, 3) held-out, measured − predicted; with a map also
         ``map_residual_m`` (N, 3) after the fold's map and ``map_variance_m2`` (N, 3) its
         posterior variance; ``fold_variance_m2`` (N, 3), each held-out row's Σ_aa under
         its fold's fit; ``k``, ``seed``, ``rows``.
+
+    Raises:
+        IdentificationError: a fold's fit failed.
     """
+    if fits is None:
+        fits = fold_fits(robot, measurements, settings, factory, k, seed)
+    if fits.failure is not None:
+        raise fits.failure[2]
     n = len(measurements)
     residual, own = np.zeros((n, 3)), np.zeros((n, 3))
     after, variance = np.zeros((n, 3)), np.zeros((n, 3))
-    for fold in fold_indices(n, k, seed):
-        rows = measurements.subset(np.setdiff1d(np.arange(n), fold))
-        model, x, inside, covariance = _fitted(robot, rows, factory(robot, rows), settings)
+    for fitted in fits.fits:
+        fold, rows = fitted.fold, fitted.training
+        model, x, inside, covariance = _fold_fit(fitted)
         held = measurements.subset(fold)
         poses = model_inputs(model, held)
         residual[fold] = held.positions_m - model.positions(poses, x)
         own[fold] = _variance_at(model, x, covariance, poses)
         if residual_map is not None:
             joints = held.q.shape[1]
-            fitted = fit_residual_map(rows.q, inside, hyper=residual_map, n_joints=joints)
-            mean, variance[fold] = fitted.predict(held.q)
+            fitted_map = fit_residual_map(rows.q, inside, hyper=residual_map, n_joints=joints)
+            mean, variance[fold] = fitted_map.predict(held.q)
             after[fold] = residual[fold] - mean
     out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
     out["fold_variance_m2"] = own
     if residual_map is not None:
         out |= {"map_residual_m": after, "map_variance_m2": variance}
     return out
+
+
+def _fold_fit(fitted: FoldFit) -> tuple[Any, np.ndarray, np.ndarray, Any]:
+    """``(fitted model, x, in-sample residuals measured − predicted, covariance)`` of a fold."""
+    rows = fitted.training
+    if fitted.result is None:  # nothing to fit (n = 0)
+        model, x, covariance = fitted.model, np.zeros(0), None
+    else:
+        model, x, covariance = fitted.result.model, fitted.result.x, fitted.result.covariance
+    inside = rows.positions_m - model.positions(model_inputs(model, rows), x)
+    return model, x, inside, covariance
 
 
 #: The bisection of :func:`_likelihood_tau2` stops within this fraction of max r².

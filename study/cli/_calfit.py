@@ -1,4 +1,4 @@
-"""``study calibrate``'s fit: the model chosen, calibrated and cross-validated."""
+"""``study calibrate``'s fit: the model chosen and calibrated; what cross-validation refits."""
 
 from __future__ import annotations
 
@@ -10,17 +10,14 @@ CV_MAX_ROWS = 1000
 
 
 def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
-    """Choose the model, calibrate, cross-validate: ``(result, extra report sections, factory)``.
+    """Choose the model and calibrate: ``(result, extra report sections, factory)``.
 
-    ``fitted(result)``, if given, is called with the calibration before cross-validation.
+    ``factory`` is what cross-validation refits (the report's ``cross_validation`` and
+    σ_new's folds, both in :func:`study.cli._newmeasure.leftover_fit`, from one set of
+    fold fits). ``fitted(result)``, if given, is called with the calibration before
+    cross-validation.
     """
-    from study.calibration import (
-        FAST_SETTINGS,
-        calibrate_model,
-        kfold_residuals,
-        model_for,
-        split_rows,
-    )
+    from study.calibration import calibrate_model, model_for, split_rows
 
     from ._drift import drift_section, drift_wrap, drifting
     from ._newmeasure import compliant_wrapper, with_harmonics
@@ -54,16 +51,12 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     factory = _factory(args, choice, wrap, drift and (lambda f: drifting(f, drift)))
     if drift_section(result) is not None:
         extra["drift"] = drift_section(result)
-    if args.cv > 1 and len(train) <= CV_MAX_ROWS:
-        extra["cross_validation"] = kfold_residuals(
-            robot,
-            measurements.subset(train),
-            FAST_SETTINGS,
-            factory,
-            k=min(args.cv, len(train)),
-            seed=args.seed,
-        )
     return result, extra, factory
+
+
+def report_folds(args: argparse.Namespace, rows: int) -> int | None:
+    """The k of the report's ``cross_validation`` on ``rows`` training rows, or None: left out."""
+    return min(args.cv, rows) if args.cv > 1 and rows <= CV_MAX_ROWS else None
 
 
 def _factory(args: argparse.Namespace, choice, wrap, drifting):

@@ -104,7 +104,33 @@ def _model_variance(result, train) -> np.ndarray:
 
 
 def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
-    """Cross-validate the chosen model (and the map) on the training rows: τ², the map."""
+    """Cross-validate the chosen model (and the map) on the training rows: τ², the map.
+
+    Also the report's ``cross_validation`` (``--cv``): where its k is σ_new's, both come
+    from one set of fold fits.
+    """
+    from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
+
+    from ._calfit import report_folds
+
+    train = measurements.subset(result.train_index)
+    k = min(NEW_MEASUREMENT_FOLDS, len(train))
+    k_report = report_folds(args, len(train))
+    fits = None
+    if k_report is not None and k_report == k:
+        fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
+    sections: dict[str, Any] = {}
+    if k_report is not None:
+        sections["cross_validation"] = kfold_residuals(
+            robot, train, FAST_SETTINGS, factory, k_report, args.seed, fits
+        )
+    if k < 2:
+        return Leftover(sections)
+    return _leftover(args, robot, train, result, factory, k, fits, sections)
+
+
+def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftover:
+    """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import (
         FAST_SETTINGS,
         cv_residuals,
@@ -114,10 +140,6 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         model_inputs,
     )
 
-    train = measurements.subset(result.train_index)
-    k = min(NEW_MEASUREMENT_FOLDS, len(train))
-    if k < 2:
-        return Leftover()
     fitted_map, hyper = None, None
     # auto's staged rule, stage 3: the rule decides on the map
     staged = args.model == "auto" and args.model_choice == "staged" and not args.residual_map
@@ -127,7 +149,7 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         )
         fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
         hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
-    cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper, fits)
     choice = None
     if staged:
         choice = _map_stage(args, result, train, inside, fitted_map, cv)
@@ -135,13 +157,11 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
             fitted_map, cv = None, _without_map(cv)
     tau2 = leftover_variance(cv, _model_variance(result, train))
     summary = cv_summary(cv)
-    sections: dict[str, Any] = {
-        "new_measurement": {
-            "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
-            "cross_validation": summary,
-            "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
-            "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
-        }
+    sections["new_measurement"] = {
+        "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
+        "cross_validation": summary,
+        "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
+        "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
     }
     if choice is not None:
         sections["residual_map_choice"] = choice
