@@ -21,6 +21,7 @@ from ._crossval import (
     repeated_kfold,
 )
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
+from ._fastcv import STEP_SIGMA_ROWS, step_cv_residuals
 from ._fitness import PAPER_MIN_RELATIVE_COORDINATE
 from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
 from ._identifiability import (
@@ -131,6 +132,7 @@ __all__ = [
     "DAMPING_START",
     "DEAP_RANDOM_MODULES",
     "FAST_SETTINGS",
+    "STEP_SIGMA_ROWS",
     "FoldFit",
     "FoldFits",
     "FITNESSES",
@@ -170,6 +172,7 @@ __all__ = [
     "fit",
     "fit_subspace",
     "fold_fits",
+    "step_cv_residuals",
     "fold_indices",
     "holdout_check",
     "kfold_residuals",

@@ -52,11 +52,12 @@ from study.errors import IdentificationError
 
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
-from ._crossval import ModelFactory
+from ._crossval import FAST_SETTINGS, ModelFactory
 from ._map import MAP_NOISE_M
+from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
-from ._stats import error_stats_mm, rms_standard_error
+from ._stats import error_stats_mm, noise_sigma, parameter_covariance, rms_standard_error
 
 #: The ``choose_model`` rule: one-SE on the one-step k-fold CV figure of this module.
 STEP_RULE = "one_se_step"
@@ -65,6 +66,12 @@ UNSEEN = 1e-14
 #: Singular values of a fold's scaled normal matrix below this share of the largest are
 #: dropped (a combination the fold's rows do not determine: least-norm step).
 RCOND = 1e-10
+#: Above this many training rows ``study calibrate`` estimates σ_new's τ² from one-step
+#: folds (:func:`step_cv_residuals`), at or below it from refitted folds: fixed on
+#: simulated cells where the truth is known (docs/method.md, "σ_new at scale").
+STEP_SIGMA_ROWS = 1000
+#: A floor on a MAP fold's normal-matrix diagonal in its scaling (no division by zero).
+TINY_DIAGONAL = 1e-300
 
 
 class FullFit:
@@ -107,10 +114,13 @@ class FullFit:
 
     def fold_errors_m(self, fold: np.ndarray, normal: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """|error| (m) of the fold's rows predicted by the step from x̂ without them."""
-        a, g = normal
-        jf = self.jacobian[fold].reshape(-1, self.columns.size)
-        rf = self.residual[fold].ravel()
-        a_train, g_train = a - jf.T @ jf, g - jf.T @ rf
+        predicted = self.model.positions(self.poses[fold], self.fold_step(fold, normal))
+        return np.linalg.norm(predicted - self.measured[fold], axis=1)
+
+    def fold_step(self, fold: np.ndarray, normal: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """x̂ + δ_F: the Gauss-Newton step from x̂ with the fold's rows removed, (n,)."""
+        a = normal[0]
+        a_train, g_train = self.without(fold, normal)
         # columns scaled to a unit diagonal; one the rows and the prior do not see stays
         diagonal = np.diag(a)
         seen = diagonal > UNSEEN * np.max(diagonal, initial=0.0)
@@ -119,8 +129,16 @@ class FullFit:
         solved = np.linalg.lstsq(scaled, g_train[seen] / scale, rcond=RCOND)[0]
         x = self.x.copy()
         x[self.columns[seen]] -= solved / scale
-        predicted = self.model.positions(self.poses[fold], x)
-        return np.linalg.norm(predicted - self.measured[fold], axis=1)
+        return x
+
+    def without(
+        self, fold: np.ndarray, normal: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The normal equations ``(A, g)`` with the fold's rows removed."""
+        a, g = normal
+        jf = self.jacobian[fold].reshape(-1, self.columns.size)
+        rf = self.residual[fold].ravel()
+        return a - jf.T @ jf, g - jf.T @ rf
 
     def normal_equations(self) -> tuple[np.ndarray, np.ndarray]:
         """A = JᵀJ + Λ and g = Jᵀr + Λx̂ on every row."""
@@ -199,3 +217,74 @@ def step_cv_row(
         "cv_max_mm": float(np.sqrt(np.max(squared))),
         "train_rms_mm": train_rms,
     }
+
+
+def _fold_covariance(fitted: FullFit, a_train: np.ndarray, train: np.ndarray, inside: np.ndarray):
+    """The fold fit's covariance of the fitted columns, as its own fit would state it.
+
+    Least squares: σ_F²·(J_Fᵀ J_F)⁻¹ (:func:`parameter_covariance` of the fold's rows of
+    x̂'s Jacobian), σ_F from the fold's training residuals with p dof; a MAP fit:
+    σ_F²·A_F⁻¹ (A_F with the prior), dof from the trace of the hat matrix (``_map.py``).
+    """
+    j = fitted.jacobian[train].reshape(-1, fitted.columns.size)
+    r = inside.ravel()
+    if not np.any(fitted.prior):
+        return parameter_covariance(j, noise_sigma(r, fitted.columns.size))
+    scale = np.sqrt(np.clip(np.diag(a_train), TINY_DIAGONAL, None))
+    inverse = np.linalg.pinv(a_train / np.outer(scale, scale)) / np.outer(scale, scale)
+    dof = r.size - float(np.trace(inverse @ (j.T @ j)))
+    noise2 = float(r @ r) / dof if dof > 0 else math.nan
+    return inverse * noise2
+
+
+def step_cv_residuals(
+    robot: Any,
+    measurements: Any,
+    factory: ModelFactory,
+    k: int = 5,
+    seed: int = 0,
+    settings: CalibrationSettings | None = None,
+    residual_map: tuple | None = None,
+) -> dict[str, Any]:
+    """:func:`study.calibration.cv_residuals` with each fold's fit one step from one fit.
+
+    The candidate is fitted once on every row (:class:`FullFit`); each fold's fit is the
+    Gauss-Newton step from it without the fold's rows (:meth:`FullFit.fold_step`), its
+    covariance that of the fold's rows at x̂ (:func:`_fold_covariance`), its residual map
+    fitted to its own training residuals at the step. Cost: one fit, not k.
+
+    Args:
+        robot: the robot.
+        measurements: the training rows.
+        factory: ``(robot, measurements) -> model``.
+        k: the number of folds.
+        seed: seeds the folds.
+        settings: the one fit's settings (default :data:`FAST_SETTINGS`).
+        residual_map: the map's fixed hyperparameters, or None: no map.
+
+    Returns:
+        The keys of :func:`~study.calibration.cv_residuals` and ``folds``: ``"one-step"``.
+    """
+    fitted = FullFit(robot, measurements, settings or FAST_SETTINGS, factory(robot, measurements))
+    n = len(measurements)
+    residual, own = np.zeros((n, 3)), np.zeros((n, 3))
+    after, variance = np.zeros((n, 3)), np.zeros((n, 3))
+    normal = fitted.normal_equations()
+    for fold in fold_indices(n, k, seed):
+        train = np.setdiff1d(np.arange(n), fold)
+        x = fitted.fold_step(fold, normal)
+        residual[fold] = fitted.measured[fold] - fitted.model.positions(fitted.poses[fold], x)
+        inside = fitted.measured[train] - fitted.model.positions(fitted.poses[train], x)
+        covariance = _fold_covariance(fitted, fitted.without(fold, normal)[0], train, inside)
+        jf = fitted.jacobian[fold]  # (F, 3, p)
+        own[fold] = np.nan_to_num(np.einsum("fap,pq,faq->fa", jf, covariance, jf))
+        if residual_map is not None:
+            q = measurements.q
+            mapped = fit_residual_map(q[train], inside, hyper=residual_map, n_joints=q.shape[1])
+            mean, variance[fold] = mapped.predict(q[fold])
+            after[fold] = residual[fold] - mean
+    out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
+    out |= {"fold_variance_m2": own, "folds": "one-step"}
+    if residual_map is not None:
+        out |= {"map_residual_m": after, "map_variance_m2": variance}
+    return out

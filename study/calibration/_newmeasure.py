@@ -231,6 +231,8 @@ def cv_summary(cv: dict[str, Any]) -> dict[str, Any]:
         "mean_mm": float(np.mean(norms)),
         "rms_mm": float(np.sqrt(np.mean(norms**2))),
     }
+    if "folds" in cv:  # one-step folds (refitted ones say nothing: the former bytes)
+        out["folds"] = cv["folds"]
     if "map_residual_m" in cv:
         mapped = np.linalg.norm(cv["map_residual_m"], axis=1) * 1e3
         out |= {

@@ -133,11 +133,13 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
     """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import (
         FAST_SETTINGS,
+        STEP_SIGMA_ROWS,
         cv_residuals,
         cv_summary,
         fit_residual_map,
         leftover_variance,
         model_inputs,
+        step_cv_residuals,
     )
 
     fitted_map, hyper = None, None
@@ -149,7 +151,10 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
         )
         fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
         hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
-    cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper, fits)
+    if fits is None and len(train) > STEP_SIGMA_ROWS:  # one fit, each fold one step from it
+        cv = step_cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    else:
+        cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper, fits)
     choice = None
     if staged:
         choice = _map_stage(args, result, train, inside, fitted_map, cv)
@@ -195,9 +200,10 @@ def summary_lines(report: dict) -> list[str]:
     if new:
         tau = ", ".join(f"{v:.4f}" for v in new["leftover_sigma_mm_per_axis"])
         cv = new["cross_validation"]
+        how = " (one-step folds)" if cv.get("folds") == "one-step" else ""
         lines.append(
             f"  new-measurement uncertainty: leftover sigma per axis ({tau}) mm from "
-            f"{cv['k']}-fold CV (mean |e| {cv['mean_mm']:.4f} mm)"
+            f"{cv['k']}-fold CV{how} (mean |e| {cv['mean_mm']:.4f} mm)"
         )
     stage = report.get("residual_map_choice")
     if stage:

@@ -91,3 +91,19 @@ def test_a_calibration_fits_its_folds_once(cell, monkeypatch, tmp_path):
     extra.update(leftover_fit(args, robot, data, result, factory).sections)
     assert extra["cross_validation"]["k"] == K and "new_measurement" in extra
     assert len(counted) == K, counted  # not 2K: both sections from one set of folds
+
+
+def test_above_the_step_rows_sigma_new_fits_no_fold(cell, monkeypatch, tmp_path):
+    """Above ``STEP_SIGMA_ROWS`` training rows (lowered here) σ_new's folds are one-step."""
+    import study.calibration
+
+    robot, data = cell
+    words = ["calibrate", "--measurements", "m.csv", "--out", str(tmp_path / "cal")]
+    args = build_parser().parse_args([*words, "--method", "lm", "--quiet", "--cv", "0"])
+    args.model = "dh"
+    monkeypatch.setattr(study.calibration, "STEP_SIGMA_ROWS", ROWS - 1)
+    counted = _count_fold_fits(monkeypatch, ROWS)
+    result, _, factory = fit(args, robot, data, settings_from_args(args))
+    sections = leftover_fit(args, robot, data, result, factory).sections
+    assert sections["new_measurement"]["cross_validation"]["folds"] == "one-step"
+    assert "cross_validation" not in sections and counted == []
