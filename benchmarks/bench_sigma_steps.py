@@ -11,8 +11,8 @@ The truth is known, so the row count above which one-step folds replace refitted
 (``STEP_SIGMA_ROWS``) is fixed here, never on real data.
 
 Usage:
-    python benchmarks/bench_sigma_steps.py [--robots ur5 z1] [--rows 200 1000 3000]
-        [--seeds 0 1 2]
+    python benchmarks/bench_sigma_steps.py [--robots ur5 z1] [--rows 30 50 100 200 1000 3000]
+        [--seeds 0 1 2]   (OMP_NUM_THREADS=1 on a shared machine)
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def cell(robot, n: int, seed: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["ur5", "z1"])
-    parser.add_argument("--rows", type=int, nargs="+", default=[200, 1000, 3000])
+    parser.add_argument("--rows", type=int, nargs="+", default=[30, 50, 100, 200, 1000, 3000])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
     print(
@@ -89,7 +89,7 @@ def main() -> None:
                 se = refit * np.sqrt(2 / n) / np.sqrt(3)
                 print(
                     f"{name:<6} {n:>5} {seed:>4} {c['p']:>3} {refit:>10.6f} {step:>10.6f} "
-                    f"{(step - refit) / refit:>8.4f} {se:>8.6f} {c['refit_E']:>8.4f} "
+                    f"{(step - refit) / refit:>8.1e} {se:>8.6f} {c['refit_E']:>8.4f} "
                     f"{c['step_E']:>8.4f} {c['refit_cpu_s']:>9.1f} {c['step_cpu_s']:>8.1f}",
                     flush=True,
                 )

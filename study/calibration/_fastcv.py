@@ -42,8 +42,10 @@ Example (a simulated UR5 cell with a tracker at an unknown pose):
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import replace
+from collections import OrderedDict
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
@@ -67,11 +69,37 @@ UNSEEN = 1e-14
 #: dropped (a combination the fold's rows do not determine: least-norm step).
 RCOND = 1e-10
 #: Above this many training rows ``study calibrate`` estimates σ_new's τ² from one-step
-#: folds (:func:`step_cv_residuals`), at or below it from refitted folds: fixed on
+#: folds (:func:`step_cv_residuals`) unless the report's cross-validation refitted the
+#: same folds (then it reads those); at or below it from refitted folds. Fixed on
 #: simulated cells where the truth is known (docs/method.md, "σ_new at scale").
-STEP_SIGMA_ROWS = 1000
+STEP_SIGMA_ROWS = 100
 #: A floor on a MAP fold's normal-matrix diagonal in its scaling (no division by zero).
 TINY_DIAGONAL = 1e-300
+
+
+#: What :class:`FullFit` keeps of its fit: ``(fitted model, x, columns, prior, n_fitted)``.
+FitState = tuple[Any, np.ndarray, np.ndarray, np.ndarray, int]
+
+
+def _fit_state(
+    robot: Any, measurements: Any, settings: CalibrationSettings, model: Any
+) -> FitState:
+    """Fit ``model`` on every row, unweighted: the :data:`FitState` of :class:`FullFit`."""
+    # the folds' steps are unweighted: so is x̂ (no stated-σ refit, a second fit)
+    unweighted = replace(measurements, position_std_m=None)
+    result = calibrate_model(robot, unweighted, replace(settings, holdout=0.0), model)
+    fitted: Any = result.model
+    x = np.asarray(result.x, dtype=np.float64)
+    if (result.lm or {}).get("loss") == "map":
+        columns = np.arange(fitted.n)
+        sigma = np.asarray(fitted.map_sigma(), dtype=np.float64)
+        with np.errstate(divide="ignore"):
+            precision = np.square(np.float64(MAP_NOISE_M) / sigma)
+        prior = np.where(np.isfinite(sigma), precision, 0.0)
+    else:
+        columns = np.flatnonzero(result.identified)
+        prior = np.zeros(columns.size)
+    return fitted, x, columns, prior, int(np.sum(result.identified))
 
 
 class FullFit:
@@ -87,27 +115,20 @@ class FullFit:
         residual: shape (N, 3), model minus measured, m.
         prior: shape (p,), Λ's diagonal (0 without a prior).
         n_fitted: the number of parameters fitted.
+        state: the fit itself (:data:`FitState`; given, the fit is not repeated).
     """
 
-    def __init__(self, robot: Any, measurements: Any, settings: CalibrationSettings, model: Any):
-        # the folds' steps are unweighted: so is x̂ (no stated-σ refit, a second fit)
-        unweighted = replace(measurements, position_std_m=None)
-        result = calibrate_model(robot, unweighted, replace(settings, holdout=0.0), model)
-        fitted: Any = result.model
-        self.model = fitted
-        self.x = np.asarray(result.x, dtype=np.float64)
+    def __init__(
+        self,
+        robot: Any,
+        measurements: Any,
+        settings: CalibrationSettings,
+        model: Any,
+        state: FitState | None = None,
+    ):
+        self.state = _fit_state(robot, measurements, settings, model) if state is None else state
+        self.model, self.x, self.columns, self.prior, self.n_fitted = self.state
         self.poses = model_inputs(self.model, measurements)
-        is_map = (result.lm or {}).get("loss") == "map"
-        if is_map:
-            self.columns = np.arange(self.model.n)
-            sigma = np.asarray(fitted.map_sigma(), dtype=np.float64)
-            with np.errstate(divide="ignore"):
-                precision = np.square(np.float64(MAP_NOISE_M) / sigma)
-            self.prior = np.where(np.isfinite(sigma), precision, 0.0)
-        else:
-            self.columns = np.flatnonzero(result.identified)
-            self.prior = np.zeros(self.columns.size)
-        self.n_fitted = int(np.sum(result.identified))
         self.jacobian = self.model.jacobians(self.poses, self.x)[:, :, self.columns]
         self.measured = measurements.positions_m
         self.residual = self.model.positions(self.poses, self.x) - self.measured
@@ -146,6 +167,62 @@ class FullFit:
         a = j.T @ j + np.diag(self.prior)
         g = j.T @ self.residual.ravel() + self.prior * self.x[self.columns]
         return a, g
+
+
+#: Full fits kept by :func:`full_fit` (their states: no Jacobians), the last of them.
+FIT_MEMO_SIZE = 16
+
+_FITS: OrderedDict[tuple[int, int, str, str], tuple[Any, Any, FitState]] = OrderedDict()
+
+
+def rows_digest(measurements: Any) -> str:
+    """A digest of every field of a ``Measurements`` (arrays by their bytes): the same rows."""
+    digest = hashlib.sha256()
+    for item in fields(measurements):
+        value = getattr(measurements, item.name)
+        digest.update(item.name.encode())
+        if isinstance(value, np.ndarray):
+            digest.update(f"{value.dtype}{value.shape}".encode())
+            digest.update(np.ascontiguousarray(value).tobytes())
+        else:
+            digest.update(repr(value).encode())
+    return digest.hexdigest()
+
+
+def full_fit(
+    robot: Any,
+    measurements: Any,
+    settings: CalibrationSettings,
+    factory: ModelFactory,
+    model: Any = None,
+) -> FullFit:
+    """The :class:`FullFit` of ``factory``'s model on these rows, fitted once per calibration.
+
+    ``--model auto``'s one-step choice fits each candidate once on the training rows;
+    σ_new's one-step folds (:func:`step_cv_residuals`) need the chosen one's fit on the
+    same rows with the same settings: that fit is kept (the last :data:`FIT_MEMO_SIZE`,
+    keyed by the factory and robot objects, the settings and :func:`rows_digest` of the
+    unweighted rows) and reused, the Jacobian recomputed.
+
+    Args:
+        robot: the robot.
+        measurements: the rows.
+        settings: the fit's settings.
+        factory: ``(robot, measurements) -> model``.
+        model: ``factory(robot, measurements)`` if already built (else built on a miss).
+    """
+    unweighted = replace(measurements, position_std_m=None)
+    key = (id(factory), id(robot), repr(settings), rows_digest(unweighted))
+    hit = _FITS.get(key)
+    if hit is not None and hit[0] is factory and hit[1] is robot:
+        _FITS.move_to_end(key)
+        return FullFit(robot, measurements, settings, None, hit[2])
+    built = factory(robot, measurements) if model is None else model
+    fitted = FullFit(robot, measurements, settings, built)
+    _FITS[key] = (factory, robot, fitted.state)
+    if len(_FITS) > FIT_MEMO_SIZE:
+        _FITS.popitem(last=False)
+    return fitted
 
 
 def step_cv_errors_mm(fitted: FullFit, n: int, k: int, seed: int, repeats: int) -> np.ndarray:
@@ -201,7 +278,7 @@ def step_cv_row(
         train_rms, fitted_count = float(np.sqrt(np.mean(squared))), 0
     else:
         try:
-            fitted = FullFit(robot, measurements, settings, model)
+            fitted = full_fit(robot, measurements, settings, factory, model)
         except IdentificationError as error:
             return _failed(row, str(error))
         squared = step_cv_errors_mm(fitted, n, k, seed, repeats)
@@ -249,7 +326,8 @@ def step_cv_residuals(
     """:func:`study.calibration.cv_residuals` with each fold's fit one step from one fit.
 
     The candidate is fitted once on every row (:class:`FullFit`); each fold's fit is the
-    Gauss-Newton step from it without the fold's rows (:meth:`FullFit.fold_step`), its
+    Gauss-Newton step from it without the fold's rows (:meth:`FullFit.fold_step`; the fit
+    is :func:`full_fit`'s, the choice's own where ``--model auto`` fitted it), its
     covariance that of the fold's rows at x̂ (:func:`_fold_covariance`), its residual map
     fitted to its own training residuals at the step. Cost: one fit, not k.
 
@@ -265,7 +343,7 @@ def step_cv_residuals(
     Returns:
         The keys of :func:`~study.calibration.cv_residuals` and ``folds``: ``"one-step"``.
     """
-    fitted = FullFit(robot, measurements, settings or FAST_SETTINGS, factory(robot, measurements))
+    fitted = full_fit(robot, measurements, settings or FAST_SETTINGS, factory)
     n = len(measurements)
     residual, own = np.zeros((n, 3)), np.zeros((n, 3))
     after, variance = np.zeros((n, 3)), np.zeros((n, 3))

@@ -107,3 +107,28 @@ def test_above_the_step_rows_sigma_new_fits_no_fold(cell, monkeypatch, tmp_path)
     sections = leftover_fit(args, robot, data, result, factory).sections
     assert sections["new_measurement"]["cross_validation"]["folds"] == "one-step"
     assert "cross_validation" not in sections and counted == []
+
+
+def test_sigma_new_steps_from_the_choice_s_own_fit(cell, monkeypatch, tmp_path):
+    """``--model auto`` fits each candidate once; σ_new's one-step folds reuse the chosen's fit."""
+    import study.calibration
+    from study.calibration import _fastcv
+
+    robot, data = cell
+    words = ["calibrate", "--measurements", "m.csv", "--out", str(tmp_path / "cal")]
+    args = build_parser().parse_args([*words, "--method", "lm", "--quiet", "--cv", "0"])
+    args.model, args.measurement_frame, args.tool_point = "auto", "unknown", "unknown"
+    monkeypatch.setattr(study.calibration, "STEP_SIGMA_ROWS", ROWS - 1)
+    whole: list[int] = []
+    original = _fastcv.calibrate_model
+
+    def counting(robot, measurements, *args, **kwargs):
+        whole.append(len(measurements))
+        return original(robot, measurements, *args, **kwargs)
+
+    monkeypatch.setattr(_fastcv, "calibrate_model", counting)
+    _fastcv._FITS.clear()
+    result, extra, factory = fit(args, robot, data, settings_from_args(args))
+    leftover_fit(args, robot, data, result, factory)
+    fitted = [row for row in extra["model_choice"]["table"] if row["n_parameters"]]
+    assert len(whole) == len(fitted)  # one fit a candidate (nominal: none), no more
