@@ -36,8 +36,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 ROWS = (1000, 3000, 12000)
 #: Measured before the batched Jacobians, gravity and MAP fit (commit f5bd48d, this
-#: machine): wall seconds of the whole process, and (CPU seconds) where taken.
-BEFORE_S = {"ur10 series C": "54 (issue); 66 wall / 49 CPU under load (profiled)"}
+#: machine): wall seconds of the whole process, and (CPU seconds) where taken; the z1
+#: rows before one set of folds, one-step σ_new folds and the cached maps (commit
+#: 1615828, this script, load 4-6 on the 2 shared cores).
+BEFORE_S = {
+    "ur10 series C": "54 (issue); 66 wall / 49 CPU under load (profiled)",
+    "z1 simulated 1000": "19.8 wall / 13.5 CPU",
+    "z1 simulated 12000": "109.2 wall / 81.4 CPU",
+}
 UR10_DATA = "landgraf_ur10_leica_series_c_random_poses.csv"
 #: ``--model-choice`` and its value, or nothing (set from the command line).
 CHOICE: tuple[str, ...] = ()

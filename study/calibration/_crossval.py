@@ -206,18 +206,9 @@ def kfold_residuals(
         fits = fold_fits(robot, measurements, settings, model_factory, k, seed)
     n = len(measurements)
     errors = np.full(n, np.nan)  # per row, filled fold by fold
-    out: dict[str, Any] = {
-        "k": k,
-        "seed": seed,
-        "rows": n,
-        "folds": len(fold_indices(n, k, seed)),
-        "fold_rows": [],
-        "fold_rms_mm": [],
-        "fold_train_rms_mm": [],
-        "n_fitted": [],
-        "n_parameters": None,
-        "failed": None,
-    }
+    out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "folds": len(fold_indices(n, k, seed))}
+    out |= dict(fold_rows=[], fold_rms_mm=[], fold_train_rms_mm=[], n_fitted=[])
+    out |= {"n_parameters": None, "failed": None}
     for fitted in fits.fits:
         fold, model = fitted.fold, fitted.model
         out["n_parameters"] = model.n

@@ -1,11 +1,11 @@
 """The ``study`` command line: a parser per command, each command a thin ``run(args)``."""
 
-from ._calfit import CV_MAX_ROWS
 from ._calibrate import run as cmd_calibrate
 from ._check import run as cmd_check
 from ._compensate import run as cmd_compensate
 from ._help import run as cmd_help
 from ._main import build_parser, main
+from ._newmeasure import CV_MAX_ROWS
 from ._parser import OneLineParser
 from ._plan import run as cmd_plan
 from ._predict import run as cmd_predict

@@ -4,10 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-#: Above this many training rows the k-fold residuals are left out of the report: held-out
-#: rows and the noise estimate say enough, and k more fits would double the run time.
-CV_MAX_ROWS = 1000
-
 
 def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     """Choose the model and calibrate: ``(result, extra report sections, factory)``.
@@ -52,11 +48,6 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     if drift_section(result) is not None:
         extra["drift"] = drift_section(result)
     return result, extra, factory
-
-
-def report_folds(args: argparse.Namespace, rows: int) -> int | None:
-    """The k of the report's ``cross_validation`` on ``rows`` training rows, or None: left out."""
-    return min(args.cv, rows) if args.cv > 1 and rows <= CV_MAX_ROWS else None
 
 
 def _factory(args: argparse.Namespace, choice, wrap, drifting):

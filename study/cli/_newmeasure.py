@@ -18,6 +18,9 @@ import numpy as np
 
 #: Folds of the cross-validation that estimates τ² (fewer when there are fewer rows).
 NEW_MEASUREMENT_FOLDS = 5
+#: Above this many training rows the k-fold residuals are left out of the report: held-out
+#: rows and the noise estimate say enough, and k more fits would double the run time.
+CV_MAX_ROWS = 1000
 #: Fixed-point steps of a compensation through the residual map (the map varies slowly).
 MAP_STEPS = 3
 
@@ -111,8 +114,6 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
     """
     from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
 
-    from ._calfit import report_folds
-
     train = measurements.subset(result.train_index)
     k = min(NEW_MEASUREMENT_FOLDS, len(train))
     k_report = report_folds(args, len(train))
@@ -127,6 +128,11 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
     if k < 2:
         return Leftover(sections)
     return _leftover(args, robot, train, result, factory, k, fits, sections)
+
+
+def report_folds(args, rows: int) -> int | None:
+    """The k of the report's ``cross_validation`` (``--cv``) on ``rows`` training rows, or None."""
+    return min(args.cv, rows) if args.cv > 1 and rows <= CV_MAX_ROWS else None
 
 
 def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftover:
