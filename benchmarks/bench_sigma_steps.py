@@ -12,7 +12,7 @@ The truth is known, so the row count above which one-step folds replace refitted
 
 Usage:
     python benchmarks/bench_sigma_steps.py [--robots ur5 z1] [--rows 30 50 100 200 1000 3000]
-        [--seeds 0 1 2]   (OMP_NUM_THREADS=1 on a shared machine)
+        [--seeds 0 1 2] [--candidate NAME]   (OMP_NUM_THREADS=1 on a shared machine)
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from study.calibration import (
     step_cv_residuals,
 )
 from study.measurements import Measurements
+from study.models import model_family
 from study.simulation import default_truth, make_truth
 
 NOISE_M = 5e-5
@@ -47,12 +48,19 @@ def _measured(robot, truth, n: int, rng: np.random.Generator) -> Measurements:
     return Measurements.from_arrays(q, points)
 
 
-def cell(robot, n: int, seed: int) -> dict:
+def _factory(robot, candidate: str | None):
+    """``complete`` with the frame and tool unknown, or a candidate of the robot's family."""
+    if candidate is not None:
+        return model_family(robot).candidates(robot, "unknown", "unknown")[candidate]
+    return lambda r, m: model_for(r, m, "complete", "unknown", "unknown")[0]
+
+
+def cell(robot, n: int, seed: int, candidate: str | None = None) -> dict:
     """One simulated cell: τ (mm, per axis) and E on fresh rows, refitted and one-step."""
     rng = np.random.default_rng(seed)
     truth = make_truth(robot, default_truth(robot), rng)
     data, fresh = _measured(robot, truth, n, rng), _measured(robot, truth, FRESH, rng)
-    factory = lambda r, m: model_for(r, m, "complete", "unknown", "unknown")[0]  # noqa: E731
+    factory = _factory(robot, candidate)
     result = calibrate_model(robot, data, FAST_SETTINGS, factory(robot, data))
     error = fresh.positions_m - result.model.positions(fresh.q, result.x)
     model_part = point_covariance(result.model, result.x, result.covariance, fresh.q)
@@ -74,6 +82,7 @@ def main() -> None:
     parser.add_argument("--robots", nargs="+", default=["ur5", "z1"])
     parser.add_argument("--rows", type=int, nargs="+", default=[30, 50, 100, 200, 1000, 3000])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--candidate", help="a candidate of the robot's family (default: complete)")
     args = parser.parse_args()
     print(
         f"{'robot':<6} {'rows':>5} {'seed':>4} {'p':>3} {'tau2 refit':>10} {'tau2 step':>10} "
@@ -83,7 +92,7 @@ def main() -> None:
         robot = load_robot(name)
         for n in args.rows:
             for seed in args.seeds:
-                c = cell(robot, n, seed)
+                c = cell(robot, n, seed, args.candidate)
                 refit, step = c["refit_tau2_sum_mm2"], c["step_tau2_sum_mm2"]
                 # τ² per axis from 3n/3 = n residuals: relative standard error √(2/n) each
                 se = refit * np.sqrt(2 / n) / np.sqrt(3)
