@@ -11,8 +11,17 @@ from ._auto import (
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
 from ._choice import MODEL_CHOICES, SERIAL_CHOICES, SERIAL_RULE, model_for
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
-from ._crossval import FAST_SETTINGS, fit, kfold_residuals, repeated_kfold
+from ._crossval import (
+    FAST_SETTINGS,
+    FoldFit,
+    FoldFits,
+    fit,
+    fold_fits,
+    kfold_residuals,
+    repeated_kfold,
+)
 from ._deap import DEAP_RANDOM_MODULES, INVALID_FITNESS
+from ._fastcv import STEP_SIGMA_ROWS, step_cv_residuals
 from ._fitness import PAPER_MIN_RELATIVE_COORDINATE
 from ._ga import CROSSOVERS, GAResult, GASettings, run_ga
 from ._identifiability import (
@@ -123,6 +132,9 @@ __all__ = [
     "DAMPING_START",
     "DEAP_RANDOM_MODULES",
     "FAST_SETTINGS",
+    "STEP_SIGMA_ROWS",
+    "FoldFit",
+    "FoldFits",
     "FITNESSES",
     "GAResult",
     "GASettings",
@@ -159,6 +171,8 @@ __all__ = [
     "error_stats_mm",
     "fit",
     "fit_subspace",
+    "fold_fits",
+    "step_cv_residuals",
     "fold_indices",
     "holdout_check",
     "kfold_residuals",

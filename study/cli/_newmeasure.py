@@ -18,6 +18,9 @@ import numpy as np
 
 #: Folds of the cross-validation that estimates τ² (fewer when there are fewer rows).
 NEW_MEASUREMENT_FOLDS = 5
+#: Above this many training rows the k-fold residuals are left out of the report: held-out
+#: rows and the noise estimate say enough, and k more fits would double the run time.
+CV_MAX_ROWS = 1000
 #: Fixed-point steps of a compensation through the residual map (the map varies slowly).
 MAP_STEPS = 3
 
@@ -104,20 +107,47 @@ def _model_variance(result, train) -> np.ndarray:
 
 
 def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
-    """Cross-validate the chosen model (and the map) on the training rows: τ², the map."""
+    """Cross-validate the chosen model (and the map) on the training rows: τ², the map.
+
+    Also the report's ``cross_validation`` (``--cv``): where its k is σ_new's, both come
+    from one set of fold fits.
+    """
+    from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
+
+    train = measurements.subset(result.train_index)
+    k = min(NEW_MEASUREMENT_FOLDS, len(train))
+    k_report = report_folds(args, len(train))
+    fits = None
+    if k_report is not None and k_report == k:
+        fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
+    sections: dict[str, Any] = {}
+    if k_report is not None:
+        sections["cross_validation"] = kfold_residuals(
+            robot, train, FAST_SETTINGS, factory, k_report, args.seed, fits
+        )
+    if k < 2:
+        return Leftover(sections)
+    return _leftover(args, robot, train, result, factory, k, fits, sections)
+
+
+def report_folds(args, rows: int) -> int | None:
+    """The k of the report's ``cross_validation`` (``--cv``) on ``rows`` training rows, or None."""
+    return min(args.cv, rows) if args.cv > 1 and rows <= CV_MAX_ROWS else None
+
+
+def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftover:
+    """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import (
         FAST_SETTINGS,
+        STEP_SIGMA_ROWS,
         cv_residuals,
         cv_summary,
         fit_residual_map,
         leftover_variance,
         model_inputs,
+        step_cv_residuals,
     )
 
-    train = measurements.subset(result.train_index)
-    k = min(NEW_MEASUREMENT_FOLDS, len(train))
-    if k < 2:
-        return Leftover()
     fitted_map, hyper = None, None
     # auto's staged rule, stage 3: the rule decides on the map
     staged = args.model == "auto" and args.model_choice == "staged" and not args.residual_map
@@ -127,7 +157,10 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         )
         fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
         hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
-    cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    if fits is None and len(train) > STEP_SIGMA_ROWS:  # one fit, each fold one step from it
+        cv = step_cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
+    else:
+        cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper, fits)
     choice = None
     if staged:
         choice = _map_stage(args, result, train, inside, fitted_map, cv)
@@ -135,13 +168,11 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
             fitted_map, cv = None, _without_map(cv)
     tau2 = leftover_variance(cv, _model_variance(result, train))
     summary = cv_summary(cv)
-    sections: dict[str, Any] = {
-        "new_measurement": {
-            "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
-            "cross_validation": summary,
-            "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
-            "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
-        }
+    sections["new_measurement"] = {
+        "leftover_sigma_mm_per_axis": (np.sqrt(tau2) * 1e3).tolist(),
+        "cross_validation": summary,
+        "rule": "tau^2 per axis: maximum likelihood of the held-out residuals, "
+        "r_i ~ N(0, tau^2 + S_i), S_i the fold fit's J C J^T at row i [+ the fold map's variance]",
     }
     if choice is not None:
         sections["residual_map_choice"] = choice
@@ -175,9 +206,10 @@ def summary_lines(report: dict) -> list[str]:
     if new:
         tau = ", ".join(f"{v:.4f}" for v in new["leftover_sigma_mm_per_axis"])
         cv = new["cross_validation"]
+        how = " (one-step folds)" if cv.get("folds") == "one-step" else ""
         lines.append(
             f"  new-measurement uncertainty: leftover sigma per axis ({tau}) mm from "
-            f"{cv['k']}-fold CV (mean |e| {cv['mean_mm']:.4f} mm)"
+            f"{cv['k']}-fold CV{how} (mean |e| {cv['mean_mm']:.4f} mm)"
         )
     stage = report.get("residual_map_choice")
     if stage:
