@@ -1,7 +1,8 @@
 """Which rule should ``--model auto`` use? Simulated cells whose truth is known.
 
     python benchmarks/bench_choice.py [--robots ur5,z1] [--rows 50,150,300] [--seeds 0]
-        [--rules staged,exact] [--fresh 500] [--repeats 1]
+        [--truths geometric,harmonic,compliant,compliant:0.1] [--rules staged,exact]
+        [--fresh 500] [--repeats 1]
 
 A cell: a robot (the UR5, a D-H arm, known frame and tool; the Z1, a serial arm), a
 truth, N training rows (uniform joint samples, 0.02 mm noise per axis) and a seed. The
@@ -10,18 +11,25 @@ truths (every one the complete model with 0.2 mm / 0.2 mrad link errors, seeded)
 - ``geometric``: nothing else (the rule must choose no compliance, harmonics or map);
 - ``harmonic``: plus K = 2 harmonics of joints 1-5 (0.5 mrad each, as in
   tests/models/test_harmonic.py);
-- ``compliant``: plus compliances (0, 1, 1, 2, 2, 0) × 1e-5 rad/Nm under gravity.
+- ``compliant``: plus compliances (0, 1, 1, 2, 2, 0) × 1e-5 rad/Nm under gravity;
+  ``compliant:S``: the same scaled by S (the rule must choose compliance where the
+  twist the geometry cannot absorb is above the noise floor: the line's ``rigid/floor``
+  column, the per-axis RMS that the complete rigid model leaves on the noise-free
+  training points, over the floor σ·√(p/3n) of that fit's p parameters on n rows).
 
 Each rule runs ``--model auto``'s choice on the training rows with ``--repeats`` fold
 assignments: ``staged`` (the default, :func:`study.calibration.model_for`: one-SE on
 one-step folds at each stage), ``exact`` (the same stages, one-SE on refitted folds:
 :func:`study.calibration._auto.staged_choice` with ``rule="one_se"``), or any
-``--model-choice`` value (``aicc``, ``one_se``: one choice among the geometric candidates). Every candidate either
+``--model-choice`` value (``aicc``, ``one_se``, ``one_se_step``: one choice among the
+family's candidates, the geometric ones and, where the links have inertias, their
+``+compliance``; ``one_se_step`` is the D-H family's default). Every candidate either
 rule's table names is then fitted on the training rows and judged on ``--fresh`` new
 poses against the truth (no noise): the score of a rule in a cell is the fresh-row RMS of
 what it chose over the best candidate's (1 = it chose the best). Printed: one line per
 cell and rule, then per rule the mean and worst ratio and the non-geometric terms chosen
-on geometric truths.
+on geometric truths, and the confusion table of compliance (truth with or without it,
+chosen with or without it).
 """
 
 from __future__ import annotations
@@ -34,10 +42,9 @@ import numpy as np
 
 from study import load_robot
 from study.calibration import FAST_SETTINGS, calibrate_model, choose_model, model_for, model_inputs
-from study.calibration._auto import harmonic_factory, staged_choice, with_compliance
+from study.calibration._auto import harmonic_factory, staged_choice
 from study.measurements import Measurements
-from study.models import CompliantModel, HarmonicModel, serial_candidates, serial_model
-from study.models._families import _known_frame, _with_frames
+from study.models import CompliantModel, HarmonicModel, build_model, model_family, serial_model
 
 NOISE_M = 2e-5
 COMPLIANCE = np.array([0.0, 1.0, 1.0, 2.0, 2.0, 0.0]) * 1e-5
@@ -46,11 +53,11 @@ COMPLIANCE = np.array([0.0, 1.0, 1.0, 2.0, 2.0, 0.0]) * 1e-5
 def _geometric_truth(robot, rows):
     if robot.dh is None:  # no six-row D-H table: the chain family's complete model
         return serial_model(robot, rows, "complete", "known", "known")
-    return _known_frame("complete", "known", "known")(robot, rows)
+    return build_model(robot, rows, "complete")
 
 
 def truth_of(robot, kind: str, seed: int, rows):
-    """(model, x) of the truth ``kind`` on ``robot``."""
+    """(model, x) of the truth ``kind`` on ``robot`` (``compliant:S``: compliances × S)."""
     rng = np.random.default_rng(1000 + seed)
     base = _geometric_truth(robot, rows)
     xb = rng.normal(0, 2e-4, base.n)
@@ -61,8 +68,9 @@ def truth_of(robot, kind: str, seed: int, rows):
         amplitudes = rng.normal(0, 5e-4, (model.n_joints, 4))
         amplitudes[5:] = 0.0  # joint 6 turns the tool point about itself
         return model, np.r_[xb, amplitudes.ravel()]
+    scale = float(kind.partition(":")[2] or 1.0)
     model = CompliantModel(base, robot.spec.payload_com_in_tool_m)
-    return model, np.r_[xb, COMPLIANCE[: model.n_joints]]
+    return model, np.r_[xb, scale * COMPLIANCE[: model.n_joints]]
 
 
 def _points(model, x, q):
@@ -77,17 +85,22 @@ def cell_data(robot, kind, n, seed, fresh):
     points = _points(model, x, q)
     noisy = points[:n] + rng.normal(0, NOISE_M, (n, 3))
     train = Measurements.from_arrays(q[:n], noisy, source=f"<{kind} truth>")
-    return train, q[n:], points[n:]
+    exact = Measurements.from_arrays(q[:n], points[:n], source=f"<{kind} truth, no noise>")
+    return train, exact, q[n:], points[n:]
+
+
+def rigid_leftover_floors(robot, exact):
+    """Per-axis RMS the complete rigid model leaves on noise-free rows, over σ·√(p/3n)."""
+    model = _geometric_truth(robot, exact)
+    result = calibrate_model(robot, exact, FAST_SETTINGS, model)
+    residual = result.model.positions(model_inputs(result.model, exact), result.x)
+    floor = NOISE_M * np.sqrt(int(result.identified.sum()) / (3 * len(exact)))
+    return float(np.sqrt(np.mean((residual - exact.positions_m) ** 2))) / floor
 
 
 def pool(robot):
-    """name -> factory of every base candidate (geometric and +compliance)."""
-    if robot.dh is None:
-        return {
-            name: _with_frames(f, "known", "known") for name, f in serial_candidates(robot).items()
-        }
-    base = {k: _known_frame(k, "known", "known") for k in ("dh", "complete")}
-    return with_compliance(robot, base)
+    """name -> factory of the family's candidates, known frame and tool (and +compliance)."""
+    return model_family(robot).candidates(robot, "known", "known")
 
 
 def factory_of(name, candidates):
@@ -116,7 +129,8 @@ def choose(robot, train, rule, seed, repeats):
 
 
 def run_cell(robot, kind, n, seed, rules, fresh, repeats=1):
-    train, q, truth_points = cell_data(robot, kind, n, seed, fresh)
+    train, exact, q, truth_points = cell_data(robot, kind, n, seed, fresh)
+    leftover = rigid_leftover_floors(robot, exact) if kind.startswith("compliant") else 0.0
     chosen, seconds = {}, {}
     for rule in rules:
         start = time.process_time()
@@ -143,9 +157,23 @@ def run_cell(robot, kind, n, seed, rules, fresh, repeats=1):
             "best_mm": scores[best],
             "ratio": scores[chosen[rule]] / scores[best],
             "seconds": seconds[rule],
+            "rigid_floors": leftover,
         }
         for rule in rules
     ]
+
+
+def _confusion(lines) -> str:
+    """Compliance chosen / not, by truth: compliant above or below the floor, rigid ones."""
+    classes = {}
+    for line in lines:
+        if line["truth"].startswith("compliant"):
+            truth = "compliant above floor" if line["rigid_floors"] > 1 else "compliant below floor"
+        else:
+            truth = f"{line['truth']} (rigid)"
+        counts = classes.setdefault(truth, [0, 0])
+        counts["compliance" not in line["chosen"]] += 1
+    return ", ".join(f"{truth} {yes} / {no}" for truth, (yes, no) in classes.items())
 
 
 def main() -> None:
@@ -160,6 +188,9 @@ def main() -> None:
     a = p.parse_args()
     rules = a.rules.split(",")
     lines = []
+    print(
+        "| robot | truth | rows | seed | rule | chose | fresh mm | best | best mm | ratio | CPU s | rigid/floor |"
+    )
     for name in a.robots.split(","):
         robot = load_robot(name)
         for kind in a.truths.split(","):
@@ -170,11 +201,12 @@ def main() -> None:
                         print(
                             "| {robot} | {truth} | {rows} | {seed} | {rule} | {chosen} | "
                             "{fresh_mm:.4f} | {best} | {best_mm:.4f} | {ratio:.3f} | "
-                            "{seconds:.1f} |".format(**line),
+                            "{seconds:.1f} | {rigid_floors:.2f} |".format(**line),
                             flush=True,
                         )
     for rule in rules:
         mine = [line for line in lines if line["rule"] == rule]
+        print(f"{rule}: compliance chosen / not chosen, by truth: " + _confusion(mine))
         ratios = [line["ratio"] for line in mine]
         wrong = [
             line["chosen"]

@@ -78,6 +78,11 @@ TERMS = (
     ("complete+harmonics4", ("--model", "complete", "--harmonics", "4", "--method", "lm")),
     ("complete+map", ("--model", "complete", "--residual-map", "--method", "lm")),
 )
+#: ... and the drift row of a set whose file carries a varying temperature column.
+DRIFT_TERM = (
+    "complete+drift_temperature",
+    ("--model", "complete", "--drift", "temperature", "--method", "lm"),
+)
 
 SETS = {
     "ur5": RealSet(
@@ -128,6 +133,7 @@ SETS = {
             ("complete", ("--model", "complete", "--method", "lm")),
             ("complete+compliance", ("--model", "complete", "--compliance", "--method", "lm")),
             *TERMS,
+            DRIFT_TERM,  # series C's temperature_c varies (benchmarks/bench_drift.py)
             ("auto (default)", ("--model", "auto")),
         ),
     ),

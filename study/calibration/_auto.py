@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from study.kinematics import has_inertias
+from study.errors import IdentificationError
+from study.models import COMPLIANT
 
 from ._fastcv import STEP_RULE
 from ._information import AICC_SUPPORT, aicc
@@ -49,20 +50,6 @@ AUTO_RULE = STEP_RULE
 STAGED = "staged"
 #: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
 HARMONIC_ORDERS = (2, 4)
-#: The geometric candidates a D-H arm's stage 1 also tries with compliance.
-COMPLIANT_BASES = ("dh", "complete", "dh+frame+tool", "complete+frame+tool")
-#: The suffix of a candidate with the joints' compliances.
-COMPLIANT = "+compliance"
-
-
-def compliant_factory(factory: Any, com_in_tool_m: Any) -> Any:
-    """``factory``'s models wrapped in a :class:`study.models.CompliantModel`."""
-    from study.models import CompliantModel
-
-    def build(robot: Any, measurements: Any) -> Any:
-        return CompliantModel(factory(robot, measurements), com_in_tool_m)
-
-    return build
 
 
 def harmonic_factory(factory: Any, order: int) -> Any:
@@ -78,18 +65,6 @@ def harmonic_factory(factory: Any, order: int) -> Any:
         return HarmonicModel(model, order)
 
     return build
-
-
-def with_compliance(robot: Any, candidates: dict[str, Any]) -> dict[str, Any]:
-    """A D-H arm's candidates plus ``NAME+compliance`` of :data:`COMPLIANT_BASES` (inertias only)."""
-    if not has_inertias(robot.model):
-        return dict(candidates)
-    com = robot.spec.payload_com_in_tool_m
-    out = dict(candidates)
-    for name in COMPLIANT_BASES:
-        if name in candidates:
-            out[name + COMPLIANT] = compliant_factory(candidates[name], com)
-    return out
 
 
 def geometric(candidates: dict[str, Any]) -> dict[str, Any]:
@@ -159,6 +134,44 @@ def staged_choice(
     known = {row["name"] for row in first["table"]}
     table = first["table"] + [row for row in second["table"] if row["name"] not in known]
     return second | {"table": table, "stages": [name, second["chosen"]]}
+
+
+def compliance_choice(
+    robot: Any, rows: Any, candidates: dict[str, Any], choose: Any, **options: Any
+) -> dict[str, Any]:
+    """The D-H family's default ``auto``: the geometric choice G, then G or G+compliance.
+
+    Stage 1 chooses among the geometric candidates; where ``candidates`` holds the
+    choice's ``G+compliance`` (the links have inertias), the same rule then judges G's
+    row against G+compliance's (one more fit: only the chosen geometry's compliant
+    variant is fitted, not every one's; docs/method.md, "Joint compliance in the D-H
+    family's auto").
+
+    Args:
+        robot: the robot.
+        rows: the training rows.
+        candidates: the geometric candidates and their ``NAME+compliance`` variants.
+        choose: :func:`study.calibration.choose_model`.
+        options: its ``k``, ``seed``, ``rule``, ``repeats``.
+
+    Returns:
+        The choice, its ``table`` the stage-1 rows then G+compliance's, with ``stages``.
+    """
+    from ._selection import _select
+
+    first = choose(robot, rows, geometric(candidates), **options)
+    name = first["chosen"]
+    label = name + COMPLIANT
+    if label not in candidates:
+        return first | {"stages": [name]}
+    try:
+        second = choose(robot, rows, {label: candidates[label]}, **options)
+    except IdentificationError:  # the compliant variant could not be fitted: G stays
+        return first | {"stages": [name, name]}
+    pair = [row for row in first["table"] if row["name"] == name] + second["table"]
+    winner = _select(pair, options["rule"])["name"]
+    chosen = second if winner == label else first
+    return chosen | {"table": first["table"] + second["table"], "stages": [name, winner]}
 
 
 def map_parameters(fitted: Any, q: np.ndarray) -> float:

@@ -7,7 +7,9 @@ on those rows, never on held-out ones, by the family's rule
 (:attr:`study.models.ModelFamily.rule`: 5-fold CV and the one-SE rule for the D-H models,
 each fold's fit one Gauss-Newton step from the candidate's fit on every training row,
 :mod:`study.calibration._fastcv`, ``one_se_step``: ``one_se`` refits the folds, the same
-rule at 15 fits a candidate instead of one; AICc,
+rule at 15 fits a candidate instead of one; where the links have inertias, the geometric
+choice G is then judged by the same rule against G+compliance,
+:func:`study.calibration._auto.compliance_choice`; AICc,
 :mod:`study.calibration._information`, chosen after consulting the TIAGo's
 validation file, for any other chain's) or by the one asked: ``"staged"`` is the one
 staged rule of every arm (:mod:`study.calibration._auto`: geometry, then compliance and
@@ -24,7 +26,7 @@ import numpy as np
 from study.kinematics import Robot
 from study.models import CHAIN_FAMILY, DH_FAMILY, model_family
 
-from ._auto import AUTO_RULE, STAGED, staged_choice, with_compliance
+from ._auto import AUTO_RULE, STAGED, compliance_choice, staged_choice
 from ._selection import choose_model
 
 #: What ``study calibrate --model`` takes for a robot with a six-row D-H table.
@@ -76,10 +78,11 @@ def model_for(
     candidates = family.candidates(robot, measurement_frame, tool_point)
     rule, k = family.rule if rule is None else rule, min(5, len(rows))
     if rule == STAGED:
-        if family.staged_compliance:
-            candidates = with_compliance(robot, candidates)
         options = {"k": k, "seed": seed, "rule": AUTO_RULE, "repeats": repeats}
         choice = staged_choice(robot, rows, candidates, choose_model, **options)
+    elif family.compliance_stage:
+        options = {"k": k, "seed": seed, "rule": rule, "repeats": repeats}
+        choice = compliance_choice(robot, rows, candidates, choose_model, **options)
     else:
         choice = choose_model(robot, rows, candidates, k=k, seed=seed, rule=rule, repeats=repeats)
     return choice["factory"](robot, rows), choice

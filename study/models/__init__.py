@@ -2,15 +2,19 @@
 
 from ._candidates import (
     CANDIDATES,
+    COMPLIANT,
+    COMPLIANT_BASES,
     MAP_SCALES,
     SERIAL_CANDIDATES,
     SERIAL_MODELS,
     build_model,
+    compliant_factory,
     compliant_serial_model,
     offsets_and_registration,
     serial_candidates,
     serial_model,
     structural_free,
+    with_compliance,
 )
 from ._chain_parameterization import (
     MAP_UNIT,
@@ -70,6 +74,8 @@ __all__ = [
     "ChainDHParameterization",
     "ChainParameterization",
     "CANDIDATES",
+    "COMPLIANT",
+    "COMPLIANT_BASES",
     "COMPLIANCE_NAMES",
     "COMPLIANCE_PRIOR",
     "MIN_TORQUE_SPAN_NM",
@@ -86,6 +92,7 @@ __all__ = [
     "MEMBERS",
     "Parameterization",
     "SERIAL_CANDIDATES",
+    "compliant_factory",
     "compliant_serial_model",
     "serial_candidates",
     "SERIAL_MODELS",
@@ -112,4 +119,5 @@ __all__ = [
     "structural_free",
     "split_payload",
     "with_payload",
+    "with_compliance",
 ]

@@ -16,6 +16,12 @@ simplest first, each a ``model_factory(robot, measurements)``:
 ``dh+frame+tool``: plus every identifiable modified-D-H offset;
 ``complete+frame+tool``: the complete model (a 6-D error on every link), identifiable part.
 
+Where the robot's links carry inertias (:func:`~study.kinematics.has_inertias`, the URs
+and the Z1), :func:`with_compliance` adds ``NAME+compliance`` for the ``dh`` and
+``complete`` models of :data:`COMPLIANT_BASES`: the joints twisting under gravity and
+payload (:class:`~study.models.CompliantModel`), the D-H family's ``auto`` judging them
+by the same rule as the geometric ones.
+
 On any chain (:class:`~study.models.ChainParameterization`), :data:`SERIAL_CANDIDATES`, as
 FIGAROH's levels on its TIAGo protocol:
 
@@ -103,6 +109,43 @@ def _theta_frame_tool(robot: Robot, measurements: Any) -> SubsetParameterization
 
 def _complete_frame_tool(robot: Robot, measurements: Any) -> Parameterization:
     return _dh_frame_tool(robot, measurements, "complete")
+
+
+#: The D-H family's geometric candidates that it also offers with joint compliance.
+COMPLIANT_BASES = ("dh", "complete", "dh+frame+tool", "complete+frame+tool")
+#: The suffix of a candidate with the joints' compliances under gravity.
+COMPLIANT = "+compliance"
+
+
+def compliant_factory(factory: Any, com_in_tool_m: Any) -> Callable[[Any, Any], CompliantModel]:
+    """``factory``'s models wrapped in a :class:`~study.models.CompliantModel`."""
+
+    def build(robot: Any, measurements: Any) -> CompliantModel:
+        return CompliantModel(factory(robot, measurements), com_in_tool_m)
+
+    return build
+
+
+def with_compliance(robot: Robot, candidates: dict[str, Any]) -> dict[str, Any]:
+    """``candidates`` plus ``NAME+compliance`` of :data:`COMPLIANT_BASES`, where the links have inertias.
+
+    Each compliant candidate's payload centre of mass is the robot file's
+    (``payload_com_in_tool_m``); a robot without inertias gets the candidates as given.
+
+    Example:
+        >>> from study import load_robot
+        >>> from study.models import CANDIDATES
+        >>> [name for name in with_compliance(load_robot("ur5"), CANDIDATES) if "+c" in name]
+        ['dh+frame+tool+compliance', 'complete+frame+tool+compliance']
+    """
+    out = dict(candidates)
+    if not has_inertias(robot.model):
+        return out
+    com = robot.spec.payload_com_in_tool_m
+    for name in COMPLIANT_BASES:
+        if name in candidates:
+            out[name + COMPLIANT] = compliant_factory(candidates[name], com)
+    return out
 
 
 #: name -> model_factory(robot, measurements), simplest first. ``nominal`` fits nothing.

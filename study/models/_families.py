@@ -6,9 +6,11 @@ typed attributes, never from the file it came from. :func:`model_family` gives t
 
 - :data:`DH_FAMILY` where the robot has a six-row revolute D-H table (``robot.dh``): the
   typed D-H parameterizations (``dh``, ``complete``, :data:`~study.models.CANDIDATES`)
-  and their compiled kernel; ``auto`` by 5-fold CV and the one-SE rule, each fold's fit
-  one Gauss-Newton step from the candidate's fit on every training row (``one_se_step``;
-  ``one_se``, the refitted folds, on request);
+  and their compiled kernel, and where the links have inertias (the URs, the Z1) the
+  ``dh`` and ``complete`` candidates with the joints' compliances under gravity
+  (``NAME+compliance``, :func:`~study.models.with_compliance`); ``auto`` by 5-fold CV
+  and the one-SE rule, each fold's fit one Gauss-Newton step from the candidate's fit
+  on every training row (``one_se_step``; ``one_se``, the refitted folds, on request);
 - :data:`CHAIN_FAMILY` for any other chain (any length, prismatic joints, no D-H form):
   registration, joint offsets, the structural complete model, complete under priors,
   compliance where the links have inertias (:func:`~study.models.serial_candidates`), and
@@ -19,8 +21,11 @@ probe of the robot.
 
 Example:
     >>> from study import load_robot
-    >>> model_family(load_robot("ur5")).rule, model_family(load_robot("tiago")).rule
+    >>> ur5 = load_robot("ur5")
+    >>> model_family(ur5).rule, model_family(load_robot("tiago")).rule
     ('one_se_step', 'aicc')
+    >>> list(model_family(ur5).candidates(ur5, "known", "known"))
+    ['dh', 'complete', 'dh+compliance', 'complete+compliance']
 """
 
 from __future__ import annotations
@@ -33,7 +38,14 @@ from typing import Any
 from study.errors import IdentificationError
 from study.kinematics import Robot
 
-from ._candidates import CANDIDATES, SERIAL_MODELS, build_model, serial_candidates, serial_model
+from ._candidates import (
+    CANDIDATES,
+    SERIAL_MODELS,
+    build_model,
+    serial_candidates,
+    serial_model,
+    with_compliance,
+)
 from ._protocol import KinematicModel
 
 #: A factory of ``auto``: ``factory(robot, measurements) -> model``.
@@ -50,9 +62,14 @@ class ModelFamily:
         rule: the default rule of ``auto`` (:data:`study.calibration.RULES`): the D-H
             family's ``one_se_step`` was fixed on simulated cells (docs/method.md, "One
             rule for ``--model auto``"), before any real file was read under it.
+        candidates: ``candidates(robot, frame, tool)``: ``auto``'s candidates, name ->
+            factory, simplest first within each kind; both families' hold
+            ``NAME+compliance`` where the links have inertias.
         aliases: other names of a choice (``frame+tool`` is a chain's ``registration``).
-        staged_compliance: whether the staged rule adds ``NAME+compliance`` candidates
-            itself (the chain family's candidates already hold them).
+        compliance_stage: whether ``auto`` first chooses among the geometric candidates
+            and then judges only the choice's ``+compliance`` beside it (the D-H family:
+            one compliant fit, not one per geometric candidate); else every candidate
+            at once (the chain family's AICc, one fit each).
     """
 
     name: str
@@ -61,7 +78,7 @@ class ModelFamily:
     build: Callable[[Robot, Any, str, str, str], KinematicModel]
     candidates: Callable[[Robot, str, str], dict[str, Factory]]
     aliases: dict[str, str] = field(default_factory=dict)
-    staged_compliance: bool = False
+    compliance_stage: bool = False
 
 
 def _dh_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> KinematicModel:
@@ -82,12 +99,14 @@ def _with_frames(factory: Any, frame: str, tool: str) -> Factory:
 
 
 def _dh_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]:
+    """The geometric candidates, then (inertias only) ``dh`` and ``complete`` with compliance."""
     if frame == "unknown":
-        return dict(CANDIDATES)
-    return {
+        return with_compliance(robot, CANDIDATES)
+    geometric = {
         kind: _with_frames(partial(build_model, kind=kind), frame, tool)
         for kind in ("dh", "complete")
     }
+    return with_compliance(robot, geometric)
 
 
 def _chain_build(robot: Robot, rows: Any, name: str, frame: str, tool: str) -> KinematicModel:
@@ -113,7 +132,7 @@ DH_FAMILY = ModelFamily(
     "one_se_step",
     _dh_build,
     _dh_candidates,
-    staged_compliance=True,
+    compliance_stage=True,
 )
 CHAIN_FAMILY = ModelFamily(
     "chain",

@@ -13,15 +13,23 @@ import pytest
 from study import load_robot
 from study.calibration import (
     AUTO_RULE,
+    FAST_SETTINGS,
     SERIAL_RULE,
     STAGED,
+    calibrate_model,
     fit_residual_map,
     keep_residual_map,
     model_for,
     model_inputs,
 )
 from study.measurements import Measurements
-from study.models import CompliantModel, HarmonicModel, Parameterization, serial_model
+from study.models import (
+    CompliantModel,
+    HarmonicModel,
+    Parameterization,
+    model_family,
+    serial_model,
+)
 
 NOISE_M = 2e-5
 
@@ -45,13 +53,20 @@ def _truth(robot, kind, rows, seed=0):
     return base, xb
 
 
-def _cell(robot, kind, n, seed=0):
+def _cell(robot, kind, n, seed=0, noise_m=NOISE_M):
     rng = np.random.default_rng(seed)
     q = robot.sample_configurations(n, rng)
     rows = Measurements.from_arrays(q, np.zeros((n, 3)), source="probe")
     model, x = _truth(robot, kind, rows, seed)
-    points = model.positions(model_inputs(model, rows), x) + rng.normal(0, NOISE_M, (n, 3))
+    points = model.positions(model_inputs(model, rows), x) + rng.normal(0, noise_m, (n, 3))
     return Measurements.from_arrays(q, points, source=f"<{kind} truth>")
+
+
+def _rigid_leftover_m(robot, exact):
+    """Per-axis RMS the complete rigid model leaves on noise-free rows, m."""
+    result = calibrate_model(robot, exact, FAST_SETTINGS, Parameterization(robot, "complete"))
+    residual = result.model.positions(model_inputs(result.model, exact), result.x)
+    return float(np.sqrt(np.mean(np.square(residual - exact.positions_m)))), result
 
 
 def _terms(name):
@@ -82,6 +97,26 @@ def test_auto_chooses_a_term_only_where_the_truth_has_it(robot_name, kind, expec
     assert choice["rule"] == AUTO_RULE  # the one rule of every arm, at each stage
     assert _terms(choice["chosen"]) == expected, choice["chosen"]
     assert choice["stages"][-1] == choice["chosen"]
+
+
+@pytest.mark.parametrize("kind", ["geometric", "compliant"])
+def test_the_dh_default_auto_chooses_compliance_only_where_the_truth_has_it(kind):
+    """The D-H family's default rule (one-SE, one-step folds) weighs ``+compliance`` too."""
+    robot, n = load_robot("ur5"), 120
+    _, choice = model_for(robot, _cell(robot, kind, n), "auto")
+    names = {row["name"] for row in choice["table"]}
+    assert choice["rule"] == model_family(robot).rule == "one_se_step"
+    candidates = model_family(robot).candidates(robot, "known", "known")
+    assert {"dh+compliance", "complete+compliance"} <= set(candidates)  # it has inertias
+    geometric, final = choice["stages"]  # the geometric choice, then it or its +compliance
+    assert geometric + "+compliance" in names and final == choice["chosen"]
+    if kind == "compliant":
+        # the truth's twist is one the geometry cannot absorb: what the complete rigid
+        # model leaves on the noise-free rows is many times the noise floor σ·√(p/3n)
+        leftover_m, rigid = _rigid_leftover_m(robot, _cell(robot, kind, n, noise_m=0.0))
+        floor_m = NOISE_M * np.sqrt(int(rigid.identified.sum()) / (3 * n))
+        assert leftover_m > 10 * floor_m
+    assert ("compliance" in choice["chosen"]) == (kind == "compliant"), choice["chosen"]
 
 
 def _map_decision(signal_m, seed=0):

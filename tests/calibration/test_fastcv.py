@@ -82,7 +82,8 @@ def test_the_dh_family_auto_chooses_on_one_step_folds_by_default():
     data = _geometric_cell(robot, _complete, 60)
     _, choice = model_for(robot, data, "auto", seed=3)
     assert choice["rule"] == "one_se_step"
-    assert [row.get("cv") for row in choice["table"]] == ["one-step", "one-step"]
+    # dh and complete, then the choice's +compliance (the UR5's URDF has inertias)
+    assert [row.get("cv") for row in choice["table"]] == ["one-step"] * 3
     assert choice["chosen"] == "complete"  # the truth's link errors are complete-model ones
     _, refitted = model_for(robot, data, "auto", seed=3, rule="one_se")
     assert refitted["chosen"] == "complete" and "cv" not in refitted["table"][0]
