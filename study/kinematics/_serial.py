@@ -214,7 +214,9 @@ def urdf_model(spec: RobotSpec) -> pin.Model:
             raise RobotError(f"{spec.source}: locked joint {joint!r} has nq != 1")
         q_lock[full.joints[jid].idx_q] = value
     lock = [i for i in range(1, full.njoints) if names[i] not in chain]
-    reduced = pin.buildReducedModel(full, lock, q_lock)
+    # nothing to lock: the URDF's own model (buildReducedModel would re-sum the fixed
+    # links' inertias in another order, one ulp off the typed robot's)
+    reduced = pin.Model(full) if not lock else pin.buildReducedModel(full, lock, q_lock)
     # Real encoders read a little past the URDF limits: widen them by the margin asked.
     reduced.lowerPositionLimit = reduced.lowerPositionLimit - spec.limit_margin
     reduced.upperPositionLimit = reduced.upperPositionLimit + spec.limit_margin
