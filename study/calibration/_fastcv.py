@@ -189,6 +189,32 @@ def rows_digest(measurements: Any) -> str:
     return digest.hexdigest()
 
 
+def _memo(
+    robot: Any, measurements: Any, settings: CalibrationSettings, factory: ModelFactory
+) -> tuple[tuple[int, int, str, str], FitState | None]:
+    """:func:`full_fit`'s key of these rows, and the fit kept under it (None: not kept)."""
+    unweighted = replace(measurements, position_std_m=None)
+    key = (id(factory), id(robot), repr(settings), rows_digest(unweighted))
+    hit = _FITS.get(key)
+    if hit is None or hit[0] is not factory or hit[1] is not robot:
+        return key, None
+    _FITS.move_to_end(key)
+    return key, hit[2]
+
+
+def kept_fit(
+    robot: Any, measurements: Any, settings: CalibrationSettings, factory: ModelFactory
+) -> FitState | None:
+    """The :func:`full_fit` of ``factory`` on these rows if one was kept and it is the plain fit.
+
+    The kept fit is unweighted: it is the fit of these rows only where they state no σ
+    (else a weighted fit differs from it, and None is returned).
+    """
+    if measurements.position_std_m is not None:
+        return None
+    return _memo(robot, measurements, settings, factory)[1]
+
+
 def full_fit(
     robot: Any,
     measurements: Any,
@@ -211,12 +237,9 @@ def full_fit(
         factory: ``(robot, measurements) -> model``.
         model: ``factory(robot, measurements)`` if already built (else built on a miss).
     """
-    unweighted = replace(measurements, position_std_m=None)
-    key = (id(factory), id(robot), repr(settings), rows_digest(unweighted))
-    hit = _FITS.get(key)
-    if hit is not None and hit[0] is factory and hit[1] is robot:
-        _FITS.move_to_end(key)
-        return FullFit(robot, measurements, settings, None, hit[2])
+    key, hit = _memo(robot, measurements, settings, factory)
+    if hit is not None:
+        return FullFit(robot, measurements, settings, None, hit)
     built = factory(robot, measurements) if model is None else model
     fitted = FullFit(robot, measurements, settings, built)
     _FITS[key] = (factory, robot, fitted.state)

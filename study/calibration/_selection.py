@@ -28,7 +28,7 @@ from study.models import CANDIDATES, KinematicModel
 
 from ._calibrate import model_inputs
 from ._crossval import FAST_SETTINGS, fit, repeated_kfold
-from ._fastcv import STEP_RULE, step_cv_row
+from ._fastcv import STEP_RULE, kept_fit, step_cv_row
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
 from ._split import split_rows
@@ -185,9 +185,19 @@ def _chosen_fit(
     factory: ModelFactory,
     row: dict[str, Any],
 ) -> dict[str, Any]:
-    """The chosen candidate fitted on every row: its model, x and figures."""
-    model = factory(robot, measurements)
-    x, fitted, train_rms = fit(robot, measurements, settings, model)
+    """The chosen candidate fitted on every row: its model, x and figures.
+
+    Under the one-step rule the choice has fitted it on these rows already (unweighted,
+    the same fit where the rows state no σ): that fit is read, not repeated.
+    """
+    kept = kept_fit(robot, measurements, settings, factory)
+    if kept is None:
+        model = factory(robot, measurements)
+        x, fitted, train_rms = fit(robot, measurements, settings, model)
+    else:
+        model, x, _, _, fitted = kept
+        poses = model_inputs(model, measurements)
+        train_rms = error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]
     p = row.get("effective_parameters", fitted)  # a MAP fit's, from the choice table
     return {
         "model": model,

@@ -132,3 +132,29 @@ def test_sigma_new_steps_from_the_choice_s_own_fit(cell, monkeypatch, tmp_path):
     leftover_fit(args, robot, data, result, factory)
     fitted = [row for row in extra["model_choice"]["table"] if row["n_parameters"]]
     assert len(whole) == len(fitted)  # one fit a candidate (nominal: none), no more
+
+
+def test_the_one_step_choice_reads_its_chosen_fit(cell, monkeypatch):
+    """``choose_model`` under the one-step rule fits the chosen candidate once, not twice.
+
+    Its one fit (the choice table's) is the chosen model's fit on every row; the result is
+    the same x as a separate refit, to the bit (the rows state no σ).
+    """
+    from study.calibration import _crossval, _fastcv, choose_model
+
+    robot, data = cell
+    _fastcv._FITS.clear()
+    refits: list[int] = []
+    original = _crossval.calibrate_model
+
+    def counting(robot, measurements, *args, **kwargs):
+        refits.append(len(measurements))
+        return original(robot, measurements, *args, **kwargs)
+
+    monkeypatch.setattr(_crossval, "calibrate_model", counting)
+    names = ["frame+tool", "dh+frame+tool"]
+    choice = choose_model(robot, data, names, FAST_SETTINGS, K, SEED, rule="one_se_step")
+    assert refits == []  # the chosen candidate's fit read from the choice table's
+    x, fitted, rms = calibration_fit(robot, data, FAST_SETTINGS, choice["factory"](robot, data))
+    assert np.array_equal(choice["x"], x)
+    assert (choice["n_fitted"], choice["train_rms_mm"]) == (fitted, rms)
