@@ -40,7 +40,7 @@ from ._identifiability import (
 from ._result import CalibrationResult
 from ._robust import StageFit, lm_stage
 from ._settings import CalibrationSettings
-from ._split import split_rows
+from ._split import Split, split_rows
 from ._stats import error_stats_mm, noise_sigma
 from ._targets import fit_targets, model_inputs
 from ._weights import RowWeighted, model_error_variance, row_weights, weighted_targets
@@ -314,6 +314,7 @@ def calibrate(
     settings: CalibrationSettings = CalibrationSettings(),  # noqa: B008 (frozen)
     model: KinematicModel | None = None,
     progress: bool = True,
+    split: Split | None = None,
 ) -> CalibrationResult:
     """Identify the robot's kinematics from measured tool positions.
 
@@ -323,15 +324,14 @@ def calibrate(
             With ``position_std_m``, the least-squares stage is redone with row weights
             from those σ and the model error (:mod:`study.calibration._weights`).
         settings: :class:`CalibrationSettings`.
-        model: a :class:`study.models.KinematicModel` (default: the ``dh`` parameterization), e.g.
-            from :func:`study.models.build_model`.
+        model: a :class:`study.models.KinematicModel` (default: ``dh``; :func:`build_model`).
         progress: show progress bars.
+        split: ``(training, held-out)`` rows as :func:`split_rows` draws them (else drawn here).
 
-    Returns:
-        A :class:`CalibrationResult`.
+    Returns: a :class:`CalibrationResult`.
     """
     model = model or Parameterization(robot, "dh")
-    train, holdout = split_rows(len(measurements.q), settings.holdout, settings.seed)
+    train, holdout = split or split_rows(len(measurements.q), settings.holdout, settings.seed)
     if _has_prior(model):  # a prior: the MAP fit
         from ._map import map_stage
 

@@ -29,7 +29,7 @@ from study.models import CompliantModel, KinematicModel
 from ._calibrate import calibrate, model_inputs
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
-from ._split import split_rows
+from ._split import Split, split_rows
 
 if TYPE_CHECKING:
     from study.measurements import Measurements
@@ -44,6 +44,7 @@ def calibrate_compliant(
     settings: CalibrationSettings,
     model: CompliantModel,
     progress: bool = True,
+    split: Split | None = None,
 ) -> CalibrationResult:
     """Calibrate a compliant model, holding at zero any compliance fitted below zero.
 
@@ -53,21 +54,22 @@ def calibrate_compliant(
         settings: :class:`CalibrationSettings`.
         model: a :class:`study.models.CompliantModel`.
         progress: show progress bars.
+        split: the rows as :func:`split_rows` draws them for ``settings`` (else drawn here).
 
     Returns:
         The :class:`CalibrationResult` of the last fit; its model lists the clipped joints
         in ``fixed``, the joints the training rows do not load in ``unloaded``.
     """
-    train, _ = split_rows(len(measurements), settings.holdout, settings.seed)
-    model = model.loaded_on(model_inputs(model, measurements)[train])
-    result = calibrate(robot, measurements, settings, model=model, progress=progress)
+    split = split or split_rows(len(measurements), settings.holdout, settings.seed)
+    model = model.loaded_on(model_inputs(model, measurements)[split[0]])
+    result = calibrate(robot, measurements, settings, model, progress, split)
     for _ in range(MAX_CLIPS):  # result.model is model: calibrate returns the model it fits
         compliance = model.compliance(result.x)
         negative = [j + 1 for j in range(len(compliance)) if compliance[j] < 0]
         if not negative:
             break
         model = model.with_fixed(negative)
-        result = calibrate(robot, measurements, settings, model=model, progress=progress)
+        result = calibrate(robot, measurements, settings, model, progress, split)
     return result
 
 
@@ -77,15 +79,17 @@ def calibrate_model(
     settings: CalibrationSettings,
     model: KinematicModel,
     progress: bool = False,
+    split: Split | None = None,
 ) -> CalibrationResult:
     """:func:`calibrate_compliant` for a compliant model, :func:`calibrate` for any other.
 
     The one fit of a candidate in cross-validation and model choice: a compliant
-    candidate is judged as it is finally fitted, negative compliances clipped.
+    candidate is judged as it is finally fitted, negative compliances clipped. ``split``:
+    the rows as :func:`split_rows` draws them for ``settings``, if the caller drew them.
     """
     if isinstance(model, CompliantModel):
-        return calibrate_compliant(robot, measurements, settings, model, progress)
-    return calibrate(robot, measurements, settings, model=model, progress=progress)
+        return calibrate_compliant(robot, measurements, settings, model, progress, split)
+    return calibrate(robot, measurements, settings, model, progress, split)
 
 
 def compliance_summary(result: CalibrationResult) -> dict[str, Any]:

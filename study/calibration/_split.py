@@ -14,8 +14,11 @@ import numpy as np
 
 from study.errors import IdentificationError
 
+#: ``(training rows, held-out rows)``: two sorted int arrays of row indices.
+Split = tuple[np.ndarray, np.ndarray]
 
-def split_rows(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+
+def split_rows(n: int, fraction: float, seed: int) -> Split:
     """A seeded split of ``n`` rows into training and holdout indices.
 
     Args:

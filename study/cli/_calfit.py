@@ -18,7 +18,8 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     from ._drift import drift_section, drift_wrap, drifting
     from ._newmeasure import compliant_wrapper, with_harmonics
 
-    train, _ = split_rows(len(measurements), args.holdout, args.seed)
+    split = split_rows(len(measurements), settings.holdout, settings.seed)  # drawn once, here
+    train = split[0]
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
         robot,
@@ -38,7 +39,7 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     if drift is not None:
         model = drift(model, measurements.subset(train))
     # a compliant model (--compliance, or auto's choice) is fitted with its clipping
-    result = calibrate_model(robot, measurements, settings, model, progress=not args.quiet)
+    result = calibrate_model(robot, measurements, settings, model, not args.quiet, split)
     if fitted is not None:
         fitted(result)
     extra = {}
