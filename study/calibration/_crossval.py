@@ -28,30 +28,33 @@ Example (a simulated UR5 cell with a tracker at an unknown pose):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from study.errors import IdentificationError
-from study.models import CANDIDATES
+from study.kinematics import Robot
+from study.models import CANDIDATES, KinematicModel
 
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, norm_stats_mm, rms_standard_error
+from ._types import ModelFactory
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
+
+    from ._result import CalibrationResult
 
 #: Least squares only, plain loss: fast and deterministic, for the many fits of a CV.
 FAST_SETTINGS = CalibrationSettings(method="lm", loss="linear")
 
-#: ``(robot, measurements) -> parameterization``.
-ModelFactory = Callable[[Any, Any], Any]
-
 
 def fit(
-    robot: Any, measurements: Any, settings: CalibrationSettings, model: Any
+    robot: Robot, measurements: Measurements, settings: CalibrationSettings, model: KinematicModel
 ) -> tuple[np.ndarray, int, float]:
     """Calibrate ``model`` on all of ``measurements`` (``settings.holdout`` is ignored).
 
@@ -91,9 +94,9 @@ class FoldFit:
     """
 
     fold: np.ndarray
-    training: Any
-    model: Any
-    result: Any
+    training: Measurements
+    model: KinematicModel
+    result: CalibrationResult | None
 
 
 @dataclass
@@ -117,12 +120,12 @@ class FoldFits:
     seed: int
     rows: int
     fits: list[FoldFit] = field(default_factory=list)
-    failure: tuple[np.ndarray, Any, IdentificationError] | None = None
+    failure: tuple[np.ndarray, KinematicModel, IdentificationError] | None = None
 
 
 def fold_fits(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings = FAST_SETTINGS,
     model_factory: ModelFactory = CANDIDATES["dh+frame+tool"],
     k: int = 5,
@@ -169,8 +172,8 @@ def _fold_figures(fitted: FoldFit) -> tuple[np.ndarray, int, float]:
 
 
 def kfold_residuals(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings = FAST_SETTINGS,
     model_factory: ModelFactory = CANDIDATES["dh+frame+tool"],
     k: int = 5,
@@ -230,8 +233,8 @@ def kfold_residuals(
 
 
 def repeated_kfold(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings = FAST_SETTINGS,
     model_factory: ModelFactory = CANDIDATES["dh+frame+tool"],
     k: int = 5,

@@ -46,20 +46,26 @@ import hashlib
 import math
 from collections import OrderedDict
 from dataclasses import fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from study.errors import IdentificationError
+from study.kinematics import Robot
+from study.models import KinematicModel, WithPrior
 
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
-from ._crossval import FAST_SETTINGS, ModelFactory
+from ._crossval import FAST_SETTINGS
 from ._map import MAP_NOISE_M
 from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance, rms_standard_error
+from ._types import ModelFactory
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: The ``choose_model`` rule: one-SE on the one-step k-fold CV figure of this module.
 STEP_RULE = "one_se_step"
@@ -78,21 +84,22 @@ TINY_DIAGONAL = 1e-300
 
 
 #: What :class:`FullFit` keeps of its fit: ``(fitted model, x, columns, prior, n_fitted)``.
-FitState = tuple[Any, np.ndarray, np.ndarray, np.ndarray, int]
+FitState = tuple[KinematicModel, np.ndarray, np.ndarray, np.ndarray, int]
 
 
 def _fit_state(
-    robot: Any, measurements: Any, settings: CalibrationSettings, model: Any
+    robot: Robot, measurements: Measurements, settings: CalibrationSettings, model: KinematicModel
 ) -> FitState:
     """Fit ``model`` on every row, unweighted: the :data:`FitState` of :class:`FullFit`."""
     # the folds' steps are unweighted: so is x̂ (no stated-σ refit, a second fit)
     unweighted = replace(measurements, position_std_m=None)
     result = calibrate_model(robot, unweighted, replace(settings, holdout=0.0), model)
-    fitted: Any = result.model
+    fitted = result.model
     x = np.asarray(result.x, dtype=np.float64)
-    if (result.lm or {}).get("loss") == "map":
+    declared = _map_sigma(fitted) if (result.lm or {}).get("loss") == "map" else None
+    if declared is not None:
         columns = np.arange(fitted.n)
-        sigma = np.asarray(fitted.map_sigma(), dtype=np.float64)
+        sigma = np.asarray(declared, dtype=np.float64)
         with np.errstate(divide="ignore"):
             precision = np.square(np.float64(MAP_NOISE_M) / sigma)
         prior = np.where(np.isfinite(sigma), precision, 0.0)
@@ -100,6 +107,11 @@ def _fit_state(
         columns = np.flatnonzero(result.identified)
         prior = np.zeros(columns.size)
     return fitted, x, columns, prior, int(np.sum(result.identified))
+
+
+def _map_sigma(model: KinematicModel) -> np.ndarray | None:
+    """The prior σ a MAP fit of ``model`` used (:class:`study.models.WithPrior`), or None."""
+    return model.map_sigma() if isinstance(model, WithPrior) else None
 
 
 class FullFit:
@@ -115,18 +127,11 @@ class FullFit:
         residual: shape (N, 3), model minus measured, m.
         prior: shape (p,), Λ's diagonal (0 without a prior).
         n_fitted: the number of parameters fitted.
-        state: the fit itself (:data:`FitState`; given, the fit is not repeated).
+        state: the fit itself (:data:`FitState`, :func:`_fit_state`'s on these rows).
     """
 
-    def __init__(
-        self,
-        robot: Any,
-        measurements: Any,
-        settings: CalibrationSettings,
-        model: Any,
-        state: FitState | None = None,
-    ):
-        self.state = _fit_state(robot, measurements, settings, model) if state is None else state
+    def __init__(self, measurements: Measurements, state: FitState):
+        self.state = state
         self.model, self.x, self.columns, self.prior, self.n_fitted = self.state
         self.poses = model_inputs(self.model, measurements)
         self.jacobian = self.model.jacobians(self.poses, self.x)[:, :, self.columns]
@@ -172,10 +177,10 @@ class FullFit:
 #: Full fits kept by :func:`full_fit` (their states: no Jacobians), the last of them.
 FIT_MEMO_SIZE = 16
 
-_FITS: OrderedDict[tuple[int, int, str, str], tuple[Any, Any, FitState]] = OrderedDict()
+_FITS: OrderedDict[tuple[int, int, str, str], tuple[ModelFactory, Robot, FitState]] = OrderedDict()
 
 
-def rows_digest(measurements: Any) -> str:
+def rows_digest(measurements: Measurements) -> str:
     """A digest of every field of a ``Measurements`` (arrays by their bytes): the same rows."""
     digest = hashlib.sha256()
     for item in fields(measurements):
@@ -190,7 +195,7 @@ def rows_digest(measurements: Any) -> str:
 
 
 def _memo(
-    robot: Any, measurements: Any, settings: CalibrationSettings, factory: ModelFactory
+    robot: Robot, measurements: Measurements, settings: CalibrationSettings, factory: ModelFactory
 ) -> tuple[tuple[int, int, str, str], FitState | None]:
     """:func:`full_fit`'s key of these rows, and the fit kept under it (None: not kept)."""
     unweighted = replace(measurements, position_std_m=None)
@@ -203,7 +208,7 @@ def _memo(
 
 
 def kept_fit(
-    robot: Any, measurements: Any, settings: CalibrationSettings, factory: ModelFactory
+    robot: Robot, measurements: Measurements, settings: CalibrationSettings, factory: ModelFactory
 ) -> FitState | None:
     """The :func:`full_fit` of ``factory`` on these rows if one was kept and it is the plain fit.
 
@@ -216,11 +221,11 @@ def kept_fit(
 
 
 def full_fit(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings,
     factory: ModelFactory,
-    model: Any = None,
+    model: KinematicModel | None = None,
 ) -> FullFit:
     """The :class:`FullFit` of ``factory``'s model on these rows, fitted once per calibration.
 
@@ -238,14 +243,13 @@ def full_fit(
         model: ``factory(robot, measurements)`` if already built (else built on a miss).
     """
     key, hit = _memo(robot, measurements, settings, factory)
-    if hit is not None:
-        return FullFit(robot, measurements, settings, None, hit)
-    built = factory(robot, measurements) if model is None else model
-    fitted = FullFit(robot, measurements, settings, built)
-    _FITS[key] = (factory, robot, fitted.state)
-    if len(_FITS) > FIT_MEMO_SIZE:
-        _FITS.popitem(last=False)
-    return fitted
+    if hit is None:
+        built = factory(robot, measurements) if model is None else model
+        hit = _fit_state(robot, measurements, settings, built)
+        _FITS[key] = (factory, robot, hit)
+        if len(_FITS) > FIT_MEMO_SIZE:
+            _FITS.popitem(last=False)
+    return FullFit(measurements, hit)
 
 
 def step_cv_errors_mm(fitted: FullFit, n: int, k: int, seed: int, repeats: int) -> np.ndarray:
@@ -266,8 +270,8 @@ def _failed(row: dict[str, Any], reason: str) -> dict[str, Any]:
 
 
 def step_cv_row(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     settings: CalibrationSettings,
     factory: ModelFactory,
     name: str,
@@ -338,8 +342,8 @@ def _fold_covariance(fitted: FullFit, a_train: np.ndarray, train: np.ndarray, in
 
 
 def step_cv_residuals(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     factory: ModelFactory,
     k: int = 5,
     seed: int = 0,

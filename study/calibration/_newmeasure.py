@@ -44,28 +44,39 @@ Example (a simulated UR5, geometric truth, 0.05 mm noise per axis):
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from study.kinematics import Robot
+from study.models import FitModel, KinematicModel
+
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
-from ._crossval import FAST_SETTINGS, FoldFit, FoldFits, ModelFactory, fold_fits
+from ._crossval import FAST_SETTINGS, FoldFit, FoldFits, fold_fits
 from ._residual_map import fit_residual_map
 from ._settings import CalibrationSettings
+from ._types import ModelFactory
 from ._uncertainty import point_covariance
+
+if TYPE_CHECKING:
+    from study.measurements import Measurements
 
 #: A floor on a row's variance in the likelihood of τ² (1 nm², m²): guards a division by zero.
 TINY_VARIANCE_M2 = 1e-18
 
 
-def fitted_residuals(robot: Any, measurements: Any, model: Any, settings: CalibrationSettings):
+def fitted_residuals(
+    robot: Robot, measurements: Measurements, model: KinematicModel, settings: CalibrationSettings
+) -> tuple[KinematicModel, np.ndarray, np.ndarray]:
     """Fit ``model`` on all rows: ``(fitted model, x, residuals measured − predicted (N, 3) m)``."""
     fitted, x, inside, _ = _fitted(robot, measurements, model, settings)
     return fitted, x, inside
 
 
-def _fitted(robot: Any, measurements: Any, model: Any, settings: CalibrationSettings):
+def _fitted(
+    robot: Robot, measurements: Measurements, model: KinematicModel, settings: CalibrationSettings
+) -> tuple[KinematicModel, np.ndarray, np.ndarray, np.ndarray | None]:
     """:func:`fitted_residuals` and the fit's parameter covariance (or None)."""
     result = calibrate_model(robot, measurements, settings, model)
     fitted, x = result.model, result.x
@@ -73,7 +84,9 @@ def _fitted(robot: Any, measurements: Any, model: Any, settings: CalibrationSett
     return fitted, x, measurements.positions_m - predicted, result.covariance
 
 
-def _variance_at(model: Any, x: np.ndarray, covariance: Any, poses: np.ndarray) -> np.ndarray:
+def _variance_at(
+    model: FitModel, x: np.ndarray, covariance: np.ndarray | None, poses: np.ndarray
+) -> np.ndarray:
     """Σ_aa (N, 3), m², of a fit at poses (its model's inputs); zero without a covariance."""
     if covariance is None:
         return np.zeros((len(poses), 3))
@@ -82,8 +95,8 @@ def _variance_at(model: Any, x: np.ndarray, covariance: Any, poses: np.ndarray) 
 
 
 def cv_residuals(
-    robot: Any,
-    measurements: Any,
+    robot: Robot,
+    measurements: Measurements,
     factory: ModelFactory,
     k: int = 5,
     seed: int = 0,
@@ -142,7 +155,7 @@ def cv_residuals(
     return out
 
 
-def _fold_fit(fitted: FoldFit) -> tuple[Any, np.ndarray, np.ndarray, Any]:
+def _fold_fit(fitted: FoldFit) -> tuple[KinematicModel, np.ndarray, np.ndarray, np.ndarray | None]:
     """``(fitted model, x, in-sample residuals measured − predicted, covariance)`` of a fold."""
     rows = fitted.training
     if fitted.result is None:  # nothing to fit (n = 0)
