@@ -64,8 +64,43 @@ MEMBERS = (
 
 
 @runtime_checkable
-class KinematicModel(Protocol):
+class FitModel(Protocol):
+    """What least squares and the GA evaluate: parameters x (n,) and outputs at poses q.
+
+    Every :class:`KinematicModel` is one; so are what a fit makes of one for its targets:
+    :class:`~study.models.WithOrientation` (positions and weighted rotations) and the
+    row-weighted model of ``study.calibration`` (stated σ), which carry no robot.
+    """
+
+    @property
+    def names(self) -> tuple[str, ...]: ...  # noqa: D102
+
+    @property
+    def n(self) -> int: ...  # noqa: D102
+
+    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, c): the outputs predicted for poses q and x (n,)."""
+        ...
+
+    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Shape (N, c, n): their derivatives with respect to x."""
+        ...
+
+    def at(self, q: np.ndarray) -> AtPoses:
+        """The model at fixed poses q."""
+        ...
+
+    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """A function mapping parameter sets (P, n) to outputs (P, N, c), for the GA."""
+        ...
+
+
+@runtime_checkable
+class KinematicModel(FitModel, Protocol):
     """A parameter vector x (shape (n,)) and the measurements it predicts at poses q.
+
+    A :class:`FitModel` (``names``, ``n``, ``positions``, ``jacobians``, ``at``, ``batch``;
+    for it the outputs are the k measured numbers of a pose) with what a robot's model adds.
 
     Attributes:
         robot: the robot modelled.
@@ -99,32 +134,10 @@ class KinematicModel(Protocol):
     def tool_in_flange(self) -> np.ndarray: ...  # noqa: D102
 
     @property
-    def names(self) -> tuple[str, ...]: ...  # noqa: D102
-
-    @property
     def units(self) -> tuple[str, ...]: ...  # noqa: D102
 
     @property
     def is_angle(self) -> np.ndarray: ...  # noqa: D102
-
-    @property
-    def n(self) -> int: ...  # noqa: D102
-
-    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, k): the measurements predicted for q (N, 6) and x (n,)."""
-        ...
-
-    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, k, n): their derivatives with respect to x."""
-        ...
-
-    def at(self, q: np.ndarray) -> AtPoses:
-        """The model at fixed poses q (N, 6)."""
-        ...
-
-    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-        """A function mapping parameter sets (P, n) to measurements (P, N, k), for the GA."""
-        ...
 
     def prior_sigma(self, length_m: float, angle_rad: float) -> np.ndarray:
         """Shape (n,): the prior sigma of each parameter, in its own unit."""
@@ -148,38 +161,6 @@ class KinematicModel(Protocol):
 
     def describe(self) -> dict[str, Any]:
         """What the model is, as ``parameters.json`` stores it."""
-        ...
-
-
-@runtime_checkable
-class FitModel(Protocol):
-    """What least squares and the GA evaluate: parameters x (n,) and outputs at poses q.
-
-    Every :class:`KinematicModel` is one; so are what a fit makes of one for its targets:
-    :class:`~study.models.WithOrientation` (positions and weighted rotations) and the
-    row-weighted model of ``study.calibration`` (stated σ), which carry no robot.
-    """
-
-    @property
-    def names(self) -> tuple[str, ...]: ...  # noqa: D102
-
-    @property
-    def n(self) -> int: ...  # noqa: D102
-
-    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, c): the outputs predicted for poses q and x (n,)."""
-        ...
-
-    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, c, n): their derivatives with respect to x."""
-        ...
-
-    def at(self, q: np.ndarray) -> AtPoses:
-        """The model at fixed poses q."""
-        ...
-
-    def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-        """A function mapping parameter sets (P, n) to outputs (P, N, c), for the GA."""
         ...
 
 
