@@ -76,9 +76,13 @@ def fit(
         result = calibrate_model(robot, measurements, whole, model)
         model = result.model  # a compliant model's clipped joints are in its result's
         x, fitted = result.x, int(result.identified.sum())
+    return x, fitted, fitted_rms_mm(model, x, measurements)
+
+
+def fitted_rms_mm(model: KinematicModel, x: np.ndarray, measurements: Measurements) -> float:
+    """The RMS |error| (mm) of ``model`` at ``x`` over the rows, at the model's poses."""
     poses = model_inputs(model, measurements)
-    rms = error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]
-    return x, fitted, rms
+    return error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]
 
 
 @dataclass
@@ -166,9 +170,7 @@ def _fold_figures(fitted: FoldFit) -> tuple[np.ndarray, int, float]:
     else:
         x, count = fitted.result.x, int(fitted.result.identified.sum())
         model = fitted.result.model  # a compliant model's clipped joints are in its result's
-    poses = model_inputs(model, fitted.training)
-    rms = error_stats_mm(model.positions(poses, x) - fitted.training.positions_m)["rms_mm"]
-    return x, count, rms
+    return x, count, fitted_rms_mm(model, x, fitted.training)
 
 
 def kfold_residuals(

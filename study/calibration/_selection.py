@@ -27,7 +27,7 @@ from study.kinematics import Robot
 from study.models import CANDIDATES, KinematicModel
 
 from ._calibrate import model_inputs
-from ._crossval import FAST_SETTINGS, fit, repeated_kfold
+from ._crossval import FAST_SETTINGS, fit, fitted_rms_mm, repeated_kfold
 from ._fastcv import STEP_RULE, kept_fit, step_cv_row
 from ._information import AICC_SUPPORT, information_row
 from ._settings import CalibrationSettings
@@ -196,8 +196,7 @@ def _chosen_fit(
         x, fitted, train_rms = fit(robot, measurements, settings, model)
     else:
         model, x, _, _, fitted = kept
-        poses = model_inputs(model, measurements)
-        train_rms = error_stats_mm(model.positions(poses, x) - measurements.positions_m)["rms_mm"]
+        train_rms = fitted_rms_mm(model, x, measurements)
     p = row.get("effective_parameters", fitted)  # a MAP fit's, from the choice table
     return {
         "model": model,
