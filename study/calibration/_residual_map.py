@@ -109,15 +109,17 @@ class ResidualMap:
         }
 
 
-def _hyperparameters(phi: np.ndarray, y: np.ndarray, seed: int) -> tuple[float, np.ndarray, float]:
-    """Maximum marginal likelihood (c, ℓ, noise) on at most :data:`HYPER_ROWS` rows."""
+def _hyperparameters(
+    phi: np.ndarray, y: np.ndarray, seed: int, hyper_rows: int = HYPER_ROWS
+) -> tuple[float, np.ndarray, float]:
+    """Maximum marginal likelihood (c, ℓ, noise) on at most ``hyper_rows`` rows."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
     rows = np.arange(len(phi))
-    if len(rows) > HYPER_ROWS:
-        rows = np.sort(np.random.default_rng(seed).choice(len(phi), HYPER_ROWS, replace=False))
+    if len(rows) > hyper_rows:
+        rows = np.sort(np.random.default_rng(seed).choice(len(phi), hyper_rows, replace=False))
     kernel = ConstantKernel(1.0, (1e-3, 1e2)) * RBF(
         np.ones(phi.shape[1]), (1e-1, 1e2)
     ) + WhiteKernel(0.5, (1e-4, 2.0))
@@ -139,6 +141,7 @@ def fit_residual_map(
     seed: int = 0,
     hyper: tuple[float, np.ndarray, float] | None = None,
     n_joints: int | None = None,
+    hyper_rows: int = HYPER_ROWS,
 ) -> ResidualMap:
     """Fit a :class:`ResidualMap` to residuals (measured − predicted) at poses q.
 
@@ -149,6 +152,8 @@ def fit_residual_map(
         hyper: fixed ``(constant, length_scales, noise)`` (e.g. a cross-validation's
             folds reuse the whole training set's); None fits them.
         n_joints: the joint columns of q (default: all but none).
+        hyper_rows: the most rows the hyperparameters are fitted on (default
+            :data:`HYPER_ROWS`; ``benchmarks/bench_hyper_rows.py`` compares others).
 
     Returns:
         The map; its prediction equals scikit-learn's to rounding.
@@ -158,7 +163,9 @@ def fit_residual_map(
     q = np.atleast_2d(np.asarray(q, float))
     phi = features(q, q.shape[1] if n_joints is None else n_joints)
     y = np.asarray(residual_m, float)
-    constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
+    if hyper is None:
+        hyper = _hyperparameters(phi, y, seed, hyper_rows)
+    constant, scales, noise = hyper
     gp = GaussianProcessRegressor(
         _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=MAP_JITTER
     )

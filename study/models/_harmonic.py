@@ -8,8 +8,12 @@ for each joint i (rad). The wrapped model (any :class:`~study.models.KinematicMo
 ``dh``, ``complete``, a subset, a serial arm's, a compliant one) is evaluated at those
 angles. The parameters are the wrapped model's, then ``harmonic_j{i}_cos{k}_rad`` and
 ``harmonic_j{i}_sin{k}_rad``. ∂P/∂a_ik = (∂P/∂q_i)(q')·cos(k q_i): the joint's column of
-the position Jacobian, by central differences of the wrapped model's positions (exact
-enough for Gauss-Newton whatever the wrapped model is). A constant (k = 0) term would be
+the position Jacobian. Where the wrapped model is a member of the family
+(:class:`~study.models.BaseParameterization`, or a
+:class:`~study.models.SubsetParameterization` of one) that column is its CasADi graph's
+exact derivative (:meth:`~study.models.BaseParameterization.joint_jacobians`, one mapped
+evaluation); for any other wrapped model, central differences of its positions (exact
+enough for Gauss-Newton, 2·n_joints evaluations). A constant (k = 0) term would be
 the joint's zero offset; k ≥ 1 terms average to zero over a turn, and the
 identifiability analysis says which the poses separate.
 
@@ -27,12 +31,18 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from ._parameterization import BaseParameterization
 from ._protocol import AtPoses, KinematicModel, WithInputs
+from ._subset import SubsetParameterization
 from ._wrapper import Extension
+
+#: ``(q, x) -> (∂P/∂x (N, 3, n), ∂P/∂q (N, 3, n_joints))`` of a model, exact.
+JointJacobians = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 #: Prior σ of a harmonic amplitude, rad (a few mrad: a geared joint's transmission error).
 HARMONIC_PRIOR = 2e-3
@@ -40,6 +50,31 @@ HARMONIC_PRIOR = 2e-3
 ENCODER_STEPS = 8
 #: Step of the central differences for ∂P/∂q, rad.
 JOINT_STEP = 1e-6
+
+
+def exact_joint_jacobians(model: KinematicModel) -> JointJacobians | None:
+    """``model``'s exact ∂P/∂x and ∂P/∂q where its type offers them, else None.
+
+    A :class:`~study.models.BaseParameterization`'s
+    :meth:`~study.models.BaseParameterization.jacobians_with_joints`; a
+    :class:`~study.models.SubsetParameterization`'s is its base's at the full vector, its
+    free columns.
+    """
+    if isinstance(model, BaseParameterization):
+        return model.jacobians_with_joints
+    if isinstance(model, SubsetParameterization):
+        inner = exact_joint_jacobians(model.base)
+        if inner is not None:
+            return partial(_subset_jacobians, inner, model)
+    return None
+
+
+def _subset_jacobians(
+    inner: JointJacobians, model: SubsetParameterization, q: np.ndarray, x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A subset's ∂P/∂x and ∂P/∂q from its base's (``inner``) at the full vector."""
+    jx, jq = inner(q, model.full(x))
+    return jx[:, :, model.index], jq
 
 
 class HarmonicModel(Extension):
@@ -66,6 +101,7 @@ class HarmonicModel(Extension):
         self.units = tuple(base.units) + ("rad",) * count
         self.is_angle = np.r_[np.asarray(base.is_angle), np.ones(count, bool)]
         self.n = self.n_base + count
+        self._exact = exact_joint_jacobians(base)
 
     def _basis(self, q: np.ndarray) -> np.ndarray:
         """Shape (N, n_joints, 2K): cos(k q_i), sin(k q_i) interleaved per k."""
@@ -98,7 +134,17 @@ class HarmonicModel(Extension):
         """Shape (N, 3): the measured points at poses q."""
         return self.base.positions(self.shifted(q, x), np.asarray(x, float)[: self.n_base])
 
+    def _exact_at(self, q: np.ndarray) -> bool:
+        """Whether the wrapped model's exact derivatives serve poses q (no extra column)."""
+        return self._exact is not None and q.shape[1] == self.n_joints
+
     def joint_jacobians(self, q: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        """Shape (N, 3, n_joints): ∂P/∂q of the wrapped model at q (module docstring)."""
+        if self._exact is not None and self._exact_at(q):
+            return self._exact(q, xb)[1]
+        return self.central_joint_jacobians(q, xb)
+
+    def central_joint_jacobians(self, q: np.ndarray, xb: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n_joints): ∂P/∂q of the wrapped model at q, central differences."""
         out = np.empty((q.shape[0], 3, self.n_joints))
         for i in range(self.n_joints):
@@ -113,11 +159,15 @@ class HarmonicModel(Extension):
         q = np.atleast_2d(np.asarray(q, float))
         xb = np.asarray(x, float)[: self.n_base]
         moved = self.shifted(q, x)
-        joint = self.joint_jacobians(moved, xb)
+        if self._exact is not None and self._exact_at(moved):
+            geometric, joint = self._exact(moved, xb)
+        else:
+            geometric, joint = (
+                self.base.jacobians(moved, xb),
+                self.central_joint_jacobians(moved, xb),
+            )
         columns = joint[:, :, :, None] * self._basis(q)[:, None, :, :]
-        return np.concatenate(
-            [self.base.jacobians(moved, xb)[:, :3], columns.reshape(q.shape[0], 3, -1)], axis=2
-        )
+        return np.concatenate([geometric[:, :3], columns.reshape(q.shape[0], 3, -1)], axis=2)
 
     def at(self, q: np.ndarray) -> AtPoses:
         """This model at fixed poses q."""

@@ -118,6 +118,7 @@ class BaseParameterization(ABC):
         self.is_angle = np.array(is_angle)
         self.n = len(names)
         self._functions: tuple[ca.Function, ca.Function] | None = None
+        self._joint_function: ca.Function | None = None
 
     # --- what a member writes ---------------------------------------------------------
     @abstractmethod
@@ -192,6 +193,26 @@ class BaseParameterization(ABC):
                 ca.Function("measured_point_jacobian", [q, x], [ca.jacobian(point, x)]),
             )
         return self._functions
+
+    def jacobians_with_joints(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂P/∂x (N, 3, n), ∂P/∂q (N, 3, n_joints))`` at poses q (N, n_joints), exact.
+
+        The derivatives of the same written chain as the positions' (CasADi's graph, built
+        once) with respect to x and to the joint values (rad; m for a prismatic joint),
+        both from one evaluation mapped over the rows (:class:`~study.models._mapped.Mapped`):
+        the graph shares the chain's products, so it costs about as much as ∂P/∂x alone.
+        """
+        import casadi as ca
+
+        if self._joint_function is None:
+            q_sym, x_sym, pose = self.symbolic_pose()
+            point = ca.vertcat(*[pose[i][3] for i in range(3)])
+            both = ca.jacobian(point, ca.vertcat(x_sym, q_sym))
+            self._joint_function = ca.Function("jacobians_with_joints", [q_sym, x_sym], [both])
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        out = Mapped(self._joint_function, q)(np.asarray(x, dtype=float))
+        out = out.reshape(3, q.shape[0], self.n + self.robot.n_joints).transpose(1, 0, 2)
+        return out[:, :, : self.n], out[:, :, self.n :]
 
     def casadi_at(self, q: np.ndarray) -> AtPoses:
         """The model at poses q (N, n_joints) through its CasADi graph, each side mapped once.

@@ -13,13 +13,17 @@ from study.calibration import CalibrationSettings, calibrate
 from study.export import write_measurements
 from study.measurements import Measurements
 from study.models import (
+    CANDIDATES,
     MEMBERS,
     CompliantModel,
     HarmonicModel,
     KinematicModel,
     Parameterization,
     model_from_description,
+    serial_candidates,
+    with_payload,
 )
+from study.models._harmonic import JOINT_STEP, exact_joint_jacobians
 
 NOISE_M = 2e-5
 POSES = 150
@@ -55,6 +59,56 @@ def test_members_and_jacobian(robot):
     q = robot.sample_configurations(4, np.random.default_rng(1))
     numeric = position_jacobian_fd(model, q, x)
     assert np.abs(model.jacobians(q, x) - numeric).max() < 1e-6
+
+
+#: Central differences of step h on points ~1 m from the base err by about eps·1 m / h
+#: ≈ 2e-10 m/rad (rounding; the truncation, h²/6 times the third derivative, is below
+#: 1e-12): 50 times that.
+CENTRAL_FLOOR = 50 * 2.2e-16 / JOINT_STEP
+
+
+@pytest.mark.parametrize(
+    "robot_name, candidate",
+    [
+        ("ur5", "complete+frame+tool"),
+        ("ur5", "dh+frame+tool"),
+        ("ur5", "theta+frame+tool"),
+        ("tiago", "offsets"),
+        ("tiago", "complete+map1"),
+    ],
+)
+def test_exact_joint_jacobians_match_central_differences(robot_name, candidate):
+    """The family's exact ∂P/∂q (CasADi) is the central differences' within their error."""
+    arm = load_robot(robot_name)
+    rng = np.random.default_rng(3)
+    q = arm.sample_configurations(40, rng)
+    data = Measurements.from_arrays(q, arm.tool_position(q) + [0.5, 0.2, 0.1])
+    factories = CANDIDATES if robot_name == "ur5" else serial_candidates(arm)
+    base = factories[candidate](arm, data)
+    model = HarmonicModel(base, 2)
+    assert exact_joint_jacobians(base) is not None
+    x = rng.normal(0, 1e-3, model.n)
+    moved, xb = model.shifted(q, x), x[: model.n_base]
+    exact = model.joint_jacobians(moved, xb)
+    central = model.central_joint_jacobians(moved, xb)
+    assert np.abs(exact - central).max() < CENTRAL_FLOOR
+    assert np.abs(exact).max() > 0.1  # a joint's lever: tenths of a metre per radian
+    # the parameter columns are the wrapped model's own, the harmonics' from ∂P/∂q
+    jacobian = model.jacobians(q, x)
+    assert np.abs(jacobian[:, :, : model.n_base] - base.jacobians(moved, xb)).max() < 1e-14
+    basis = model._basis(q)
+    harmonic = (central[:, :, :, None] * basis[:, None]).reshape(len(q), 3, -1)
+    assert np.abs(jacobian[:, :, model.n_base :] - harmonic).max() < CENTRAL_FLOOR
+
+
+def test_other_wrapped_models_keep_central_differences(robot):
+    """A wrapped model outside the family's types (a compliant one) has no exact ∂P/∂q."""
+    compliant = CompliantModel(Parameterization(robot, "complete"))
+    assert exact_joint_jacobians(compliant) is None
+    model = HarmonicModel(compliant, 1)
+    q = with_payload(robot.sample_configurations(5, np.random.default_rng(4)), 0.0)
+    xb = np.zeros(model.n_base)
+    assert np.array_equal(model.joint_jacobians(q, xb), model.central_joint_jacobians(q, xb))
 
 
 def test_description_round_trip(robot):
