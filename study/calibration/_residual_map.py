@@ -54,6 +54,22 @@ def _kernel(constant: float, length_scales: np.ndarray, noise: float | None) -> 
     return latent if noise is None else latent + WhiteKernel(noise, "fixed")
 
 
+def gram_cholesky(
+    inputs: np.ndarray, constant: float, length_scales: np.ndarray, noise: float
+) -> np.ndarray:
+    """The lower Cholesky factor of K(X, X) + noise + :data:`MAP_JITTER`, as scikit-learn's fit.
+
+    The kernel matrix of :func:`_kernel` with its diagonal raised by the jitter, factored
+    by ``scipy.linalg.cholesky`` (the call :class:`GaussianProcessRegressor`'s ``fit``
+    makes, so its ``L_`` is this to the bit).
+    """
+    from scipy.linalg import cholesky
+
+    gram = _kernel(constant, length_scales, noise)(inputs)
+    gram[np.diag_indices_from(gram)] += MAP_JITTER
+    return cholesky(gram, lower=True, check_finite=False)
+
+
 @dataclass(frozen=True)
 class ResidualMap:
     """A fitted GP residual map as plain data (see the module docstring).
@@ -83,17 +99,21 @@ class ResidualMap:
 
     @cached_property
     def _cholesky(self) -> np.ndarray:
-        """The lower Cholesky factor of K(X, X) + noise + jitter."""
-        gram = _kernel(self.constant, self.length_scales, self.noise)(self.inputs)
-        gram[np.diag_indices_from(gram)] += MAP_JITTER
-        return np.linalg.cholesky(gram)
+        """The lower Cholesky factor of K(X, X) + noise + jitter (:func:`gram_cholesky`).
+
+        :func:`fit_residual_map` hands over its fit's own factor (the same call on the same
+        matrix), so a fitted map does not factor its Gram matrix twice.
+        """
+        return gram_cholesky(self.inputs, self.constant, self.length_scales, self.noise)
 
     def predict(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The correction's mean (N, 3), m, and its posterior variance (N, 3), m², at q."""
+        from scipy.linalg import solve_triangular
+
         phi = features(q, self.n_joints)
         cross = _kernel(self.constant, self.length_scales, None)(phi, self.inputs)
         mean = cross @ self.alpha * self.y_std + self.y_mean
-        v = np.linalg.solve(self._cholesky, cross.T)
+        v = solve_triangular(self._cholesky, cross.T, lower=True, check_finite=False)
         latent = np.clip(self.constant - np.sum(v * v, axis=0), 0.0, None)
         return mean, latent[:, None] * self.y_std**2
 
@@ -170,7 +190,7 @@ def fit_residual_map(
         _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=MAP_JITTER
     )
     gp.fit(phi, y)
-    return ResidualMap(
+    fitted = ResidualMap(
         inputs=phi,
         alpha=np.asarray(gp.alpha_, float),
         constant=constant,
@@ -179,3 +199,5 @@ def fit_residual_map(
         y_mean=np.asarray(gp._y_train_mean, float),
         y_std=np.asarray(gp._y_train_std, float),
     )
+    fitted.__dict__["_cholesky"] = np.asarray(gp.L_, float)  # the cached factor: the fit's own
+    return fitted
