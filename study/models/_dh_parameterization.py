@@ -54,6 +54,7 @@ from study.kinematics import (
     tool_point_jacobians,
 )
 
+from ._dh_batch import DHChainAt
 from ._parameterization import ERROR_AXES, BaseParameterization, Batch
 from ._protocol import AtPoses
 
@@ -164,13 +165,17 @@ class Parameterization(BaseParameterization):
         The plain D-H model: the compiled kernel and the geometric Jacobian (checked
         against CasADi's in the tests); else the positions by the NumPy chain (the GA's
         batch: the same written algorithm, some 25 times faster than CasADi's graph at
-        12,000 rows) and the Jacobians by the CasADi graph, mapped once.
+        12,000 rows) and the Jacobians by the geometric columns of
+        :class:`~study.models._dh_batch.DHChainAt` (checked against the CasADi graph's).
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if not self._plain_dh():
-            graph = self.casadi_at(q)
+            frames = cache(lambda: DHChainAt(self, q))
             chain = cache(lambda: super(Parameterization, self).batch(q))
-            return AtPoses(lambda x: chain()(np.asarray(x, float)[None])[0], graph.jacobians)
+            return AtPoses(
+                lambda x: chain()(np.asarray(x, float)[None])[0],
+                lambda x: frames().jacobians(np.asarray(x, float)),
+            )
         tool = self.tool_in_flange[:3, 3]
         batch = cache(lambda: _dh_batch(self.table, q, tool))
         trig = cache(lambda: (np.cos(q.T), np.sin(q.T)))
@@ -178,6 +183,15 @@ class Parameterization(BaseParameterization):
             lambda x: batch()(np.asarray(x, float)[None])[0],
             lambda x: tool_point_jacobians(self.table, q, x, tool, trig()),
         )
+
+    def jacobians_with_joints(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂P/∂x (N, 3, n), ∂P/∂q (N, 3, 6))`` at poses q, from one pass of the frames.
+
+        :class:`~study.models._dh_batch.DHChainAt`'s geometric columns (the CasADi graph's,
+        :meth:`BaseParameterization.jacobians_with_joints`, to rounding).
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        return DHChainAt(self, q).jacobians_with_joints(np.asarray(x, float))
 
     def batch(self, q: np.ndarray) -> Batch:
         """A function mapping parameter sets (P, n) to positions (P, N, 3), for the GA.

@@ -134,11 +134,12 @@ def test_every_member_is_a_kinematic_model():
 @pytest.mark.parametrize("kind", ["dh", "complete"])
 def test_the_dh_member_s_numpy_points_are_its_casadi_graph_s(robot_name, kind, rng):
     """Away from the compiled kernel the D-H member's points come from the NumPy chain, and
-    its Jacobians from the CasADi graph: the points equal the graph's to rounding."""
+    its Jacobians from the frames' geometric columns (``_dh_batch``): both equal the CasADi
+    graph's to rounding."""
     robot = load_robot(robot_name)
     model = Parameterization(robot, kind, measurement_frame="unknown", tool_point="unknown")
     q = robot.sample_configurations(40, rng)
     x = rng.normal(0.0, 2e-3, model.n)
     at, graph = model.at(q), model.casadi_at(q)
     np.testing.assert_allclose(at.positions(x), graph.positions(x), rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(at.jacobians(x), graph.jacobians(x))
+    np.testing.assert_allclose(at.jacobians(x), graph.jacobians(x), rtol=0, atol=1e-12)
