@@ -112,12 +112,16 @@ class HarmonicModel(Extension):
         out[..., 1::2] = np.sin(k * angles)
         return out
 
-    def shifted(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """The poses with each joint moved by its harmonics (a payload column kept)."""
+    def shifted(self, q: np.ndarray, x: np.ndarray, basis: np.ndarray | None = None) -> np.ndarray:
+        """The poses with each joint moved by its harmonics (a payload column kept).
+
+        ``basis``: :meth:`_basis` of q where the caller has it (:meth:`at` keeps it).
+        """
         q = np.atleast_2d(np.asarray(q, float))
+        basis = self._basis(q) if basis is None else basis
         amplitudes = np.asarray(x, float)[self.n_base :].reshape(self.n_joints, -1)
         out = q.copy()
-        out[:, : self.n_joints] += np.einsum("njk,jk->nj", self._basis(q), amplitudes)
+        out[:, : self.n_joints] += np.einsum("njk,jk->nj", basis, amplitudes)
         return out
 
     def encoder_angles(self, q_link: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -154,11 +158,14 @@ class HarmonicModel(Extension):
             out[:, :, i] = (ahead - behind)[:, :3] / (2 * JOINT_STEP)
         return out
 
-    def jacobians(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def jacobians(
+        self, q: np.ndarray, x: np.ndarray, basis: np.ndarray | None = None
+    ) -> np.ndarray:
         """Shape (N, 3, n): the wrapped model's columns at the shifted poses, then the harmonics'."""
         q = np.atleast_2d(np.asarray(q, float))
+        basis = self._basis(q) if basis is None else basis
         xb = np.asarray(x, float)[: self.n_base]
-        moved = self.shifted(q, x)
+        moved = self.shifted(q, x, basis)
         if self._exact is not None and self._exact_at(moved):
             geometric, joint = self._exact(moved, xb)
         else:
@@ -166,13 +173,18 @@ class HarmonicModel(Extension):
                 self.base.jacobians(moved, xb),
                 self.central_joint_jacobians(moved, xb),
             )
-        columns = joint[:, :, :, None] * self._basis(q)[:, None, :, :]
+        columns = joint[:, :, :, None] * basis[:, None, :, :]
         return np.concatenate([geometric[:, :3], columns.reshape(q.shape[0], 3, -1)], axis=2)
 
     def at(self, q: np.ndarray) -> AtPoses:
-        """This model at fixed poses q."""
+        """This model at fixed poses q (their harmonics' basis computed once)."""
         q = np.atleast_2d(np.asarray(q, float))
-        return AtPoses(lambda x: self.positions(q, x), lambda x: self.jacobians(q, x))
+        basis = self._basis(q)
+        xb = slice(0, self.n_base)
+        return AtPoses(
+            lambda x: self.base.positions(self.shifted(q, x, basis), np.asarray(x, float)[xb]),
+            lambda x: self.jacobians(q, x, basis),
+        )
 
     def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         """Parameter sets (P, n) to positions (P, N, 3), for the GA: first order in the harmonics."""
