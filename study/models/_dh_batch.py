@@ -42,9 +42,18 @@ from typing import Any
 
 import numpy as np
 
-from study.kinematics import N_JOINTS, link_transform
+from study.kinematics import N_JOINTS, DHTable, link_transform
 
 from ._chain_batch import _motions, error_matrix, error_rotation_derivatives
+
+
+def table_links(table: DHTable) -> list[np.ndarray]:
+    """The six nominal links (4, 4) of a D-H table, Rx(α) · Dx(a) · Rz(θ) · Dz(d)."""
+    vector = table.to_vector()
+    return [
+        link_transform(*(float(vector[i * N_JOINTS + j]) for i in range(4)))
+        for j in range(N_JOINTS)
+    ]
 
 
 def _cross(axis: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -73,10 +82,7 @@ class DHChainAt:
         self.rows = np.atleast_2d(q).shape[0]
         self.motions = _motions(("revolute",) * N_JOINTS, np.atleast_2d(np.asarray(q, float)))
         self.table = model.table.to_vector()
-        self.nominal = [
-            link_transform(*(float(self.table[i * N_JOINTS + j]) for i in range(4)))
-            for j in range(N_JOINTS)
-        ]
+        self.nominal = model.table_links
         self.frame = model.measurement_frame == "unknown"
         # where t (the point's 3 coordinates in the tool frame) sits in x, or None (t = 0)
         self.point_index = 36 if model.kind == "complete" else model.marker_index
