@@ -34,8 +34,11 @@ from typing import Any
 
 import numpy as np
 
-#: Hyperparameters are fitted on at most this many training rows (seeded subsample).
-HYPER_ROWS = 800
+#: Hyperparameters are fitted on at most this many training rows (seeded subsample):
+#: fixed on simulated cells where the truth is known (``benchmarks/bench_hyper_rows.py``;
+#: docs/method.md, "One rule for ``--model auto``"): against 800 rows, the map's CV gain
+#: moved by at most 0.003 mm and its fresh-row RMS by -1 to +11 %, at a quarter of the cost.
+HYPER_ROWS = 400
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
 MAP_JITTER = 1e-10
 
