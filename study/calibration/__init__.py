@@ -9,7 +9,7 @@ from ._auto import (
     map_parameters,
 )
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
-from ._choice import MODEL_CHOICES, SERIAL_CHOICES, SERIAL_RULE, model_for
+from ._choice import DEFAULT_RULE, MODEL_CHOICES, SERIAL_CHOICES, model_for
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import (
     FAST_SETTINGS,
@@ -107,7 +107,7 @@ __all__ = [
     "sigma_new_mm",
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
-    "SERIAL_RULE",
+    "DEFAULT_RULE",
     "AUTO_RULE",
     "STAGED",
     "HARMONIC_ORDERS",

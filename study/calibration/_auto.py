@@ -1,9 +1,7 @@
-"""``--model auto --model-choice staged``: one candidate family and one rule for every arm.
+"""``--model auto``: one candidate family and one rule for every arm (``staged``, the default).
 
-Opt-in for now: at real-data scale it is still several times slower than each family's
-default rule (docs/method.md measures it), so the default ``auto`` keeps those. The
-candidates, in stages,
-each judged on the training rows only by the one rule :data:`AUTO_RULE`:
+The candidates, in stages, each judged on the training rows only by the one rule
+:data:`AUTO_RULE`:
 
 1. the geometric candidates: a D-H arm's (:data:`study.models.CANDIDATES` with an unknown
    frame, else ``dh`` and ``complete``) or a serial arm's
@@ -57,7 +55,7 @@ Chooser = Callable[..., dict[str, Any]]
 #: The one rule of ``--model auto`` for every arm: one-SE on one-step k-fold CV
 #: (``"one_se"``: the same on refitted folds, the reference it is checked against).
 AUTO_RULE = STEP_RULE
-#: The ``--model-choice`` value of the staged rule (opt-in: not yet fast at real scale).
+#: The ``--model-choice`` value of the staged rule (the default of ``--model auto``).
 STAGED = "staged"
 #: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
 HARMONIC_ORDERS = (2, 4)
@@ -153,7 +151,7 @@ def staged_choice(
 def compliance_choice(
     robot: Robot, rows: Measurements, candidates: Factories, choose: Chooser, **options: Any
 ) -> dict[str, Any]:
-    """The D-H family's default ``auto``: the geometric choice G, then G or G+compliance.
+    """A D-H arm's ``auto`` under a named single-stage rule: G, then G or G+compliance.
 
     Stage 1 chooses among the geometric candidates; where ``candidates`` holds the
     choice's ``G+compliance`` (the links have inertias), the same rule then judges G's

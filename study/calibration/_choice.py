@@ -3,18 +3,15 @@
 One path for every arm. :func:`study.models.model_family` says which models the robot
 has (by its typed D-H table, not by its file); a named model is built from the training
 rows only (an unknown frame's Kabsch start), and ``auto`` compares the family's candidates
-on those rows, never on held-out ones, by the family's rule
-(:attr:`study.models.ModelFamily.rule`: 5-fold CV and the one-SE rule for the D-H models,
-each fold's fit one Gauss-Newton step from the candidate's fit on every training row,
-:mod:`study.calibration._fastcv`, ``one_se_step``: ``one_se`` refits the folds, the same
-rule at 15 fits a candidate instead of one; where the links have inertias, the geometric
-choice G is then judged by the same rule against G+compliance,
-:func:`study.calibration._auto.compliance_choice`; AICc,
-:mod:`study.calibration._information`, chosen after consulting the TIAGo's
-validation file, for any other chain's) or by the one asked: ``"staged"`` is the one
-staged rule of every arm (:mod:`study.calibration._auto`: geometry, then compliance and
-harmonics, then the residual map, each by :data:`study.calibration.AUTO_RULE`), opt-in
-until it is fast at real-data scale.
+on those rows, never on held-out ones, by one rule for every arm (:data:`DEFAULT_RULE`,
+``"staged"``, :mod:`study.calibration._auto`: the geometry, then compliance, harmonics
+and drift, then the residual map, each stage by one-SE on one-step 5-fold CV), or by
+the single-stage rule asked (:data:`study.calibration.RULES`: ``one_se_step``,
+``one_se``, ``aicc``, ``gcv``; where the links have inertias a D-H arm's geometric choice
+G is then judged by the same rule against G+compliance,
+:func:`study.calibration._auto.compliance_choice`). ``aicc`` was the chain family's
+default until the one rule, chosen after consulting the TIAGo's validation file: it
+stays a named choice, not a default.
 """
 
 from __future__ import annotations
@@ -36,8 +33,8 @@ if TYPE_CHECKING:
 MODEL_CHOICES = DH_FAMILY.choices
 #: ... and for any other chain.
 SERIAL_CHOICES = CHAIN_FAMILY.choices
-#: How ``auto`` chooses a chain's model by default (see the module docstring).
-SERIAL_RULE = CHAIN_FAMILY.rule
+#: How ``auto`` chooses by default, for every arm (see the module docstring).
+DEFAULT_RULE = STAGED
 
 
 def model_for(
@@ -66,7 +63,7 @@ def model_for(
         seed: seeds the folds of ``auto``'s cross-validation.
         repeats: its fold assignments averaged.
         rule: how ``auto`` chooses (:data:`study.calibration.RULES` or ``"staged"``);
-            None: the family's default.
+            None: :data:`DEFAULT_RULE`.
 
     Returns:
         ``(model, choice)``; ``choice`` is None unless ``name == "auto"``.
@@ -79,7 +76,7 @@ def model_for(
     if name != "auto":
         return family.build(robot, rows, name, measurement_frame, tool_point), None
     candidates = family.candidates(robot, measurement_frame, tool_point)
-    rule, k = family.rule if rule is None else rule, min(5, len(rows))
+    rule, k = DEFAULT_RULE if rule is None else rule, min(5, len(rows))
     if rule == STAGED:
         options = {"k": k, "seed": seed, "rule": AUTO_RULE, "repeats": repeats}
         choice = staged_choice(robot, rows, candidates, choose_model, **options)

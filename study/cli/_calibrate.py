@@ -140,25 +140,22 @@ def _add_choice_options(p: argparse.ArgumentParser) -> None:
         "--model-choice",
         choices=("aicc", "gcv", "one_se", "one_se_step", "staged"),
         default=None,
-        help="how --model auto chooses on the training rows: one_se_step, 5-fold CV, the "
-        "simplest within one standard error of the best, each fold's fit one Gauss-Newton "
-        "step from the candidate's fit on every training row (default for the D-H models: "
-        "it chose as refitted folds do on 15 simulated UR5 and Z1 cells, see study help method; "
-        "measured before any real file was read under it); one_se, the same on refitted "
-        "folds (15 fits a candidate at --cv-repeats 3, not one); "
-        "aicc, the fewest fitted parameters within 2 of the lowest small-sample AIC "
-        "(default for the other arms); gcv, within one standard error of the lowest "
-        "generalised cross-validation; staged, the one rule of every arm: at each stage "
-        "(geometry; compliance, harmonics and drift; the residual map) the simplest "
-        "candidate within one standard error of the best 5-fold CV RMS, each fold's fit "
-        "one Gauss-Newton step from the fit on every row (opt-in: minutes on a thousand "
-        "rows)",
+        help="how --model auto chooses on the training rows. staged (default), the one rule "
+        "of every arm: at each stage (the geometry; compliance, harmonics and drift; the "
+        "residual map) the simplest candidate within one standard error of the best 5-fold "
+        "CV RMS, each fold's fit one Gauss-Newton step from the candidate's fit on every "
+        "training row (fixed on simulated cells, see study help method). Single-stage rules "
+        "among the geometric candidates (and a D-H arm's +compliance), no harmonics, no map: "
+        "one_se_step, that one-SE rule; one_se, the same on refitted folds; aicc, the fewest "
+        "fitted parameters within 2 of the lowest small-sample AIC (the serial arms' former "
+        "default, chosen after consulting the TIAGo's validation file); gcv, within one "
+        "standard error of the lowest generalised cross-validation",
     )
     p.add_argument(
         "--cv-repeats",
         type=positive_int,
         default=3,
-        help="fold assignments averaged by --model auto's CV (one_se_step, one_se, staged; default 3)",
+        help="fold assignments averaged by --model auto's CV (staged, one_se_step, one_se; default 3)",
     )
 
 
@@ -324,7 +321,9 @@ def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) 
             "aicc": "AICc",
             "one_se_step": "cross-validation (one-step folds)",
         }.get(report["model_choice"]["rule"], "cross-validation")
-        print(f"  model chosen by {how}: {report['model_choice']['chosen']}")
+        stages = report["model_choice"].get("stages", [])
+        steps = f" (stages: {' -> '.join(stages)})" if len(stages) > 1 else ""
+        print(f"  model chosen by {how}: {report['model_choice']['chosen']}{steps}")
     if "cross_validation" in report:
         print(
             f"  {report['cross_validation']['k']}-fold cross-validated RMS over the "

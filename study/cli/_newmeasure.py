@@ -139,6 +139,7 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
     """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import (
         FAST_SETTINGS,
+        STAGED,
         STEP_SIGMA_ROWS,
         cv_residuals,
         cv_summary,
@@ -150,7 +151,7 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
 
     fitted_map, hyper = None, None
     # auto's staged rule, stage 3: the rule decides on the map
-    staged = args.model == "auto" and args.model_choice == "staged" and not args.residual_map
+    staged = args.model == "auto" and args.model_choice in (None, STAGED) and not args.residual_map
     if args.residual_map or staged:
         inside = train.positions_m - result.model.positions(
             model_inputs(result.model, train), result.x

@@ -8,22 +8,20 @@ typed attributes, never from the file it came from. :func:`model_family` gives t
   typed D-H parameterizations (``dh``, ``complete``, :data:`~study.models.CANDIDATES`)
   and their compiled kernel, and where the links have inertias (the URs, the Z1) the
   ``dh`` and ``complete`` candidates with the joints' compliances under gravity
-  (``NAME+compliance``, :func:`~study.models.with_compliance`); ``auto`` by 5-fold CV
-  and the one-SE rule, each fold's fit one Gauss-Newton step from the candidate's fit
-  on every training row (``one_se_step``; ``one_se``, the refitted folds, on request);
+  (``NAME+compliance``, :func:`~study.models.with_compliance`);
 - :data:`CHAIN_FAMILY` for any other chain (any length, prismatic joints, no D-H form):
   registration, joint offsets, the structural complete model, complete under priors,
   compliance where the links have inertias (:func:`~study.models.serial_candidates`), and
-  the derived table's ``dh``; ``auto`` by AICc.
+  the derived table's ``dh``.
 
-The default rule of ``auto`` is the family's datum (:attr:`ModelFamily.rule`), not a
-probe of the robot.
+How ``auto`` chooses among a family's candidates is not the family's: one rule for every
+arm (:mod:`study.calibration._auto`).
 
 Example:
     >>> from study import load_robot
     >>> ur5 = load_robot("ur5")
-    >>> model_family(ur5).rule, model_family(load_robot("tiago")).rule
-    ('one_se_step', 'aicc')
+    >>> model_family(ur5).name, model_family(load_robot("tiago")).name
+    ('dh', 'chain')
     >>> list(model_family(ur5).candidates(ur5, "known", "known"))
     ['dh', 'complete', 'dh+compliance', 'complete+compliance']
 """
@@ -59,22 +57,19 @@ class ModelFamily:
     Attributes:
         name: ``"dh"`` or ``"chain"``.
         choices: the names ``--model`` accepts (``auto`` included).
-        rule: the default rule of ``auto`` (:data:`study.calibration.RULES`): the D-H
-            family's ``one_se_step`` was fixed on simulated cells (docs/method.md, "One
-            rule for ``--model auto``"), before any real file was read under it.
         candidates: ``candidates(robot, frame, tool)``: ``auto``'s candidates, name ->
             factory, simplest first within each kind; both families' hold
             ``NAME+compliance`` where the links have inertias.
         aliases: other names of a choice (``frame+tool`` is a chain's ``registration``).
-        compliance_stage: whether ``auto`` first chooses among the geometric candidates
+        compliance_stage: under a named single-stage rule (``--model-choice one_se_step``
+            and the like), whether ``auto`` first chooses among the geometric candidates
             and then judges only the choice's ``+compliance`` beside it (the D-H family:
             one compliant fit, not one per geometric candidate); else every candidate
-            at once (the chain family's AICc, one fit each).
+            at once.
     """
 
     name: str
     choices: tuple[str, ...]
-    rule: str
     build: Callable[[Robot, Any, str, str, str], KinematicModel]
     candidates: Callable[[Robot, str, str], dict[str, Factory]]
     aliases: dict[str, str] = field(default_factory=dict)
@@ -129,7 +124,6 @@ def _chain_candidates(robot: Robot, frame: str, tool: str) -> dict[str, Factory]
 DH_FAMILY = ModelFamily(
     "dh",
     ("dh", "complete", "frame+tool", "theta+frame+tool", "auto"),
-    "one_se_step",
     _dh_build,
     _dh_candidates,
     compliance_stage=True,
@@ -137,7 +131,6 @@ DH_FAMILY = ModelFamily(
 CHAIN_FAMILY = ModelFamily(
     "chain",
     (*SERIAL_MODELS, "auto"),
-    "aicc",
     _chain_build,
     _chain_candidates,
     {"frame+tool": "registration", "theta+frame+tool": "offsets"},

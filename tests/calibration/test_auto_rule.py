@@ -1,4 +1,4 @@
-"""``--model auto --model-choice staged``: no non-geometric term without it, the term with it.
+"""``--model auto`` (the staged rule): no non-geometric term without it, the term with it.
 
 Simulated cells (known truths, 0.02 mm noise per axis) as in benchmarks/bench_choice.py:
 the complete model with 0.2 mm / 0.2 mrad link errors, plus K = 2 joint harmonics or
@@ -14,7 +14,7 @@ from study import load_robot
 from study.calibration import (
     AUTO_RULE,
     FAST_SETTINGS,
-    SERIAL_RULE,
+    DEFAULT_RULE,
     STAGED,
     calibrate_model,
     fit_residual_map,
@@ -73,10 +73,13 @@ def _terms(name):
     return {term for term in ("compliance", "harmonics") if term in name}
 
 
-def test_one_rule_for_every_arm_when_staged():
-    assert AUTO_RULE == "one_se_step" and STAGED == "staged"
-    # the default auto keeps each family's rule until staged is fast at real scale
-    assert SERIAL_RULE == "aicc"
+def test_one_rule_for_every_arm_is_the_default():
+    assert AUTO_RULE == "one_se_step" and DEFAULT_RULE == STAGED == "staged"
+    for name in ("ur5", "tiago"):  # a D-H arm and a chain: the same rule, in stages
+        robot = load_robot(name)
+        _, choice = model_for(robot, _cell(robot, "geometric", 60), "auto")
+        assert choice["rule"] == AUTO_RULE and len(choice["stages"]) == 2, name
+        assert any("harmonics" in row["name"] for row in choice["table"]), name
 
 
 @pytest.mark.parametrize(
@@ -90,7 +93,7 @@ def test_one_rule_for_every_arm_when_staged():
 )
 def test_auto_chooses_a_term_only_where_the_truth_has_it(robot_name, kind, expected):
     robot = load_robot(robot_name)
-    _, choice = model_for(robot, _cell(robot, kind, 120), "auto", rule=STAGED)
+    _, choice = model_for(robot, _cell(robot, kind, 120), "auto")  # the default: staged
     names = {row["name"] for row in choice["table"]}
     # every arm's auto considers compliance (the URDFs have inertias) and harmonics
     assert any("compliance" in n for n in names) and any("harmonics" in n for n in names)
@@ -100,12 +103,12 @@ def test_auto_chooses_a_term_only_where_the_truth_has_it(robot_name, kind, expec
 
 
 @pytest.mark.parametrize("kind", ["geometric", "compliant"])
-def test_the_dh_default_auto_chooses_compliance_only_where_the_truth_has_it(kind):
-    """The D-H family's default rule (one-SE, one-step folds) weighs ``+compliance`` too."""
+def test_a_single_stage_rule_on_a_dh_arm_chooses_compliance_only_where_the_truth_has_it(kind):
+    """``--model-choice one_se_step`` (one stage, no harmonics) weighs ``+compliance`` too."""
     robot, n = load_robot("ur5"), 120
-    _, choice = model_for(robot, _cell(robot, kind, n), "auto")
+    _, choice = model_for(robot, _cell(robot, kind, n), "auto", rule="one_se_step")
     names = {row["name"] for row in choice["table"]}
-    assert choice["rule"] == model_family(robot).rule == "one_se_step"
+    assert choice["rule"] == "one_se_step" and not any("harmonics" in n for n in names)
     candidates = model_family(robot).candidates(robot, "known", "known")
     assert {"dh+compliance", "complete+compliance"} <= set(candidates)  # it has inertias
     geometric, final = choice["stages"]  # the geometric choice, then it or its +compliance

@@ -74,7 +74,7 @@ def test_a_tie_of_fitted_parameters_goes_to_the_smaller_model():
     assert _select(table, "one_se")["name"] == "complete+compliance"  # the old rule: the float
 
 
-def test_the_dh_family_auto_chooses_on_one_step_folds_by_default():
+def test_auto_chooses_on_one_step_folds_by_default():
     """``--model auto`` on a UR: one fit a candidate (rows say ``one-step``); refitted on request."""
     from study.calibration import model_for
 
@@ -82,8 +82,9 @@ def test_the_dh_family_auto_chooses_on_one_step_folds_by_default():
     data = _geometric_cell(robot, _complete, 60)
     _, choice = model_for(robot, data, "auto", seed=3)
     assert choice["rule"] == "one_se_step"
-    # dh and complete, then the choice's +compliance (the UR5's URDF has inertias)
-    assert [row.get("cv") for row in choice["table"]] == ["one-step"] * 3
+    # dh and complete, then the choice with compliance (the UR5's URDF has inertias),
+    # harmonics 2 and 4, and both: every stage on one-step folds
+    assert [row.get("cv") for row in choice["table"]] == ["one-step"] * 6
     assert choice["chosen"] == "complete"  # the truth's link errors are complete-model ones
     _, refitted = model_for(robot, data, "auto", seed=3, rule="one_se")
     assert refitted["chosen"] == "complete" and "cv" not in refitted["table"][0]

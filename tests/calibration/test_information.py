@@ -12,7 +12,6 @@ from helpers import data_file, needs_data
 from study import load_robot
 from study.calibration import (
     AICC_SUPPORT,
-    SERIAL_RULE,
     CalibrationSettings,
     aicc,
     calibrate_model,
@@ -120,9 +119,10 @@ def test_figaroh_full_params_selection_reproduces_its_validation_figure():
 
 
 @needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
-def test_auto_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
-    rms_mm, choice = _tiago_validation_rms_mm("auto")  # the serial default rule: AICc
-    assert choice["rule"] == SERIAL_RULE == "aicc"
+def test_aicc_on_the_tiago_training_rows_chooses_a_compliant_model_that_beats_figaroh():
+    """AICc, the serial arms' former default (chosen after consulting this validation file)."""
+    rms_mm, choice = _tiago_validation_rms_mm("auto", rule="aicc")
+    assert choice["rule"] == "aicc"
     assert choice["chosen"].endswith("+compliance")
     assert {row["name"] for row in choice["table"]} >= {"offsets", "complete", "complete+map1"}
     assert rms_mm <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm: the joints twist under the arm's weight

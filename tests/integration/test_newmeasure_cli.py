@@ -111,9 +111,9 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
 
 
 def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
-    """``--model auto --model-choice staged`` on a geometric truth: no term, no map."""
+    """``--model auto`` (the one rule, staged, by default) on a geometric truth: no term, no map."""
     args = ["calibrate", "--measurements", "train.csv", "--model", "auto", "--method", "lm"]
-    args += ["--cv-repeats", "1", "--model-choice", "staged"]
+    args += ["--cv-repeats", "1"]
     run_cli([*args, "--quiet", "--cv", "0", "--out", "calauto"], cell, True)
     report = json.loads((cell / "calauto" / "report.json").read_text())
     choice = report["model_choice"]

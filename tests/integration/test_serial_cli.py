@@ -192,23 +192,17 @@ TIAGO_VALIDATION = "figaroh_tiago_mocap_validation_2021-11-26.csv"
 FIGAROH_FULL_PARAMS_MM = 3.07  # FIGAROH's published validation norm RMSE of full_params
 
 
-@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
-def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
-    """The done-when of issue 17: auto on the training file, then predict the validation file."""
+def _tiago_issue_command(tmp_path, *choice):
+    """Issue 17's command: auto on the training file, then predict the validation file."""
     frames = ["--measurement-frame", "unknown", "--tool-point", "unknown"]
     run_cli(
         ["calibrate", "--robot", "tiago", "--measurements", str(data_file(TIAGO_TRAINING)),
-         "--mapping", "figaroh_tiago", *frames, "--model", "auto", "--out", "cal", "--quiet"],
+         "--mapping", "figaroh_tiago", *frames, "--model", "auto", *choice, "--out", "cal",
+         "--quiet"],
         tmp_path,
         check=True,
     )  # fmt: skip
     report = json.loads((tmp_path / "cal" / "report.json").read_text(encoding="utf-8"))
-    assert report["model_choice"]["rule"] == "aicc"
-    assert report["model_choice"]["chosen"].endswith("+compliance")
-    statuses = {j["name"]: j["status"] for j in report["compliance"]["joints"]}
-    assert statuses["torso_lift_joint"] == statuses["arm_1_joint"] == "not loaded"
-    assert statuses["arm_2_joint"] == statuses["arm_3_joint"] == "fitted"
-    assert (tmp_path / "cal" / "compliance.json").is_file()
     done = run_cli(
         ["predict", "--calibration", "cal", "--measurements", str(data_file(TIAGO_VALIDATION)),
          "--mapping", "figaroh_tiago", "--out", "validation.csv"],
@@ -217,12 +211,40 @@ def test_the_issue_command_beats_figaroh_on_its_validation_session(tmp_path):
     )  # fmt: skip
     rows = (tmp_path / "validation.csv").read_text(encoding="utf-8").splitlines()
     header = rows[0].split(",")
-    errors = np.array([float(r.split(",")[header.index("error_mm")]) for r in rows[1:]])
-    assert len(errors) == 62 and "RMS error" in done.stdout
+    table = np.array([[float(r.split(",")[header.index(c)]) for c in ("error_mm", "sigma_new_mm")]
+                      for r in rows[1:]])  # fmt: skip
     groups = [r.split(",")[header.index("posture_group")] for r in rows[1:]]
     assert [groups.count(g) for g in ("repeated", "new", "out of range")] == [37, 16, 9]
     assert "repeated 37: " in done.stdout and "out of range 9: " in done.stdout
-    assert np.sqrt(np.mean(errors**2)) <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm
+    return report, table
+
+
+@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
+def test_the_issue_command_under_aicc_beats_figaroh_on_its_validation_session(tmp_path):
+    """AICc (the serial arms' former default, chosen after consulting this validation file)."""
+    report, table = _tiago_issue_command(tmp_path, "--model-choice", "aicc")
+    assert report["model_choice"]["rule"] == "aicc"
+    assert report["model_choice"]["chosen"].endswith("+compliance")
+    statuses = {j["name"]: j["status"] for j in report["compliance"]["joints"]}
+    assert statuses["torso_lift_joint"] == statuses["arm_1_joint"] == "not loaded"
+    assert statuses["arm_2_joint"] == statuses["arm_3_joint"] == "fitted"
+    assert (tmp_path / "cal" / "compliance.json").is_file()
+    assert np.sqrt(np.mean(table[:, 0] ** 2)) <= FIGAROH_FULL_PARAMS_MM  # 2.83 mm
+
+
+@needs_data(TIAGO_TRAINING, TIAGO_VALIDATION)
+def test_the_issue_command_under_the_one_rule_states_an_uncertainty_that_holds(tmp_path):
+    """The default auto (staged, the one rule): its sigma_new holds on the validation session.
+
+    Issue 23: E[|e|^2 / sigma_new^2] within 0.5-2 on the held-out rows of every real set;
+    the validation RMS itself (3.51 mm, behind FIGAROH's 3.07) is reported, not asserted.
+    """
+    report, table = _tiago_issue_command(tmp_path)
+    choice = report["model_choice"]
+    assert choice["rule"] == "one_se_step" and len(choice["stages"]) == 2
+    assert "residual_map_choice" in report
+    ratio = float(np.mean((table[:, 0] / table[:, 1]) ** 2))
+    assert 0.5 <= ratio <= 2.0, ratio
 
 
 def test_calibrate_with_compliance_on_a_serial_arm(tmp_path, tiago_csv):
