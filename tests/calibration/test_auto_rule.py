@@ -13,8 +13,8 @@ import pytest
 from study import load_robot
 from study.calibration import (
     AUTO_RULE,
-    FAST_SETTINGS,
     DEFAULT_RULE,
+    FAST_SETTINGS,
     STAGED,
     calibrate_model,
     fit_residual_map,
