@@ -136,3 +136,30 @@ def test_the_residual_map_is_kept_only_for_a_smooth_residual():
     assert not _map_decision(0.0)["keep"]
     kept = _map_decision(5 * NOISE_M)
     assert kept["keep"] and kept["aicc_with"] < kept["aicc_without"] - 2
+
+
+def _one_rule_map_decision(signal_m, n=150, seed=0):
+    """Stage 3 under the one rule on a UR5 cell: a geometric truth plus a smooth residual."""
+    from study.calibration import cv_residuals, effective_parameters
+
+    robot = load_robot("ur5")
+    rows = _cell(robot, "geometric", n, seed)
+    q = rows.q
+    smooth = signal_m * np.column_stack([np.sin(q[:, 1] + q[:, 2]), np.cos(q[:, 0]), 0 * q[:, 0]])
+    rows = Measurements.from_arrays(q, rows.positions_m + smooth, source="<smooth residual>")
+    model = Parameterization(robot, "complete")
+    result = calibrate_model(robot, rows, FAST_SETTINGS, model)
+    inside = rows.positions_m - result.model.positions(model_inputs(model, rows), result.x)
+    fitted = fit_residual_map(q, inside, seed)
+    hyper = (fitted.constant, fitted.length_scales, fitted.noise)
+    factory = lambda r, m: Parameterization(r, "complete")  # noqa: E731
+    cv = cv_residuals(robot, rows, factory, 5, seed, FAST_SETTINGS, hyper)
+    return keep_residual_map(AUTO_RULE, inside, effective_parameters(result), fitted, q, cv)
+
+
+def test_the_one_rule_keeps_the_map_only_for_a_smooth_residual():
+    """A coupled sin(q2 + q3) error no candidate term models: the map takes it, not noise."""
+    assert not _one_rule_map_decision(0.0)["keep"]
+    kept = _one_rule_map_decision(10 * NOISE_M)  # 0.2 mm: what the rigid model cannot absorb
+    assert kept["keep"], kept
+    assert kept["cv_rms_mm_with"] + kept["cv_rms_se_mm_with"] < kept["cv_rms_mm_without"]
