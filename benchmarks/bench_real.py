@@ -212,10 +212,18 @@ def _read_predictions(path: Path) -> dict[str, np.ndarray]:
 
 
 def _train_cv_mm(cal: Path, figure: str) -> float | None:
-    """The training rows' own cross-validated figure from ``cal/report.json``, if it has one."""
-    cv = json.loads((cal / "report.json").read_text()).get("cross_validation") or {}
+    """The training rows' own 5-fold cross-validated figure from ``cal/report.json``.
+
+    The report's ``cross_validation`` (refitted folds, up to 1000 training rows), else
+    σ_new's (``new_measurement``: one-step folds above 100 rows); where the folder keeps
+    a residual map, σ_new's figure with the folds' maps (the map is part of the model).
+    """
+    report = json.loads((cal / "report.json").read_text())
     key = "mean_mm" if figure == "mean" else "rms_mm"
-    value = cv.get(key)
+    new = (report.get("new_measurement") or {}).get("cross_validation") or {}
+    if (cal / "residual_map.npz").is_file() and f"with_map_{key}" in new:
+        return float(new[f"with_map_{key}"])
+    value = (report.get("cross_validation") or {}).get(key, new.get(key))
     return None if value is None else float(value)
 
 
@@ -391,8 +399,7 @@ def print_table(results: dict[str, list[dict]]) -> None:
     for name, rows in results.items():
         spec = SETS[name]
         published, what = PUBLISHED[name]
-        # the map's own CV gain is in report.json's residual_map section, not the model's CV
-        fitted = [r for r in rows if r["train_cv_mm"] is not None and "map" not in r["model"]]
+        fitted = [r for r in rows if r["train_cv_mm"] is not None]
         best = min(fitted, key=lambda r: r["train_cv_mm"])["model"] if fitted else None
         for row in rows:
             mark = " (best by train CV)" if row["model"] == best else ""
