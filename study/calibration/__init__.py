@@ -54,9 +54,16 @@ from ._register import (
     refitted_names,
     register,
     registration_model,
-    station_move,
 )
-from ._residual_map import HYPER_ROWS, MAP_JITTER, ResidualMap, features, fit_residual_map
+from ._residual_map import (
+    HYPER_ROWS,
+    MAP_FRAMES,
+    MAP_JITTER,
+    ResidualMap,
+    features,
+    fit_residual_map,
+    fold_map,
+)
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
@@ -68,6 +75,7 @@ from ._selection import (
 )
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
+from ._station import station_move
 from ._stats import (
     COVARIANCE_RCOND,
     error_stats_mm,
@@ -96,10 +104,12 @@ __all__ = [
     "registration_model",
     "station_move",
     "HYPER_ROWS",
+    "MAP_FRAMES",
     "MAP_JITTER",
     "ResidualMap",
     "features",
     "fit_residual_map",
+    "fold_map",
     "cv_residuals",
     "cv_summary",
     "fitted_residuals",

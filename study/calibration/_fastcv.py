@@ -58,7 +58,7 @@ from ._calibrate import model_inputs
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS
 from ._map import MAP_NOISE_M
-from ._residual_map import fit_residual_map
+from ._residual_map import fold_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance, rms_standard_error
@@ -383,10 +383,9 @@ def step_cv_residuals(
         covariance = _fold_covariance(fitted, fitted.without(fold, normal)[0], train, inside)
         jf = fitted.jacobian[fold]  # (F, 3, p)
         own[fold] = np.nan_to_num(np.einsum("fap,pq,faq->fa", jf, covariance, jf))
-        if residual_map is not None:
-            q = measurements.q
-            mapped = fit_residual_map(q[train], inside, hyper=residual_map, n_joints=q.shape[1])
-            mean, variance[fold] = mapped.predict(q[fold])
+        if residual_map is not None:  # in the fold fit's base frame, as calibrate keeps it
+            q, rotation = measurements.q, fitted.model.measurement_frame_pose(x)[:3, :3]
+            mean, variance[fold] = fold_map(q[train], inside, q[fold], residual_map, rotation)
             after[fold] = residual[fold] - mean
     out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
     out |= {"fold_variance_m2": own, "folds": "one-step"}

@@ -54,7 +54,7 @@ from study.models import FitModel, KinematicModel
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS, FoldFit, FoldFits, fold_fits
-from ._residual_map import fit_residual_map
+from ._residual_map import fold_map
 from ._settings import CalibrationSettings
 from ._types import ModelFactory
 from ._uncertainty import point_covariance
@@ -114,8 +114,9 @@ def cv_residuals(
         seed: seeds the folds.
         settings: the folds' fit (least squares).
         residual_map: the map's fixed hyperparameters ``(constant, length_scales,
-            noise)`` (each fold's map is fitted to that fold's in-sample residuals), or
-            None: no map.
+            noise)`` (each fold's map is fitted to that fold's in-sample residuals, in
+            the fold fit's base frame, and predicts in the device's:
+            :func:`study.calibration.fold_map`), or None: no map.
         fits: the folds already fitted (:func:`study.calibration.fold_fits` of the same
             rows, factory, k, seed and settings: the report's cross-validation), or None:
             fitted here.
@@ -143,10 +144,9 @@ def cv_residuals(
         poses = model_inputs(model, held)
         residual[fold] = held.positions_m - model.positions(poses, x)
         own[fold] = _variance_at(model, x, covariance, poses)
-        if residual_map is not None:
-            joints = held.q.shape[1]
-            fitted_map = fit_residual_map(rows.q, inside, hyper=residual_map, n_joints=joints)
-            mean, variance[fold] = fitted_map.predict(held.q)
+        if residual_map is not None:  # in the fold fit's base frame, as calibrate keeps it
+            rotation = model.measurement_frame_pose(x)[:3, :3]
+            mean, variance[fold] = fold_map(rows.q, inside, held.q, residual_map, rotation)
             after[fold] = residual[fold] - mean
     out: dict[str, Any] = {"k": k, "seed": seed, "rows": n, "residual_m": residual}
     out["fold_variance_m2"] = own

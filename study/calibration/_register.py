@@ -13,6 +13,12 @@ The registered model is the calibration's own (same kind, subset and compliance)
 unknown measurement frame (and tool point): what ``parameters.json`` stores, so that
 ``study predict`` and ``study compensate`` take it as any calibration.
 
+With a residual map (base frame, :mod:`._residual_map`) the measured point is
+R·(p(q) + m(q)) + t, the map's mean m(q) added before the frame (``correction``): the
+frame does not absorb what the map corrects (``predict`` adds it). The map's turn with
+the frame, R'(u)·m, is left out of the Jacobian (|m| over the reach, below 1e-3 of the
+frame's columns); the residual is exact.
+
 Covariance, to first order: the arm's estimate â (covariance Σ_a, the calibration's) is
 held; the frame f̂ fitted with â held absorbs â's error, δf = A·δa + ε, with
 A = −J_f⁺·J_a and ε the noise part σ²·(J_fᵀJ_f)⁻¹. So the new covariance is
@@ -20,11 +26,7 @@ A = −J_f⁺·J_a and ε the noise part σ²·(J_fᵀJ_f)⁻¹. So the new cova
 frame's own added, and their correlation (a point predicted with the new frame is
 uncertain by what the arm is *and* what the registration could not fix).
 
-Example:
-    >>> import numpy as np
-    >>> move = station_move(np.eye(4), np.diag([1.0, 1.0, 1.0, 1.0]))
-    >>> move["distance_mm"], move["rotation_deg"]
-    (0.0, 0.0)
+How far the station moved: :func:`study.calibration.station_move` (``_station.py``).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from ._lsq import LeastSquaresResult, least_squares
 from ._result import CalibrationResult
 from ._settings import CalibrationSettings
 from ._split import split_rows
+from ._station import station_move
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance
 
 if TYPE_CHECKING:
@@ -80,28 +83,6 @@ class Registration:
     move: dict[str, Any]
     marker_m: tuple[np.ndarray, np.ndarray] | None
     conditioning: IdentifiabilityReport
-
-
-def station_move(before: np.ndarray, after: np.ndarray) -> dict[str, Any]:
-    """How far a device moved: the new device frame in the old one, ``before · after⁻¹``.
-
-    Args:
-        before: (4, 4) the base in the old device frame.
-        after: (4, 4) the base in the new device frame.
-
-    Returns:
-        ``{"device_new_in_device_old": (4, 4), "translation_mm": (3,), "distance_mm",
-        "rotation_deg"}``: the new device's origin in the old frame (mm), its distance,
-        and the angle of the rotation between the frames.
-    """
-    move = np.asarray(before, float) @ np.linalg.inv(np.asarray(after, float))
-    cosine = np.clip((np.trace(move[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
-    return {
-        "device_new_in_device_old": move,
-        "translation_mm": move[:3, 3] * 1e3,
-        "distance_mm": float(np.linalg.norm(move[:3, 3]) * 1e3),
-        "rotation_deg": float(np.degrees(np.arccos(cosine))),
-    }
 
 
 def refitted_names(names: tuple[str, ...], tool_point: str) -> list[str]:
@@ -182,12 +163,19 @@ def _check_conditioning(
 
 
 def _start(
-    model: KinematicModel, x: np.ndarray, measurements: Measurements, tool_point: str
+    model: KinematicModel,
+    x: np.ndarray,
+    measurements: Measurements,
+    tool_point: str,
+    correction: np.ndarray,
 ) -> tuple[KinematicModel, np.ndarray, np.ndarray, IdentificationError | None]:
-    """The registration model and its start: the Kabsch frame, the arm as calibrated."""
+    """The registration model and its start: the Kabsch frame, the arm as calibrated.
+
+    ``correction``: (N, 3) the residual map's mean at the rows, base frame, m (zeros: none).
+    """
     predicted = model.positions(model_inputs(model, measurements), x)[:, :3]
     in_base = np.linalg.inv(model.measurement_frame_pose(x))
-    base_points = predicted @ in_base[:3, :3].T + in_base[:3, 3]
+    base_points = predicted @ in_base[:3, :3].T + in_base[:3, 3] + correction
     try:
         start, failed = kabsch(base_points, measurements.positions_m), None
     except IdentificationError as error:  # said after the Jacobian's rank, which says more
@@ -207,11 +195,12 @@ def _fit(
     index: np.ndarray,
     measurements: Measurements,
     failed: IdentificationError | None,
+    correction: np.ndarray,
 ) -> tuple[np.ndarray, LeastSquaresResult, np.ndarray, IdentifiabilityReport]:
     """Least squares of the refitted parameters, the rest held: ``(x, lsq, J, conditioning)``.
 
     Refuses rows that do not fix them (:func:`_check_conditioning`), then a failed Kabsch
-    start (``failed``, an error or None).
+    start (``failed``, an error or None). ``correction`` as for :func:`_start`.
     """
     at = new.at(model_inputs(new, measurements))
     target = measurements.positions_m
@@ -222,7 +211,7 @@ def _fit(
         return x
 
     def residual(u: np.ndarray) -> np.ndarray:
-        return (at.positions(full(u))[:, :3] - target).ravel()
+        return (at.positions(full(u))[:, :3] - target).ravel() + _turned(new, full(u), correction)
 
     def jacobian(u: np.ndarray) -> np.ndarray:
         return at.jacobians(full(u))[:, :3, :].reshape(-1, new.n)
@@ -239,6 +228,11 @@ def _fit(
     lsq = least_squares(residual, lambda u: jacobian(u)[:, index], x0[index], x_scale=prior[index])
     x = full(lsq.x)
     return x, lsq, jacobian(lsq.x), conditioning
+
+
+def _turned(model: KinematicModel, x: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """The base-frame ``correction`` (N, 3) in the device frame of x, R·m, flattened."""
+    return (correction @ model.measurement_frame_pose(x)[:3, :3].T).ravel()
 
 
 def _covariance(
@@ -271,13 +265,19 @@ def _residuals(
     x_start: np.ndarray,
     x: np.ndarray,
     measurements: Measurements,
-    train: np.ndarray,
-    holdout: np.ndarray,
+    rows: tuple[np.ndarray, np.ndarray],
+    correction: np.ndarray,
 ) -> dict[str, dict[str, Any]]:
-    """Before (the Kabsch start) and after the fit, on the fitted and the held-out rows."""
+    """Before (the Kabsch start) and after the fit, on the fitted and the held-out rows.
+
+    ``rows``: (fitted, held-out) indices; ``correction``: (N, 3) the map's, every row.
+    """
+    train, holdout = rows
     inputs = model_inputs(new, measurements)
     errors = {
-        label: new.positions(inputs, values)[:, :3] - measurements.positions_m
+        label: new.positions(inputs, values)[:, :3]
+        + _turned(new, values, correction).reshape(-1, 3)
+        - measurements.positions_m
         for label, values in (("before", x_start), ("after", x))
     }
     return {
@@ -294,14 +294,15 @@ def _result(
     identified: dict[str, bool] | None,
     conditioning: IdentifiabilityReport,
     lsq: LeastSquaresResult,
-    measurements: Measurements,
+    residuals: dict[str, dict[str, Any]],
     rows: tuple[np.ndarray, np.ndarray],
     settings: CalibrationSettings,
 ) -> CalibrationResult:
     """The registered calibration as a :class:`CalibrationResult` (the files' source).
 
-    ``xs`` is (start, fitted x); ``rows`` (fitted, held-out) indices; ``settings`` the
-    registration's (linear least squares, the holdout and seed).
+    ``xs`` is (start, fitted x); ``residuals`` :func:`_residuals`'; ``rows`` (fitted,
+    held-out) indices; ``settings`` the registration's (linear least squares, the holdout
+    and seed).
     """
     x0, x_new = xs
     flags = identified or {}
@@ -314,7 +315,7 @@ def _result(
             [i in refit or flags.get(n, True) for i, n in enumerate(new.names)], dtype=bool
         ),
         identifiability=conditioning,
-        residuals=_residuals(new, x0, x_new, measurements, *rows),
+        residuals=residuals,
         noise_mm=noise_sigma(lsq.fun, index.size) * 1e3,
         outlier_rows=[],
         ga=None,
@@ -335,6 +336,7 @@ def register(
     identified: dict[str, bool] | None = None,
     holdout: float = 0.0,
     seed: int = 0,
+    correction: np.ndarray | None = None,
 ) -> Registration:
     """Refit a calibration's measurement frame (and marker) to rows of a moved device.
 
@@ -347,6 +349,9 @@ def register(
         identified: the calibration's identified flag by parameter name (default: all).
         holdout: fraction of the rows held out for judging, in [0, 1).
         seed: seeds the holdout split.
+        correction: (N, 3) the calibration's residual map's mean at the rows, in the
+            base frame, m (the map is registered with the arm: module docstring), or
+            None: no map.
 
     Returns:
         The :class:`Registration`.
@@ -358,14 +363,16 @@ def register(
     train, held = split_rows(len(measurements), holdout, seed)
     fitted = measurements.subset(train)
     _check_rows(fitted, tool_point)
-    new, x0, index, failed = _start(model, x, fitted, tool_point)
-    x_new, lsq, jacobian, conditioning = _fit(new, x0, index, fitted, failed)
+    offsets = np.zeros((len(measurements), 3)) if correction is None else correction
+    new, x0, index, failed = _start(model, x, fitted, tool_point, offsets[train])
+    x_new, lsq, jacobian, conditioning = _fit(new, x0, index, fitted, failed, offsets[train])
     sigma = noise_sigma(lsq.fun, index.size)
     cov = _covariance(model, covariance, new, index, jacobian, sigma)
     rows = (train, held)
     settings = CalibrationSettings(method="lm", loss="linear", holdout=holdout, seed=seed)
+    residuals = _residuals(new, x0, x_new, measurements, rows, offsets)
     result = _result(
-        new, (x0, x_new), index, cov, identified, conditioning, lsq, measurements, rows, settings
+        new, (x0, x_new), index, cov, identified, conditioning, lsq, residuals, rows, settings
     )
     before, after = model.measurement_frame_pose(x), new.measurement_frame_pose(x_new)
     marker = [i for i in index if not new.names[i].startswith("frame_")]

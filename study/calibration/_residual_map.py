@@ -14,6 +14,18 @@ and predicts the correction's mean and its posterior variance (the latent functi
 without the white noise, which the leftover variance τ² carries). It never needs a
 pickle.
 
+The frame. A residual is measured in the device's (tracker's) frame, but the error it
+shows is the arm's: it does not turn when the tracker is moved. Given the fitted
+measurement frame's rotation R (the base frame in the device's,
+``model.measurement_frame_pose(x)[:3, :3]``), :func:`fit_residual_map` fits the map on
+Rᵀ·r, the residual in the robot's base frame (``frame = "base"``); without R, on r as
+given (``frame = "device"``). A base-frame map is applied in a device frame of rotation
+R by :meth:`ResidualMap.in_device`: the mean R·m(q), the per-axis variance the diagonal
+of R·diag(v)·Rᵀ (the map's axes are independent in its own frame). With the
+hyperparameters fixed the GP's mean is linear in the outputs, column by column, so
+R·m(q) is the mean a device-frame map of the same hyperparameters gives, to rounding; the
+hyperparameters and the per-axis variance are the base frame's.
+
 Example:
     >>> import numpy as np
     >>> rng = np.random.default_rng(0)
@@ -23,6 +35,10 @@ Example:
     >>> mean, var = fitted.predict(q)
     >>> bool(np.sqrt(np.mean((mean - r) ** 2)) < 1e-5), var.shape
     (True, (60, 3))
+    >>> turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90 deg about z
+    >>> based = fit_residual_map(q, r @ turn.T, seed=0, rotation=turn)  # measured: turn·r
+    >>> based.frame, bool(np.abs(based.in_device(q, turn)[0] - r @ turn.T).max() < 1e-5)
+    ('base', True)
 """
 
 from __future__ import annotations
@@ -38,6 +54,8 @@ import numpy as np
 HYPER_ROWS = 800
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
 MAP_JITTER = 1e-10
+#: The frames a map's correction can be in (see the module docstring).
+MAP_FRAMES = ("base", "device")
 
 
 def features(q: np.ndarray, n_joints: int) -> np.ndarray:
@@ -66,6 +84,8 @@ class ResidualMap:
         noise: the white-noise variance (standardised units).
         y_mean: (3,) the outputs' mean, m.
         y_std: (3,) the outputs' scale, m.
+        frame: ``"base"`` (fitted on Rᵀ·r: the robot's base frame) or ``"device"`` (on
+            r as measured); see the module docstring.
     """
 
     inputs: np.ndarray
@@ -75,6 +95,7 @@ class ResidualMap:
     noise: float
     y_mean: np.ndarray
     y_std: np.ndarray
+    frame: str = "device"
 
     @property
     def n_joints(self) -> int:
@@ -97,10 +118,21 @@ class ResidualMap:
         latent = np.clip(self.constant - np.sum(v * v, axis=0), 0.0, None)
         return mean, latent[:, None] * self.y_std**2
 
+    def in_device(self, q: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`predict` in a device frame of rotation R (the base in it): R·m, diag(R·V·Rᵀ).
+
+        A ``"device"`` map is returned as it predicts (it has no base-frame form).
+        """
+        mean, variance = self.predict(q)
+        if self.frame == "device":
+            return mean, variance
+        return mean @ rotation.T, variance @ np.square(rotation).T
+
     def describe(self) -> dict[str, Any]:
         """The kernel and its hyperparameters, for report.json."""
         return {
             "kernel": "ConstantKernel * RBF(anisotropic) + WhiteKernel on sin/cos of the joints",
+            "frame": self.frame,
             "rows": int(self.inputs.shape[0]),
             "signal_variance": float(self.constant),
             "length_scales": np.asarray(self.length_scales).tolist(),
@@ -139,6 +171,7 @@ def fit_residual_map(
     seed: int = 0,
     hyper: tuple[float, np.ndarray, float] | None = None,
     n_joints: int | None = None,
+    rotation: np.ndarray | None = None,
 ) -> ResidualMap:
     """Fit a :class:`ResidualMap` to residuals (measured − predicted) at poses q.
 
@@ -149,6 +182,8 @@ def fit_residual_map(
         hyper: fixed ``(constant, length_scales, noise)`` (e.g. a cross-validation's
             folds reuse the whole training set's); None fits them.
         n_joints: the joint columns of q (default: all but none).
+        rotation: (3, 3) the fitted measurement frame's rotation (the base in the
+            device's frame): the map is fitted on Rᵀ·r, in the base frame; None: on r.
 
     Returns:
         The map; its prediction equals scikit-learn's to rounding.
@@ -158,6 +193,8 @@ def fit_residual_map(
     q = np.atleast_2d(np.asarray(q, float))
     phi = features(q, q.shape[1] if n_joints is None else n_joints)
     y = np.asarray(residual_m, float)
+    if rotation is not None:
+        y = y @ np.asarray(rotation, float)  # row i: Rᵀ·r_i
     constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
     gp = GaussianProcessRegressor(
         _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=MAP_JITTER
@@ -171,4 +208,27 @@ def fit_residual_map(
         noise=noise,
         y_mean=np.asarray(gp._y_train_mean, float),
         y_std=np.asarray(gp._y_train_std, float),
+        frame="device" if rotation is None else "base",
     )
+
+
+def fold_map(
+    q_fit: np.ndarray,
+    residual_m: np.ndarray,
+    q_held: np.ndarray,
+    hyper: tuple[float, np.ndarray, float],
+    rotation: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A fold's map, in the fold fit's base frame: its mean and variance at q_held, device frame.
+
+    Args:
+        q_fit: (M, n) the fold's training rows' joint angles, rad.
+        residual_m: (M, 3) the fold fit's residuals there, device frame, m.
+        q_held: (F, n) the held-out rows' joint angles.
+        hyper: the hyperparameters (fixed: the whole training set's map's).
+        rotation: (3, 3) the fold fit's measurement frame rotation.
+    """
+    fitted = fit_residual_map(
+        q_fit, residual_m, hyper=hyper, n_joints=q_held.shape[1], rotation=rotation
+    )
+    return fitted.in_device(q_held, rotation)

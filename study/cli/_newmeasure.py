@@ -3,9 +3,12 @@
 ``calibrate`` cross-validates the chosen model on the training rows (5 folds, least
 squares), with ``--residual-map`` also a Gaussian-process map of the residual fitted in
 each fold, and keeps τ² (:mod:`study.calibration._newmeasure`) in
-``new_measurement.json`` and the map in ``residual_map.npz``. ``predict`` adds the map's
-correction to the predicted points and writes ``sigma_new_mm``; ``compensate`` aims at
-the target minus the correction and reports σ_new at the pose it commands.
+``new_measurement.json`` and the map in ``residual_map.npz``, in the robot's base frame
+(fitted on Rᵀ·r, R the fitted measurement frame's rotation). ``predict`` adds the map's
+correction turned into the folder's device frame (R·m, R the folder's own frame: after
+``study register`` the new station's) and writes ``sigma_new_mm``; ``compensate`` aims
+at the target minus the correction (m, in the base frame the target is in) and reports
+σ_new at the pose it commands.
 """
 
 from __future__ import annotations
@@ -155,7 +158,11 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
         inside = train.positions_m - result.model.positions(
             model_inputs(result.model, train), result.x
         )
-        fitted_map = fit_residual_map(train.q, inside, args.seed, n_joints=train.q.shape[1])
+        rotation = result.model.measurement_frame_pose(result.x)[:3, :3]  # base in device
+        fitted_map = fit_residual_map(
+            train.q, inside, args.seed, n_joints=train.q.shape[1], rotation=rotation
+        )
+        inside = inside @ rotation  # in the base frame, the map's
         hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
     if fits is None and len(train) > STEP_SIGMA_ROWS:  # one fit, each fold one step from it
         cv = step_cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
@@ -186,7 +193,11 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
 
 
 def _map_stage(args, result, train, inside, fitted_map, cv) -> dict[str, Any]:
-    """``--model auto``'s stage 3: keep the residual map only if the rule prefers it."""
+    """``--model auto``'s stage 3: keep the residual map only if the rule prefers it.
+
+    ``inside``: the training residuals in the base frame, the map's (the rules read sums
+    of squares, which the rotation keeps).
+    """
     from study.calibration import AUTO_RULE, effective_parameters, keep_residual_map
 
     rule = AUTO_RULE
@@ -224,14 +235,20 @@ def summary_lines(report: dict) -> list[str]:
     return lines
 
 
-def map_correction(folder, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The folder's residual map at joint angles q: ``(mean (N, 3) m, variance (N, 3) m²)``."""
+def map_correction(folder, model, x, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The folder's residual map at joint angles q, in its device frame, or None (no map).
+
+    Returns ``(mean (N, 3) m, variance (N, 3) m² per device axis)``. The map is kept in
+    the base frame; R (the base in the device frame) is the folder's own fitted frame,
+    ``model.measurement_frame_pose(x)``: after ``study register``, the new station's.
+    """
     from study.export import load_residual_map
 
     fitted = load_residual_map(folder)
     if fitted is None:
         return None
-    return fitted.predict(np.atleast_2d(q)[:, : fitted.n_joints])
+    rotation = model.measurement_frame_pose(x)[:3, :3]
+    return fitted.in_device(np.atleast_2d(q)[:, : fitted.n_joints], rotation)
 
 
 def sigma_new(folder, model, x, covariance, q, map_variance) -> np.ndarray | None:
@@ -248,8 +265,12 @@ def sigma_new(folder, model, x, covariance, q, map_variance) -> np.ndarray | Non
 def compensated_with_map(folder, model, x, pose, solve) -> tuple[np.ndarray, np.ndarray | None]:
     """``solve(pose)`` aimed at the target minus the map's correction (in the base frame).
 
+    The map is kept in the base frame, as the target is: its mean m(q) is subtracted as
+    it is, whatever station the folder was registered to.
+
     Returns:
-        The joint angles and the map's variance there (None: the folder has no map).
+        The joint angles and the map's variance there, per base axis (None: the folder
+        has no map). σ_new reads its sum, which no rotation changes.
     """
     from study.export import load_residual_map
 
@@ -257,11 +278,10 @@ def compensated_with_map(folder, model, x, pose, solve) -> tuple[np.ndarray, np.
     q = solve(pose)
     if fitted is None:
         return q, None
-    rotation = model.measurement_frame_pose(x)[:3, :3]  # the base frame in the device's
     variance = None
     for _ in range(MAP_STEPS):
         mean, variance = fitted.predict(np.atleast_2d(q)[:, : fitted.n_joints])
         aimed = pose.copy()
-        aimed[:3, 3] = pose[:3, 3] - rotation.T @ mean[0]
+        aimed[:3, 3] = pose[:3, 3] - mean[0]
         q = solve(aimed)
     return q, variance

@@ -106,8 +106,8 @@ def run(args: argparse.Namespace) -> int:
     )
     poses = model_inputs(model, with_values(args, model, measurements))
     predicted = model.positions(poses, x)
-    mapped = map_correction(args.calibration, measurements.q)
-    if mapped is not None:  # the residual map's correction, in the measuring frame
+    mapped = map_correction(args.calibration, model, x, measurements.q)
+    if mapped is not None:  # the residual map's correction, turned into the measuring frame
         predicted = predicted + mapped[0]
     error_mm = np.linalg.norm(predicted - measurements.positions_m, axis=1) * 1e3
     names, sigma = _sigma_columns(

@@ -3,7 +3,8 @@
 The calibration's arm parameters are kept exactly; the measurement frame (the base in
 the device's frame) is refitted to rows measured from the moved device, and with
 ``--tool-point unknown`` the marker too (:func:`study.calibration.register`). The output
-is a calibration folder that ``study predict`` and ``study compensate`` take.
+is a calibration folder that ``study predict`` and ``study compensate`` take; the
+calibration's residual map (kept in the base frame) is carried into it.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         calibration_identified,
         load_calibration,
         load_covariance,
+        load_residual_map,
         output_folder,
         write_registration,
     )
@@ -66,9 +68,12 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     robot, model, x = load_calibration(args.calibration)
+    fitted_map = load_residual_map(args.calibration)  # a damaged one refused before it is carried
     measurements = read_for_calibration(
         args.measurements, args.mapping, robot, model, args.calibration, frame="device"
     )
+    # the map's mean at the rows (base frame): the frame is fitted to the arm and the map
+    correction = None if fitted_map is None else fitted_map.predict(measurements.q)[0]
     registration = register(
         model,
         x,
@@ -78,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         calibration_identified(args.calibration),
         args.holdout,
         args.seed,
+        correction,
     )
     registration.result.timing_s["total_s"] = time.perf_counter() - start
     with output_folder(args.out, args.force) as folder:
@@ -100,6 +106,11 @@ def _print_summary(args: argparse.Namespace, report: dict) -> None:
         + (f"; held-out RMS {held['rms_mm']:.4f} mm ({held['rows']} rows)" if held["rows"] else "")
         + f"; wrote {args.out}"
     )
+    if report["residual_map"] is not None:
+        print(
+            f"  residual map carried ({report['residual_map']['frame']} frame): predict turns "
+            "it with this station's rotation"
+        )
     marker = report["marker_mm"]
     if marker is not None:
         before = ", ".join(f"{v:.3f}" for v in marker["before"])

@@ -4,9 +4,13 @@
 cross-validation on the training rows found (:mod:`study.calibration._newmeasure`), so
 that ``predict`` and ``compensate`` give σ_new. ``residual_map.npz``: a
 :class:`study.calibration.ResidualMap` as plain arrays (training inputs, dual weights,
-hyperparameters, output scaling), read with ``allow_pickle=False``: a folder received
-from someone else runs no code. A tampered or truncated file is a one-line
-:class:`~study.errors.ConfigError`.
+hyperparameters, output scaling) and a 0-d string array ``frame``, read with
+``allow_pickle=False``: a folder received from someone else runs no code. The map is kept
+in the robot's base frame (``frame = "base"``: the arm's error, which does not turn with
+the tracker); ``predict`` turns it into the folder's device frame, so a folder written by
+``study register`` applies it with the new station's rotation. A tampered or truncated
+file, or one without ``frame`` (a map in the old station's device frame, written before
+maps were kept in the base frame), is a one-line :class:`~study.errors.ConfigError`.
 
 Example:
     >>> import tempfile, pathlib
@@ -15,7 +19,7 @@ Example:
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> rng = np.random.default_rng(0)
     >>> q = rng.uniform(-3, 3, (30, 6))
-    >>> fitted = fit_residual_map(q, 1e-4 * np.sin(q[:, :3]), seed=0)
+    >>> fitted = fit_residual_map(q, 1e-4 * np.sin(q[:, :3]), seed=0, rotation=np.eye(3))
     >>> write_residual_map(folder, fitted)
     >>> again = load_residual_map(folder)
     >>> bool(np.abs(again.predict(q)[0] - fitted.predict(q)[0]).max() < 1e-12)
@@ -47,6 +51,8 @@ _ARRAYS = {
     "y_mean": 1,
     "y_std": 1,
 }
+#: The frame of every map ``residual_map.npz`` keeps (its ``frame`` array).
+STORED_FRAME = "base"
 
 
 def write_new_measurement(folder: Path, tau2_m2: np.ndarray, summary: dict[str, Any]) -> None:
@@ -81,10 +87,18 @@ def load_new_measurement(folder: Path | str) -> np.ndarray | None:
 
 
 def write_residual_map(folder: Path, fitted: Any) -> None:
-    """Write ``residual_map.npz``: the map's arrays, uncompressed, no objects."""
+    """Write ``residual_map.npz``: the map's arrays and its frame, uncompressed, no objects.
+
+    Raises:
+        ValueError: the map is not in the base frame (a bug: calibrate fits it there).
+    """
+    if fitted.frame != STORED_FRAME:
+        raise ValueError(
+            f"a residual map in the {fitted.frame} frame; only base-frame maps are kept"
+        )
     arrays = {name: np.asarray(getattr(fitted, name), float) for name in _ARRAYS}
     with open(Path(folder) / RESIDUAL_MAP_FILE, "wb") as handle:
-        np.savez(handle, **arrays)
+        np.savez(handle, **arrays, frame=np.array(STORED_FRAME))
 
 
 def _check_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -109,6 +123,21 @@ def _check_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
         )
 
 
+def _check_frame(path: Path, frame: np.ndarray | None) -> None:
+    """Refuse a map without its ``frame`` array, or one that is not ``"base"``."""
+    if frame is None:
+        raise ConfigError(
+            f"{path}: no 'frame' array: a residual map in its station's device frame, written "
+            "before maps were kept in the robot's base frame; calibrate again with --residual-map"
+        )
+    if frame.dtype.kind != "U" or frame.ndim != 0 or str(frame) != STORED_FRAME:
+        found = repr(frame.tolist())[:40] if frame.size <= 3 else f"shape {frame.shape}"
+        raise ConfigError(
+            f"{path}: array 'frame' is {found}; expected the 0-D string {STORED_FRAME!r} "
+            "(the robot's base frame)"
+        )
+
+
 def load_residual_map(folder: Path | str) -> Any:
     """The folder's :class:`study.calibration.ResidualMap`, or None when it has none.
 
@@ -123,12 +152,14 @@ def load_residual_map(folder: Path | str) -> Any:
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: np.asarray(data[name], dtype=float) for name in _ARRAYS}
+            frame = data["frame"] if "frame" in data.files else None
     except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
         raise ConfigError(
             f"{path}: not a readable residual map ({type(error).__name__}: {error}); "
             "expected the arrays 'study calibrate --residual-map' writes"
         ) from None
     _check_arrays(path, arrays)
+    _check_frame(path, frame)
     return ResidualMap(
         inputs=arrays["inputs"],
         alpha=arrays["alpha"],
@@ -137,4 +168,5 @@ def load_residual_map(folder: Path | str) -> Any:
         noise=float(arrays["noise"]),
         y_mean=arrays["y_mean"],
         y_std=arrays["y_std"],
+        frame=STORED_FRAME,
     )

@@ -6,7 +6,9 @@ a UR ``calibration.yaml``, for a compliant model ``compliance.json``), written b
 functions from the registration's :class:`study.calibration.CalibrationResult`; the
 calibration's ``training_postures.csv`` is copied (the arm was fitted on those postures,
 so ``study predict``'s posture groups judge against them), and so is its
-``new_measurement.json`` (the leftover variance of the arm model, for ``sigma_new``). ``report.json`` and
+``new_measurement.json`` (the leftover variance of the arm model, for ``sigma_new``), and
+its ``residual_map.npz`` (kept in the robot's base frame: ``predict`` turns it with the new
+station's rotation, ``compensate`` applies it as it is). ``report.json`` and
 ``report.md`` and ``report.html`` say it is a re-registration: of which folder, from which rows, the station's
 move and the residual.
 """
@@ -23,7 +25,7 @@ from study.models import frame_notes
 from ._atomic import clean, write_json
 from ._compliance import write_compliance
 from ._html import write_report_html
-from ._newmeasure import NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE
+from ._newmeasure import NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE, STORED_FRAME
 from ._postures import POSTURES_FILE
 from ._report import _compliance, _write_models, _write_parameters, measurements_section
 from ._report_page import residual_lines
@@ -50,12 +52,17 @@ def registration_report(source: Path | str, robot, measurements, registration) -
         "covariance: the calibration's arm block is kept; the frame's own (from these rows' "
         "noise) is added, with the frame's correlation to the arm it was fitted on.",
         "sigma_new: the calibration's leftover variance (new_measurement.json, per axis of its "
-        "measuring frame) is carried over unchanged.",
+        "measuring frame) is carried over unchanged; sigma_new reads its sum over the axes, "
+        "which the station's rotation does not change.",
     ]
-    if (Path(source) / RESIDUAL_MAP_FILE).is_file():
+    carried = (Path(source) / RESIDUAL_MAP_FILE).is_file()
+    if carried:
         notes.append(
-            f"the calibration's residual map ({RESIDUAL_MAP_FILE}) is not carried over: it "
-            "corrects in the old station's frame; predictions use the arm model alone."
+            f"the calibration's residual map ({RESIDUAL_MAP_FILE}) is carried over: it is kept "
+            "in the robot's base frame; the frame was fitted to the arm's points with the map's "
+            "correction added (the residuals are after it); predict turns the correction (and "
+            "its variance per axis) into this station's frame, compensate applies it in the "
+            "base frame."
         )
     return clean(
         {
@@ -73,6 +80,9 @@ def registration_report(source: Path | str, robot, measurements, registration) -
             else {"before": marker[0] * 1e3, "after": marker[1] * 1e3},
             "residuals": result.residuals,
             "noise_mm_per_axis_estimated": result.noise_mm,
+            "residual_map": {"file": RESIDUAL_MAP_FILE, "carried": True, "frame": STORED_FRAME}
+            if carried
+            else None,
             "identifiability": result.identifiability.summary(),
             "least_squares": result.lm,
             "notes": notes + frame_notes(result.model),
@@ -120,7 +130,8 @@ def write_registration(
     summary = _compliance(result)
     if summary:
         write_compliance(folder, summary)
-    for name in (POSTURES_FILE, NEW_MEASUREMENT_FILE):  # the arm's postures and leftover variance
+    # the arm's postures, leftover variance and residual map (base frame)
+    for name in (POSTURES_FILE, NEW_MEASUREMENT_FILE, RESIDUAL_MAP_FILE):
         if (Path(source) / name).is_file():
             shutil.copyfile(Path(source) / name, folder / name)
     text = registration_markdown(report)

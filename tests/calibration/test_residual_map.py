@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 from sklearn.gaussian_process import GaussianProcessRegressor
 
 from study.calibration import MAP_JITTER, fit_residual_map
@@ -19,24 +20,61 @@ def _data(n=80, seed=0):
     return q, smooth, smooth + rng.normal(0, 1e-5, (n, 3))
 
 
+#: A rotation of the base frame in a device's (50 deg about z, 20 about x).
+TURN = Rotation.from_euler("zx", [50, 20], degrees=True).as_matrix()
+
+
 def test_rebuilt_map_equals_scikit_learn(tmp_path):
     q, _, residual = _data()
-    fitted = fit_residual_map(q, residual, seed=0)
+    fitted = fit_residual_map(q, residual, seed=0, rotation=TURN)  # measured in the device
+    base = residual @ TURN  # Rᵀ·r: what the map is fitted on
     gp = GaussianProcessRegressor(
         _kernel(fitted.constant, fitted.length_scales, fitted.noise),
         normalize_y=True,
         optimizer=None,
         alpha=MAP_JITTER,
-    ).fit(features(q, 6), residual)
+    ).fit(features(q, 6), base)
     fresh = np.random.default_rng(5).uniform(-np.pi, np.pi, (50, 6))
     mean_sk, std_sk = gp.predict(features(fresh, 6), return_std=True)
     write_residual_map(tmp_path, fitted)
     again = load_residual_map(tmp_path)
+    assert again.frame == "base"
     mean, variance = again.predict(fresh)
     assert np.abs(mean - mean_sk).max() < 1e-12
     # scikit-learn's σ includes the white noise; the map's is the latent function's
     latent = std_sk**2 - fitted.noise * fitted.y_std**2
     assert np.abs(variance - latent).max() < 1e-12 + 1e-9 * latent.max()
+    # in the device frame: R·m, and the diagonal of R·diag(v)·Rᵀ
+    device_mean, device_variance = again.in_device(fresh, TURN)
+    assert np.abs(device_mean - mean_sk @ TURN.T).max() < 1e-12
+    covariance = np.einsum("ab,nb,cb->nac", TURN, latent, TURN)
+    expected = np.diagonal(covariance, axis1=1, axis2=2)
+    assert np.abs(device_variance - expected).max() < 1e-12 + 1e-9 * latent.max()
+
+
+def test_a_base_frame_map_turns_with_the_device():
+    """Fitted in the base frame, the map predicts what a device-frame map predicts, turned.
+
+    With fixed hyperparameters the GP's mean is linear in the outputs column by column, so
+    the device-frame map of the same rows and R·(the base-frame map) agree to rounding;
+    the same map read in another station (rotation S) is S·m, not R·m.
+    """
+    q, _, residual = _data()
+    based = fit_residual_map(q, residual, seed=0, rotation=TURN)
+    hyper = (based.constant, based.length_scales, based.noise)
+    device = fit_residual_map(q, residual, hyper=hyper)
+    assert device.frame == "device"
+    fresh = np.random.default_rng(6).uniform(-np.pi, np.pi, (40, 6))
+    m_device, v_device = device.in_device(fresh, TURN)  # a device map is not turned
+    m_based, v_based = based.in_device(fresh, TURN)
+    assert np.abs(m_based - m_device).max() < 1e-12
+    # the variance's sum over the axes (what sigma_new reads) is the same in every frame
+    assert np.abs(v_based.sum(axis=1) - v_device.sum(axis=1)).max() < 1e-9 * v_device.max()
+    other = Rotation.from_euler("z", 70, degrees=True).as_matrix() @ TURN
+    assert (
+        np.abs(based.in_device(fresh, other)[0] - based.predict(fresh)[0] @ other.T).max() < 1e-15
+    )
+    assert np.abs(based.in_device(fresh, other)[0] - m_device).max() > 1e-5
 
 
 def test_map_learns_a_smooth_residual_and_says_so():

@@ -84,7 +84,20 @@ def test_compensate_through_the_map(cell: Path):
         assert answer["new_measurement_sigma_mm"] > answer["predicted_sigma_mm"]
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "tampered", "leftover"])
+#: The line each damage gives (docs/errors.md's rows), after the file's path.
+DAMAGED = {
+    "garbage": "not a readable residual map (ValueError: This file contains pickled (object) data.",
+    "truncated": "not a readable residual map (BadZipFile",
+    "tampered": "the arrays do not fit together (inputs (120, 12), alpha (119, 3)",
+    "leftover": "malformed (KeyError: 'leftover_variance_m2_per_axis')",
+    "no-frame": "no 'frame' array: a residual map in its station's device frame, written "
+    "before maps were kept in the robot's base frame; calibrate again with --residual-map",
+    "other-frame": "array 'frame' is 'device'; expected the 0-D string 'base' (the robot's "
+    "base frame)",
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGED))
 def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     folder = tmp_path / "cal"
     folder.mkdir()
@@ -99,14 +112,20 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
         npz.write_bytes(b"not a zip at all")
     elif damage == "truncated":
         npz.write_bytes(npz.read_bytes()[: len(npz.read_bytes()) // 2])
-    else:  # an array swapped for one of the wrong shape
+    else:  # an array swapped for one of the wrong shape, the frame's dropped or changed
         arrays = dict(np.load(npz, allow_pickle=False))
-        arrays["alpha"] = arrays["alpha"][:-1]
+        if damage == "tampered":
+            arrays["alpha"] = arrays["alpha"][:-1]
+        elif damage == "no-frame":
+            del arrays["frame"]
+        else:
+            arrays["frame"] = np.array("device")
         np.savez(npz, **arrays)
     args = ["predict", "--calibration", str(folder), "--measurements", str(cell / "fresh.csv")]
     done = run_cli([*args, "--out", str(tmp_path / "p.csv")], tmp_path)
     assert done.returncode == 2, done.stderr
     assert named in done.stderr and done.stderr.count("\n") == 1, done.stderr
+    assert f"{named}: {DAMAGED[damage]}" in done.stderr, done.stderr
     assert not (tmp_path / "p.csv").exists()
 
 
