@@ -5,7 +5,8 @@
     python benchmarks/bench_real.py --json out.json # also write the figures
 
 Each row is made the way a user would: ``study calibrate`` on the training rows of the file
-as it comes (its shipped mapping), ``study predict`` on the judged rows, and (for the UR10)
+as it comes (its shipped mapping), ``study predict`` on the judged rows, and (for the UR10,
+the default row and every row with a residual map, which ``study register`` carries)
 ``study register`` then ``study predict`` for a re-registered station. The folds and splits
 are line subsets of the original file written to a temporary folder (header + the chosen
 lines, verbatim), so the mapping reads them exactly as it reads the whole file; nothing is
@@ -370,7 +371,8 @@ def run_set(spec: RealSet, work: Path, only: list[str] | None = None) -> list[di
             f"{_fmt(row['e2_over_sigma_new2'], 2)} ({row['seconds']} s)",
             flush=True,
         )
-        if spec.register_every and label.startswith("auto"):
+        # the default row, and every row with a residual map (study register carries it)
+        if spec.register_every and (label.startswith("auto") or "--residual-map" in flags):
             rows.append(_registered(spec, row, source, folder))
     for row in rows:
         row.pop("_cals", None)

@@ -95,7 +95,7 @@ def _real(name: str) -> Callable[[Path], dict[str, float]]:
         rows = json.loads(path.read_text()).get(name, [])
         out = {}
         for row in rows:
-            key = row["model"].split()[0].replace("+", "_")
+            key = row["model"].split()[0].rstrip(",").replace("+", "_")
             if "re-registered" in row["model"]:
                 key += "_reregistered"
             out[f"{key}_mean_mm"] = row["mean_mm"]

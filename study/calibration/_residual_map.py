@@ -23,8 +23,13 @@ given (``frame = "device"``). A base-frame map is applied in a device frame of r
 R by :meth:`ResidualMap.in_device`: the mean R·m(q), the per-axis variance the diagonal
 of R·diag(v)·Rᵀ (the map's axes are independent in its own frame). With the
 hyperparameters fixed the GP's mean is linear in the outputs, column by column, so
-R·m(q) is the mean a device-frame map of the same hyperparameters gives, to rounding; the
-hyperparameters and the per-axis variance are the base frame's.
+R·m(q) is the mean a device-frame map of the same hyperparameters gives, to rounding:
+in the station it was fitted in, the map predicts what it predicted when it was kept in
+the device's frame. The hyperparameters are fitted on the residuals as measured, as
+before: the per-axis standardisation makes the marginal likelihood depend on the frame,
+and its optimiser starts once; on the UR10's training rows the start on Rᵀ·r ended in a
+worse optimum than the one on r, by the base-frame residuals' own likelihood. Only the
+weights and the per-axis variance are the base frame's.
 
 Example:
     >>> import numpy as np
@@ -183,7 +188,8 @@ def fit_residual_map(
             folds reuse the whole training set's); None fits them.
         n_joints: the joint columns of q (default: all but none).
         rotation: (3, 3) the fitted measurement frame's rotation (the base in the
-            device's frame): the map is fitted on Rᵀ·r, in the base frame; None: on r.
+            device's frame): the map's weights are fitted on Rᵀ·r, in the base frame
+            (its hyperparameters on r); None: on r.
 
     Returns:
         The map; its prediction equals scikit-learn's to rounding.
@@ -193,9 +199,10 @@ def fit_residual_map(
     q = np.atleast_2d(np.asarray(q, float))
     phi = features(q, q.shape[1] if n_joints is None else n_joints)
     y = np.asarray(residual_m, float)
+    # the hyperparameters on the residuals as measured (see the module docstring)
+    constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
     if rotation is not None:
         y = y @ np.asarray(rotation, float)  # row i: Rᵀ·r_i
-    constant, scales, noise = _hyperparameters(phi, y, seed) if hyper is None else hyper
     gp = GaussianProcessRegressor(
         _kernel(constant, scales, noise), normalize_y=True, optimizer=None, alpha=MAP_JITTER
     )

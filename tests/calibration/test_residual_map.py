@@ -56,14 +56,16 @@ def test_a_base_frame_map_turns_with_the_device():
     """Fitted in the base frame, the map predicts what a device-frame map predicts, turned.
 
     With fixed hyperparameters the GP's mean is linear in the outputs column by column, so
-    the device-frame map of the same rows and R·(the base-frame map) agree to rounding;
+    the device-frame map of the same rows and R·(the base-frame map) agree to rounding (in
+    its own station the map predicts what it did when it was kept in the device's frame);
     the same map read in another station (rotation S) is S·m, not R·m.
     """
     q, _, residual = _data()
     based = fit_residual_map(q, residual, seed=0, rotation=TURN)
-    hyper = (based.constant, based.length_scales, based.noise)
-    device = fit_residual_map(q, residual, hyper=hyper)
-    assert device.frame == "device"
+    device = fit_residual_map(q, residual, seed=0)
+    # the hyperparameters are the residuals' as measured: the same fit
+    assert device.frame == "device" and np.array_equal(device.length_scales, based.length_scales)
+    assert (device.constant, device.noise) == (based.constant, based.noise)
     fresh = np.random.default_rng(6).uniform(-np.pi, np.pi, (40, 6))
     m_device, v_device = device.in_device(fresh, TURN)  # a device map is not turned
     m_based, v_based = based.in_device(fresh, TURN)
