@@ -9,7 +9,7 @@ from ._auto import (
     map_parameters,
 )
 from ._calibrate import CONDITION_LIMIT, GA_LM_STALL, calibrate, model_inputs
-from ._choice import MODEL_CHOICES, SERIAL_CHOICES, SERIAL_RULE, model_for
+from ._choice import DEFAULT_RULE, MODEL_CHOICES, SERIAL_CHOICES, model_for
 from ._compliant import MAX_CLIPS, calibrate_compliant, calibrate_model, compliance_summary
 from ._crossval import (
     FAST_SETTINGS,
@@ -54,9 +54,16 @@ from ._register import (
     refitted_names,
     register,
     registration_model,
-    station_move,
 )
-from ._residual_map import HYPER_ROWS, MAP_JITTER, ResidualMap, features, fit_residual_map
+from ._residual_map import (
+    HYPER_ROWS,
+    MAP_FRAMES,
+    MAP_JITTER,
+    ResidualMap,
+    features,
+    fit_residual_map,
+    fold_map,
+)
 from ._result import CalibrationResult
 from ._robust import MAD_TO_SIGMA, fit_subspace
 from ._selection import (
@@ -68,6 +75,7 @@ from ._selection import (
 )
 from ._settings import FITNESSES, METHODS, CalibrationSettings
 from ._split import fold_indices, split_rows
+from ._station import station_move
 from ._stats import (
     COVARIANCE_RCOND,
     error_stats_mm,
@@ -96,10 +104,12 @@ __all__ = [
     "registration_model",
     "station_move",
     "HYPER_ROWS",
+    "MAP_FRAMES",
     "MAP_JITTER",
     "ResidualMap",
     "features",
     "fit_residual_map",
+    "fold_map",
     "cv_residuals",
     "cv_summary",
     "fitted_residuals",
@@ -107,7 +117,7 @@ __all__ = [
     "sigma_new_mm",
     "MAP_NOISE_M",
     "SERIAL_CHOICES",
-    "SERIAL_RULE",
+    "DEFAULT_RULE",
     "AUTO_RULE",
     "STAGED",
     "HARMONIC_ORDERS",
