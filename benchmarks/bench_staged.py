@@ -1,19 +1,21 @@
-"""``--model auto --model-choice staged`` against the default ``--model auto`` on the real files.
+"""``--model auto`` (the one rule, ``staged``) against the former default on the real files.
 
 Each case is one whole ``study calibrate`` process, timed from outside (wall seconds and
 the child's CPU seconds, user + system; on a shared machine the wall time also counts the
 other processes' share of the cores): the UR10 of Landgraf et al., series C (2 773 rows,
 ``--mapping landgraf_ur10 --robot ur10``) and the UR5 grid of Jacobi (1 000 rows,
 ``--mapping jacobi_ur5 --robot ur5``), both with ``--measurement-frame unknown
---tool-point unknown --seed 1``, each with the staged rule and with the default beside
-it. A file not in the data folder (``STUDY_SHARED_DATA``) is skipped with a note.
+--tool-point unknown --seed 1``, each with ``--model-choice staged`` (the one rule) and
+with the D-H family's former default beside it, ``--model-choice one_se_step`` (the
+geometric candidates, then G against G+compliance). A file not in the data folder
+(``STUDY_SHARED_DATA``) is skipped with a note.
 ``--repo`` times another checkout (e.g. the one before, for the baseline beside).
 
 Printed beside :data:`BEFORE_S` (docs/method.md, "One rule for ``--model auto``": the
 commit and the machine they were measured on).
 
 Usage:
-    python benchmarks/bench_staged.py [--repo PATH] [--cases ur10,ur5] [--choices staged,default]
+    python benchmarks/bench_staged.py [--repo PATH] [--cases ur10,ur5] [--choices staged,one_se_step]
 """
 
 from __future__ import annotations
@@ -29,12 +31,14 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-#: Before this bench's changes (main at 9ed25f3, the 2-core machine, idle: the issue's
-#: figures; the UR5's measured at load 1-2): wall / CPU seconds of the whole process.
+#: ``/work/main`` at 0ba55f8 (the one rule the default), this script on the 2-core shared
+#: machine at load 1.1-1.3, just before this branch's own run: wall / CPU seconds of the
+#: whole process (the issue's idle-machine figures: UR10 staged 40 wall / 36 CPU).
 BEFORE_S = {
-    ("ur10", "staged"): "40 wall / 36 CPU",
-    ("ur10", "default"): "12-14 wall",
-    ("ur5", "staged"): "see docs/method.md",
+    ("ur10", "staged"): "62.1 wall / 52.1 CPU",
+    ("ur10", "one_se_step"): "18.5 wall / 16.5 CPU",
+    ("ur5", "staged"): "230.3 wall / 197.9 CPU",
+    ("ur5", "one_se_step"): "49.2 wall / 44.7 CPU",
 }
 CASES = {
     "ur10": ("ur10", "landgraf_ur10_leica_series_c_random_poses.csv", "landgraf_ur10"),
@@ -67,7 +71,7 @@ def run_case(repo: Path, out: Path, case: str, choice: str) -> dict | None:
     data = Path(name) if folder is None else folder / name
     if not data.is_file():
         return None
-    extra = ("--model-choice", choice) if choice != "default" else ()
+    extra = ("--model-choice", choice)
     wall, cpu = _study(
         repo, "calibrate", "--robot", robot, "--measurements", str(data), "--mapping", mapping,
         "--measurement-frame", "unknown", "--tool-point", "unknown", "--model", "auto",
@@ -81,7 +85,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repo", type=Path, default=REPO, help="the checkout to time")
     parser.add_argument("--cases", default="ur10,ur5")
-    parser.add_argument("--choices", default="staged,default")
+    parser.add_argument("--choices", default="staged,one_se_step")
     args = parser.parse_args()
     repo = args.repo.resolve()
     print(f"repo {repo}")
