@@ -55,11 +55,12 @@ from typing import Any
 
 import numpy as np
 
-#: Hyperparameters are fitted on at most this many training rows (seeded subsample):
-#: fixed on simulated cells where the truth is known (``benchmarks/bench_hyper_rows.py``;
-#: docs/method.md, "One rule for ``--model auto``"): against 800 rows, the map's CV gain
-#: moved by at most 0.003 mm and its fresh-row RMS by -1 to +11 %, at a quarter of the cost.
-HYPER_ROWS = 400
+#: Hyperparameters are fitted on at most this many training rows (seeded subsample). 400
+#: served the simulated cells of ``benchmarks/bench_hyper_rows.py`` (smooth truths) at a
+#: quarter of the cost, but on the real UR10's training rows it lost the short-scale
+#: structure 800 rows find (training 5-fold CV RMS 0.365 against 0.249 mm): docs/method.md,
+#: "One rule for ``--model auto``".
+HYPER_ROWS = 800
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
 MAP_JITTER = 1e-10
 #: The frames a map's correction can be in (see the module docstring).
