@@ -348,7 +348,7 @@ def step_cv_residuals(
     k: int = 5,
     seed: int = 0,
     settings: CalibrationSettings | None = None,
-    residual_map: tuple | None = None,
+    residual_map: tuple | str | None = None,
 ) -> dict[str, Any]:
     """:func:`study.calibration.cv_residuals` with each fold's fit one step from one fit.
 
@@ -365,7 +365,8 @@ def step_cv_residuals(
         k: the number of folds.
         seed: seeds the folds.
         settings: the one fit's settings (default :data:`FAST_SETTINGS`).
-        residual_map: the map's fixed hyperparameters, or None: no map.
+        residual_map: the map's fixed hyperparameters, or ``PER_FOLD`` (each fold's
+            own, :func:`study.calibration.fold_map`), or None: no map.
 
     Returns:
         The keys of :func:`~study.calibration.cv_residuals` and ``folds``: ``"one-step"``.

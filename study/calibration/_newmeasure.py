@@ -101,7 +101,7 @@ def cv_residuals(
     k: int = 5,
     seed: int = 0,
     settings: CalibrationSettings = FAST_SETTINGS,
-    residual_map: tuple | None = None,
+    residual_map: tuple | str | None = None,
     fits: FoldFits | None = None,
 ) -> dict[str, Any]:
     """K-fold held-out residual vectors of a candidate, and of it with a residual map.
@@ -114,7 +114,7 @@ def cv_residuals(
         seed: seeds the folds.
         settings: the folds' fit (least squares).
         residual_map: the map's fixed hyperparameters ``(constant, length_scales,
-            noise)`` (each fold's map is fitted to that fold's in-sample residuals, in
+            noise)`` or :data:`study.calibration.PER_FOLD` (each fold's own) (each fold's map is fitted to that fold's in-sample residuals, in
             the fold fit's base frame, and predicts in the device's:
             :func:`study.calibration.fold_map`), or None: no map.
         fits: the folds already fitted (:func:`study.calibration.fold_fits` of the same

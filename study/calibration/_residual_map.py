@@ -61,6 +61,8 @@ import numpy as np
 #: structure 800 rows find (training 5-fold CV RMS 0.365 against 0.249 mm): docs/method.md,
 #: "One rule for ``--model auto``".
 HYPER_ROWS = 800
+#: ``fold_map``'s hyperparameters: fitted on each fold's own rows (nested), not fixed.
+PER_FOLD = "per-fold"
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
 MAP_JITTER = 1e-10
 #: The frames a map's correction can be in (see the module docstring).
@@ -256,7 +258,7 @@ def fold_map(
     q_fit: np.ndarray,
     residual_m: np.ndarray,
     q_held: np.ndarray,
-    hyper: tuple[float, np.ndarray, float],
+    hyper: tuple[float, np.ndarray, float] | str,
     rotation: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A fold's map, in the fold fit's base frame: its mean and variance at q_held, device frame.
@@ -265,10 +267,13 @@ def fold_map(
         q_fit: (M, n) the fold's training rows' joint angles, rad.
         residual_m: (M, 3) the fold fit's residuals there, device frame, m.
         q_held: (F, n) the held-out rows' joint angles.
-        hyper: the hyperparameters (fixed: the whole training set's map's).
+        hyper: the hyperparameters: fixed (the whole training set's map's), or
+            :data:`PER_FOLD`: fitted on the fold's own rows, so that the held-out rows
+            choose nothing of the map they judge (nested cross-validation).
         rotation: (3, 3) the fold fit's measurement frame rotation.
     """
+    fixed = None if isinstance(hyper, str) else hyper
     fitted = fit_residual_map(
-        q_fit, residual_m, hyper=hyper, n_joints=q_held.shape[1], rotation=rotation
+        q_fit, residual_m, hyper=fixed, n_joints=q_held.shape[1], rotation=rotation
     )
     return fitted.in_device(q_held, rotation)

@@ -164,7 +164,7 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
             train.q, inside, args.seed, n_joints=train.q.shape[1], rotation=rotation
         )
         inside = inside @ rotation  # in the base frame, the map's
-        hyper = (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
+        hyper = _fold_hyper(fitted_map, len(train))
     if fits is None and len(train) > STEP_SIGMA_ROWS:  # one fit, each fold one step from it
         cv = step_cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
     else:
@@ -191,6 +191,22 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
             "cv_gain_mm": summary["mean_mm"] - summary["with_map_mean_mm"],
         }
     return Leftover(sections, tau2, fitted_map)
+
+
+def _fold_hyper(fitted_map, rows: int):
+    """The folds' map hyperparameters: each fold's own up to ``HYPER_ROWS`` training rows.
+
+    Fixed from the map on every training row, the held-out rows took part in choosing
+    them: on simulated geometric UR5 cells of 80 rows that made a map look better than
+    none (CV RMS 0.0390 → 0.0373 mm) where nested folds show it worse (0.0410). Above
+    ``HYPER_ROWS`` rows the hyperparameters are fitted once, on a seeded subsample, and
+    reused (five more fits would cost minutes; the leak of 14 numbers fades with the rows).
+    """
+    from study.calibration import HYPER_ROWS, PER_FOLD
+
+    if rows <= HYPER_ROWS:
+        return PER_FOLD
+    return (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
 
 
 def _map_stage(args, result, train, inside, fitted_map, cv) -> dict[str, Any]:

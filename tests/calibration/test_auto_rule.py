@@ -140,7 +140,7 @@ def test_the_residual_map_is_kept_only_for_a_smooth_residual():
 
 def _one_rule_map_decision(signal_m, n=150, seed=0):
     """Stage 3 under the one rule on a UR5 cell: a geometric truth plus a smooth residual."""
-    from study.calibration import cv_residuals, effective_parameters
+    from study.calibration import PER_FOLD, cv_residuals, effective_parameters
 
     robot = load_robot("ur5")
     rows = _cell(robot, "geometric", n, seed)
@@ -151,9 +151,9 @@ def _one_rule_map_decision(signal_m, n=150, seed=0):
     result = calibrate_model(robot, rows, FAST_SETTINGS, model)
     inside = rows.positions_m - result.model.positions(model_inputs(model, rows), result.x)
     fitted = fit_residual_map(q, inside, seed)
-    hyper = (fitted.constant, fitted.length_scales, fitted.noise)
     factory = lambda r, m: Parameterization(r, "complete")  # noqa: E731
-    cv = cv_residuals(robot, rows, factory, 5, seed, FAST_SETTINGS, hyper)
+    # as calibrate judges up to HYPER_ROWS rows: each fold's map its own hyperparameters
+    cv = cv_residuals(robot, rows, factory, 5, seed, FAST_SETTINGS, PER_FOLD)
     return keep_residual_map(AUTO_RULE, inside, effective_parameters(result), fitted, q, cv)
 
 

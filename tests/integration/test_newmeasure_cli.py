@@ -145,3 +145,20 @@ def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
     stage = report["residual_map_choice"]
     assert stage["rule"] == choice["rule"] == "one_se_step" and stage["keep"] is False
     assert not (cell / "calauto" / "residual_map.npz").exists()
+
+
+def test_auto_keeps_no_map_on_a_small_geometric_cell(tmp_path: Path):
+    """80 poses of a factory-like (geometric) UR5: the map's folds fit their own hyperparameters.
+
+    Fixed from the map on every training row, the held-out rows took part in choosing them
+    and the map looked better than none (CV RMS 0.0390 -> 0.0373 mm, kept); with each
+    fold's own it is worse (0.0410), as it is on fresh rows.
+    """
+    truth = ["--robot", "ur5", "--truth", "factory-like:seed=3", "--noise-mm", "0.02"]
+    run_cli(["simulate", *truth, "--poses", "80", "--seed", "2", "--out", "s.csv"], tmp_path, True)
+    args = ["calibrate", "--robot", "ur5", "--measurements", "s.csv", "--model", "auto"]
+    run_cli([*args, "--method", "lm", "--seed", "1", "--quiet", "--out", "cal"], tmp_path, True)
+    report = json.loads((tmp_path / "cal" / "report.json").read_text())
+    stage = report["residual_map_choice"]
+    assert stage["keep"] is False and stage["cv_rms_mm_with"] > stage["cv_rms_mm_without"]
+    assert not (tmp_path / "cal" / "residual_map.npz").exists()
