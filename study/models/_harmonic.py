@@ -134,19 +134,21 @@ class HarmonicModel(Extension):
             q = q_link[None, : self.n_joints] - (self.shifted(q, x) - q)
         return q[0]
 
-    def positions(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Shape (N, 3): the measured points at poses q."""
-        return self.base.positions(self.shifted(q, x), np.asarray(x, float)[: self.n_base])
+    def positions(
+        self, q: np.ndarray, x: np.ndarray, basis: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Shape (N, 3): the measured points at poses q (``basis`` as :meth:`shifted`'s)."""
+        moved = self.shifted(q, x, basis)
+        return self.base.positions(moved, np.asarray(x, float)[: self.n_base])
 
-    def _exact_at(self, q: np.ndarray) -> bool:
-        """Whether the wrapped model's exact derivatives serve poses q (no extra column)."""
-        return self._exact is not None and q.shape[1] == self.n_joints
+    def _exact_at(self, q: np.ndarray) -> JointJacobians | None:
+        """The wrapped model's exact derivatives where they serve poses q (no extra column)."""
+        return self._exact if q.shape[1] == self.n_joints else None
 
     def joint_jacobians(self, q: np.ndarray, xb: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n_joints): ∂P/∂q of the wrapped model at q (module docstring)."""
-        if self._exact is not None and self._exact_at(q):
-            return self._exact(q, xb)[1]
-        return self.central_joint_jacobians(q, xb)
+        exact = self._exact_at(q)
+        return self.central_joint_jacobians(q, xb) if exact is None else exact(q, xb)[1]
 
     def central_joint_jacobians(self, q: np.ndarray, xb: np.ndarray) -> np.ndarray:
         """Shape (N, 3, n_joints): ∂P/∂q of the wrapped model at q, central differences."""
@@ -166,8 +168,9 @@ class HarmonicModel(Extension):
         basis = self._basis(q) if basis is None else basis
         xb = np.asarray(x, float)[: self.n_base]
         moved = self.shifted(q, x, basis)
-        if self._exact is not None and self._exact_at(moved):
-            geometric, joint = self._exact(moved, xb)
+        exact = self._exact_at(moved)
+        if exact is not None:
+            geometric, joint = exact(moved, xb)
         else:
             geometric, joint = (
                 self.base.jacobians(moved, xb),
@@ -180,11 +183,7 @@ class HarmonicModel(Extension):
         """This model at fixed poses q (their harmonics' basis computed once)."""
         q = np.atleast_2d(np.asarray(q, float))
         basis = self._basis(q)
-        xb = slice(0, self.n_base)
-        return AtPoses(
-            lambda x: self.base.positions(self.shifted(q, x, basis), np.asarray(x, float)[xb]),
-            lambda x: self.jacobians(q, x, basis),
-        )
+        return AtPoses(lambda x: self.positions(q, x, basis), lambda x: self.jacobians(q, x, basis))
 
     def batch(self, q: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         """Parameter sets (P, n) to positions (P, N, 3), for the GA: first order in the harmonics."""
