@@ -42,23 +42,9 @@ from typing import Any
 
 import numpy as np
 
-from study.kinematics import N_JOINTS, DHTable, link_transform
+from study.kinematics import N_JOINTS, link_transform
 
 from ._chain_batch import _motions, error_matrix, error_rotation_derivatives
-
-
-def table_links(table: DHTable) -> list[np.ndarray]:
-    """The six nominal links (4, 4) of a D-H table, Rx(α) · Dx(a) · Rz(θ) · Dz(d)."""
-    vector = table.to_vector()
-    return [
-        link_transform(*(float(vector[i * N_JOINTS + j]) for i in range(4)))
-        for j in range(N_JOINTS)
-    ]
-
-
-def _cross(axis: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """(N, 3): axis × r for axis and r (N, 3)."""
-    return np.cross(axis, r)
 
 
 def _dh_link(alpha: float, a: float, theta: float, d: float) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +114,7 @@ class DHChainAt:
                 self._dh_columns(out, j, first, second, point)
             else:
                 self._error_columns(out, 6 * j, first, second, x[6 * j : 6 * j + 6], point)
-            joint[:, :, j] = _cross(after[:, :3, 2], point - after[:, :3, 3])
+            joint[:, :, j] = np.cross(after[:, :3, 2], point - after[:, :3, 3])
         k = self.point_index
         if k is not None:
             tool = np.asarray(self.model.tool_in_flange, float)
@@ -146,9 +132,9 @@ class DHChainAt:
         out: np.ndarray, j: int, a: np.ndarray, c: np.ndarray, point: np.ndarray
     ) -> None:
         """Joint j's four D-H columns (α, a, θ, d) into ``out``."""
-        out[:, :, j] = _cross(a[:, :3, 0], point - a[:, :3, 3])
+        out[:, :, j] = np.cross(a[:, :3, 0], point - a[:, :3, 3])
         out[:, :, N_JOINTS + j] = a[:, :3, 0]
-        out[:, :, 2 * N_JOINTS + j] = _cross(c[:, :3, 2], point - c[:, :3, 3])
+        out[:, :, 2 * N_JOINTS + j] = np.cross(c[:, :3, 2], point - c[:, :3, 3])
         out[:, :, 3 * N_JOINTS + j] = c[:, :3, 2]
 
     @staticmethod

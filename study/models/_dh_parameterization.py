@@ -54,7 +54,7 @@ from study.kinematics import (
     tool_point_jacobians,
 )
 
-from ._dh_batch import DHChainAt, table_links
+from ._dh_batch import DHChainAt
 from ._parameterization import ERROR_AXES, BaseParameterization, Batch
 from ._protocol import AtPoses
 
@@ -99,7 +99,7 @@ class Parameterization(BaseParameterization):
         self.kind = kind
         self.table: DHTable = robot.dh
         #: The table's nominal links (4, 4), once (the complete model's Jacobian takes them).
-        self.table_links = table_links(robot.dh)
+        self.table_links = robot.link_transforms()
         tool = np.eye(4)
         if tool_point_m is not None:
             tool[:3, 3] = tool_point_m
