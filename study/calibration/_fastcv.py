@@ -58,7 +58,7 @@ from ._calibrate import model_inputs
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS
 from ._map import MAP_NOISE_M
-from ._residual_map import fold_map
+from ._residual_map import PerFold, fold_map
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance, rms_standard_error
@@ -348,7 +348,7 @@ def step_cv_residuals(
     k: int = 5,
     seed: int = 0,
     settings: CalibrationSettings | None = None,
-    residual_map: tuple | str | None = None,
+    residual_map: tuple | PerFold | None = None,
 ) -> dict[str, Any]:
     """:func:`study.calibration.cv_residuals` with each fold's fit one step from one fit.
 

@@ -54,7 +54,7 @@ from study.models import FitModel, KinematicModel
 from ._calibrate import model_inputs
 from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS, FoldFit, FoldFits, fold_fits
-from ._residual_map import fold_map
+from ._residual_map import PerFold, fold_map
 from ._settings import CalibrationSettings
 from ._types import ModelFactory
 from ._uncertainty import point_covariance
@@ -101,7 +101,7 @@ def cv_residuals(
     k: int = 5,
     seed: int = 0,
     settings: CalibrationSettings = FAST_SETTINGS,
-    residual_map: tuple | str | None = None,
+    residual_map: tuple | PerFold | None = None,
     fits: FoldFits | None = None,
 ) -> dict[str, Any]:
     """K-fold held-out residual vectors of a candidate, and of it with a residual map.
@@ -114,9 +114,10 @@ def cv_residuals(
         seed: seeds the folds.
         settings: the folds' fit (least squares).
         residual_map: the map's fixed hyperparameters ``(constant, length_scales,
-            noise)`` or :data:`study.calibration.PER_FOLD` (each fold's own) (each fold's map is fitted to that fold's in-sample residuals, in
-            the fold fit's base frame, and predicts in the device's:
-            :func:`study.calibration.fold_map`), or None: no map.
+            noise)``, or :data:`study.calibration.PER_FOLD` (each fold's own), or None:
+            no map. Each fold's map is fitted to that fold's in-sample residuals, in the
+            fold fit's base frame, and predicts in the device's
+            (:func:`study.calibration.fold_map`).
         fits: the folds already fitted (:func:`study.calibration.fold_fits` of the same
             rows, factory, k, seed and settings: the report's cross-validation), or None:
             fitted here.

@@ -61,8 +61,15 @@ import numpy as np
 #: structure 800 rows find (training 5-fold CV RMS 0.365 against 0.249 mm): docs/method.md,
 #: "One rule for ``--model auto``".
 HYPER_ROWS = 800
-#: ``fold_map``'s hyperparameters: fitted on each fold's own rows (nested), not fixed.
-PER_FOLD = "per-fold"
+
+
+@dataclass(frozen=True)
+class PerFold:
+    """``fold_map``'s hyperparameters: fitted on each fold's own rows (nested), not fixed."""
+
+
+#: The one :class:`PerFold` value, passed where fixed hyperparameters would go.
+PER_FOLD = PerFold()
 #: The jitter scikit-learn adds to the kernel's diagonal (its ``alpha`` default).
 MAP_JITTER = 1e-10
 #: The frames a map's correction can be in (see the module docstring).
@@ -258,7 +265,7 @@ def fold_map(
     q_fit: np.ndarray,
     residual_m: np.ndarray,
     q_held: np.ndarray,
-    hyper: tuple[float, np.ndarray, float] | str,
+    hyper: tuple[float, np.ndarray, float] | PerFold,
     rotation: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A fold's map, in the fold fit's base frame: its mean and variance at q_held, device frame.
@@ -272,7 +279,7 @@ def fold_map(
             choose nothing of the map they judge (nested cross-validation).
         rotation: (3, 3) the fold fit's measurement frame rotation.
     """
-    fixed = None if isinstance(hyper, str) else hyper
+    fixed = None if isinstance(hyper, PerFold) else hyper
     fitted = fit_residual_map(
         q_fit, residual_m, hyper=fixed, n_joints=q_held.shape[1], rotation=rotation
     )
