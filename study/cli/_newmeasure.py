@@ -41,7 +41,12 @@ class Leftover:
         from study.export import write_new_measurement, write_residual_map
 
         if self.tau2_m2 is not None:
-            write_new_measurement(folder, self.tau2_m2, self.sections["new_measurement"])
+            write_new_measurement(
+                folder,
+                self.tau2_m2,
+                self.sections["new_measurement"],
+                residual_map=self.residual_map is not None,
+            )
         if self.residual_map is not None:
             write_residual_map(folder, self.residual_map)
 

@@ -10,7 +10,9 @@ in the robot's base frame (``frame = "base"``: the arm's error, which does not t
 the tracker); ``predict`` turns it into the folder's device frame, so a folder written by
 ``study register`` applies it with the new station's rotation. A tampered or truncated
 file, or one without ``frame`` (a map in the old station's device frame, written before
-maps were kept in the base frame), is a one-line :class:`~study.errors.ConfigError`.
+maps were kept in the base frame), is a one-line :class:`~study.errors.ConfigError`; so is
+a missing one where ``new_measurement.json`` says its τ² was fitted beside a map (without
+it, predictions would lose the map's correction and σ_new its variance, silently).
 
 Example:
     >>> import tempfile, pathlib
@@ -55,16 +57,43 @@ _ARRAYS = {
 STORED_FRAME = "base"
 
 
-def write_new_measurement(folder: Path, tau2_m2: np.ndarray, summary: dict[str, Any]) -> None:
-    """Write ``new_measurement.json``: τ² per axis (m²) and the CV it came from."""
+def write_new_measurement(
+    folder: Path, tau2_m2: np.ndarray, summary: dict[str, Any], residual_map: bool = False
+) -> None:
+    """Write ``new_measurement.json``: τ² per axis (m²), the CV it came from, a map's flag.
+
+    ``residual_map``: τ² was fitted beside a residual map, so the folder needs its
+    ``residual_map.npz`` (whose variance τ² leaves out).
+    """
     write_json(
         Path(folder) / NEW_MEASUREMENT_FILE,
         {
             "leftover_variance_m2_per_axis": np.asarray(tau2_m2, float),
             "leftover_sigma_mm_per_axis": np.sqrt(np.asarray(tau2_m2, float)) * 1e3,
+            "residual_map": bool(residual_map),
             "cross_validation": summary,
         },
     )
+
+
+def _map_expected(folder: Path) -> bool:
+    """Whether the folder's ``new_measurement.json`` says τ² was fitted beside a map.
+
+    Its ``residual_map`` key; a folder written before that key says it by its CV
+    summary's ``with_map_mean_mm``. A missing or unreadable file expects none (its own
+    loader reports it).
+    """
+    try:
+        data = json.loads((folder / NEW_MEASUREMENT_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    if not isinstance(data, dict):
+        return False
+    if "residual_map" in data:
+        return data["residual_map"] is True
+    summary = data.get("cross_validation")
+    summary = summary.get("cross_validation") if isinstance(summary, dict) else None
+    return isinstance(summary, dict) and "with_map_mean_mm" in summary
 
 
 def load_new_measurement(folder: Path | str) -> np.ndarray | None:
@@ -142,12 +171,19 @@ def load_residual_map(folder: Path | str) -> Any:
     """The folder's :class:`study.calibration.ResidualMap`, or None when it has none.
 
     Raises:
-        ConfigError: the file is not a readable NPZ of the expected float arrays.
+        ConfigError: the file is not a readable NPZ of the expected float arrays, or it
+            is missing where the folder's ``new_measurement.json`` was fitted with it.
     """
     from study.calibration import ResidualMap
 
     path = Path(folder) / RESIDUAL_MAP_FILE
     if not path.is_file():
+        if _map_expected(Path(folder)):
+            raise ConfigError(
+                f"{path}: missing, while {NEW_MEASUREMENT_FILE} beside it was fitted with a "
+                "residual map (the calibration kept one); expected the file 'study calibrate' "
+                "wrote: put it back, or calibrate again"
+            )
         return None
     try:
         with np.load(path, allow_pickle=False) as data:

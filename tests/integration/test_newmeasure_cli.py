@@ -94,6 +94,9 @@ DAMAGED = {
     "before maps were kept in the robot's base frame; calibrate again with --residual-map",
     "other-frame": "array 'frame' is 'device'; expected the 0-D string 'base' (the robot's "
     "base frame)",
+    "deleted": "missing, while new_measurement.json beside it was fitted with a residual map "
+    "(the calibration kept one); expected the file 'study calibrate' wrote: put it back, or "
+    "calibrate again",
 }
 
 
@@ -112,6 +115,8 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
         npz.write_bytes(b"not a zip at all")
     elif damage == "truncated":
         npz.write_bytes(npz.read_bytes()[: len(npz.read_bytes()) // 2])
+    elif damage == "deleted":  # without it, σ_new would lose the map's variance, silently
+        npz.unlink()
     else:  # an array swapped for one of the wrong shape, the frame's dropped or changed
         arrays = dict(np.load(npz, allow_pickle=False))
         if damage == "tampered":
@@ -127,6 +132,33 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     assert named in done.stderr and done.stderr.count("\n") == 1, done.stderr
     assert f"{named}: {DAMAGED[damage]}" in done.stderr, done.stderr
     assert not (tmp_path / "p.csv").exists()
+
+
+@pytest.mark.parametrize("command", ["compensate", "register"])
+def test_a_deleted_map_is_refused_by_every_command(cell: Path, tmp_path: Path, command: str):
+    """compensate and register refuse a folder whose map is gone, as predict does."""
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    for path in (cell / "calmap").iterdir():
+        if path.is_file() and path.name != "residual_map.npz":
+            (folder / path.name).write_bytes(path.read_bytes())
+    if command == "compensate":
+        args = ["compensate", "--calibration", str(folder), "--target", "0.4,0.1,0.3"]
+    else:
+        args = ["register", "--calibration", str(folder), "--measurements"]
+        args += [str(cell / "fresh.csv"), "--out", str(tmp_path / "new")]
+    done = run_cli(args, tmp_path)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert f"residual_map.npz: {DAMAGED['deleted']}" in done.stderr, done.stderr
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_folder_without_a_map_needs_none(cell: Path):
+    """A calibration that kept no map says so: predict runs without residual_map.npz."""
+    saved = json.loads((cell / "cal" / "new_measurement.json").read_text(encoding="utf-8"))
+    assert saved["residual_map"] is False
+    mapped = json.loads((cell / "calmap" / "new_measurement.json").read_text(encoding="utf-8"))
+    assert mapped["residual_map"] is True
 
 
 def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
