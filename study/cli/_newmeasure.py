@@ -135,7 +135,32 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         )
     if k < 2:
         return Leftover(sections)
-    return _leftover(args, robot, train, result, factory, k, fits, sections)
+    leftover = _leftover(args, robot, train, result, factory, k, fits, sections)
+    if leftover.residual_map is not None and len(result.holdout_index):
+        held = measurements.subset(result.holdout_index)
+        leftover.sections["residual_map"] |= _holdout_with_map(result, held, leftover.residual_map)
+    return leftover
+
+
+def _holdout_with_map(result, held, fitted_map) -> dict[str, Any]:
+    """The held-out rows' residual with the map's correction, as ``predict`` gives it.
+
+    The report's ``residuals.holdout`` is the model's alone (the map is fitted after it).
+    """
+    from study.calibration import model_inputs
+
+    predicted = result.model.positions(model_inputs(result.model, held), result.x)
+    rotation = result.model.measurement_frame_pose(result.x)[:3, :3]
+    mean, _ = fitted_map.in_device(held.q[:, : fitted_map.n_joints], rotation)
+    norms = np.linalg.norm(held.positions_m - predicted - mean, axis=1) * 1e3
+    return {
+        "holdout_with_map": {
+            "rows": len(held),
+            "rms_mm": float(np.sqrt(np.mean(norms**2))),
+            "mean_mm": float(np.mean(norms)),
+            "max_mm": float(np.max(norms)),
+        }
+    }
 
 
 def report_folds(args, rows: int) -> int | None:
@@ -254,6 +279,13 @@ def summary_lines(report: dict) -> list[str]:
             f"  residual map ({mapped['rows']} rows): CV mean |e| "
             f"{mapped['cv_mean_mm_without']:.4f} -> {mapped['cv_mean_mm_with']:.4f} mm"
         )
+        held = mapped.get("holdout_with_map")
+        if held:
+            lines.append(
+                f"  held-out RMS with the residual map (as study predict gives it): "
+                f"{held['rms_mm']:.4f} mm, mean |e| {held['mean_mm']:.4f} mm ({held['rows']} rows; "
+                "the held-out RMS above is the model's alone)"
+            )
     return lines
 
 

@@ -194,3 +194,31 @@ def test_auto_keeps_no_map_on_a_small_geometric_cell(tmp_path: Path):
     stage = report["residual_map_choice"]
     assert stage["keep"] is False and stage["cv_rms_mm_with"] > stage["cv_rms_mm_without"]
     assert not (tmp_path / "cal" / "residual_map.npz").exists()
+
+
+def test_held_out_rows_are_judged_with_the_map_too(cell: Path):
+    """With --holdout, report.json gives the held-out residual with the map, as predict does.
+
+    The report's ``residuals.holdout`` is the model's alone; a user compares the printed
+    held-out figure with ``study predict``'s on those rows, which adds the map.
+    """
+    from study.calibration import split_rows
+
+    args = ["calibrate", "--measurements", "train.csv", "--model", "complete", "--method", "lm"]
+    args += ["--quiet", "--cv", "0", "--residual-map", "--holdout", "0.25", "--seed", "3"]
+    done = run_cli([*args, "--out", "calhold"], cell, True)
+    report = json.loads((cell / "calhold" / "report.json").read_text())
+    held = report["residual_map"]["holdout_with_map"]
+    assert held["rows"] == report["measurements"]["holdout_rows"] == TRAIN // 4
+    assert (
+        f"held-out RMS with the residual map (as study predict gives it): {held['rms_mm']:.4f}"
+        in done.stdout
+    )
+    out = "pred_calhold.csv"
+    predict = ["predict", "--calibration", "calhold", "--measurements", "train.csv"]
+    run_cli([*predict, "--out", out], cell, True)
+    rows = list(csv.DictReader((cell / out).open(encoding="utf-8")))
+    holdout = split_rows(TRAIN, 0.25, 3)[1]
+    error = np.array([float(rows[i]["error_mm"]) for i in holdout])
+    assert math.isclose(held["rms_mm"], float(np.sqrt(np.mean(error**2))), rel_tol=1e-9)
+    assert math.isclose(held["max_mm"], float(error.max()), rel_tol=1e-9)
