@@ -100,11 +100,49 @@ def _sigma(model, x, covariance, q: np.ndarray) -> dict:
     }
 
 
+def _notes(folder, robot, model, q: np.ndarray) -> tuple[list[str], str | None]:
+    """The notes (each also a warning line on stderr) and the commanded posture's group.
+
+    The group is ``study predict``'s (:func:`study.measurements.posture_groups`, against the
+    folder's ``training_postures.csv``; None without one). ``out of range`` adds a note
+    naming the joint farthest beyond its training range: the calibration extrapolates there.
+    """
+    from study.models import frame_notes
+
+    from ._predict import training_postures
+
+    notes = frame_notes(model)
+    trained = training_postures(folder, len(q))
+    group = None
+    if trained is not None:
+        from study.measurements import posture_groups
+
+        group = str(posture_groups(trained, q)[0])
+        if group == "out of range":
+            notes.append(_beyond(robot, trained, q))
+    for note in notes:
+        print(f"study compensate: warning: {note}", file=sys.stderr)
+    return notes, group
+
+
+def _beyond(robot, trained: np.ndarray, q: np.ndarray) -> str:
+    """The note of a commanded posture outside the training postures' range."""
+    low, high = trained.min(axis=0), trained.max(axis=0)
+    j = int(np.argmax(np.maximum(low - q, q - high)))
+    scale, unit = (1.0, "m") if robot.joint_kinds[j] == "prismatic" else (180 / np.pi, "deg")
+    return (
+        f"the commanded joints leave the training postures' range: {robot.joint_names[j]} at "
+        f"{q[j] * scale:.4g} {unit}, trained on {low[j] * scale:.4g} to {high[j] * scale:.4g} "
+        f"{unit}; the calibration extrapolates there (see predicted_sigma_mm): give a target, "
+        "or an --rpy, that the measured postures cover"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve the nominal and the compensated joint angles; print them as JSON."""
     from study.compensation import compensate, solve_ik
     from study.export import load_calibration, load_covariance
-    from study.models import CompliantModel, frame_notes
+    from study.models import CompliantModel
 
     from ._drift import compensate_value
     from ._newmeasure import compensated_with_map, sigma_new
@@ -130,9 +168,7 @@ def run(args: argparse.Namespace) -> int:
     )
     poses = q_calibrated if value is None else model.with_column(q_calibrated[None], value)
     new = sigma_new(args.calibration, model, x, covariance, poses, map_variance)
-    notes = frame_notes(model)
-    for note in notes:
-        print(f"study compensate: warning: {note}", file=sys.stderr)
+    notes, group = _notes(args.calibration, robot, model, q_calibrated)
     print(
         json.dumps(
             {
@@ -148,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
                 "notes": notes,
                 **_sigma(model, x, covariance, poses),
                 "residual_map": map_variance is not None,
+                "posture_group": group,
                 "new_measurement_sigma_mm": None if new is None else float(new[0]),
             },
             indent=2,

@@ -65,16 +65,21 @@ def _sigma_columns(folder, model, x, q, map_variance=None) -> tuple[list[str], n
 
 def _groups(folder, q: np.ndarray) -> np.ndarray | None:
     """Each row's posture group relative to the calibration's training postures, or None."""
+    from study.measurements import posture_groups
+
+    trained = training_postures(folder, q.shape[1])
+    return None if trained is None else posture_groups(trained, q)
+
+
+def training_postures(folder, n_joints: int) -> np.ndarray | None:
+    """The folder's ``training_postures.csv`` (M, n_joints), or None (written before it existed)."""
     from pathlib import Path
 
     from study.export import POSTURES_FILE
-    from study.measurements import posture_groups
     from study.planning import read_plan
 
     path = Path(folder) / POSTURES_FILE
-    if not path.is_file():  # a folder written before training_postures.csv existed
-        return None
-    return posture_groups(read_plan(path, q.shape[1]), q)
+    return read_plan(path, n_joints) if path.is_file() else None
 
 
 def _group_summary(groups: np.ndarray | None, error_mm: np.ndarray) -> str:
