@@ -27,6 +27,56 @@ def residual_lines(residuals: dict, first: str) -> list[str]:
     return lines
 
 
+def choice_lines(report: dict) -> list[str]:
+    """What ``calibrate`` printed beyond the fit: the model chosen, CV, σ_new, the map.
+
+    Empty for a report without those sections (``--cv 0``, a folder of ``study run``).
+    """
+    lines = []
+    choice = report.get("model_choice")
+    if choice:
+        stages = choice.get("stages", [])
+        steps = f" (stages: {' -> '.join(stages)})" if len(stages) > 1 else ""
+        lines.append(
+            f"- model chosen by `--model auto` ({choice['rule']}): {choice['chosen']}{steps}"
+        )
+    cv = report.get("cross_validation")
+    if cv:
+        lines.append(
+            f"- {cv['k']}-fold cross-validated RMS over the {cv['rows']} training rows: "
+            f"{cv['rms_mm']:.4f} mm"
+        )
+    new = report.get("new_measurement")
+    if new:
+        tau = ", ".join(f"{v:.4f}" for v in new["leftover_sigma_mm_per_axis"])
+        lines.append(
+            f"- a new measurement's leftover σ per axis ({tau}) mm, from "
+            f"{new['cross_validation']['k']}-fold CV on the training rows (`sigma_new_mm` of "
+            "`study predict`)"
+        )
+    mapped = report.get("residual_map")
+    if report.get("residual_map_choice") or mapped:
+        lines.append(_map_line(mapped))
+    return ["", *lines] if lines else []
+
+
+def _map_line(mapped: dict | None) -> str:
+    """The residual map's line: not kept, or its CV gain (and the held-out rows with it)."""
+    if not mapped:
+        return "- residual map: not kept (`--model auto`'s last stage)"
+    line = (
+        f"- residual map kept (`residual_map.npz`, {mapped['rows']} rows): CV mean |e| "
+        f"{mapped['cv_mean_mm_without']:.4f} -> {mapped['cv_mean_mm_with']:.4f} mm"
+    )
+    held = mapped.get("holdout_with_map")
+    if held:
+        line += (
+            f"; held-out RMS with it {held['rms_mm']:.4f} mm ({held['rows']} rows; the table's "
+            "held-out row is the model's alone)"
+        )
+    return line
+
+
 def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | None = None) -> str:
     """The readable report of a calibration, with its figures (file names) and parameters.
 
@@ -47,6 +97,7 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
         "",
         *residual_lines(res, "before"),
     ]
+    lines += choice_lines(report)
     lines += ["", "## Notes", ""] + [f"- {n}" for n in report["notes"]]
     check = report["first_order_check"]
     lines += [

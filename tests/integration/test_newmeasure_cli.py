@@ -177,6 +177,10 @@ def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
     stage = report["residual_map_choice"]
     assert stage["rule"] == choice["rule"] == "one_se_step" and stage["keep"] is False
     assert not (cell / "calauto" / "residual_map.npz").exists()
+    # the readable report names the model chosen, not only its family, and the map's verdict
+    page = (cell / "calauto" / "report.md").read_text(encoding="utf-8")
+    assert f"- model chosen by `--model auto` (one_se_step): {choice['chosen']}" in page
+    assert "- residual map: not kept" in page
 
 
 def test_auto_keeps_no_map_on_a_small_geometric_cell(tmp_path: Path):
@@ -222,3 +226,7 @@ def test_held_out_rows_are_judged_with_the_map_too(cell: Path):
     error = np.array([float(rows[i]["error_mm"]) for i in holdout])
     assert math.isclose(held["rms_mm"], float(np.sqrt(np.mean(error**2))), rel_tol=1e-9)
     assert math.isclose(held["max_mm"], float(error.max()), rel_tol=1e-9)
+    page = (cell / "calhold" / "report.md").read_text(encoding="utf-8")
+    assert f"; held-out RMS with it {held['rms_mm']:.4f} mm ({held['rows']} rows;" in page
+    tau = report["new_measurement"]["leftover_sigma_mm_per_axis"]
+    assert f"- a new measurement's leftover σ per axis ({tau[0]:.4f}, " in page
