@@ -65,18 +65,25 @@ def _target_pose(
     axis need not be its approach) and no ``--rpy``: the position only (rpy None, the rotation unused).
 
     Raises:
-        CompensationError: a target in m far beyond the arm's reach (millimetres?).
+        CompensationError: a target in m far beyond the arm's reach (millimetres?), or one
+            in mm within a hundredth of the reach of the base's origin (metres?).
     """
     import pinocchio as pin
 
+    from study.errors import CompensationError
+
     scale = 1e-3 if args.units == "mm" else 1.0
     distance_m = float(np.linalg.norm(args.target)) * scale
+    given = ",".join(f"{v:g}" for v in args.target)
     if args.units == "m" and distance_m > 10 * reach_m:
-        from study.errors import CompensationError
-
         raise CompensationError(
-            f"--target {','.join(f'{v:g}' for v in args.target)} m is {distance_m:g} m from the "
+            f"--target {given} m is {distance_m:g} m from the "
             f"base, far beyond the arm's reach ({reach_m:.2f} m): millimetres? add --units mm"
+        )
+    if args.units == "mm" and distance_m < 0.01 * reach_m:
+        raise CompensationError(
+            f"--target {given} mm is {distance_m * 1e3:g} mm from the base's origin, inside "
+            f"the arm's base (its reach is {reach_m * 1e3:.0f} mm): metres? drop --units mm"
         )
     pose = np.eye(4)
     pose[:3, 3] = args.target * scale

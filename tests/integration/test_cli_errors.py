@@ -724,6 +724,14 @@ CASES = {
         expect=("--target 515.5,0,132.5 m is 532.256 m from the base", "add --units mm"),
         out=None,
     ),
+    "compensate-metres-as-millimetres": Case(
+        ["compensate", "--calibration", "{cal}", "--target", "0.4,0.2,0.5", "--units", "mm"],
+        expect=(
+            "--target 0.4,0.2,0.5 mm is 0.67082 mm from the base's origin, inside the arm's "
+            "base (its reach is 1193 mm): metres? drop --units mm",
+        ),
+        out=None,
+    ),
 }
 
 
