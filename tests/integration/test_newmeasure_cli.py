@@ -94,6 +94,9 @@ DAMAGED = {
     "before maps were kept in the robot's base frame; calibrate again with --residual-map",
     "other-frame": "array 'frame' is 'device'; expected the 0-D string 'base' (the robot's "
     "base frame)",
+    "deleted": "missing, while new_measurement.json beside it was fitted with a residual map "
+    "(the calibration kept one); expected the file 'study calibrate' wrote: put it back, or "
+    "calibrate again",
 }
 
 
@@ -112,6 +115,8 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
         npz.write_bytes(b"not a zip at all")
     elif damage == "truncated":
         npz.write_bytes(npz.read_bytes()[: len(npz.read_bytes()) // 2])
+    elif damage == "deleted":  # without it, σ_new would lose the map's variance, silently
+        npz.unlink()
     else:  # an array swapped for one of the wrong shape, the frame's dropped or changed
         arrays = dict(np.load(npz, allow_pickle=False))
         if damage == "tampered":
@@ -127,6 +132,33 @@ def test_a_damaged_map_is_one_line(cell: Path, tmp_path: Path, damage: str):
     assert named in done.stderr and done.stderr.count("\n") == 1, done.stderr
     assert f"{named}: {DAMAGED[damage]}" in done.stderr, done.stderr
     assert not (tmp_path / "p.csv").exists()
+
+
+@pytest.mark.parametrize("command", ["compensate", "register"])
+def test_a_deleted_map_is_refused_by_every_command(cell: Path, tmp_path: Path, command: str):
+    """compensate and register refuse a folder whose map is gone, as predict does."""
+    folder = tmp_path / "cal"
+    folder.mkdir()
+    for path in (cell / "calmap").iterdir():
+        if path.is_file() and path.name != "residual_map.npz":
+            (folder / path.name).write_bytes(path.read_bytes())
+    if command == "compensate":
+        args = ["compensate", "--calibration", str(folder), "--target", "0.4,0.1,0.3"]
+    else:
+        args = ["register", "--calibration", str(folder), "--measurements"]
+        args += [str(cell / "fresh.csv"), "--out", str(tmp_path / "new")]
+    done = run_cli(args, tmp_path)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert f"residual_map.npz: {DAMAGED['deleted']}" in done.stderr, done.stderr
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_folder_without_a_map_needs_none(cell: Path):
+    """A calibration that kept no map says so: predict runs without residual_map.npz."""
+    saved = json.loads((cell / "cal" / "new_measurement.json").read_text(encoding="utf-8"))
+    assert saved["residual_map"] is False
+    mapped = json.loads((cell / "calmap" / "new_measurement.json").read_text(encoding="utf-8"))
+    assert mapped["residual_map"] is True
 
 
 def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
@@ -145,6 +177,10 @@ def test_auto_on_geometric_data_adds_no_term_and_keeps_no_map(cell: Path):
     stage = report["residual_map_choice"]
     assert stage["rule"] == choice["rule"] == "one_se_step" and stage["keep"] is False
     assert not (cell / "calauto" / "residual_map.npz").exists()
+    # the readable report names the model chosen, not only its family, and the map's verdict
+    page = (cell / "calauto" / "report.md").read_text(encoding="utf-8")
+    assert f"- model chosen by `--model auto` (one_se_step): {choice['chosen']}" in page
+    assert "- residual map: not kept" in page
 
 
 def test_auto_keeps_no_map_on_a_small_geometric_cell(tmp_path: Path):
@@ -162,3 +198,35 @@ def test_auto_keeps_no_map_on_a_small_geometric_cell(tmp_path: Path):
     stage = report["residual_map_choice"]
     assert stage["keep"] is False and stage["cv_rms_mm_with"] > stage["cv_rms_mm_without"]
     assert not (tmp_path / "cal" / "residual_map.npz").exists()
+
+
+def test_held_out_rows_are_judged_with_the_map_too(cell: Path):
+    """With --holdout, report.json gives the held-out residual with the map, as predict does.
+
+    The report's ``residuals.holdout`` is the model's alone; a user compares the printed
+    held-out figure with ``study predict``'s on those rows, which adds the map.
+    """
+    from study.calibration import split_rows
+
+    args = ["calibrate", "--measurements", "train.csv", "--model", "complete", "--method", "lm"]
+    args += ["--quiet", "--cv", "0", "--residual-map", "--holdout", "0.25", "--seed", "3"]
+    done = run_cli([*args, "--out", "calhold"], cell, True)
+    report = json.loads((cell / "calhold" / "report.json").read_text())
+    held = report["residual_map"]["holdout_with_map"]
+    assert held["rows"] == report["measurements"]["holdout_rows"] == TRAIN // 4
+    assert (
+        f"held-out RMS with the residual map (as study predict gives it): {held['rms_mm']:.4f}"
+        in done.stdout
+    )
+    out = "pred_calhold.csv"
+    predict = ["predict", "--calibration", "calhold", "--measurements", "train.csv"]
+    run_cli([*predict, "--out", out], cell, True)
+    rows = list(csv.DictReader((cell / out).open(encoding="utf-8")))
+    holdout = split_rows(TRAIN, 0.25, 3)[1]
+    error = np.array([float(rows[i]["error_mm"]) for i in holdout])
+    assert math.isclose(held["rms_mm"], float(np.sqrt(np.mean(error**2))), rel_tol=1e-9)
+    assert math.isclose(held["max_mm"], float(error.max()), rel_tol=1e-9)
+    page = (cell / "calhold" / "report.md").read_text(encoding="utf-8")
+    assert f"; held-out RMS with it {held['rms_mm']:.4f} mm ({held['rows']} rows;" in page
+    tau = report["new_measurement"]["leftover_sigma_mm_per_axis"]
+    assert f"- a new measurement's leftover σ per axis ({tau[0]:.4f}, " in page
