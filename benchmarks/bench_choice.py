@@ -20,7 +20,8 @@ truths (every one the complete model with 0.2 mm / 0.2 mrad link errors, seeded)
 Each rule runs ``--model auto``'s choice on the training rows with ``--repeats`` fold
 assignments: ``staged`` (the default, :func:`study.calibration.model_for`: one-SE on
 one-step folds at each stage), ``exact`` (the same stages, one-SE on refitted folds:
-:func:`study.calibration._auto.staged_choice` with ``rule="one_se"``), or any
+:func:`study.calibration._auto.staged_choice` with ``rule="one_se"``), ``staged:R`` (the
+same stages, rule R within each: ``staged:gcv``), or any
 ``--model-choice`` value (``aicc``, ``one_se``, ``one_se_step``: one choice among the
 family's candidates, the geometric ones and, where the links have inertias, their
 ``+compliance``; ``one_se_step`` is the D-H family's default). Every candidate either
@@ -121,9 +122,13 @@ def fresh_rms_mm(robot, train, factory, q, truth_points):
 
 
 def choose(robot, train, rule, seed, repeats):
-    """The choice of ``rule`` on the training rows (``exact``: staged, refitted folds)."""
-    if rule == "exact":
-        options = {"k": 5, "seed": seed, "rule": "one_se", "repeats": repeats}
+    """The choice of ``rule`` on the training rows.
+
+    ``exact``: the stages with one-SE on refitted folds; ``staged:R``: with rule R.
+    """
+    if rule == "exact" or rule.startswith("staged:"):  # the stages, R within each
+        inner = "one_se" if rule == "exact" else rule.partition(":")[2]
+        options = {"k": 5, "seed": seed, "rule": inner, "repeats": repeats}
         return staged_choice(robot, train, pool(robot), choose_model, **options)
     return model_for(robot, train, "auto", seed=seed, repeats=repeats, rule=rule)[1]
 

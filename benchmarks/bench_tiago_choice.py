@@ -13,12 +13,13 @@ device-noise estimate, rounded), unknown frame and marker, and one of two truths
 fitted by least squares on the training rows themselves: ``complete+compliance`` (the
 arm twists under its own weight) and ``complete`` (rigid). Each ``--seeds`` value draws
 the noise. Each rule chooses on the noisy rows with the CLI's 3 fold assignments
-(``staged``: the default ``--model auto``; the others single-stage ``--model-choice``
-rules); every candidate any rule's table names is fitted (LM) and judged, noise-free, on
+(``staged``: the default ``--model auto``; ``staged:R``: its stages with rule R inside
+each; the others single-stage ``--model-choice`` rules); every candidate any rule's table names is fitted (LM) and judged, noise-free, on
 the configurations of 12000 seeded draws that fall in the training joint ranges ± 0.05
 rad (111 of them; FIGAROH's "new" posture group). A rule's score in a cell: the fresh RMS of its choice over the best
-candidate's (1 = it chose the best). Printed: one line per cell, then per rule and truth
-the mean ratio and how often it kept compliance. ``--extra N`` adds N simulated postures,
+candidate's (1 = it chose the best among those the rules named: compare ratios within
+one run). Printed: one line per cell, then per rule and truth the mean fresh RMS (the
+same in any run), the mean ratio and how often it kept compliance. ``--extra N`` adds N simulated postures,
 drawn as the fresh ones (another seed), to the 37: how many would tell the truths apart.
 """
 
@@ -30,8 +31,14 @@ import re
 import numpy as np
 
 from study import load_robot
-from study.calibration import CalibrationSettings, calibrate_model, model_for, model_inputs
-from study.calibration._auto import harmonic_factory
+from study.calibration import (
+    CalibrationSettings,
+    calibrate_model,
+    choose_model,
+    model_for,
+    model_inputs,
+)
+from study.calibration._auto import harmonic_factory, staged_choice
 from study.errors import IdentificationError
 from study.measurements import Measurements, read_measurements
 from study.models import model_family
@@ -69,6 +76,16 @@ def configurations_inside(robot, q_train: np.ndarray, seed: int, count: int | No
     return np.vstack(found)[:count]
 
 
+def _choose(robot, rows, rule: str) -> dict:
+    """The choice of ``rule`` (``staged:R``: the one rule's stages, R within each)."""
+    if rule.startswith("staged:"):
+        candidates = model_family(robot).candidates(robot, *FRAMES)
+        options = {"k": 5, "seed": 0, "rule": rule.partition(":")[2], "repeats": 3}
+        return staged_choice(robot, rows, candidates, choose_model, **options)
+    options = {} if rule == "staged" else {"rule": rule}
+    return model_for(robot, rows, "auto", *FRAMES, seed=0, repeats=3, **options)[1]
+
+
 def run_cell(robot, pool, truth, q, q_fresh, seed, rules):
     """One line per cell: each rule's choice, its fresh RMS (mm) and the best candidate's."""
     model, x = truth
@@ -77,8 +94,7 @@ def run_cell(robot, pool, truth, q, q_fresh, seed, rules):
     rows = Measurements.from_arrays(q, noisy, source="<simulated TIAGo>")
     chosen, names = {}, set()
     for rule in rules:
-        options = {} if rule == "staged" else {"rule": rule}
-        choice = model_for(robot, rows, "auto", *FRAMES, seed=0, repeats=3, **options)[1]
+        choice = _choose(robot, rows, rule)
         chosen[rule] = choice["chosen"]
         names |= {row["name"] for row in choice["table"]}
     scores = {}
@@ -116,7 +132,7 @@ def main() -> int:
         q = np.vstack([q, configurations_inside(robot, training.q, 7, a.extra)])
     print(f"{len(q)} training postures ({a.extra} simulated), {len(q_fresh)} fresh ones")
     print("| truth | seed | " + " | ".join(rules) + " | best (fresh RMS mm) |")
-    summary: dict[tuple[str, str], list[tuple[float, bool]]] = {}
+    summary: dict[tuple[str, str], list[tuple[float, float, bool]]] = {}
     for truth_name in TRUTHS:
         truth = _fit(robot, pool, truth_name, training)
         for seed in range(a.seeds):
@@ -126,14 +142,13 @@ def main() -> int:
             )
             print(f"| {truth_name} | {seed} | {cells} | {best} ({scores[best]:.2f}) |", flush=True)
             for r in rules:
-                summary.setdefault((r, truth_name), []).append(
-                    (ratio[r], "compliance" in chosen[r])
-                )
+                line = (ratio[r], scores[chosen[r]], "compliance" in chosen[r])
+                summary.setdefault((r, truth_name), []).append(line)
     for (rule, truth_name), lines in summary.items():
-        ratios, kept = zip(*lines, strict=True)
+        ratios, fresh, kept = zip(*lines, strict=True)
         print(
-            f"{rule} on {truth_name} truths: mean ratio {np.mean(ratios):.3f}, "
-            f"compliance kept in {sum(kept)} of {len(kept)}"
+            f"{rule} on {truth_name} truths: mean fresh RMS {np.mean(fresh):.3f} mm, "
+            f"mean ratio {np.mean(ratios):.3f}, compliance kept in {sum(kept)} of {len(kept)}"
         )
     return 0
 
