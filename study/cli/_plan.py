@@ -3,6 +3,9 @@
 Writes ``plan.csv`` (``q1..qn`` in rad, in measuring order), ``plan.json`` beside it
 (each method's criteria and predicted σ per target, the Pareto front) and
 ``plan_front.png`` (the GA's front of predicted accuracy against measuring time).
+With ``--after FOLDER`` (a calibration folder) the N poses are chosen to add to the ones
+that calibration was fitted on (its ``training_postures.csv``): every figure is then of
+the union.
 """
 
 from __future__ import annotations
@@ -78,6 +81,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "else no tracker tests; needs the robot's collision meshes: not a [dh_table] robot)",
     )
     p.add_argument("--seed", type=int, default=0, help="seeds candidates, baseline and GA")
+    p.add_argument(
+        "--after",
+        metavar="FOLDER",
+        help="a folder written by 'study calibrate': choose the N poses to add to the "
+        "postures it was fitted on (its training_postures.csv); the figures are the union's",
+    )
     add_force(p, "plan")
     p.set_defaults(func=run)
     return p
@@ -115,7 +124,43 @@ def _paths(args: argparse.Namespace) -> tuple[Path, Path, Path]:
     return paths
 
 
-def _write(paths, result) -> None:
+def given_postures(folder: str, robot) -> np.ndarray:
+    """The training postures (G, n) of the calibration folder ``folder``, for ``--after``.
+
+    Raises:
+        ConfigError: the folder, or its ``training_postures.csv``, is missing, or its
+            ``parameters.json`` names another robot.
+        MeasurementError: the postures file is not ``robot``'s joint table.
+    """
+    import json
+
+    from study.errors import ConfigError, MeasurementError
+    from study.export import POSTURES_FILE
+    from study.planning import read_plan
+
+    path = Path(folder) / POSTURES_FILE
+    if not path.is_file():
+        what = "" if Path(folder).is_dir() else f" ({folder} is not a folder)"
+        raise ConfigError(
+            f"--after {path}: not found{what}; expected a folder written by 'study calibrate'"
+        )
+    parameters = Path(folder) / "parameters.json"
+    try:
+        name = json.loads(parameters.read_text(encoding="utf-8")).get("robot")
+    except (OSError, ValueError, AttributeError):
+        name = None
+    if name is not None and name != robot.name:
+        raise ConfigError(
+            f"--after {parameters}: a calibration of the {name}; expected one of the "
+            f"{robot.name} (--robot)"
+        )
+    try:
+        return read_plan(path, len(robot.joint_names))
+    except MeasurementError as error:
+        raise MeasurementError(f"--after {error} (a calibration of another robot?)") from None
+
+
+def _write(paths, result, after: str | None = None) -> None:
     """The three files, each atomically (all three only once the plan is made)."""
     from study.export import output_file, write_json
     from study.planning import CRITERION_LABELS, criterion_key, plan_csv, plan_summary
@@ -130,7 +175,7 @@ def _write(paths, result) -> None:
             stack.enter_context(output_file(path, True)) for path in paths
         )
         Path(csv_tmp).write_text(plan_csv(result.q, result.n_joints), encoding="utf-8")
-        write_json(Path(json_tmp), plan_summary(result))
+        write_json(Path(json_tmp), plan_summary(result, after))
         # as study.viz.save_figure, the format named (the temporary name has no suffix)
         figure.savefig(png_tmp, format="png", dpi=100, metadata={"Software": None})
 
@@ -139,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     """Plan the poses, write the three files, print each method's figures."""
     from study.errors import ConfigError
     from study.kinematics import load_robot
-    from study.planning import criterion_key, plan
+    from study.planning import plan
 
     paths = _paths(args)
     targets = _targets_m(args)
@@ -148,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     if args.model == "dh":
         require_dh_table(robot, "--model dh (a D-H table)", "plan for --model complete")
+    given = None if args.after is None else given_postures(args.after, robot)
     try:
         result = plan(
             robot,
@@ -158,20 +204,32 @@ def run(args: argparse.Namespace) -> int:
             candidates=args.candidates,
             tracker_m=args.tracker_m,
             seed=args.seed,
+            given_q=given,
         )
     except ConfigError as error:  # the planner names its argument; name the option
         text = str(error)
         raise ConfigError(f"--{text}" if text.startswith("poses ") else text) from None
-    _write(paths, result)
-    key = criterion_key(args.criterion)
-    print(
-        f"wrote {paths[0]}: {len(result.q)} feasible poses chosen from {result.candidates} "
-        f"({result.rank} parameters identifiable), {paths[1].name}, {paths[2].name}"
-    )
-    for name, values in result.methods.items():
-        sigma = ", ".join(f"{k} {v:.4f}" for k, v in values["sigma_mm"].items())
-        print(
-            f"  {name:>15}: {key} {values[key]:.4g}; predicted sigma {sigma} mm; "
-            f"path {values['path_rad']:.1f} rad"
-        )
+    _write(paths, result, args.after)
+    _print_summary(result, paths, args)
     return 0
+
+
+def _print_summary(result, paths, args: argparse.Namespace) -> None:
+    """What was written, then each method's figures (after the given poses': the union's)."""
+    from study.planning import criterion_key
+
+    key = criterion_key(result.criterion)
+    after = ""
+    if result.given:
+        after = f" to add to the {result.given} postures of {args.after} (figures: the union's)"
+    print(
+        f"wrote {paths[0]}: {len(result.q)} feasible poses chosen from {result.candidates}"
+        f"{after} ({result.rank} parameters identifiable), {paths[1].name}, {paths[2].name}"
+    )
+    rows = dict(result.methods)
+    if result.given:
+        rows = {"given alone": result.given_figures, **rows}
+    for name, values in rows.items():
+        sigma = ", ".join(f"{k} {v:.4f}" for k, v in values["sigma_mm"].items())
+        path = f"; path {values['path_rad']:.1f} rad" if "path_rad" in values else ""
+        print(f"  {name:>15}: {key} {values[key]:.4g}; predicted sigma {sigma} mm{path}")

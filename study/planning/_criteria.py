@@ -151,6 +151,10 @@ class DesignSpace:
         targets_q: shape (T, k), rad: the poses whose accuracy matters.
         noise_m: the measurement noise per axis, m.
         criterion: what ``cost`` minimises, one of :data:`CRITERIA`.
+        given_q: shape (G, k), rad: poses measured already (default none). Every figure
+            is then of the union, the given poses before the chosen ones: their
+            information is added to every set's, and they count in the identifiable
+            columns and their scale as if they were the first candidates.
     """
 
     def __init__(
@@ -160,6 +164,7 @@ class DesignSpace:
         targets_q: np.ndarray,
         noise_m: float = NOISE_M,
         criterion: str = "targets",
+        given_q: np.ndarray | None = None,
     ):
         if criterion not in CRITERIA:
             raise ConfigError(f"criterion {criterion!r}: expected one of {', '.join(CRITERIA)}")
@@ -170,19 +175,34 @@ class DesignSpace:
         self.targets_q = np.atleast_2d(np.asarray(targets_q, dtype=float))
         #: The joint columns of the poses (a compliant model's last column is a payload).
         self.n_joints = self.candidates_q.shape[1] - int(isinstance(model, WithInputs))
+        k = self.candidates_q.shape[1]
+        self.given_q = np.zeros((0, k)) if given_q is None else np.asarray(given_q, float)
+        if self.given_q.ndim != 2 or self.given_q.shape[1] != k:
+            raise ConfigError(
+                f"given poses of shape {self.given_q.shape}: expected (G, {k}), as the candidates"
+            )
         zero = np.zeros(model.n)
-        jacobians = model.jacobians(self.candidates_q, zero)
+        jacobians = model.jacobians(np.vstack([self.given_q, self.candidates_q]), zero)
         stacked = jacobians.reshape(-1, model.n)
         report = analyse(stacked, model.names)
         self.index = report.identifiable
         self.rank = int(report.rank)
         prior = model.prior_sigma(PRIOR_LENGTH_M, PRIOR_ANGLE_RAD)
         self.scale = effective_sigma(stacked, self.index, prior)[self.index]
-        #: (C, 3, r) and (T, 3, r): scaled Jacobians, m per prior sigma.
-        self.a = jacobians[:, :, self.index] * self.scale
+        scaled = jacobians[:, :, self.index] * self.scale
+        #: (G, 3, r), (C, 3, r) and (T, 3, r): scaled Jacobians, m per prior sigma.
+        self.given_a, self.a = scaled[: self.n_given], scaled[self.n_given :]
         self.b = model.jacobians(self.targets_q, zero)[:, :, self.index] * self.scale
         #: (C, r, r): each candidate's information, A_iᵀA_i / σ² (dimensionless).
         self.information = np.einsum("cki,ckj->cij", self.a, self.a) / self.noise_m**2
+        #: (r, r): the given poses' information, in every set's.
+        self.given_information = (
+            np.einsum("gki,gkj->ij", self.given_a, self.given_a) / self.noise_m**2
+        )
+
+    @property
+    def n_given(self) -> int:
+        return len(self.given_q)
 
     @property
     def n_candidates(self) -> int:
@@ -190,8 +210,12 @@ class DesignSpace:
 
     # --- exact (prior-free) figures -----------------------------------------------------
     def _svd(self, indices) -> tuple[np.ndarray, np.ndarray]:
-        """Singular values (r,) (zeros padded) and right vectors (r, r) of A_S, m."""
-        a = self.a[np.asarray(indices, int)].reshape(-1, self.rank)
+        """Singular values (r,) (zeros padded) and right vectors (r, r) of A_S, m.
+
+        The given poses' rows come first: S is the union of the given and ``indices``.
+        """
+        a = np.concatenate([self.given_a, self.a[np.asarray(indices, int)]])
+        a = a.reshape(-1, self.rank)
         _, s, vt = np.linalg.svd(a, full_matrices=True)
         return np.concatenate([s, np.zeros(self.rank - s.size)]), vt
 
@@ -217,7 +241,7 @@ class DesignSpace:
         return np.sqrt(np.trace(self.target_covariances(indices, q), axis1=1, axis2=2))
 
     def criteria(self, indices) -> dict[str, float]:
-        """Every criterion of the set (prior-free), and the predicted σ per target (mm)."""
+        """Every criterion of the set (with the given poses), prior-free, and σ per target (mm)."""
         indices = np.asarray(indices, int)
         s, _ = self._svd(indices)
         seen = bool(s[-1] > RANK_RTOL * s[0])
@@ -227,7 +251,8 @@ class DesignSpace:
         return {
             "targets_mm": float(np.sqrt(np.mean(sigma**2))) * 1e3,
             "d_optimal": logdet,
-            "o1_mm": float(np.exp(np.mean(np.log(s)))) / math.sqrt(3 * len(indices)) * 1e3
+            "o1_mm": float(np.exp(np.mean(np.log(s)))) / math.sqrt(3 * (self.n_given + len(indices)))
+            * 1e3
             if seen
             else 0.0,
             "o3_mm": float(s[-1]) * 1e3 if seen else 0.0,
@@ -236,12 +261,13 @@ class DesignSpace:
 
     # --- what the searches minimise (prior included) ------------------------------------
     def information_of(self, indices: np.ndarray) -> np.ndarray:
-        """Shape (..., r, r): prior (identity) plus the information of sets (..., N).
+        """Shape (..., r, r): prior (identity), the given poses' and the sets' (..., N) information.
 
         The indices are summed in sorted order: a set's cost does not depend on its order.
         """
         ordered = np.sort(np.asarray(indices, int), axis=-1)
-        return np.eye(self.rank) + self.information[ordered].sum(axis=-3)
+        prior = np.eye(self.rank) + self.given_information
+        return prior + self.information[ordered].sum(axis=-3)
 
     def cost_of_information(self, information: np.ndarray) -> np.ndarray:
         """The criterion to minimise from information matrices (..., r, r): shape (...)."""

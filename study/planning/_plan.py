@@ -64,6 +64,10 @@ class Plan:
         timing_s: seconds per stage.
         n_joints: the robot's joints (the columns of q before a payload).
         feasibility: the feasibility tests the candidates passed, in words.
+        given: the poses measured already that the plan is after (G); every method's
+            figures are of the union, those G poses and its N.
+        given_figures: the G poses' own criteria and ``sigma_mm`` (as a method's,
+            without ``path_rad``); empty when G = 0.
     """
 
     q: np.ndarray
@@ -78,6 +82,8 @@ class Plan:
     timing_s: dict = field(default_factory=dict)
     n_joints: int = 6
     feasibility: str = ""
+    given: int = 0
+    given_figures: dict = field(default_factory=dict)
 
 
 #: Each criterion in words and units, for an axis or a table heading.
@@ -145,6 +151,7 @@ def plan(
     ga: GASettings | None = None,
     payloads_kg=None,
     target_payload_kg: float = 0.0,
+    given_q=None,
 ) -> Plan:
     """Choose n_poses feasible poses for the accuracy they buy at the targets.
 
@@ -164,6 +171,9 @@ def plan(
             masses each pose is a candidate at, kg (default 0 only); the plan's q then
             has the payload in one more column (:func:`loaded_poses`).
         target_payload_kg: a compliant model only: the mass carried at the targets, kg.
+        given_q: shape (G, k), rad: poses measured already (a compliant model's with
+            their payload column). The N poses are chosen for the union, and every
+            figure is the union's (:class:`DesignSpace`'s ``given_q``).
 
     Returns:
         A :class:`Plan`.
@@ -183,12 +193,13 @@ def plan(
     candidates_q, targets_q = loaded_poses(
         model, candidates_q, targets_q, payloads_kg, target_payload_kg
     )
-    space = DesignSpace(model, candidates_q, targets_q, noise_m, criterion)
+    space = DesignSpace(model, candidates_q, targets_q, noise_m, criterion, given_q)
     timing["design_space_s"] = time.perf_counter() - clock
-    if 3 * n_poses < space.rank:
+    if 3 * (n_poses + space.n_given) < space.rank:
+        after = f" after the {space.n_given} given" if space.n_given else ""
         raise ConfigError(
             f"poses {n_poses}: the {space.rank} identifiable parameters need at least "
-            f"{-(-space.rank // 3)} poses (3 coordinates each)"
+            f"{-(-space.rank // 3) - space.n_given} poses{after} (3 coordinates each)"
         )
     chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
     return _assemble(space, chosen, result, targets_m, criterion, timing, checker.description)
@@ -240,7 +251,18 @@ def _assemble(space, chosen, result, targets_m, criterion, timing, feasibility) 
         timing_s=timing,
         n_joints=space.n_joints,
         feasibility=feasibility,
+        given=space.n_given,
+        given_figures=_given_figures(space, list(targets_m)),
     )
+
+
+def _given_figures(space, names) -> dict:
+    """The given poses' own criteria and σ per target (empty without given poses)."""
+    if not space.n_given:
+        return {}
+    values = space.criteria(np.zeros(0, int))
+    values["sigma_mm"] = dict(zip(names, values["sigma_mm"], strict=True))
+    return values
 
 
 def non_dominated(cost: np.ndarray, path: np.ndarray) -> np.ndarray:

@@ -34,9 +34,14 @@ def plan_csv(q: np.ndarray, n_joints: int = 6) -> str:
     return joint_table_csv(q, names)
 
 
-def plan_summary(plan) -> dict:
-    """The JSON-ready content of ``plan.json``."""
-    return {
+def plan_summary(plan, after: str | None = None) -> dict:
+    """The JSON-ready content of ``plan.json``.
+
+    A plan after poses measured already (``plan.given`` > 0) says so: ``after`` holds
+    their count and where they came from (``after``, e.g. the calibration folder); its
+    methods' figures are of the union.
+    """
+    summary = {
         "criterion": plan.criterion,
         "poses": int(len(plan.q)),
         "candidates": int(plan.candidates),
@@ -46,6 +51,9 @@ def plan_summary(plan) -> dict:
         "methods": plan.methods,
         "front": {"value": plan.front_value, "path_rad": plan.front_path_rad},
     }
+    if plan.given:
+        summary["after"] = {"poses": int(plan.given), "from": after, **plan.given_figures}
+    return summary
 
 
 def write_plan(plan, path: Path | str, force: bool = False) -> tuple[Path, Path]:
