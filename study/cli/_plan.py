@@ -140,9 +140,13 @@ def given_postures(folder: str, robot) -> np.ndarray:
 
     path = Path(folder) / POSTURES_FILE
     if not path.is_file():
-        what = "" if Path(folder).is_dir() else f" ({folder} is not a folder)"
+        what = (
+            " (a calibration from before they were saved has none: calibrate again)"
+            if Path(folder).is_dir()
+            else f" ({folder} is not a folder)"
+        )
         raise ConfigError(
-            f"--after {path}: not found{what}; expected a folder written by 'study calibrate'"
+            f"--after {path}: not found; expected a folder written by 'study calibrate'{what}"
         )
     parameters = Path(folder) / "parameters.json"
     try:

@@ -251,7 +251,8 @@ class DesignSpace:
         return {
             "targets_mm": float(np.sqrt(np.mean(sigma**2))) * 1e3,
             "d_optimal": logdet,
-            "o1_mm": float(np.exp(np.mean(np.log(s)))) / math.sqrt(3 * (self.n_given + len(indices)))
+            "o1_mm": float(np.exp(np.mean(np.log(s))))
+            / math.sqrt(3 * (self.n_given + len(indices)))
             * 1e3
             if seen
             else 0.0,

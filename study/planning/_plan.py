@@ -195,14 +195,23 @@ def plan(
     )
     space = DesignSpace(model, candidates_q, targets_q, noise_m, criterion, given_q)
     timing["design_space_s"] = time.perf_counter() - clock
+    _check_rank(space, n_poses)
+    chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
+    return _assemble(space, chosen, result, targets_m, criterion, timing, checker.description)
+
+
+def _check_rank(space, n_poses: int) -> None:
+    """Refuse N poses that cannot see every identifiable parameter (the given ones count).
+
+    Raises:
+        ConfigError: 3 (N + G) coordinates are fewer than the identifiable parameters.
+    """
     if 3 * (n_poses + space.n_given) < space.rank:
         after = f" after the {space.n_given} given" if space.n_given else ""
         raise ConfigError(
             f"poses {n_poses}: the {space.rank} identifiable parameters need at least "
             f"{-(-space.rank // 3) - space.n_given} poses{after} (3 coordinates each)"
         )
-    chosen, result = _choose(space, n_poses, seed, ga or GASettings(), timing)
-    return _assemble(space, chosen, result, targets_m, criterion, timing, checker.description)
 
 
 def planning_model(robot, model="complete"):

@@ -193,6 +193,7 @@ CALIBRATE += ["--method", "lm", "--quiet"]
 REGISTER = ["register", "--calibration", "{cal}", "--measurements", "BAD.csv", "--out", "OUT"]
 RUN = ["run", "study.toml", "--out", "OUT", "--quiet"]
 CHECK = ["check", "--robot", "robot/bad.toml", "--poses", "5"]
+PLAN_AFTER = ["plan", "--poses", "6", "--candidates", "50", "--out", "OUT/p.csv", "--after"]
 
 
 def bad_csv(make: Callable[[Inputs], str | bytes]):
@@ -659,6 +660,36 @@ CASES = {
         ["simulate", "--poses-from", "plan.csv", "--out", "OUT/m.csv"],
         lambda i: {"plan.csv": "q1,q2,q3,q4,q5,q6\n0,-1.5,0,-1.5,0,0\n0,-1.5,nan,-1.5,0,0\n"},
         ("plan.csv line 3, column 'q3': found 'nan'; expected a finite joint angle (rad)",),
+    ),
+    # planning after a calibration's training postures (the module's: a UR5's, 30 rows)
+    "plan-after-no-folder": Case(
+        [*PLAN_AFTER, "nope"],
+        expect=(
+            "--after nope/training_postures.csv: not found; expected a folder written by "
+            "'study calibrate' (nope is not a folder)",
+        ),
+        out="OUT/p.csv",
+    ),
+    "plan-after-no-postures": Case(
+        [*PLAN_AFTER, "old"],
+        lambda i: {"old/parameters.json": "{}"},
+        ("--after old/training_postures.csv: not found; expected a folder written by",),
+        out="OUT/p.csv",
+    ),
+    "plan-after-other-robot": Case(
+        [*PLAN_AFTER, "{cal}", "--robot", "z1"],
+        expect=("cal/parameters.json: a calibration of the ur5; expected one of the z1 (--robot)",),
+        out="OUT/p.csv",
+    ),
+    "plan-after-other-joints": Case(
+        [*PLAN_AFTER, "cal8"],
+        lambda i: {"cal8/training_postures.csv": "q1,q2,q3,q4,q5,q6,q7,q8\n0,0,0,0,0,0,0,0\n"},
+        (
+            "--after cal8/training_postures.csv line 1: expected the header q1,q2,q3,q4,q5,q6 "
+            "(the robot's 6 joints), found 'q1,q2,q3,q4,q5,q6,q7,q8' (a calibration of "
+            "another robot?)",
+        ),
+        out="OUT/p.csv",
     ),
     # re-registration (the calibration: the module's, known frame, 30 rows)
     "register-too-few-rows": Case(

@@ -69,7 +69,9 @@ def test_greedy_after_given_poses_picks_for_the_union(spaces):
 def test_given_poses_of_another_width_are_refused(robot, poses):
     given, candidates = poses
     with pytest.raises(ConfigError, match=r"given poses of shape \(20, 5\): expected \(G, 6\)"):
-        DesignSpace(Parameterization(robot, "complete"), candidates, candidates[:2], given_q=given[:, :5])
+        DesignSpace(
+            Parameterization(robot, "complete"), candidates, candidates[:2], given_q=given[:, :5]
+        )
 
 
 def test_plan_after_given_poses(robot, poses):
