@@ -193,3 +193,29 @@ def tilted_z1(folder: Path, yaw_rad: float) -> Path:
     return chain_description(
         path, "z1_tilted", "z1_tilted.urdf", "link00", "gripperStator", joints, locked
     )
+
+
+def ur5_target_sigma_mm(q: np.ndarray, noise_m: float = 2e-5) -> tuple[np.ndarray, int]:
+    """The UR5 complete model's predicted σ (mm) at the paper's A and B from poses q, and its rank.
+
+    An independent check of ``study.planning``'s SVD figures: the identifiable columns by
+    a pivoted QR of the prior-scaled Jacobian (SciPy), then a QR solve on them. q: (N, 6)
+    rad; ``noise_m`` the noise per axis (the planner's default 0.02 mm).
+    """
+    import scipy.linalg
+
+    from study.kinematics import load_robot
+    from study.models import Parameterization
+    from study.planning import default_targets_q
+
+    robot = load_robot("ur5")
+    model = Parameterization(robot, "complete")
+    j = model.jacobians(q, np.zeros(model.n)).reshape(-1, model.n)
+    scale = model.prior_sigma(1e-3, np.radians(0.1))
+    _, r, pivot = scipy.linalg.qr(j * scale, pivoting=True, mode="economic")
+    rank = int(np.sum(np.abs(np.diag(r)) > 1e-9 * abs(r[0, 0])))
+    keep = np.sort(pivot[:rank])
+    _, r_kept = np.linalg.qr(j[:, keep])
+    jt = model.jacobians(default_targets_q(robot), np.zeros(model.n))[:, :, keep]
+    half = np.linalg.solve(r_kept.T, np.swapaxes(jt, 1, 2))
+    return noise_m * np.sqrt(np.sum(half**2, axis=(1, 2))) * 1e3, rank

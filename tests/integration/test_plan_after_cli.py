@@ -6,12 +6,9 @@ import json
 
 import numpy as np
 import pytest
-import scipy.linalg
-from helpers import run_cli
+from helpers import run_cli, ur5_target_sigma_mm
 
-from study.kinematics import load_robot
-from study.models import Parameterization
-from study.planning import PAPER_TARGETS_M, default_targets_q, read_plan
+from study.planning import PAPER_TARGETS_M, read_plan
 
 GIVEN = 30
 NOISE_M = 2e-5  # the planner's default noise per axis
@@ -32,18 +29,8 @@ def planned(tmp_path_factory):
 
 
 def union_sigma_mm(q: np.ndarray) -> np.ndarray:
-    """The predicted σ at A and B (mm) of poses q, by a QR solve (as test_plan_cli's)."""
-    robot = load_robot("ur5")
-    model = Parameterization(robot, "complete")
-    j = model.jacobians(q, np.zeros(model.n)).reshape(-1, model.n)
-    scale = model.prior_sigma(1e-3, np.radians(0.1))
-    _, r, pivot = scipy.linalg.qr(j * scale, pivoting=True, mode="economic")
-    rank = int(np.sum(np.abs(np.diag(r)) > 1e-9 * abs(r[0, 0])))
-    keep = np.sort(pivot[:rank])
-    _, r_kept = np.linalg.qr(j[:, keep])
-    jt = model.jacobians(default_targets_q(robot), np.zeros(model.n))[:, :, keep]
-    half = np.linalg.solve(r_kept.T, np.swapaxes(jt, 1, 2))
-    return NOISE_M * np.sqrt(np.sum(half**2, axis=(1, 2))) * 1e3
+    """The predicted σ at A and B (mm) of poses q, by a QR solve (tests/helpers.py)."""
+    return ur5_target_sigma_mm(q, NOISE_M)[0]
 
 
 def test_plan_after_a_calibration(planned):

@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import run_cli, ur5_target_sigma_mm
 
 from study.kinematics import FeasibilityChecker, load_robot
 
@@ -48,26 +48,14 @@ def test_written_poses_are_the_chosen_ones(planned):
     Jacobian (QR with column pivoting of the prior-scaled columns), by a QR solve; the
     random baseline's poses would give several times more.
     """
-    import scipy.linalg
 
-    from study.models import Parameterization
-    from study.planning import PAPER_TARGETS_M, default_targets_q
+    from study.planning import PAPER_TARGETS_M
 
     folder, _ = planned
     rows = (folder / "plan.csv").read_text().splitlines()[1:]
     q = np.array([[float(v) for v in row.split(",")] for row in rows])
     summary = json.loads((folder / "plan.json").read_text())
-    robot = load_robot("ur5")
-    model = Parameterization(robot, "complete")
-    j = model.jacobians(q, np.zeros(model.n)).reshape(-1, model.n)
-    scale = model.prior_sigma(1e-3, np.radians(0.1))
-    _, r, pivot = scipy.linalg.qr(j * scale, pivoting=True, mode="economic")
-    rank = int(np.sum(np.abs(np.diag(r)) > 1e-9 * abs(r[0, 0])))
-    keep = np.sort(pivot[:rank])
-    _, r_kept = np.linalg.qr(j[:, keep])
-    jt = model.jacobians(default_targets_q(robot), np.zeros(model.n))[:, :, keep]
-    half = np.linalg.solve(r_kept.T, np.swapaxes(jt, 1, 2))
-    sigma_mm = 2e-5 * np.sqrt(np.sum(half**2, axis=(1, 2))) * 1e3
+    sigma_mm, rank = ur5_target_sigma_mm(q)
     written = summary["methods"]["ga"]["sigma_mm"]
     assert rank == summary["identifiable_parameters"]
     assert np.allclose(sigma_mm, [written[k] for k in PAPER_TARGETS_M], rtol=1e-6)
