@@ -24,17 +24,14 @@ import math
 import time
 
 import numpy as np
+from bench_edges import GRID, LM, inner_rows  # the same file, fit and edge split
 
 from study import load_robot
-from study.calibration import CalibrationSettings, _map, calibrate_model, fold_indices, model_inputs
+from study.calibration import _map, calibrate_model, fold_indices, model_inputs
 from study.calibration._auto import harmonic_factory
 from study.measurements import read_measurements
 from study.models import HarmonicModel, model_family
 from study.resources import data_dir
-
-GRID = "jacobi_ur5_lasertracker_grid.csv"
-LM = CalibrationSettings(method="lm", loss="linear")
-QUANTILES = (0.1, 0.9)
 
 
 class PriorHarmonic(HarmonicModel):
@@ -83,8 +80,7 @@ def cv(robot, rows, factory, noise_m, seed):
 def edges(robot, rows, factory, noise_m, joints):
     out = []
     for j in joints:
-        low, high = np.quantile(rows.q[:, j], QUANTILES)
-        inside = (rows.q[:, j] >= low) & (rows.q[:, j] <= high)
+        inside = inner_rows(rows.q[:, j])
         train, edge = rows.subset(np.flatnonzero(inside)), rows.subset(np.flatnonzero(~inside))
         out.append(stats_mm(fit_predict(robot, train, edge, factory, noise_m)[0])[0])
     return out

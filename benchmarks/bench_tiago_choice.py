@@ -26,9 +26,9 @@ drawn as the fresh ones (another seed), to the 37: how many would tell the truth
 from __future__ import annotations
 
 import argparse
-import re
 
 import numpy as np
+from bench_choice import factory_of  # a candidate's name -> its factory (+harmonicsK)
 
 from study import load_robot
 from study.calibration import (
@@ -38,7 +38,7 @@ from study.calibration import (
     model_for,
     model_inputs,
 )
-from study.calibration._auto import harmonic_factory, staged_choice
+from study.calibration._auto import staged_choice
 from study.errors import IdentificationError
 from study.measurements import Measurements, read_measurements
 from study.models import model_family
@@ -52,9 +52,7 @@ LM = CalibrationSettings(method="lm", loss="linear")
 
 
 def _fit(robot, pool, name, rows):
-    match = re.fullmatch(r"(.*)\+harmonics(\d+)", name)
-    factory = harmonic_factory(pool[match[1]], int(match[2])) if match else pool[name]
-    result = calibrate_model(robot, rows, LM, factory(robot, rows))
+    result = calibrate_model(robot, rows, LM, factory_of(name, pool)(robot, rows))
     return result.model, result.x
 
 
