@@ -37,8 +37,9 @@ from ._identifiability import (
     effective_sigma,
     stacked_jacobian,
 )
+from ._map import MAP_NOISE_M
 from ._result import CalibrationResult
-from ._robust import StageFit, lm_stage
+from ._robust import StageFit, lm_stage, term_prior_weights
 from ._settings import CalibrationSettings
 from ._split import Split, split_rows
 from ._stats import error_stats_mm, noise_sigma
@@ -140,6 +141,7 @@ def _lm_refined(
     sigma: np.ndarray,
     settings: CalibrationSettings,
     rows: np.ndarray,
+    prior: np.ndarray | None = None,
 ) -> tuple[StageFit, IdentifiabilityReport]:
     """The least-squares stage, then again with what the data see at its solution.
 
@@ -148,12 +150,12 @@ def _lm_refined(
     Parameters are added only if the data then pin them down better than the prior.
     """
     index = report.identifiable
-    stage = lm_stage(fit_model, q, targets, x0, index, sigma, settings, rows)
+    stage = lm_stage(fit_model, q, targets, x0, index, sigma, settings, rows, prior)
     refined = analyse(stacked_jacobian(fit_model, q, stage.x), fit_model.names)
     if refined.rank > report.rank and refined.condition_number <= CONDITION_LIMIT:
         added = np.setdiff1d(refined.identifiable, index)
         again = lm_stage(
-            fit_model, q, targets, stage.x, refined.identifiable, sigma, settings, rows
+            fit_model, q, targets, stage.x, refined.identifiable, sigma, settings, rows, prior
         )
         if np.all(again.std[added] < sigma[added]):
             record = {
@@ -175,6 +177,7 @@ def _weighted_refit(
     settings: CalibrationSettings,
     rows: np.ndarray,
     std_m: np.ndarray,
+    prior: np.ndarray | None = None,
 ) -> tuple[StageFit, IdentifiabilityReport]:
     """The least-squares stage again, rows weighted by their stated σ and the model error.
 
@@ -195,7 +198,7 @@ def _weighted_refit(
         poses = np.column_stack([q, weights])
         stage, report = _lm_refined(
             RowWeighted(fit_model), poses, weighted_targets(targets, weights), stage.x,
-            report, sigma, settings, rows,
+            report, sigma, settings, rows, prior,
         )  # fmt: skip
     return stage._replace(record={**(stage.record or {}), "row_weights": record}), report
 
@@ -210,14 +213,15 @@ def _lm_weighted(
     settings: CalibrationSettings,
     measurements: Measurements,
     train: np.ndarray,
+    prior: np.ndarray | None = None,
 ) -> tuple[StageFit, IdentifiabilityReport]:
     """:func:`_lm_from`, then with stated σ (``position_std_m``) the weighted refit."""
     rows = measurements.rows[train]
-    fitted = _lm_from(fit_model, q, targets, x, report, sigma, settings, rows)
+    fitted = _lm_from(fit_model, q, targets, x, report, sigma, settings, rows, prior)
     if measurements.position_std_m is None:
         return fitted
     std_m = measurements.position_std_m[train]
-    return _weighted_refit(fit_model, q, targets, fitted, sigma, settings, rows, std_m)
+    return _weighted_refit(fit_model, q, targets, fitted, sigma, settings, rows, std_m, prior)
 
 
 def _residual_table(
@@ -250,6 +254,7 @@ def _lm_from(
     sigma: np.ndarray,
     settings: CalibrationSettings,
     rows: np.ndarray,
+    prior: np.ndarray | None = None,
 ) -> tuple[StageFit, IdentifiabilityReport]:
     """Least squares from the GA's best ``x``; for ``ga+lm`` also from nominal, the lower wins.
 
@@ -257,10 +262,11 @@ def _lm_from(
     never worse than ``lm``: the GA's start is kept only if its fit ends with the lower
     residual noise.
     """
-    stage = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows)
+    stage = _lm_refined(fit_model, q, targets, x, report, sigma, settings, rows, prior)
     start = "the GA's best" if np.any(x) else "nominal"
     if settings.method == "ga+lm" and np.any(x):
-        plain = _lm_refined(fit_model, q, targets, np.zeros(x.size), report, sigma, settings, rows)
+        zero = np.zeros(x.size)
+        plain = _lm_refined(fit_model, q, targets, zero, report, sigma, settings, rows, prior)
         if plain[0].noise < stage[0].noise:
             stage, start = plain, "nominal (it ended lower than from the GA's best)"
     fit = stage[0]
@@ -357,8 +363,9 @@ def calibrate(
         timing["ga_s"] = time.perf_counter() - clock
     if "lm" in settings.method:
         clock = time.perf_counter()
+        prior = term_prior_weights(model, MAP_NOISE_M)  # a harmonic's amplitudes
         stage, report = _lm_weighted(
-            fit_model, q, targets, x, report, sigma, settings, measurements, train
+            fit_model, q, targets, x, report, sigma, settings, measurements, train, prior
         )
         timing["lm_s"] = time.perf_counter() - clock
     else:

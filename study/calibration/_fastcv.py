@@ -59,6 +59,7 @@ from ._compliant import calibrate_model
 from ._crossval import FAST_SETTINGS
 from ._map import MAP_NOISE_M
 from ._residual_map import PerFold, fold_map
+from ._robust import term_prior_weights
 from ._settings import CalibrationSettings
 from ._split import fold_indices
 from ._stats import error_stats_mm, noise_sigma, parameter_covariance, rms_standard_error
@@ -103,9 +104,10 @@ def _fit_state(
         with np.errstate(divide="ignore"):
             precision = np.square(np.float64(MAP_NOISE_M) / sigma)
         prior = np.where(np.isfinite(sigma), precision, 0.0)
-    else:
+    else:  # least squares: the identified columns, with a harmonic's prior where declared
         columns = np.flatnonzero(result.identified)
-        prior = np.zeros(columns.size)
+        weights = term_prior_weights(fitted, MAP_NOISE_M)
+        prior = np.zeros(columns.size) if weights is None else np.square(weights[columns])
     return fitted, x, columns, prior, int(np.sum(result.identified))
 
 

@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from study.models import FitModel
+from study.models import FitModel, WithTermPrior
 
 from ._lsq import LeastSquaresResult, least_squares
 from ._settings import CalibrationSettings
@@ -47,6 +47,9 @@ SCALE_SETTLED = 0.01
 ROBUST_ROUNDS = 5
 #: The least-squares evaluation limit of each fit.
 MAX_NFEV = 200
+#: Where a prior's Tikhonov rows "bend" under a robust loss, m: never (a prior row is
+#: a few tenths of a mm; the loss acts on the measured rows alone).
+UNBENT_M = 1e3
 #: Residual columns per pose that are positions (m); any further ones (9 weighted rotation
 #: entries of :class:`study.models.WithOrientation`) are of a second kind.
 POSITION_COLUMNS = 3
@@ -83,6 +86,7 @@ def fit_rows(
     sigma: np.ndarray,
     loss: str = "linear",
     f_scale: float | np.ndarray = 1.0,
+    prior: np.ndarray | None = None,
 ) -> tuple[np.ndarray, LeastSquaresResult]:
     """Least squares of the parameters ``index`` from ``x0``, the others held.
 
@@ -96,28 +100,33 @@ def fit_rows(
         loss: ``linear``, ``soft_l1`` or ``huber``.
         f_scale: where the robust loss bends, m: one number, or shape (c,), one per
             target column.
+        prior: shape (n,), the weights w_j (m per unit) of Tikhonov rows w_j·x_j, the
+            least-squares prior of :func:`term_prior_weights` (0: free); None: none.
+            Its rows are never robustified.
 
     Returns:
         ``(x, result)``: the parameters (n,) and the solver's result.
     """
     x_full = x0.copy()
     at_poses = model.at(q)
+    held = _prior_rows(prior, index)
 
     def residual(xr: np.ndarray) -> np.ndarray:
         x_full[index] = xr
-        return (at_poses.positions(x_full) - measured).ravel()
+        return np.r_[(at_poses.positions(x_full) - measured).ravel(), held @ xr]
 
     def jacobian(xr: np.ndarray) -> np.ndarray:
         x_full[index] = xr
-        return at_poses.jacobians(x_full)[:, :, index].reshape(-1, len(index))
+        return np.vstack([at_poses.jacobians(x_full)[:, :, index].reshape(-1, len(index)), held])
 
+    bends = np.resize(np.asarray(f_scale, float), measured.size)
     result = least_squares(
         residual,
         jacobian,
         x0[index],
         x_scale=sigma[index],
         loss=loss,
-        f_scale=f_scale if np.ndim(f_scale) == 0 else np.resize(f_scale, measured.size),
+        f_scale=np.r_[bends, np.full(len(held), UNBENT_M)],
         xtol=1e-12,
         ftol=1e-12,
         gtol=1e-12,
@@ -172,6 +181,30 @@ def inlier_rows(residuals: np.ndarray, sigmas: np.ndarray, outlier_sigma: float)
     return keep
 
 
+def _prior_rows(prior: np.ndarray | None, index: np.ndarray) -> np.ndarray:
+    """Shape (k, len(index)): the Tikhonov rows of the fitted parameters that have a prior."""
+    if prior is None:
+        return np.zeros((0, len(index)))
+    weights = np.asarray(prior, float)[index]
+    return np.diag(weights)[weights > 0]
+
+
+def term_prior_weights(model: object, noise_m: float) -> np.ndarray | None:
+    """Shape (n,): the Tikhonov weights σ_n/σ_j of a model's least-squares prior, or None.
+
+    ``model`` declares it (:class:`study.models.WithTermPrior`); σ_n is ``noise_m``
+    (:data:`study.calibration.MAP_NOISE_M`), σ_j its ``term_prior_sigma()`` (inf: free,
+    weight 0). None where it declares none or every σ_j is inf.
+    """
+    if not isinstance(model, WithTermPrior):
+        return None
+    sigma = np.asarray(model.term_prior_sigma(), float)
+    finite = np.isfinite(sigma)
+    if not np.any(finite):
+        return None
+    return np.where(finite, noise_m / np.where(finite, sigma, 1.0), 0.0)
+
+
 def _robust_fit(
     model: FitModel,
     q: np.ndarray,
@@ -181,15 +214,16 @@ def _robust_fit(
     sigma: np.ndarray,
     settings: CalibrationSettings,
     record: dict[str, Any],
+    prior: np.ndarray | None = None,
 ) -> tuple[np.ndarray, LeastSquaresResult, np.ndarray]:
     """The robust outlier search, then the plain refit: ``(x, result, keep)``, keep (N,) bool."""
-    x, result = fit_rows(model, q, measured, x0, index, sigma)
+    x, result = fit_rows(model, q, measured, x0, index, sigma, prior=prior)
     _trace(record, "least squares", result, len(q))
     scales = kind_sigmas(model.positions(q, x) - measured)
     rounds, settled = 0, False
     while rounds < ROBUST_ROUNDS and not settled:
         f_scale = ROBUST_SCALE_SIGMAS * scales
-        x, result = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale)
+        x, result = fit_rows(model, q, measured, x, index, sigma, settings.loss, f_scale, prior)
         _trace(record, f"robust ({settings.loss}) round {rounds + 1}", result, len(q))
         residuals = model.positions(q, x) - measured
         previous, scales = scales, kind_sigmas(residuals)
@@ -202,7 +236,7 @@ def _robust_fit(
     record["robust_rounds"] = rounds
     if keep.sum() * POSITION_COLUMNS < len(index) + 1:
         keep[:] = True
-    x, result = fit_rows(model, q[keep], measured[keep], x, index, sigma)
+    x, result = fit_rows(model, q[keep], measured[keep], x, index, sigma, prior=prior)
     _trace(record, f"refit on {int(keep.sum())} inlier rows", result, int(keep.sum()))
     return x, result, keep
 
@@ -222,6 +256,7 @@ def lm_stage(
     sigma: np.ndarray,
     settings: CalibrationSettings,
     rows: np.ndarray,
+    prior: np.ndarray | None = None,
 ) -> StageFit:
     """Least squares, robust if ``settings.loss`` asks, with its noise and outliers.
 
@@ -234,20 +269,24 @@ def lm_stage(
         sigma: shape (n,), their scales (SI units).
         settings: gives ``loss`` and ``outlier_sigma``.
         rows: shape (N,), the rows' file line numbers (to name the outliers).
+        prior: shape (n,), Tikhonov weights of a least-squares prior
+            (:func:`term_prior_weights`), or None: in the fit and in the covariance,
+            σ²·(JᵀJ + W²)⁻¹.
 
     Returns:
         A :class:`StageFit`.
     """
     record: dict[str, Any] = {"loss": settings.loss}
     if settings.loss == "linear":
-        x, result = fit_rows(model, q, measured, x0, index, sigma)
+        x, result = fit_rows(model, q, measured, x0, index, sigma, prior=prior)
         _trace(record, "least squares", result, len(q))
         keep = np.ones(len(q), bool)
     else:
-        x, result, keep = _robust_fit(model, q, measured, x0, index, sigma, settings, record)
+        x, result, keep = _robust_fit(model, q, measured, x0, index, sigma, settings, record, prior)
     residual = (model.positions(q[keep], x) - measured[keep])[:, :3].ravel()
     noise = noise_sigma(residual, len(index))
     jac = model.jacobians(q[keep], x)[:, :, index].reshape(-1, len(index))
+    jac = np.vstack([jac, _prior_rows(prior, index)])  # the prior's information
     covariance = np.zeros((model.n, model.n))
     covariance[np.ix_(index, index)] = parameter_covariance(jac, noise)
     std = np.full(model.n, np.nan)

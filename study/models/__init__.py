@@ -55,7 +55,15 @@ from ._parameterization import (
     registration_names,
     start_frame,
 )
-from ._protocol import MEMBERS, AtPoses, FitModel, KinematicModel, WithInputs, WithPrior
+from ._protocol import (
+    MEMBERS,
+    AtPoses,
+    FitModel,
+    KinematicModel,
+    WithInputs,
+    WithPrior,
+    WithTermPrior,
+)
 from ._subset import SubsetParameterization, frame_and_tool_only
 
 __all__ = [
@@ -88,6 +96,7 @@ __all__ = [
     "KinematicModel",
     "WithInputs",
     "WithPrior",
+    "WithTermPrior",
     "MAP_SCALES",
     "MAP_UNIT",
     "MEMBERS",

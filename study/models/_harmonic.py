@@ -19,6 +19,14 @@ identifiability analysis says which the poses separate.
 
 A payload column (q of shape (N, n + 1), a compliant base) passes through untouched.
 
+The amplitudes carry a prior, :data:`HARMONIC_PRIOR` each, in every fit: in the MAP fit
+(a chain model's, :meth:`map_sigma`) and in the least-squares fit as Tikhonov rows
+(:meth:`term_prior_sigma`, :class:`~study.models.WithTermPrior`), both weighed against
+:data:`study.calibration.MAP_NOISE_M`. Free, the harmonics of joints whose training range
+is far short of a turn fit the rows with amplitudes that cancel (the real UR5 grid: up to
+1.17 rad) and extrapolate beyond the range at millimetres (docs/real-data.md, "Beyond the
+training postures").
+
 Example:
     >>> import numpy as np
     >>> from study import load_robot
@@ -209,6 +217,10 @@ class HarmonicModel(Extension):
 
     def own_prior_sigma(self) -> np.ndarray:
         """The harmonics' MAP prior σ: :data:`HARMONIC_PRIOR` each."""
+        return np.full(self.n - self.n_base, HARMONIC_PRIOR)
+
+    def own_term_prior_sigma(self) -> np.ndarray:
+        """The harmonics' prior σ in a least-squares fit too: :data:`HARMONIC_PRIOR` each."""
         return np.full(self.n - self.n_base, HARMONIC_PRIOR)
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:

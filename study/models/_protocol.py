@@ -179,6 +179,23 @@ class WithPrior(Protocol):
 
 
 @runtime_checkable
+class WithTermPrior(Protocol):
+    """A model whose own terms carry a prior inside the least-squares fit (``term_prior_sigma``).
+
+    The least-squares path fits the identifiable parameters free; a term that the rows
+    can fit with cancelling amplitudes (a joint's angle harmonics over a joint range far
+    short of a turn) is held by this prior instead, as Tikhonov rows weighed against
+    :data:`study.calibration.MAP_NOISE_M`. :class:`~study.models.HarmonicModel` declares
+    it (:data:`~study.models.HARMONIC_PRIOR` on each amplitude); every
+    :class:`~study.models.Extension` passes its wrapped model's on.
+    """
+
+    def term_prior_sigma(self) -> np.ndarray:
+        """Shape (n,): each parameter's prior σ in the least-squares fit (inf: free)."""
+        ...
+
+
+@runtime_checkable
 class WithInputs(Protocol):
     """A model whose poses are more than the joint angles: ``inputs(q, payload_kg)``.
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._protocol import WithPrior
+from ._protocol import WithPrior, WithTermPrior
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -84,6 +84,19 @@ class Extension(Wrapper):
         """Shape (n,): the wrapped model's MAP prior σ, then the own terms'; or None (no prior)."""
         sigma = self.base.map_sigma() if isinstance(self.base, WithPrior) else None
         return None if sigma is None else np.r_[sigma, self.own_prior_sigma()]
+
+    def own_term_prior_sigma(self) -> np.ndarray:
+        """Shape (n − n_base,): the own terms' prior σ in a least-squares fit (inf: free)."""
+        return np.full(self.n - self.n_base, np.inf)
+
+    def term_prior_sigma(self) -> np.ndarray:
+        """Shape (n,): the wrapped model's least-squares prior σ, then the own terms' (inf: free)."""
+        base = (
+            self.base.term_prior_sigma()
+            if isinstance(self.base, WithTermPrior)
+            else np.full(self.n_base, np.inf)
+        )
+        return np.r_[base, self.own_term_prior_sigma()]
 
     def geometric(self, x: np.ndarray) -> np.ndarray:
         """Shape (n_base,): the wrapped model's parameters in x."""

@@ -40,6 +40,24 @@ def test_a_declared_prior_is_read_through_its_type():
     assert not isinstance(Parameterization(load_robot("ur5"), "dh"), WithPrior)
 
 
+def test_a_harmonic_prior_is_declared_by_its_type_and_passed_through_wrappers():
+    from study.calibration import MAP_NOISE_M
+    from study.calibration._robust import term_prior_weights
+    from study.models import HARMONIC_PRIOR, HarmonicModel, WithTermPrior
+
+    rigid = Parameterization(load_robot("ur5"), "complete")
+    harmonic = HarmonicModel(rigid, 2)
+    assert isinstance(harmonic, WithTermPrior) and not isinstance(rigid, WithTermPrior)
+    assert term_prior_weights(rigid, MAP_NOISE_M) is None
+    assert term_prior_weights(CompliantModel(rigid), MAP_NOISE_M) is None  # free terms only
+    for model in (harmonic, CompliantModel(harmonic)):
+        weights = term_prior_weights(model, MAP_NOISE_M)
+        own = np.zeros(model.n, bool)
+        own[rigid.n : rigid.n + harmonic.n - rigid.n] = True
+        np.testing.assert_allclose(weights[own], MAP_NOISE_M / HARMONIC_PRIOR)
+        assert not np.any(weights[~own])
+
+
 def test_what_a_fit_evaluates_is_a_fit_model():
     """The fit stages take a ``FitModel``: every model, and the row-weighted one without a robot."""
     from study.calibration._weights import RowWeighted

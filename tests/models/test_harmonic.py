@@ -9,7 +9,7 @@ import pytest
 from helpers import position_jacobian_fd, run_cli
 
 from study import load_robot
-from study.calibration import CalibrationSettings, calibrate
+from study.calibration import MAP_NOISE_M, CalibrationSettings, calibrate
 from study.export import write_measurements
 from study.measurements import Measurements
 from study.models import (
@@ -23,7 +23,7 @@ from study.models import (
     serial_candidates,
     with_payload,
 )
-from study.models._harmonic import JOINT_STEP, exact_joint_jacobians
+from study.models._harmonic import HARMONIC_PRIOR, JOINT_STEP, exact_joint_jacobians
 
 NOISE_M = 2e-5
 POSES = 150
@@ -135,8 +135,51 @@ def test_known_harmonics_recovered_within_their_floor(robot):
     harmonic = np.arange(truth.n_base, truth.n)
     seen = harmonic[result.identified[harmonic]]
     assert len(seen) >= 16  # joints 1-5 (joint 1's first harmonic may overlap the frame)
-    z = (result.x[seen] - x_true[seen]) / result.std[seen]
+    # the amplitudes carry HARMONIC_PRIOR: the estimator's mean is the noise-free fit's
+    # (the truth shrunk where the rows see it weakly), its spread the posterior std
+    clean = Measurements.from_arrays(data.q, truth.positions(data.q, x_true), source="<clean>")
+    mean = calibrate(robot, clean, settings, model=result.model, progress=False).x
+    z = (result.x[seen] - mean[seen]) / result.std[seen]
     assert np.all(np.abs(z) < 5), z
+    # ... shrunk by about w²/(information + w²), w = MAP_NOISE_M / HARMONIC_PRIOR: under 5 %
+    # of the amplitudes' size where the rows' information (σ/std)² is over 20 w² (the
+    # shoulder's and elbow's); the wrist's, seen less, are shrunk more (up to half)
+    information = (NOISE_M / result.std[seen]) ** 2
+    strong = information > 20 * (MAP_NOISE_M / HARMONIC_PRIOR) ** 2
+    assert strong.sum() >= 8
+    shrunk = np.abs(mean[seen] - x_true[seen])[strong]
+    size = np.sqrt(np.mean(np.square(x_true[seen])))
+    assert np.all(shrunk < 0.05 * size), shrunk / size
+
+
+def test_the_prior_keeps_harmonics_from_extrapolating(robot):
+    """Rows in a narrow range, a rigid truth: free K = 4 amplitudes cancel, the prior holds them.
+
+    Beyond the training range, the fit's error stays within a multiple of the noise floor
+    σ·√(3p/3n) (3-D); without the prior (``term_prior_weights`` None) it is 35 times it.
+    """
+    rng = np.random.default_rng(0)
+    rigid = Parameterization(robot, "complete")
+    x_true = rng.normal(0, 2e-4, rigid.n)
+    mid = np.array([0.3, -1.2, 1.4, -1.5, -1.5, 0.4])
+
+    def draw(n, inner, outer):
+        return mid + rng.uniform(inner, outer, (n, 6)) * rng.choice([-1, 1], (n, 6))
+
+    q_in, q_out = draw(300, 0.0, 0.6), draw(200, 0.6, 0.9)
+    points = rigid.positions(q_in, x_true) + rng.normal(0, NOISE_M, (300, 3))
+    model = HarmonicModel(Parameterization(robot, "complete"), 4)
+    result = calibrate(
+        robot,
+        Measurements.from_arrays(q_in, points, source="<narrow>"),
+        CalibrationSettings(method="lm", loss="linear"),
+        model=model,
+        progress=False,
+    )
+    error = model.positions(q_out, result.x) - rigid.positions(q_out, x_true)
+    floor_m = NOISE_M * np.sqrt(3 * model.n / (3 * len(q_in)))
+    assert np.sqrt(np.mean(np.sum(error**2, axis=1))) < 5 * floor_m
+    assert np.abs(result.x[model.n_base :]).max() < HARMONIC_PRIOR
 
 
 def test_cli_calibrate_predict_compensate(robot, tmp_path):
