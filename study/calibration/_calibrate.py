@@ -224,6 +224,37 @@ def _lm_weighted(
     return _weighted_refit(fit_model, q, targets, fitted, sigma, settings, rows, std_m, prior)
 
 
+def _lm_with_term_prior(
+    model: KinematicModel,
+    fit_model: FitModel,
+    rows: tuple[np.ndarray, np.ndarray],
+    x: np.ndarray,
+    report: IdentifiabilityReport,
+    sigma: np.ndarray,
+    settings: CalibrationSettings,
+    measurements: Measurements,
+    train: np.ndarray,
+) -> tuple[StageFit, IdentifiabilityReport]:
+    """:func:`_lm_weighted`; a declared term prior weighed against the fit's own noise.
+
+    A model with a least-squares prior (:class:`study.models.WithTermPrior`: a harmonic's
+    amplitudes) is fitted twice: with the prior weighed against :data:`MAP_NOISE_M` (a
+    strong prior, so that cancelling amplitudes cannot set the noise), then from there
+    against that fit's per-axis noise σ̂ (weights σ̂/σ_j, the Gaussian posterior's at
+    noise σ̂: one empirical-Bayes step). ``rows``: the training poses and targets.
+    """
+    q, targets = rows
+    prior = term_prior_weights(model, MAP_NOISE_M)
+    args = (sigma, settings, measurements, train)
+    stage, seen = _lm_weighted(fit_model, q, targets, x, report, *args, prior)
+    if prior is None:
+        return stage, seen
+    noise = stage.noise if math.isfinite(stage.noise) and stage.noise > 0 else MAP_NOISE_M
+    prior = term_prior_weights(model, noise)
+    stage, seen = _lm_weighted(fit_model, q, targets, stage.x, report, *args, prior)
+    return stage._replace(record={**(stage.record or {}), "term_prior_noise_m": noise}), seen
+
+
 def _residual_table(
     model: KinematicModel,
     q: np.ndarray,
@@ -363,9 +394,8 @@ def calibrate(
         timing["ga_s"] = time.perf_counter() - clock
     if "lm" in settings.method:
         clock = time.perf_counter()
-        prior = term_prior_weights(model, MAP_NOISE_M)  # a harmonic's amplitudes
-        stage, report = _lm_weighted(
-            fit_model, q, targets, x, report, sigma, settings, measurements, train, prior
+        stage, report = _lm_with_term_prior(
+            model, fit_model, (q, targets), x, report, sigma, settings, measurements, train
         )
         timing["lm_s"] = time.perf_counter() - clock
     else:

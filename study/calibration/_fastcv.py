@@ -106,7 +106,8 @@ def _fit_state(
         prior = np.where(np.isfinite(sigma), precision, 0.0)
     else:  # least squares: the identified columns, with a harmonic's prior where declared
         columns = np.flatnonzero(result.identified)
-        weights = term_prior_weights(fitted, MAP_NOISE_M)
+        noise = (result.lm or {}).get("term_prior_noise_m", MAP_NOISE_M)  # the fit's weights
+        weights = term_prior_weights(fitted, noise)
         prior = np.zeros(columns.size) if weights is None else np.square(weights[columns])
     return fitted, x, columns, prior, int(np.sum(result.identified))
 

@@ -19,13 +19,14 @@ identifiability analysis says which the poses separate.
 
 A payload column (q of shape (N, n + 1), a compliant base) passes through untouched.
 
-The amplitudes carry a prior, :data:`HARMONIC_PRIOR` each, in every fit: in the MAP fit
-(a chain model's, :meth:`map_sigma`) and in the least-squares fit as Tikhonov rows
-(:meth:`term_prior_sigma`, :class:`~study.models.WithTermPrior`), both weighed against
-:data:`study.calibration.MAP_NOISE_M`. Free, the harmonics of joints whose training range
-is far short of a turn fit the rows with amplitudes that cancel (the real UR5 grid: up to
-1.17 rad) and extrapolate beyond the range at millimetres (docs/real-data.md, "Beyond the
-training postures").
+The amplitudes carry a prior in every fit: in the MAP fit (a chain model's,
+:meth:`map_sigma`: :data:`HARMONIC_PRIOR` each, against
+:data:`study.calibration.MAP_NOISE_M`) and in the least-squares fit as Tikhonov rows
+(:meth:`term_prior_sigma`, :class:`~study.models.WithTermPrior`: :data:`HARMONIC_PRIOR`
+/ k² for the k-th harmonic, weighed against the fit's own noise). Free, the harmonics of
+joints whose training range is far short of a turn fit the rows with amplitudes that
+cancel (the real UR5 grid: up to 1.17 rad) and extrapolate beyond the range at
+millimetres (docs/real-data.md, "Beyond the training postures").
 
 Example:
     >>> import numpy as np
@@ -220,8 +221,13 @@ class HarmonicModel(Extension):
         return np.full(self.n - self.n_base, HARMONIC_PRIOR)
 
     def own_term_prior_sigma(self) -> np.ndarray:
-        """The harmonics' prior σ in a least-squares fit too: :data:`HARMONIC_PRIOR` each."""
-        return np.full(self.n - self.n_base, HARMONIC_PRIOR)
+        """The harmonics' prior σ in a least-squares fit: :data:`HARMONIC_PRIOR` / k² for order k.
+
+        A smooth transmission error: the Fourier amplitudes of an error with a bounded
+        second derivative fall at least as 1/k².
+        """
+        k = np.repeat(np.arange(1, self.order + 1), 2)  # cos k, sin k
+        return np.tile(HARMONIC_PRIOR / k**2, self.n_joints)
 
     def inputs(self, q: np.ndarray, payload_kg: np.ndarray) -> np.ndarray:
         """The poses the wrapped model takes (with payloads for a compliant one)."""

@@ -54,7 +54,8 @@ def test_a_harmonic_prior_is_declared_by_its_type_and_passed_through_wrappers():
         weights = term_prior_weights(model, MAP_NOISE_M)
         own = np.zeros(model.n, bool)
         own[rigid.n : rigid.n + harmonic.n - rigid.n] = True
-        np.testing.assert_allclose(weights[own], MAP_NOISE_M / HARMONIC_PRIOR)
+        k = np.tile(np.repeat([1, 2], 2), 6)  # cos k, sin k of each joint
+        np.testing.assert_allclose(weights[own], MAP_NOISE_M / (HARMONIC_PRIOR / k**2))
         assert not np.any(weights[~own])
 
 

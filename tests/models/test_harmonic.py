@@ -155,8 +155,9 @@ def test_known_harmonics_recovered_within_their_floor(robot):
 def test_the_prior_keeps_harmonics_from_extrapolating(robot):
     """Rows in a narrow range, a rigid truth: free K = 4 amplitudes cancel, the prior holds them.
 
-    Beyond the training range, the fit's error stays within a multiple of the noise floor
-    σ·√(3p/3n) (3-D); without the prior (``term_prior_weights`` None) it is 35 times it.
+    Beyond the training range, the fit's 3-D error stays within a few σ·√3 (there the
+    prediction is not below the noise: measured 2.2 σ√3, the amplitudes ≤ 0.83 mrad);
+    without the prior (``term_prior_weights`` None) it is 9.5 σ√3, amplitudes 774 mrad.
     """
     rng = np.random.default_rng(0)
     rigid = Parameterization(robot, "complete")
@@ -177,8 +178,7 @@ def test_the_prior_keeps_harmonics_from_extrapolating(robot):
         progress=False,
     )
     error = model.positions(q_out, result.x) - rigid.positions(q_out, x_true)
-    floor_m = NOISE_M * np.sqrt(3 * model.n / (3 * len(q_in)))
-    assert np.sqrt(np.mean(np.sum(error**2, axis=1))) < 5 * floor_m
+    assert np.sqrt(np.mean(np.sum(error**2, axis=1))) < 4 * NOISE_M * np.sqrt(3)
     assert np.abs(result.x[model.n_base :]).max() < HARMONIC_PRIOR
 
 
