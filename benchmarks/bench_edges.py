@@ -1,6 +1,7 @@
 """Beyond the grid: fit on a joint's inner range, judge at its edges (the real UR5 grid).
 
     python benchmarks/bench_edges.py [--joints 1,2,3,4,5,6] [--orders 0,2,4] [--split-out DIR]
+        [--free]
 
 The grid's 5-fold CV (``bench_real.py``) judges rows inside the ranges the fit saw. Here,
 for each joint j, the rows whose q_j lies between its 10th and 90th percentiles are
@@ -11,6 +12,10 @@ fitted (800 rows) and the other 200, beyond them, judged: each model is
 mean |e|, mm. ``--split-out DIR`` also writes joint 3's inner and edge rows as
 ``inner.csv`` and ``edge.csv`` (the file's own columns) for the CLI's ``calibrate`` /
 ``predict`` (docs/real-data.md, "Beyond the training postures").
+
+The harmonics carry their prior (:meth:`study.models.HarmonicModel.term_prior_sigma`,
+HARMONIC_PRIOR / k² weighed against the fit's own noise); ``--free`` fits them without it
+(every σ_j inf), as the package did before: the baseline each line stands beside.
 """
 
 from __future__ import annotations
@@ -60,6 +65,16 @@ def edge_line(robot, rows, joint: int, order: int, pool) -> str:
     )
 
 
+def free_harmonics() -> None:
+    """Fit harmonics without their least-squares prior (the baseline): σ_j inf."""
+    from study.models import HarmonicModel
+
+    def free(self: HarmonicModel) -> np.ndarray:
+        return np.full(self.n - self.n_base, np.inf)
+
+    HarmonicModel.own_term_prior_sigma = free  # type: ignore[method-assign]
+
+
 def write_split(path: Path, out: Path, joint: int, q: np.ndarray) -> None:
     """The grid's rows inside and beyond joint ``joint``'s range, as two CSVs in ``out``."""
     with path.open(newline="", encoding="utf-8") as handle:
@@ -79,7 +94,10 @@ def main() -> int:
     p.add_argument("--joints", default="1,2,3,4,5,6")
     p.add_argument("--orders", default="0,2,4")
     p.add_argument("--split-out", type=Path)
+    p.add_argument("--free", action="store_true", help="the harmonics without their prior")
     a = p.parse_args()
+    if a.free:
+        free_harmonics()
     folder = data_dir()
     if folder is None or not (folder / GRID).is_file():
         print(f"skipped: {GRID} not found (set $STUDY_SHARED_DATA to the shared data folder)")

@@ -9,8 +9,9 @@ by the MAP path (:func:`study.calibration.map_stage`) with the harmonics' prior 
 flat (inf) prior on every base parameter (D-H, frame, marker). The prior is weighed against
 σ_n per axis: ``fixed`` = :data:`study.calibration._map.MAP_NOISE_M` (1 mm), ``data`` = the
 rigid ``complete+frame+tool`` fit's residual RMS per axis on the whole grid (patched into
-``_map.MAP_NOISE_M`` for those fits). Baselines: K = 0 and unregularised K (LM, the
-``--model auto`` path). Printed, per configuration: the 5-fold CV (seeded folds from
+``_map.MAP_NOISE_M`` for those fits). Baselines: K = 0 and unregularised K (LM with
+the harmonics' least-squares prior switched off, :func:`bench_edges.free_harmonics`: the
+``--model auto`` path before that prior). Printed, per configuration: the 5-fold CV (seeded folds from
 :func:`study.calibration.fold_indices`, each fold refitted from its own training rows,
 pooled held-out errors: RMS and mean |e|, mm), the largest |amplitude| of the full-grid
 fit (mrad), and the edge RMS per joint exactly as ``bench_edges.py`` computes it (inner
@@ -24,7 +25,7 @@ import math
 import time
 
 import numpy as np
-from bench_edges import GRID, LM, inner_rows  # the same file, fit and edge split
+from bench_edges import GRID, LM, free_harmonics, inner_rows  # the same file, fit, split
 
 from study import load_robot
 from study.calibration import _map, calibrate_model, fold_indices, model_inputs
@@ -112,6 +113,7 @@ def main() -> int:
     p.add_argument("--only", default="", help="substring: run only configurations containing it")
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
+    free_harmonics()  # the LM baselines unregularised, as the exploration ran
     folder = data_dir()
     if folder is None or not (folder / GRID).is_file():
         print(f"skipped: {GRID} not found (set $STUDY_SHARED_DATA)")

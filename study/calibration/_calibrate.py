@@ -21,7 +21,7 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any, TypeGuard
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from ._result import CalibrationResult
 from ._robust import StageFit, lm_stage, term_prior_weights
 from ._settings import CalibrationSettings
 from ._split import Split, split_rows
-from ._stats import error_stats_mm, noise_sigma
+from ._stats import noise_sigma, residual_table
 from ._targets import fit_targets, model_inputs
 from ._weights import RowWeighted, model_error_variance, row_weights, weighted_targets
 
@@ -255,27 +255,6 @@ def _lm_with_term_prior(
     return stage._replace(record={**(stage.record or {}), "term_prior_noise_m": noise}), seen
 
 
-def _residual_table(
-    model: KinematicModel,
-    q: np.ndarray,
-    measured: np.ndarray,
-    x: np.ndarray,
-    splits: dict[str, np.ndarray],
-) -> dict[str, dict[str, Any]]:
-    """Error statistics before (nominal) and after (``x``) on each split's rows."""
-    nominal = np.zeros(model.n)
-    residuals = {}
-    for label, rows in splits.items():
-        qs, ms = q[rows], measured[rows]
-        residuals[label] = {
-            "before": error_stats_mm(
-                model.positions(qs, nominal) - ms if len(rows) else np.zeros((0, 3))
-            ),
-            "after": error_stats_mm(model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))),
-        }
-    return residuals
-
-
 def _lm_from(
     fit_model: FitModel,
     q: np.ndarray,
@@ -318,7 +297,7 @@ def _result(
     """The record of a fit, with its error statistics on the training and holdout rows."""
     train, holdout = split
     splits = {"train": train, "holdout": holdout}
-    residuals = _residual_table(model, poses, measurements.positions_m, stage.x, splits)
+    residuals = residual_table(model, poses, measurements.positions_m, stage.x, splits)
     identified = np.zeros(model.n, bool)
     identified[report.identifiable] = True
     return CalibrationResult(

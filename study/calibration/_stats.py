@@ -18,9 +18,12 @@ Example:
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from study.models import KinematicModel
 
 
 def norm_stats_mm(norms_mm: np.ndarray) -> dict[str, Any]:
@@ -128,3 +131,24 @@ def rms_standard_error(squared: np.ndarray) -> tuple[float, float]:
     rms = float(np.sqrt(np.mean(squared)))
     se = float(np.std(squared, ddof=1) / math.sqrt(len(squared)) / (2 * rms)) if rms > 0 else 0.0
     return rms, se
+
+
+def residual_table(
+    model: KinematicModel,
+    q: np.ndarray,
+    measured: np.ndarray,
+    x: np.ndarray,
+    splits: dict[str, np.ndarray],
+) -> dict[str, dict[str, Any]]:
+    """Error statistics before (nominal) and after (``x``) on each split's rows."""
+    nominal = np.zeros(model.n)
+    residuals = {}
+    for label, rows in splits.items():
+        qs, ms = q[rows], measured[rows]
+        residuals[label] = {
+            "before": error_stats_mm(
+                model.positions(qs, nominal) - ms if len(rows) else np.zeros((0, 3))
+            ),
+            "after": error_stats_mm(model.positions(qs, x) - ms if len(rows) else np.zeros((0, 3))),
+        }
+    return residuals

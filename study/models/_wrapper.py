@@ -72,9 +72,11 @@ class Extension(Wrapper):
 
     Attributes:
         n_base: the wrapped model's parameter count.
+        n: the parameter count, the wrapped model's and the own terms'.
     """
 
     n_base: int
+    n: int
 
     def own_prior_sigma(self) -> np.ndarray:
         """Shape (n − n_base,): the MAP prior σ of the wrapper's own terms (inf: free)."""
