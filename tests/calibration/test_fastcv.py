@@ -88,3 +88,31 @@ def test_auto_chooses_on_one_step_folds_by_default():
     assert choice["chosen"] == "complete"  # the truth's link errors are complete-model ones
     _, refitted = model_for(robot, data, "auto", seed=3, rule="one_se")
     assert refitted["chosen"] == "complete" and "cv" not in refitted["table"][0]
+
+
+def test_one_step_folds_carry_the_harmonics_prior():
+    """A narrow cell (±0.6 rad about one posture): the harmonics' prior shapes each fold's fit.
+
+    The one-step folds carry Λ = W² of the fit's Tikhonov rows; without it (Λ = 0) their CV
+    RMS is 0.17 floors off the refitted folds', with it 0.001.
+    """
+    from study.models import HarmonicModel
+
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(0)
+    n = 60
+    q = np.array([0.3, -1.2, 1.4, -1.5, -1.5, 0.4]) + rng.uniform(-0.6, 0.6, (n, 6))
+    rigid = Parameterization(robot, "complete")
+    x = rng.normal(0, 2e-4, rigid.n)
+    points = rigid.positions(q, x) + rng.normal(0, NOISE_M, (n, 3))
+    data = Measurements.from_arrays(q, points, source="<narrow geometric truth>")
+
+    def factory(robot, measurements):
+        return HarmonicModel(Parameterization(robot, "complete"), 2)
+
+    name = "complete+harmonics2"
+    step = step_cv_row(robot, data, FAST_SETTINGS, factory, name, k=5, seed=3, repeats=2)
+    exact = repeated_kfold(robot, data, FAST_SETTINGS, factory, k=5, seed=3, repeats=2)
+    floor_mm = NOISE_M * 1e3 * math.sqrt(step["n_fitted"] / (3 * n))
+    assert step["failed"] is None
+    assert abs(step["cv_rms_mm"] - exact["rms_mm"]) < 0.05 * floor_mm
