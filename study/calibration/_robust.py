@@ -192,9 +192,10 @@ def _prior_rows(prior: np.ndarray | None, index: np.ndarray) -> np.ndarray:
 def term_prior_weights(model: object, noise_m: float) -> np.ndarray | None:
     """Shape (n,): the Tikhonov weights σ_n/σ_j of a model's least-squares prior, or None.
 
-    ``model`` declares it (:class:`study.models.WithTermPrior`); σ_n is ``noise_m``
-    (:data:`study.calibration.MAP_NOISE_M`), σ_j its ``term_prior_sigma()`` (inf: free,
-    weight 0). None where it declares none or every σ_j is inf.
+    ``model`` declares it (:class:`study.models.WithTermPrior`); σ_n is ``noise_m`` (the
+    fit's own per-axis noise, or :data:`study.calibration.MAP_NOISE_M` for the first fit),
+    σ_j its ``term_prior_sigma()`` (inf: free, weight 0). None where it declares none or
+    every σ_j is inf.
     """
     if not isinstance(model, WithTermPrior):
         return None
