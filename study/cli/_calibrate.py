@@ -301,12 +301,14 @@ def _run(args: argparse.Namespace, drawer) -> int:
 
 def _print_summary(args: argparse.Namespace, robot, measurements, report: dict) -> None:
     """The residuals before and after, the model chosen, the cross-validation, the notes."""
+    from study.export import model_label
+
     from ._drift import drift_lines
     from ._newmeasure import summary_lines
 
     res = report["residuals"]
     print(
-        f"calibrated {robot.name} from {len(measurements)} rows ({report['model'].get('subset', report['model']['kind'])}, {report['method']}): "
+        f"calibrated {robot.name} from {len(measurements)} rows ({model_label(report['model'])}, {report['method']}): "
         f"training RMS {res['train']['before']['rms_mm']:.4f} -> {res['train']['after']['rms_mm']:.4f} mm"
         + (
             f", held-out RMS {res['holdout']['before']['rms_mm']:.4f} -> {res['holdout']['after']['rms_mm']:.4f} mm"

@@ -42,7 +42,7 @@ from ._report import (
     verdict,
     write_calibration,
 )
-from ._report_page import markdown, write_calibration_pages
+from ._report_page import markdown, model_label, write_calibration_pages
 from ._study_markdown import study_markdown, table1_csv, write_study_pages
 from ._urdf import calibrated_urdf_text
 from ._urexport import (
@@ -108,6 +108,7 @@ __all__ = [
     "load_calibration",
     "load_covariance",
     "markdown",
+    "model_label",
     "note_interrupt",
     "output_file",
     "output_folder",

@@ -77,6 +77,25 @@ def _map_line(mapped: dict | None) -> str:
     return line
 
 
+def model_label(described: dict) -> str:
+    """A model's name from its description (``report.json``'s ``model``): the family, then its terms.
+
+    Example:
+        >>> model_label({"kind": "complete", "harmonics": {"order": 2, "joints": 6}})
+        'complete+harmonics2'
+        >>> model_label({"kind": "dh", "subset": "dh+frame+tool", "compliance": {}})
+        'dh+frame+tool+compliance'
+    """
+    name = str(described.get("subset", described["kind"]))
+    if "compliance" in described:
+        name += "+compliance"
+    if "harmonics" in described:
+        name += f"+harmonics{described['harmonics']['order']}"
+    if "drift" in described:
+        name += f"+drift_{described['drift']['variable']}"
+    return name
+
+
 def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | None = None) -> str:
     """The readable report of a calibration, with its figures (file names) and parameters.
 
@@ -91,7 +110,7 @@ def markdown(report: dict, figures: tuple[str, ...] = (), parameters: list | Non
         "",
         f"- measurements: `{report['measurements']['file']}` ({report['measurements']['rows']} rows, "
         f"{report['measurements']['holdout_rows']} held out)",
-        f"- model: {report['model'].get('subset', report['model']['kind'])} ({report['identifiability']['rank']} of "
+        f"- model: {model_label(report['model'])} ({report['identifiability']['rank']} of "
         f"{report['identifiability']['n_parameters']} parameters identifiable, condition number "
         f"{report['identifiability']['condition_number']:.3g}); method: {report['method']}, seed {report['seed']}",
         "",

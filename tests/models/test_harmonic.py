@@ -188,7 +188,9 @@ def test_cli_calibrate_predict_compensate(robot, tmp_path):
     write_measurements(tmp_path / "fresh.csv", _measured(robot, truth, x_true, 100, seed=5))
     for name, extra in (("plain", []), ("harm", ["--harmonics", "2"])):
         args = ["calibrate", "--measurements", "train.csv", "--model", "complete", "--method", "lm"]
-        run_cli([*args, *extra, "--cv", "0", "--quiet", "--out", name], tmp_path, True)
+        done = run_cli([*args, *extra, "--cv", "0", "--out", name], tmp_path, True)
+        label = "complete+harmonics2" if extra else "complete"
+        assert f"from {POSES} rows ({label}, lm)" in done.stdout.splitlines()[0]
         run_cli(
             [
                 "predict",
@@ -212,6 +214,11 @@ def test_cli_calibrate_predict_compensate(robot, tmp_path):
     assert np.sqrt(np.mean(errors["plain"] ** 2)) > 3 * floor_mm
     parameters = json.loads((tmp_path / "harm" / "parameters.json").read_text())
     assert parameters["model"]["harmonics"] == {"order": 2, "joints": 6}
+    # what the user reads names the harmonics, not only the family
+    page = (tmp_path / "harm" / "report.md").read_text(encoding="utf-8")
+    assert "- model: complete+harmonics2 (" in page
+    report = json.loads((tmp_path / "harm" / "report.json").read_text())
+    assert report["least_squares"]["term_prior_noise_m"] > 0  # the prior's weight, recorded
     done = run_cli(
         ["compensate", "--calibration", "harm", "--target", "0.4,0.1,0.3"], tmp_path, True
     )
