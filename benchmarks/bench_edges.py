@@ -65,6 +65,18 @@ def edge_line(robot, rows, joint: int, order: int, pool) -> str:
     )
 
 
+def load_grid():
+    """``(robot, rows, pool)``: the UR5, the grid's rows, the candidates with an unknown frame
+    and marker; None (with a message) where the grid is not found."""
+    folder = data_dir()
+    if folder is None or not (folder / GRID).is_file():
+        print(f"skipped: {GRID} not found (set $STUDY_SHARED_DATA to the shared data folder)")
+        return None
+    robot = load_robot("ur5")
+    rows = read_measurements(folder / GRID, mapping="jacobi_ur5", robot=robot, frame="device")
+    return robot, rows, model_family(robot).candidates(robot, "unknown", "unknown")
+
+
 def free_harmonics() -> None:
     """Fit harmonics without their least-squares prior (the baseline): σ_j inf."""
     from study.models import HarmonicModel
@@ -98,15 +110,12 @@ def main() -> int:
     a = p.parse_args()
     if a.free:
         free_harmonics()
-    folder = data_dir()
-    if folder is None or not (folder / GRID).is_file():
-        print(f"skipped: {GRID} not found (set $STUDY_SHARED_DATA to the shared data folder)")
+    grid = load_grid()
+    if grid is None:
         return 0
-    robot = load_robot("ur5")
-    rows = read_measurements(folder / GRID, mapping="jacobi_ur5", robot=robot, frame="device")
+    robot, rows, pool = grid
     if a.split_out is not None:
-        write_split(folder / GRID, a.split_out, 2, rows.q[:, 2])
-    pool = model_family(robot).candidates(robot, "unknown", "unknown")
+        write_split(data_dir() / GRID, a.split_out, 2, rows.q[:, 2])
     print(
         "| joint | harmonics K | fitted rows | training RMS mm | edge rows | edge RMS mm | edge mean mm |"
     )

@@ -25,14 +25,11 @@ import math
 import time
 
 import numpy as np
-from bench_edges import GRID, LM, free_harmonics, inner_rows  # the same file, fit, split
+from bench_edges import LM, free_harmonics, inner_rows, load_grid  # the same file, fit, split
 
-from study import load_robot
 from study.calibration import _map, calibrate_model, fold_indices, model_inputs
 from study.calibration._auto import harmonic_factory
-from study.measurements import read_measurements
-from study.models import HarmonicModel, model_family
-from study.resources import data_dir
+from study.models import HarmonicModel
 
 
 class PriorHarmonic(HarmonicModel):
@@ -114,17 +111,14 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
     free_harmonics()  # the LM baselines unregularised, as the exploration ran
-    folder = data_dir()
-    if folder is None or not (folder / GRID).is_file():
-        print(f"skipped: {GRID} not found (set $STUDY_SHARED_DATA)")
+    grid = load_grid()
+    if grid is None:
         return 0
-    robot = load_robot("ur5")
-    rows = read_measurements(folder / GRID, mapping="jacobi_ur5", robot=robot, frame="device")
-    pool = model_family(robot).candidates(robot, "unknown", "unknown")
+    robot, rows, pool = grid
     rigid, _ = fit_predict(robot, rows, rows, pool["complete+frame+tool"], 1e-3)
     noise_data = float(np.sqrt(np.mean(rigid**2)))
     print(
-        f"data: {folder / GRID} ({len(rows)} rows); rigid residual RMS per axis "
+        f"data: {rows.source} ({len(rows)} rows); rigid residual RMS per axis "
         f"{noise_data * 1e3:.4f} mm (sigma_n for 'data')"
     )
     joints = [int(v) - 1 for v in a.joints.split(",")]
