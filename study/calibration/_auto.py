@@ -247,3 +247,53 @@ def keep_residual_map(
             "cv_rms_se_mm_with": se * 1e3,
         }
     return {"rule": rule, "keep": bool(keep), **figures}
+
+
+def map_stage_lines(
+    name: str, p_model: float, fitted: ResidualMap, q: np.ndarray, cv: dict[str, Any]
+) -> list[dict[str, Any]]:
+    """The two lines of stage 3 for one parametric choice: ``name`` and ``name+map``.
+
+    Args:
+        name: the parametric choice.
+        p_model: its effective number of parameters.
+        fitted: the map fitted on its training residuals.
+        q: (N, n) the rows' joint angles.
+        cv: :func:`study.calibration.cv_residuals` of ``name`` with the map.
+
+    Returns:
+        ``[{"name", "parameters", "cv_rms_mm", "cv_rms_se_mm"}, ...]``, without then with
+        the map (its effective parameters :func:`map_parameters` added to the model's).
+    """
+    lines = []
+    for key, suffix, extra in (("residual_m", "", 0.0), ("map_residual_m", "+map", None)):
+        rms, se = rms_standard_error(np.sum(np.square(cv[key]), axis=1))
+        p = p_model + (map_parameters(fitted, q) if extra is None else extra)
+        lines.append(
+            {
+                "name": name + suffix,
+                "parameters": p,
+                "cv_rms_mm": rms * 1e3,
+                "cv_rms_se_mm": se * 1e3,
+            }
+        )
+    return lines
+
+
+def choose_map_stage(lines: list[dict[str, Any]]) -> dict[str, Any]:
+    """Stage 3 by the one rule: the fewest effective parameters within one SE of the lowest CV RMS.
+
+    ``lines``: the stage-2 choice without and with its map and, where stage 2 added a
+    term to the stage-1 choice, the stage-1 choice with its map (:func:`map_stage_lines`,
+    on the same folds). With the stage-2 choice's two lines alone this is
+    :func:`keep_residual_map`'s one-SE decision; the stage-1 line keeps a map from being
+    weighed only over a term it may do without (docs/method.md, "The map over every
+    stage's choice").
+
+    Returns:
+        The chosen line.
+    """
+    best = min(lines, key=lambda line: line["cv_rms_mm"])
+    limit = best["cv_rms_mm"] + best["cv_rms_se_mm"]
+    within = [line for line in lines if line["cv_rms_mm"] <= limit]
+    return min(within, key=lambda line: (line["parameters"], line["cv_rms_mm"]))

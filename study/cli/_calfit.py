@@ -11,15 +11,14 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     ``factory`` is what cross-validation refits (the report's ``cross_validation`` and
     σ_new's folds, both in :func:`study.cli._newmeasure.leftover_fit`, from one set of
     fold fits). ``fitted(result)``, if given, is called with the calibration before
-    cross-validation.
+    cross-validation, unless the map stage may still replace it
+    (:func:`study.cli._mapstage.may_revert`).
     """
-    from study.calibration import calibrate_model, model_for, split_rows
+    from study.calibration import model_for, split_rows
 
-    from ._drift import drift_section, drift_wrap, drifting
-    from ._newmeasure import compliant_wrapper, with_harmonics
+    from ._mapstage import may_revert
 
     split = split_rows(len(measurements), settings.holdout, settings.seed)  # drawn once, here
-    train = split[0]
     frame, tool = args.measurement_frame, args.tool_point
     model, choice = model_for(
         robot,
@@ -27,17 +26,29 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
         args.model,
         frame,
         tool,
-        train,
+        split[0],
         args.seed,
         args.cv_repeats,
         args.model_choice,
     )
+    if may_revert(args, choice):
+        fitted = None
+    return fit_chosen(args, robot, measurements, settings, split, model, choice, fitted)
+
+
+def fit_chosen(args, robot, measurements, settings, split, model, choice, fitted=None):
+    """:func:`fit` of the model ``model`` (and ``auto``'s ``choice``, or None) on ``split``."""
+    from study.calibration import calibrate_model
+
+    from ._drift import drift_section, drift_wrap, drifting
+    from ._newmeasure import compliant_wrapper, with_harmonics
+
     wrap = with_harmonics(args.harmonics, compliant_wrapper(args, robot))
     if wrap is not None:
         model = wrap(model)
     drift = drift_wrap(args, measurements)  # outermost: the wrapped model at the mean
     if drift is not None:
-        model = drift(model, measurements.subset(train))
+        model = drift(model, measurements.subset(split[0]))
     # a compliant model (--compliance, or auto's choice) is fitted with its clipping
     result = calibrate_model(robot, measurements, settings, model, not args.quiet, split)
     if fitted is not None:

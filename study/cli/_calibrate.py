@@ -264,6 +264,7 @@ def _run(args: argparse.Namespace, drawer) -> int:
     from study.measurements import read_measurements
 
     from ._calfit import fit
+    from ._mapstage import over_every_stage
     from ._newmeasure import leftover_fit
 
     start = time.perf_counter()
@@ -283,7 +284,12 @@ def _run(args: argparse.Namespace, drawer) -> int:
             drawer.submit(folder, result, measurements)
 
         result, extra, factory = fit(args, robot, measurements, settings, fitted)
-        leftover = leftover_fit(args, robot, measurements, result, factory)
+        name = extra.get("model_choice", {}).get("chosen", args.model)
+        leftover = leftover_fit(args, robot, measurements, result, factory, name)
+        chosen = (result, extra, factory, leftover)
+        result, extra, factory, leftover = over_every_stage(
+            args, robot, measurements, settings, chosen
+        )
         extra.update(leftover.sections)
         result.timing_s["total_s"] = time.perf_counter() - start
         figures = drawer.calibration_figures

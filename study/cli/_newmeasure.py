@@ -114,11 +114,14 @@ def _model_variance(result, train) -> np.ndarray:
     return np.nan_to_num(np.diagonal(point, axis1=1, axis2=2))
 
 
-def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
+def leftover_fit(
+    args, robot, measurements, result, factory, name="model", keep_map=None
+) -> Leftover:
     """Cross-validate the chosen model (and the map) on the training rows: τ², the map.
 
     Also the report's ``cross_validation`` (``--cv``): where its k is σ_new's, both come
-    from one set of fold fits.
+    from one set of fold fits. ``name``: the model's, in the map stage's lines;
+    ``keep_map``: the map stage decided already (:mod:`study.cli._mapstage`), or None.
     """
     from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
 
@@ -135,7 +138,7 @@ def leftover_fit(args, robot, measurements, result, factory) -> Leftover:
         )
     if k < 2:
         return Leftover(sections)
-    leftover = _leftover(args, robot, train, result, factory, k, fits, sections)
+    leftover = _leftover(args, robot, train, result, factory, k, fits, sections, name, keep_map)
     if leftover.residual_map is not None and len(result.holdout_index):
         held = measurements.subset(result.holdout_index)
         leftover.sections["residual_map"] |= _holdout_with_map(result, held, leftover.residual_map)
@@ -168,24 +171,30 @@ def report_folds(args, rows: int) -> int | None:
     return min(args.cv, rows) if args.cv > 1 and rows <= CV_MAX_ROWS else None
 
 
-def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftover:
-    """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
+def staged_map(args) -> bool:
+    """Whether ``calibrate`` runs ``--model auto``'s stage 3 (the rule decides on the map)."""
+    from study.calibration import STAGED
+
+    return args.model == "auto" and args.model_choice in (None, STAGED) and not args.residual_map
+
+
+def map_cv(args, robot, train, result, factory, k, fits, with_map: bool):
+    """The map on ``result``'s training residuals (if ``with_map``) and the k-fold residuals.
+
+    Returns:
+        ``(fitted_map or None, inside: the residuals in the base frame, cv)``.
+    """
     from study.calibration import (
         FAST_SETTINGS,
-        STAGED,
         STEP_SIGMA_ROWS,
         cv_residuals,
-        cv_summary,
         fit_residual_map,
-        leftover_variance,
         model_inputs,
         step_cv_residuals,
     )
 
-    fitted_map, hyper = None, None
-    # auto's staged rule, stage 3: the rule decides on the map
-    staged = args.model == "auto" and args.model_choice in (None, STAGED) and not args.residual_map
-    if args.residual_map or staged:
+    fitted_map, hyper, inside = None, None, None
+    if with_map:
         inside = train.positions_m - result.model.positions(
             model_inputs(result.model, train), result.x
         )
@@ -199,9 +208,22 @@ def _leftover(args, robot, train, result, factory, k, fits, sections) -> Leftove
         cv = step_cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper)
     else:
         cv = cv_residuals(robot, train, factory, k, args.seed, FAST_SETTINGS, hyper, fits)
+    return fitted_map, inside, cv
+
+
+def _leftover(args, robot, train, result, factory, k, fits, sections, name, keep_map) -> Leftover:
+    """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
+    from study.calibration import cv_summary, leftover_variance
+
+    # auto's staged rule, stage 3: the rule decides on the map
+    staged = staged_map(args)
+    with_map = args.residual_map or staged
+    fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, with_map)
     choice = None
     if staged:
-        choice = _map_stage(args, result, train, inside, fitted_map, cv)
+        choice = _map_stage(result, train, inside, fitted_map, cv, name)
+        if keep_map is not None:  # decided over every stage's choice (study.cli._mapstage)
+            choice["keep"] = keep_map
         if not choice["keep"]:
             fitted_map, cv = None, _without_map(cv)
     tau2 = leftover_variance(cv, _model_variance(result, train))
@@ -239,17 +261,18 @@ def _fold_hyper(fitted_map, rows: int):
     return (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
 
 
-def _map_stage(args, result, train, inside, fitted_map, cv) -> dict[str, Any]:
+def _map_stage(result, train, inside, fitted_map, cv, name) -> dict[str, Any]:
     """``--model auto``'s stage 3: keep the residual map only if the rule prefers it.
 
     ``inside``: the training residuals in the base frame, the map's (the rules read sums
-    of squares, which the rotation keeps).
+    of squares, which the rotation keeps). ``name``: the choice's, for the stage's lines.
     """
     from study.calibration import AUTO_RULE, effective_parameters, keep_residual_map
+    from study.calibration._auto import map_stage_lines
 
-    rule = AUTO_RULE
     p_model = effective_parameters(result)
-    return keep_residual_map(rule, inside, p_model, fitted_map, train.q, cv)
+    choice = keep_residual_map(AUTO_RULE, inside, p_model, fitted_map, train.q, cv)
+    return choice | {"lines": map_stage_lines(name, p_model, fitted_map, train.q, cv)}
 
 
 def _without_map(cv: dict[str, Any]) -> dict[str, Any]:

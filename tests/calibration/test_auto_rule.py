@@ -163,3 +163,46 @@ def test_the_one_rule_keeps_the_map_only_for_a_smooth_residual():
     kept = _one_rule_map_decision(10 * NOISE_M)  # 0.2 mm: what the rigid model cannot absorb
     assert kept["keep"], kept
     assert kept["cv_rms_mm_with"] + kept["cv_rms_se_mm_with"] < kept["cv_rms_mm_without"]
+
+
+def _line(name, rms, se, p):
+    return {"name": name, "parameters": p, "cv_rms_mm": rms, "cv_rms_se_mm": se}
+
+
+def test_the_map_stage_weighs_the_map_over_the_first_stage():
+    """S1+map below S2+map by more than one SE is chosen; within one SE, the fewer parameters."""
+    from study.calibration._auto import choose_map_stage
+
+    last = [_line("G+T", 0.48, 0.01, 45), _line("G+T+map", 0.275, 0.006, 400)]
+    assert choose_map_stage(last)["name"] == "G+T+map"
+    assert choose_map_stage([*last, _line("G+map", 0.250, 0.005, 380)])["name"] == "G+map"
+    assert choose_map_stage([*last, _line("G+map", 0.279, 0.005, 380)])["name"] == "G+map"
+    assert choose_map_stage([*last, _line("G+map", 0.279, 0.005, 420)])["name"] == "G+T+map"
+    assert choose_map_stage([*last, _line("G+map", 0.29, 0.005, 380)])["name"] == "G+T+map"
+    plain = [_line("G+T", 0.0373, 0.0011, 45), _line("G+T+map", 0.0380, 0.0011, 495)]
+    assert choose_map_stage([*plain, _line("G+map", 0.36, 0.017, 475)])["name"] == "G+T"
+
+
+@pytest.mark.parametrize("signal", [0.0, 10 * NOISE_M])
+def test_the_map_stage_on_one_choice_decides_as_keep_residual_map(signal):
+    """With the stage-2 choice's two lines alone, the one-SE line is keep_residual_map's."""
+    from study.calibration import PER_FOLD, cv_residuals, effective_parameters
+    from study.calibration._auto import choose_map_stage, map_stage_lines
+
+    robot = load_robot("ur5")
+    rows = _cell(robot, "geometric", 150, 0)
+    q = rows.q
+    smooth = signal * np.column_stack([np.sin(q[:, 1] + q[:, 2]), np.cos(q[:, 0]), 0 * q[:, 0]])
+    rows = Measurements.from_arrays(q, rows.positions_m + smooth, source="<smooth residual>")
+    model = Parameterization(robot, "complete")
+    result = calibrate_model(robot, rows, FAST_SETTINGS, model)
+    inside = rows.positions_m - result.model.positions(model_inputs(model, rows), result.x)
+    fitted = fit_residual_map(q, inside, 0)
+    factory = lambda r, m: Parameterization(r, "complete")  # noqa: E731
+    cv = cv_residuals(robot, rows, factory, 5, 0, FAST_SETTINGS, PER_FOLD)
+    p = effective_parameters(result)
+    kept = keep_residual_map(AUTO_RULE, inside, p, fitted, q, cv)["keep"]
+    lines = map_stage_lines("complete", p, fitted, q, cv)
+    assert [line["name"] for line in lines] == ["complete", "complete+map"]
+    assert choose_map_stage(lines)["name"] == ("complete+map" if kept else "complete")
+    assert kept == (signal > 0)

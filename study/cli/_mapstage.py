@@ -1,0 +1,84 @@
+"""``--model auto``'s stage 3 over every stage's choice: the map over S2, or over S1.
+
+Stage 2 chooses S2 = S1 + a term (compliance, harmonics, a drift) over the geometric S1
+without a map. The map can take the same residual the term took and more: judged only
+over S2, it is never weighed over S1 (on the UR10's fitted half, complete+harmonics2+map
+0.275 mm CV RMS against complete+map's 0.250). So where S2 is not S1, ``calibrate``
+also fits S1 (as it fits any choice), its map and its CV with the map on the same folds,
+and the one rule chooses among S2, S2+map and S1+map
+(:func:`study.calibration._auto.choose_map_stage`; justified on simulated cells by
+``benchmarks/bench_map_stage.py``, docs/method.md, "The map over every stage's choice").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: The suffix of a line with the residual map.
+MAP = "+map"
+
+
+def may_revert(args, choice: dict[str, Any] | None) -> bool:
+    """Whether stage 3 may replace the stage-2 choice by the stage-1 choice with its map."""
+    from ._newmeasure import staged_map
+
+    stages = (choice or {}).get("stages", [])
+    return staged_map(args) and len(stages) == 2 and stages[0] != stages[1]
+
+
+def over_every_stage(args, robot, measurements, settings, chosen):
+    """``chosen`` = (result, extra, factory, leftover) of S2, or S1's with its map.
+
+    Adds the stage's lines and choice to the report's ``residual_map_choice`` and, where
+    S1+map is chosen, ``S1+map`` to the model choice's stages.
+    """
+    from study.calibration import split_rows
+    from study.calibration._auto import choose_map_stage
+    from study.models import model_family
+
+    from ._calfit import fit_chosen
+    from ._newmeasure import leftover_fit
+
+    result, extra, factory, leftover = chosen
+    choice = extra.get("model_choice")
+    if not may_revert(args, choice) or "residual_map_choice" not in leftover.sections:
+        return chosen
+    section = leftover.sections["residual_map_choice"]
+    first = choice["stages"][0]
+    candidates = model_family(robot).candidates(robot, args.measurement_frame, args.tool_point)
+    split = split_rows(len(measurements), settings.holdout, settings.seed)
+    train = measurements.subset(split[0])
+    model = candidates[first](robot, train)
+    alternative = fit_chosen(args, robot, measurements, settings, split, model, None)
+    first_result, first_factory = alternative[0], candidates[first]
+    lines = [*section["lines"], _line(args, robot, train, first, first_result, first_factory)]
+    winner = choose_map_stage(lines)
+    section |= {"lines": lines, "chosen": winner["name"]}
+    if winner["name"] != first + MAP:
+        return chosen
+    first_choice = choice | {"chosen": first, "factory": first_factory}
+    first_choice["stages"] = [*choice["stages"], first + MAP]
+    first_leftover = leftover_fit(
+        args, robot, measurements, first_result, first_factory, first, keep_map=True
+    )
+    first_leftover.sections["residual_map_choice"] |= {"lines": lines, "chosen": winner["name"]}
+    extra = {key: value for key, value in extra.items() if key != "model_choice"}
+    extra |= alternative[1] | {"model_choice": first_choice}
+    return first_result, extra, first_factory, first_leftover
+
+
+def _line(args, robot, train, name, result, factory) -> dict[str, Any]:
+    """The stage-1 choice's line with its map, its CV on the folds the stage-2 choice's had."""
+    from study.calibration import FAST_SETTINGS, effective_parameters, fold_fits
+    from study.calibration._auto import map_stage_lines
+
+    from ._newmeasure import NEW_MEASUREMENT_FOLDS, map_cv, report_folds
+
+    k = min(NEW_MEASUREMENT_FOLDS, len(train))
+    fits = (
+        None  # refitted folds where leftover_fit refitted them (the report's --cv), else one step
+    )
+    if report_folds(args, len(train)) == k:
+        fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
+    fitted_map, _, cv = map_cv(args, robot, train, result, factory, k, fits, True)
+    return map_stage_lines(name, effective_parameters(result), fitted_map, train.q, cv)[1]
