@@ -14,8 +14,10 @@ The candidates, in stages, each judged on the training rows only by the one rule
    (:class:`study.models.HarmonicModel`), G+compliance+harmonics2, and, only where
    the training rows carry a temperature_c or time_s column, G+drift_temperature /
    G+drift_time (:class:`study.models.DriftModel`);
-3. the residual map (``calibrate``'s final stage, :func:`keep_residual_map`): kept only
-   when the same rule prefers it over the chosen parametric model.
+3. the residual map (``calibrate``'s final stage, :func:`choose_map_stage`): the same
+   rule among the stage-2 choice S2, S2 with the map and, where stage 2 added a term to
+   the stage-1 choice S1, S1 with the map (:mod:`study.cli._mapstage`); with S2's two
+   lines alone it is :func:`keep_residual_map`'s decision.
 
 Within each stage the rule keeps the simplest candidate the data support: the fewest
 fitted parameters within one standard error of the lowest 5-fold CV RMS (one-SE), the

@@ -57,6 +57,17 @@ def choice_lines(report: dict) -> list[str]:
     mapped = report.get("residual_map")
     if report.get("residual_map_choice") or mapped:
         lines.append(_map_line(mapped))
+    stage = (report.get("residual_map_choice") or {}).get("lines", [])
+    if len(stage) > 2:  # the map weighed over the stage-1 choice too (study.cli._mapstage)
+        figures = "; ".join(
+            f"{line['name']} {line['cv_rms_mm']:.4f} ± {line['cv_rms_se_mm']:.4f} mm "
+            f"({line['parameters']:.0f})"
+            for line in stage
+        )
+        chosen = report["residual_map_choice"]["chosen"]
+        lines.append(
+            f"- map stage (5-fold CV RMS ± SE, effective parameters): {figures}; chose {chosen}"
+        )
     return ["", *lines] if lines else []
 
 

@@ -39,6 +39,8 @@ def test_auto_weighs_the_map_over_the_first_stage_on_the_wam_grid(tmp_path):
     assert "harmonics" not in stages[0] and "harmonics" in stages[1]
     assert f"({stages[0]}, " in done.stdout.splitlines()[0], done.stdout
     assert section["keep"] and (tmp_path / "wam" / "residual_map.npz").is_file()
+    page = (tmp_path / "wam" / "report.md").read_text()
+    assert f"- model: {stages[0]} (" in page and f"; chose {winner}" in page, page
     # the S1 line's figures are the kept map's CV: the folder is the line's
     cv = report["new_measurement"]["cross_validation"]
     assert abs(cv["with_map_rms_mm"] - section["lines"][2]["cv_rms_mm"]) < 1e-9
