@@ -12,11 +12,11 @@ def fit(args: argparse.Namespace, robot, measurements, settings, fitted=None):
     σ_new's folds, both in :func:`study.cli._newmeasure.leftover_fit`, from one set of
     fold fits). ``fitted(result)``, if given, is called with the calibration before
     cross-validation, unless the map stage may still replace it
-    (:func:`study.cli._mapstage.may_revert`).
+    (:func:`study.cli._newmeasure.may_revert`).
     """
     from study.calibration import model_for, split_rows
 
-    from ._mapstage import may_revert
+    from ._newmeasure import may_revert
 
     split = split_rows(len(measurements), settings.holdout, settings.seed)  # drawn once, here
     frame, tool = args.measurement_frame, args.tool_point

@@ -18,14 +18,6 @@ from typing import Any
 MAP = "+map"
 
 
-def may_revert(args, choice: dict[str, Any] | None) -> bool:
-    """Whether stage 3 may replace the stage-2 choice by the stage-1 choice with its map."""
-    from ._newmeasure import staged_map
-
-    stages = (choice or {}).get("stages", [])
-    return staged_map(args) and len(stages) == 2 and stages[0] != stages[1]
-
-
 def over_every_stage(args, robot, measurements, settings, chosen):
     """``chosen`` = (result, extra, factory, leftover) of S2, or S1's with its map.
 
@@ -37,7 +29,7 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     from study.models import model_family
 
     from ._calfit import fit_chosen
-    from ._newmeasure import leftover_fit
+    from ._newmeasure import leftover_fit, may_revert
 
     result, extra, factory, leftover = chosen
     choice = extra.get("model_choice")

@@ -178,6 +178,12 @@ def staged_map(args) -> bool:
     return args.model == "auto" and args.model_choice in (None, STAGED) and not args.residual_map
 
 
+def may_revert(args, choice: dict[str, Any] | None) -> bool:
+    """Whether stage 3 may replace the stage-2 choice by the stage-1 choice with its map."""
+    stages = (choice or {}).get("stages", [])
+    return staged_map(args) and len(stages) == 2 and stages[0] != stages[1]
+
+
 def map_cv(args, robot, train, result, factory, k, fits, with_map: bool):
     """The map on ``result``'s training residuals (if ``with_map``) and the k-fold residuals.
 
