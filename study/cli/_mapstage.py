@@ -2,8 +2,9 @@
 
 Stage 2 chooses S2 = S1 + a term (compliance, harmonics, a drift) over the geometric S1
 without a map. The map can take the same residual the term took and more: judged only
-over S2, it is never weighed over S1 (on the UR10's fitted half, complete+harmonics2+map
-0.275 mm CV RMS against complete+map's 0.250). So where S2 is not S1, ``calibrate``
+over S2, it is never weighed over S1 (on the UR10's fitted half, dh+frame+tool+harmonics2
+with its map 0.275 mm CV RMS against dh+frame+tool with its map 0.250). So where S2 is
+not S1, ``calibrate``
 also fits S1 (as it fits any choice), its map and its CV with the map on the same folds,
 and the one rule chooses among S2, S2+map and S1+map
 (:func:`study.calibration._auto.choose_map_stage`; justified on simulated cells by
@@ -41,30 +42,34 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     split = split_rows(len(measurements), settings.holdout, settings.seed)
     train = measurements.subset(split[0])
     model = candidates[first](robot, train)
-    alternative = fit_chosen(args, robot, measurements, settings, split, model, None)
-    first_result, first_factory = alternative[0], candidates[first]
-    lines = [*section["lines"], _line(args, robot, train, first, first_result, first_factory)]
+    first_choice = choice | {"chosen": first, "factory": candidates[first]}
+    first_choice["stages"] = [*choice["stages"], first + MAP]
+    # the factory as fit_chosen wraps it (--compliance, --harmonics, --drift), as S2's was
+    fitted = fit_chosen(args, robot, measurements, settings, split, model, first_choice)
+    first_result, first_extra, first_factory = fitted
+    line, done = _line(args, robot, train, first, first_result, first_factory)
+    lines = [*section["lines"], line]
     winner = choose_map_stage(lines)
     section |= {"lines": lines, "chosen": winner["name"]}
     if winner["name"] != first + MAP:
         return chosen
-    first_choice = choice | {"chosen": first, "factory": first_factory}
-    first_choice["stages"] = [*choice["stages"], first + MAP]
     first_leftover = leftover_fit(
-        args, robot, measurements, first_result, first_factory, first, keep_map=True
+        args, robot, measurements, first_result, first_factory, first, True, done
     )
     first_leftover.sections["residual_map_choice"] |= {"lines": lines, "chosen": winner["name"]}
-    extra = {key: value for key, value in extra.items() if key != "model_choice"}
-    extra |= alternative[1] | {"model_choice": first_choice}
-    return first_result, extra, first_factory, first_leftover
+    return first_result, first_extra, first_factory, first_leftover
 
 
-def _line(args, robot, train, name, result, factory) -> dict[str, Any]:
-    """The stage-1 choice's line with its map, its CV on the folds the stage-2 choice's had."""
+def _line(args, robot, train, name, result, factory) -> tuple[dict[str, Any], Any]:
+    """The stage-1 choice's line with its map, and the ``MapCV`` behind it.
+
+    Its CV is on the folds the stage-2 choice's had, fitted the same way
+    (:class:`study.cli._newmeasure.MapCV`, used again if the line is chosen).
+    """
     from study.calibration import FAST_SETTINGS, effective_parameters, fold_fits
     from study.calibration._auto import map_stage_lines
 
-    from ._newmeasure import NEW_MEASUREMENT_FOLDS, map_cv, report_folds
+    from ._newmeasure import NEW_MEASUREMENT_FOLDS, MapCV, map_cv, report_folds
 
     k = min(NEW_MEASUREMENT_FOLDS, len(train))
     fits = (
@@ -72,5 +77,6 @@ def _line(args, robot, train, name, result, factory) -> dict[str, Any]:
     )
     if report_folds(args, len(train)) == k:
         fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
-    fitted_map, _, cv = map_cv(args, robot, train, result, factory, k, fits, True)
-    return map_stage_lines(name, effective_parameters(result), fitted_map, train.q, cv)[1]
+    fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, True)
+    line = map_stage_lines(name, effective_parameters(result), fitted_map, train.q, cv)[1]
+    return line, MapCV(fits, fitted_map, inside, cv)

@@ -114,22 +114,33 @@ def _model_variance(result, train) -> np.ndarray:
     return np.nan_to_num(np.diagonal(point, axis1=1, axis2=2))
 
 
+@dataclass(frozen=True)
+class MapCV:
+    """:func:`map_cv`'s map and folds for a model, kept to be used again."""
+
+    fits: Any
+    fitted_map: Any
+    inside: np.ndarray | None
+    cv: dict[str, Any]
+
+
 def leftover_fit(
-    args, robot, measurements, result, factory, name="model", keep_map=None
+    args, robot, measurements, result, factory, name="model", keep_map=None, done=None
 ) -> Leftover:
     """Cross-validate the chosen model (and the map) on the training rows: τ², the map.
 
     Also the report's ``cross_validation`` (``--cv``): where its k is σ_new's, both come
     from one set of fold fits. ``name``: the model's, in the map stage's lines;
-    ``keep_map``: the map stage decided already (:mod:`study.cli._mapstage`), or None.
+    ``keep_map``: the map stage decided already (:mod:`study.cli._mapstage`), or None;
+    ``done``: a :class:`MapCV` of this model and these rows computed already, or None.
     """
     from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
 
     train = measurements.subset(result.train_index)
     k = min(NEW_MEASUREMENT_FOLDS, len(train))
     k_report = report_folds(args, len(train))
-    fits = None
-    if k_report is not None and k_report == k:
+    fits = None if done is None else done.fits
+    if fits is None and k_report is not None and k_report == k:
         fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
     sections: dict[str, Any] = {}
     if k_report is not None:
@@ -138,7 +149,9 @@ def leftover_fit(
         )
     if k < 2:
         return Leftover(sections)
-    leftover = _leftover(args, robot, train, result, factory, k, fits, sections, name, keep_map)
+    leftover = _leftover(
+        args, robot, train, result, factory, k, fits, sections, name, keep_map, done
+    )
     if leftover.residual_map is not None and len(result.holdout_index):
         held = measurements.subset(result.holdout_index)
         leftover.sections["residual_map"] |= _holdout_with_map(result, held, leftover.residual_map)
@@ -217,14 +230,19 @@ def map_cv(args, robot, train, result, factory, k, fits, with_map: bool):
     return fitted_map, inside, cv
 
 
-def _leftover(args, robot, train, result, factory, k, fits, sections, name, keep_map) -> Leftover:
+def _leftover(
+    args, robot, train, result, factory, k, fits, sections, name, keep_map, done
+) -> Leftover:
     """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import cv_summary, leftover_variance
 
     # auto's staged rule, stage 3: the rule decides on the map
     staged = staged_map(args)
     with_map = args.residual_map or staged
-    fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, with_map)
+    if done is not None and with_map:
+        fitted_map, inside, cv = done.fitted_map, done.inside, done.cv
+    else:
+        fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, with_map)
     choice = None
     if staged:
         choice = _map_stage(result, train, inside, fitted_map, cv, name)
