@@ -61,6 +61,8 @@ AUTO_RULE = STEP_RULE
 STAGED = "staged"
 #: The harmonic orders of stage 2 (K: harmonics 1..K of each joint's angle).
 HARMONIC_ORDERS = (2, 4)
+#: A choice's keys that are its chosen candidate's fit on every training row.
+FIT_KEYS = ("model", "x", "n_fitted", "train_rms_mm", "noise_mm_per_axis")
 
 
 def harmonic_factory(factory: ModelFactory, order: int) -> ModelFactory:
@@ -137,7 +139,8 @@ def staged_choice(
 
     Returns:
         The final choice: the stage-2 result, its ``table`` the stage-1 rows then the
-        stage-2 candidates', with ``stages`` (the names chosen at each stage).
+        stage-2 candidates', with ``stages`` (the names chosen at each stage) and
+        ``first_fit``: the stage-1 choice's :data:`FIT_KEYS` (stage 3 may take it back).
     """
     first = choose(robot, rows, geometric(candidates), **options)
     name = first["chosen"]
@@ -147,7 +150,8 @@ def staged_choice(
     second = choose(robot, rows, terms, **options)
     known = {row["name"] for row in first["table"]}
     table = first["table"] + [row for row in second["table"] if row["name"] not in known]
-    return second | {"table": table, "stages": [name, second["chosen"]]}
+    first_fit = {key: first[key] for key in FIT_KEYS}
+    return second | {"table": table, "stages": [name, second["chosen"]], "first_fit": first_fit}
 
 
 def compliance_choice(

@@ -214,10 +214,11 @@ def choice_summary(choice: dict[str, Any]) -> dict[str, Any]:
         choice: a :func:`choose_model` result.
 
     Returns:
-        The result without ``factory``, ``model`` and ``x``, and with ``parameters``:
-        name -> fitted value.
+        The result without ``factory``, ``model``, ``x`` and the staged rule's
+        ``first_fit``, and with ``parameters``: name -> fitted value.
     """
-    out = {key: value for key, value in choice.items() if key not in ("factory", "model", "x")}
+    dropped = ("factory", "model", "x", "first_fit")
+    out = {key: value for key, value in choice.items() if key not in dropped}
     out["parameters"] = dict(
         zip(choice["model"].names, (float(v) for v in choice["x"]), strict=True)
     )

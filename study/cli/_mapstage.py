@@ -42,7 +42,8 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     split = split_rows(len(measurements), settings.holdout, settings.seed)
     train = measurements.subset(split[0])
     model = candidates[first](robot, train)
-    first_choice = choice | {"chosen": first, "factory": candidates[first]}
+    # S1's own fit (model, x, figures), not S2's, under S1's name
+    first_choice = choice | choice["first_fit"] | {"chosen": first, "factory": candidates[first]}
     first_choice["stages"] = [*choice["stages"], first + MAP]
     # the factory as fit_chosen wraps it (--compliance, --harmonics, --drift), as S2's was
     fitted = fit_chosen(args, robot, measurements, settings, split, model, first_choice)

@@ -37,6 +37,11 @@ def test_auto_weighs_the_map_over_the_first_stage_on_the_wam_grid(tmp_path):
     assert stages == [stages[0], stages[1], winner]
     assert report["model_choice"]["chosen"] == stages[0]
     assert "harmonics" not in stages[0] and "harmonics" in stages[1]
+    # the choice's own fit is the stage-1 choice's, not the stage-2 one's it replaced
+    row = next(row for row in report["model_choice"]["table"] if row["name"] == stages[0])
+    assert report["model_choice"]["n_fitted"] == row["n_fitted"], report["model_choice"]
+    fitted = json.loads((tmp_path / "wam" / "parameters.json").read_text())["parameters"]
+    assert set(report["model_choice"]["parameters"]) == {p["name"] for p in fitted}
     assert f"({stages[0]}, " in done.stdout.splitlines()[0], done.stdout
     assert section["keep"] and (tmp_path / "wam" / "residual_map.npz").is_file()
     page = (tmp_path / "wam" / "report.md").read_text()
