@@ -147,12 +147,13 @@ def _beyond(robot, trained: np.ndarray, q: np.ndarray) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Solve the nominal and the compensated joint angles; print them as JSON."""
-    from study.compensation import compensate, solve_ik
+    from study.compensation import compensate, nearest_posture, seeded_ik
     from study.export import load_calibration, load_covariance
     from study.models import CompliantModel
 
     from ._drift import compensate_value
     from ._newmeasure import compensated_with_map, sigma_new
+    from ._predict import training_postures
 
     robot, model, x = load_calibration(args.calibration)
     value = compensate_value(args, model)  # the drift variable at the target, or None
@@ -163,14 +164,17 @@ def run(args: argparse.Namespace) -> int:
     pose, rpy = _target_pose(args, robot.reach_m, position_only=not robot.approach_down)
     label = "target " + ",".join(f"{v:g}" for v in args.target) + f" {args.units}"
     free = rpy is None  # the orientation free
-    q_nominal = solve_ik(robot, robot.model, pose, label=label, position_only=free)
+    # the IK starts at the training posture nearest the target: the branch the arm was measured on
+    trained = training_postures(args.calibration, len(robot.joint_names))
+    seed = None if trained is None else nearest_posture(robot, trained, pose, free)
+    q_nominal = seeded_ik(robot, pose, seed, label, free)
     q_calibrated, map_variance = compensated_with_map(
         args.calibration,
         model,
         x,
         pose,
         lambda aimed: compensate(
-            robot, model, x, aimed, args.strategy, label, args.payload_kg, free, value
+            robot, model, x, aimed, args.strategy, label, args.payload_kg, free, value, seed
         ),
     )
     poses = q_calibrated if value is None else model.with_column(q_calibrated[None], value)

@@ -61,6 +61,35 @@ def _seed_towards(position_m: np.ndarray) -> np.ndarray:
     return seed
 
 
+#: m per rad: how a posture's orientation error weighs against its position error when
+#: :func:`nearest_posture` picks the IK's seed (a 0.1 m lever).
+ORIENTATION_WEIGHT_M = 0.1
+
+
+def nearest_posture(
+    robot, postures: np.ndarray, tool_in_base: np.ndarray, position_only: bool = False
+) -> np.ndarray:
+    """The posture (n,) whose nominal tool pose lies nearest ``tool_in_base`` (4, 4).
+
+    Distance: |Δp| (m), plus :data:`ORIENTATION_WEIGHT_M` · |log(ΔR)| (rad) unless
+    ``position_only``. Seeding the IK there keeps the answer on the branch (elbow, wrist,
+    joint angles ± 2π) the postures were measured on.
+
+    Args:
+        robot: the robot.
+        postures: (M, n) joint angles, rad (a calibration's training postures).
+        tool_in_base: the target pose, m, base frame.
+        position_only: the orientation is free.
+    """
+    poses = robot.tool_pose(np.atleast_2d(postures))
+    distance = np.linalg.norm(poses[:, :3, 3] - tool_in_base[:3, 3], axis=1)
+    if not position_only:
+        relative = np.einsum("kji,jl->kil", poses[:, :3, :3], tool_in_base[:3, :3])
+        cosine = np.clip((np.trace(relative, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
+        distance = distance + ORIENTATION_WEIGHT_M * np.arccos(cosine)
+    return np.array(postures[int(np.argmin(distance))], dtype=float)
+
+
 #: A serial arm's IK without a seed restarts from this many seeded random configurations.
 SERIAL_IK_RESTARTS = 32
 
@@ -200,6 +229,7 @@ def compensate(
     payload_kg: float = 0.0,
     position_only: bool = False,
     drift_value: float | None = None,
+    q_seed: np.ndarray | None = None,
 ) -> np.ndarray:
     """The joint angles to command so that the calibrated robot reaches ``tool_in_base``.
 
@@ -219,6 +249,9 @@ def compensate(
         payload_kg: the mass at the tool, kg (a compliant model only).
         position_only: reach the target's position in any orientation (``ik`` only).
         drift_value: a :class:`study.models.DriftModel`'s variable at the target (°C, s).
+        q_seed: (n,) where the nominal IK starts, its branch kept (e.g.
+            :func:`nearest_posture` of the training postures); None, or no solution from
+            there: the default seed.
 
     Returns:
         q, shape (n,), rad.
@@ -228,7 +261,7 @@ def compensate(
     """
     if strategy not in STRATEGIES:
         raise CompensationError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
-    args = (tool_in_base, strategy, label, payload_kg, position_only, drift_value)
+    args = (tool_in_base, strategy, label, payload_kg, position_only, drift_value, q_seed)
     wrapped = _through_wrapper(robot, parameterization, x, *args)
     if wrapped is not None:
         return wrapped
@@ -237,10 +270,15 @@ def compensate(
             f"--strategy first-order: needs a typed D-H table (its error model is the D-H "
             f"one); robot {robot.name!r} has none: it compensates with --strategy ik"
         )
-    seed = solve_ik(robot, robot.model, tool_in_base, label=label, position_only=position_only)
+    seed = seeded_ik(robot, tool_in_base, q_seed, label, position_only)
     if strategy == "ik":
         calibrated = parameterization.pinocchio_model(x)
         return solve_ik(robot, calibrated, tool_in_base, seed, label, position_only)
+    return _first_order(robot, parameterization, x, tool_in_base, seed, label)
+
+
+def _first_order(robot, parameterization, x, tool_in_base, seed, label) -> np.ndarray:
+    """The first-order strategy: the nominal IK at P_target − N·Δx, iterated from ``seed``."""
     kinematic = _kinematic_twin(parameterization)
     x_kin = x[: kinematic.n]
     command = tool_in_base.copy()
@@ -252,8 +290,27 @@ def compensate(
     return q
 
 
+def seeded_ik(robot, tool_in_base, q_seed, label="target", position_only=False) -> np.ndarray:
+    """The nominal IK from ``q_seed`` (its branch kept), else from the default seed."""
+    if q_seed is not None:
+        try:
+            return solve_ik(robot, robot.model, tool_in_base, q_seed, label, position_only)
+        except CompensationError:  # not from there (out of the limits, say): the default
+            pass
+    return solve_ik(robot, robot.model, tool_in_base, label=label, position_only=position_only)
+
+
 def _through_wrapper(
-    robot, parameterization, x, tool_in_base, strategy, label, payload_kg, position_only, drift
+    robot,
+    parameterization,
+    x,
+    tool_in_base,
+    strategy,
+    label,
+    payload_kg,
+    position_only,
+    drift,
+    q_seed,
 ) -> np.ndarray | None:
     """:func:`compensate` for a drift, harmonic or compliant model (None: none of these)."""
     if isinstance(parameterization, DriftModel):  # the wrapped model aimed off the drift
@@ -264,14 +321,16 @@ def _through_wrapper(
         aimed = tool_in_base.copy()
         aimed[:3, 3] = parameterization.target_at(x, tool_in_base[:3, 3], drift)
         geometry = parameterization.base, x[: parameterization.n_base]
-        return compensate(robot, *geometry, aimed, strategy, label, payload_kg, position_only)
+        rest = (strategy, label, payload_kg, position_only, None, q_seed)
+        return compensate(robot, *geometry, aimed, *rest)
     if isinstance(parameterization, HarmonicModel):  # the links on target, then the encoders
-        args = (tool_in_base, strategy, label, payload_kg, position_only)
+        args = (tool_in_base, strategy, label, payload_kg, position_only, None, q_seed)
         geometry = parameterization.base, x[: parameterization.n_base]
         return parameterization.encoder_angles(compensate(robot, *geometry, *args), x)  # type: ignore[arg-type]
     if isinstance(parameterization, CompliantModel):
         geometry = parameterization.base, parameterization.geometric(x)
-        q_link = compensate(robot, *geometry, tool_in_base, strategy, label, 0.0, position_only)
+        rest = (strategy, label, 0.0, position_only, None, q_seed)
+        q_link = compensate(robot, *geometry, tool_in_base, *rest)
         torque = parameterization.gravity.torques(q_link[None], np.array([payload_kg]))[0]
         return q_link + parameterization.compliance(x) * torque
     return None

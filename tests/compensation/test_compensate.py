@@ -162,3 +162,27 @@ def test_compensating_with_an_unknown_frame_and_tool_warns(robot, tmp_path, caps
     assert all(note in report["notes"] for note in notes)
     if unknown:
         assert "joint 1" in notes[0] and "marker" in notes[1]
+
+
+def test_nearest_posture_weighs_position_and_orientation():
+    """The posture at the target's pose wins; a twin 2π away in joint 1 ties, the first is kept."""
+    import pinocchio as pin
+
+    from study import load_robot
+    from study.compensation import ORIENTATION_WEIGHT_M, nearest_posture
+
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(3)
+    postures = robot.sample_configurations(50, rng)
+    target = robot.tool_pose(postures[17])
+    np.testing.assert_array_equal(nearest_posture(robot, postures, target), postures[17])
+    # turned about the tool's z by 0.5 rad: position-only still finds it; the rotation
+    # counts ORIENTATION_WEIGHT_M per radian (pin.log3 of the relative rotation)
+    turned = target.copy()
+    turned[:3, :3] = target[:3, :3] @ pin.rpy.rpyToMatrix(0.0, 0.0, 0.5)
+    near = postures[17] + np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.5]
+    both = np.vstack([postures[17], near])
+    np.testing.assert_allclose(nearest_posture(robot, both, turned), near)
+    np.testing.assert_allclose(nearest_posture(robot, both, turned, position_only=True), both[0])
+    angle = np.linalg.norm(pin.log3(target[:3, :3].T @ turned[:3, :3]))
+    assert abs(ORIENTATION_WEIGHT_M * angle - 0.05) < 1e-12

@@ -58,3 +58,31 @@ def test_a_target_beyond_the_postures_is_warned_about(cell: Path):
     assert line in stderr, stderr
     assert stderr.count("training postures' range") == 1
     assert any("extrapolates" in note for note in answer["notes"])
+
+
+#: Joint 1 turned 0.5 rad, then a turn lower: its twin 2π up, 0.5 rad, puts the tool there too.
+TURNED = HOME + np.array([0.5 - 2 * np.pi, 0, 0, 0, 0, 0])
+
+
+@pytest.fixture(scope="module")
+def turned_cell(tmp_path_factory) -> Path:
+    """Measured only near TURNED (joint 1 near −5.8 rad, as the UR10 series C's −5.4..−3.1)."""
+    folder = tmp_path_factory.mktemp("turned")
+    q = TURNED + np.random.default_rng(0).uniform(-SPREAD_RAD, SPREAD_RAD, (40, 6))
+    lines = ["q1,q2,q3,q4,q5,q6", *(",".join(f"{v:.9f}" for v in row) for row in q)]
+    (folder / "plan.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    run_cli(["simulate", "--poses-from", "plan.csv", "--seed", "1", "--out", "m.csv"], folder, True)
+    fit = ["calibrate", "--measurements", "m.csv", "--model", "complete", "--method", "lm"]
+    run_cli([*fit, "--quiet", "--cv", "0", "--out", "cal"], folder, True)
+    return folder
+
+
+def test_the_ik_stays_on_the_branch_the_postures_were_measured_on(turned_cell: Path):
+    """Seeded at the nearest training posture: joint 1 near −5.8 rad, not its twin at 0.5."""
+    answer, stderr = _compensate(turned_cell, TURNED)
+    assert answer["posture_group"] == "new", answer
+    assert "training postures' range" not in stderr
+    # the calibrated answer differs from TURNED by the calibration's correction only
+    assert np.max(np.abs(np.array(answer["q_calibrated_rad"]) - TURNED)) < 0.01, answer
+    # the nominal answer is TURNED itself, to the target's printed µm (f"{v:.6f}" m)
+    np.testing.assert_allclose(answer["q_nominal_rad"], TURNED, atol=1e-5)
