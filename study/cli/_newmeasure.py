@@ -320,6 +320,11 @@ def summary_lines(report: dict) -> list[str]:
     if stage:
         verdict = "kept" if stage["keep"] else "not kept"
         lines.append(f"  residual map ({stage['rule']}, --model auto's last stage): {verdict}")
+        if len(stage.get("lines", [])) > 2:  # weighed over the stage-1 choice too (_mapstage)
+            weighed = ", ".join(
+                f"{line['name']} {line['cv_rms_mm']:.4f}" for line in stage["lines"]
+            )
+            lines.append(f"  map stage, CV RMS mm: {weighed}; chose {stage['chosen']}")
     if report.get("residual_map"):
         mapped = report["residual_map"]
         lines.append(

@@ -43,6 +43,8 @@ def test_auto_weighs_the_map_over_the_first_stage_on_the_wam_grid(tmp_path):
     fitted = json.loads((tmp_path / "wam" / "parameters.json").read_text())["parameters"]
     assert set(report["model_choice"]["parameters"]) == {p["name"] for p in fitted}
     assert f"({stages[0]}, " in done.stdout.splitlines()[0], done.stdout
+    assert f"  map stage, CV RMS mm: {stages[1]} " in done.stdout, done.stdout
+    assert f"; chose {winner}\n" in done.stdout, done.stdout
     assert section["keep"] and (tmp_path / "wam" / "residual_map.npz").is_file()
     page = (tmp_path / "wam" / "report.md").read_text()
     assert f"- model: {stages[0]} (" in page and f"; chose {winner}" in page, page
