@@ -73,9 +73,8 @@ def _line(args, robot, train, name, result, factory) -> tuple[dict[str, Any], An
     from ._newmeasure import NEW_MEASUREMENT_FOLDS, MapCV, map_cv, report_folds
 
     k = min(NEW_MEASUREMENT_FOLDS, len(train))
-    fits = (
-        None  # refitted folds where leftover_fit refitted them (the report's --cv), else one step
-    )
+    # refitted folds where leftover_fit refitted them (the report's --cv), else one step
+    fits = None
     if report_folds(args, len(train)) == k:
         fits = fold_fits(robot, train, FAST_SETTINGS, factory, k, args.seed)
     fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, True)
