@@ -25,7 +25,6 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     Adds the stage's lines and choice to the report's ``residual_map_choice`` and, where
     S1+map is chosen, ``S1+map`` to the model choice's stages.
     """
-    from study.calibration import split_rows
     from study.calibration._auto import choose_map_stage
     from study.models import model_family
 
@@ -39,7 +38,7 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     section = leftover.sections["residual_map_choice"]
     first = choice["stages"][0]
     candidates = model_family(robot).candidates(robot, args.measurement_frame, args.tool_point)
-    split = split_rows(len(measurements), settings.holdout, settings.seed)
+    split = (result.train_index, result.holdout_index)  # S2's, drawn once by fit
     train = measurements.subset(split[0])
     model = candidates[first](robot, train)
     # S1's own fit (model, x, figures), not S2's, under S1's name
@@ -54,10 +53,10 @@ def over_every_stage(args, robot, measurements, settings, chosen):
     section |= {"lines": lines, "chosen": winner["name"]}
     if winner["name"] != first + MAP:
         return chosen
+    decided = {"keep": True, "lines": lines, "chosen": winner["name"]}
     first_leftover = leftover_fit(
-        args, robot, measurements, first_result, first_factory, first, True, done
+        args, robot, measurements, first_result, first_factory, first, decided, done
     )
-    first_leftover.sections["residual_map_choice"] |= {"lines": lines, "chosen": winner["name"]}
     return first_result, first_extra, first_factory, first_leftover
 
 

@@ -125,13 +125,14 @@ class MapCV:
 
 
 def leftover_fit(
-    args, robot, measurements, result, factory, name="model", keep_map=None, done=None
+    args, robot, measurements, result, factory, name="model", decided=None, done=None
 ) -> Leftover:
     """Cross-validate the chosen model (and the map) on the training rows: τ², the map.
 
     Also the report's ``cross_validation`` (``--cv``): where its k is σ_new's, both come
     from one set of fold fits. ``name``: the model's, in the map stage's lines;
-    ``keep_map``: the map stage decided already (:mod:`study.cli._mapstage`), or None;
+    ``decided``: the map stage's ``keep``, ``lines`` and ``chosen``, decided already
+    (:mod:`study.cli._mapstage`), or None;
     ``done``: a :class:`MapCV` of this model and these rows computed already, or None.
     """
     from study.calibration import FAST_SETTINGS, fold_fits, kfold_residuals
@@ -150,7 +151,7 @@ def leftover_fit(
     if k < 2:
         return Leftover(sections)
     leftover = _leftover(
-        args, robot, train, result, factory, k, fits, sections, name, keep_map, done
+        args, robot, train, result, factory, k, fits, sections, name, decided, done
     )
     if leftover.residual_map is not None and len(result.holdout_index):
         held = measurements.subset(result.holdout_index)
@@ -231,7 +232,7 @@ def map_cv(args, robot, train, result, factory, k, fits, with_map: bool):
 
 
 def _leftover(
-    args, robot, train, result, factory, k, fits, sections, name, keep_map, done
+    args, robot, train, result, factory, k, fits, sections, name, decided, done
 ) -> Leftover:
     """:func:`leftover_fit`'s τ² and map on the training rows ``train`` (k folds)."""
     from study.calibration import cv_summary, leftover_variance
@@ -245,9 +246,7 @@ def _leftover(
         fitted_map, inside, cv = map_cv(args, robot, train, result, factory, k, fits, with_map)
     choice = None
     if staged:
-        choice = _map_stage(result, train, inside, fitted_map, cv, name)
-        if keep_map is not None:  # decided over every stage's choice (study.cli._mapstage)
-            choice["keep"] = keep_map
+        choice = _map_stage(result, train, inside, fitted_map, cv, name, decided)
         if not choice["keep"]:
             fitted_map, cv = None, _without_map(cv)
     tau2 = leftover_variance(cv, _model_variance(result, train))
@@ -285,17 +284,21 @@ def _fold_hyper(fitted_map, rows: int):
     return (fitted_map.constant, fitted_map.length_scales, fitted_map.noise)
 
 
-def _map_stage(result, train, inside, fitted_map, cv, name) -> dict[str, Any]:
+def _map_stage(result, train, inside, fitted_map, cv, name, decided) -> dict[str, Any]:
     """``--model auto``'s stage 3: keep the residual map only if the rule prefers it.
 
     ``inside``: the training residuals in the base frame, the map's (the rules read sums
-    of squares, which the rotation keeps). ``name``: the choice's, for the stage's lines.
+    of squares, which the rotation keeps). ``name``: the choice's, for the stage's lines;
+    ``decided``: the stage decided over every stage's choice (its ``keep``, ``lines``,
+    ``chosen``: :mod:`study.cli._mapstage`), or None.
     """
     from study.calibration import AUTO_RULE, effective_parameters, keep_residual_map
     from study.calibration._auto import map_stage_lines
 
     p_model = effective_parameters(result)
     choice = keep_residual_map(AUTO_RULE, inside, p_model, fitted_map, train.q, cv)
+    if decided is not None:
+        return choice | decided
     return choice | {"lines": map_stage_lines(name, p_model, fitted_map, train.q, cv)}
 
 
