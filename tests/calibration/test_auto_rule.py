@@ -138,8 +138,12 @@ def test_the_residual_map_is_kept_only_for_a_smooth_residual():
     assert kept["keep"] and kept["aicc_with"] < kept["aicc_without"] - 2
 
 
-def _one_rule_map_decision(signal_m, n=150, seed=0):
-    """Stage 3 under the one rule on a UR5 cell: a geometric truth plus a smooth residual."""
+def _smooth_stage(signal_m, n=150, seed=0):
+    """A UR5 cell (a geometric truth plus a smooth residual), its complete fit and map.
+
+    Returns ``(inside, p, fitted, q, cv)``: the fit's residuals and effective parameters,
+    the map on them, the rows' angles and the 5-fold CV with the map.
+    """
     from study.calibration import PER_FOLD, cv_residuals, effective_parameters
 
     robot = load_robot("ur5")
@@ -154,7 +158,12 @@ def _one_rule_map_decision(signal_m, n=150, seed=0):
     factory = lambda r, m: Parameterization(r, "complete")  # noqa: E731
     # as calibrate judges up to HYPER_ROWS rows: each fold's map its own hyperparameters
     cv = cv_residuals(robot, rows, factory, 5, seed, FAST_SETTINGS, PER_FOLD)
-    return keep_residual_map(AUTO_RULE, inside, effective_parameters(result), fitted, q, cv)
+    return inside, effective_parameters(result), fitted, q, cv
+
+
+def _one_rule_map_decision(signal_m, n=150, seed=0):
+    """Stage 3 under the one rule on a UR5 cell: a geometric truth plus a smooth residual."""
+    return keep_residual_map(AUTO_RULE, *_smooth_stage(signal_m, n, seed))
 
 
 def test_the_one_rule_keeps_the_map_only_for_a_smooth_residual():
@@ -186,21 +195,9 @@ def test_the_map_stage_weighs_the_map_over_the_first_stage():
 @pytest.mark.parametrize("signal", [0.0, 10 * NOISE_M])
 def test_the_map_stage_on_one_choice_decides_as_keep_residual_map(signal):
     """With the stage-2 choice's two lines alone, the one-SE line is keep_residual_map's."""
-    from study.calibration import PER_FOLD, cv_residuals, effective_parameters
     from study.calibration._auto import choose_map_stage, map_stage_lines
 
-    robot = load_robot("ur5")
-    rows = _cell(robot, "geometric", 150, 0)
-    q = rows.q
-    smooth = signal * np.column_stack([np.sin(q[:, 1] + q[:, 2]), np.cos(q[:, 0]), 0 * q[:, 0]])
-    rows = Measurements.from_arrays(q, rows.positions_m + smooth, source="<smooth residual>")
-    model = Parameterization(robot, "complete")
-    result = calibrate_model(robot, rows, FAST_SETTINGS, model)
-    inside = rows.positions_m - result.model.positions(model_inputs(model, rows), result.x)
-    fitted = fit_residual_map(q, inside, 0)
-    factory = lambda r, m: Parameterization(r, "complete")  # noqa: E731
-    cv = cv_residuals(robot, rows, factory, 5, 0, FAST_SETTINGS, PER_FOLD)
-    p = effective_parameters(result)
+    inside, p, fitted, q, cv = _smooth_stage(signal)
     kept = keep_residual_map(AUTO_RULE, inside, p, fitted, q, cv)["keep"]
     lines = map_stage_lines("complete", p, fitted, q, cv)
     assert [line["name"] for line in lines] == ["complete", "complete+map"]

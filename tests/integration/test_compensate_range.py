@@ -21,10 +21,9 @@ HOME = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 SPREAD_RAD = 0.25
 
 
-@pytest.fixture(scope="module")
-def cell(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("near_home")
-    q = HOME + np.random.default_rng(0).uniform(-SPREAD_RAD, SPREAD_RAD, (40, 6))
+def _calibrated_near(folder: Path, centre: np.ndarray) -> Path:
+    """``folder`` with ``cal``: a complete fit of 40 simulated postures within SPREAD_RAD of ``centre``."""
+    q = centre + np.random.default_rng(0).uniform(-SPREAD_RAD, SPREAD_RAD, (40, 6))
     lines = ["q1,q2,q3,q4,q5,q6", *(",".join(f"{v:.9f}" for v in row) for row in q)]
     (folder / "plan.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
     sim = ["simulate", "--poses-from", "plan.csv", "--seed", "1", "--out", "m.csv"]
@@ -32,6 +31,11 @@ def cell(tmp_path_factory) -> Path:
     fit = ["calibrate", "--measurements", "m.csv", "--model", "complete", "--method", "lm"]
     run_cli([*fit, "--quiet", "--cv", "0", "--out", "cal"], folder, True)
     return folder
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory) -> Path:
+    return _calibrated_near(tmp_path_factory.mktemp("near_home"), HOME)
 
 
 def _compensate(folder: Path, q: np.ndarray):
@@ -67,14 +71,7 @@ TURNED = HOME + np.array([0.5 - 2 * np.pi, 0, 0, 0, 0, 0])
 @pytest.fixture(scope="module")
 def turned_cell(tmp_path_factory) -> Path:
     """Measured only near TURNED (joint 1 near −5.8 rad, as the UR10 series C's −5.4..−3.1)."""
-    folder = tmp_path_factory.mktemp("turned")
-    q = TURNED + np.random.default_rng(0).uniform(-SPREAD_RAD, SPREAD_RAD, (40, 6))
-    lines = ["q1,q2,q3,q4,q5,q6", *(",".join(f"{v:.9f}" for v in row) for row in q)]
-    (folder / "plan.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    run_cli(["simulate", "--poses-from", "plan.csv", "--seed", "1", "--out", "m.csv"], folder, True)
-    fit = ["calibrate", "--measurements", "m.csv", "--model", "complete", "--method", "lm"]
-    run_cli([*fit, "--quiet", "--cv", "0", "--out", "cal"], folder, True)
-    return folder
+    return _calibrated_near(tmp_path_factory.mktemp("turned"), TURNED)
 
 
 def test_the_ik_stays_on_the_branch_the_postures_were_measured_on(turned_cell: Path):
